@@ -1,0 +1,125 @@
+//! Cameras make rays, nothing else.
+//!
+//! Frame: `forward = normalise(target − eye)`, `right = normalise(forward × up)`,
+//! `up' = right × forward`. Pixel (row r, column c), row 0 at the top, is sampled at its
+//! centre: `x = 2(c + ½)/W − 1`, `y = 1 − 2(r + ½)/H`.
+//! - perspective: direction `normalise(forward + x·tan(fov/2)·(W/H)·right + y·tan(fov/2)·up')`
+//!   from the eye (`fov` is the full vertical angle);
+//! - orthographic: origin `eye + x·(height/2)(W/H)·right + y·(height/2)·up'`, direction
+//!   `forward` (`height` is the world height of the whole image).
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::traverse::Ray;
+
+/// The projection and its one parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Projection {
+    /// Perspective with the full vertical field of view in degrees, in (0, 180).
+    Perspective {
+        /// Full vertical angle, degrees.
+        fov_y_deg: f64,
+    },
+    /// Orthographic with the world height of the image.
+    Orthographic {
+        /// World units.
+        height: f64,
+    },
+}
+
+/// A pinhole or orthographic camera for an image of `width × height` pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Eye position (perspective centre; centre of the orthographic image plane).
+    pub eye: DVec3,
+    /// Unit viewing direction.
+    pub forward: DVec3,
+    /// Unit right vector.
+    pub right: DVec3,
+    /// Unit up vector, orthogonal to `forward` and `right`.
+    pub up: DVec3,
+    /// Projection.
+    pub projection: Projection,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+impl Camera {
+    /// Build and validate a camera. Errors use JSON paths under `camera.` (and `image.`).
+    pub fn new(eye: DVec3, target: DVec3, up: DVec3, projection: Projection, width: u32, height: u32) -> Result<Camera> {
+        if width == 0 || height == 0 {
+            return Err(Error::scene("image", format!("image size {width}x{height}: width and height must be at least 1")));
+        }
+        for (name, v) in [("eye", eye), ("target", target), ("up", up)] {
+            if !v.is_finite() {
+                return Err(Error::scene(format!("camera.{name}"), "coordinates must be finite numbers"));
+            }
+        }
+        let f = target - eye;
+        if f.length() <= 1e-300 || f.length() <= 1e-12 * eye.abs().max_element() {
+            return Err(Error::scene("camera.target", "eye and target coincide: the viewing direction is undefined"));
+        }
+        let forward = f.normalize();
+        if up.length() == 0.0 {
+            return Err(Error::scene("camera.up", "up vector is zero"));
+        }
+        let r = forward.cross(up.normalize());
+        if r.length() < 1e-9 {
+            return Err(Error::scene("camera.up", "up vector is parallel to the viewing direction"));
+        }
+        let right = r.normalize();
+        let up2 = right.cross(forward);
+        match projection {
+            Projection::Perspective { fov_y_deg } => {
+                if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
+                    return Err(Error::scene("camera.fov_y_deg", format!("field of view {fov_y_deg} must be in (0, 180) degrees")));
+                }
+            }
+            Projection::Orthographic { height } => {
+                if !(height > 0.0 && height.is_finite()) {
+                    return Err(Error::scene("camera.height", format!("orthographic height {height} must be a positive number")));
+                }
+            }
+        }
+        Ok(Camera {
+            eye,
+            forward,
+            right,
+            up: up2,
+            projection,
+            width,
+            height,
+        })
+    }
+
+    /// The ray through normalised image coordinates `x, y ∈ [−1, 1]` (x right, y up).
+    #[inline]
+    pub fn ray_ndc(&self, x: f64, y: f64) -> Ray {
+        let aspect = self.width as f64 / self.height as f64;
+        match self.projection {
+            Projection::Perspective { fov_y_deg } => {
+                let th = (fov_y_deg.to_radians() * 0.5).tan();
+                let d = self.forward + self.right * (x * th * aspect) + self.up * (y * th);
+                Ray::new(self.eye, d)
+            }
+            Projection::Orthographic { height } => {
+                let h = 0.5 * height;
+                Ray {
+                    origin: self.eye + self.right * (x * h * aspect) + self.up * (y * h),
+                    dir: self.forward,
+                }
+            }
+        }
+    }
+
+    /// The ray through the centre of pixel (`row`, `col`), row 0 at the top.
+    #[inline]
+    pub fn ray(&self, row: u32, col: u32) -> Ray {
+        let x = 2.0 * (col as f64 + 0.5) / self.width as f64 - 1.0;
+        let y = 1.0 - 2.0 * (row as f64 + 0.5) / self.height as f64;
+        self.ray_ndc(x, y)
+    }
+}

@@ -1,0 +1,58 @@
+//! Command-line parsing (clap) and dispatch. Raw arguments are parsed here, then validated
+//! into library objects; every error is printed as one line and exits with code 2.
+
+mod info;
+mod render;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Direct volume rendering of tetrahedral meshes by ray casting.
+#[derive(Debug, Parser)]
+#[command(name = "tetcast", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Render a mesh with a scene to a PNG (and optionally float RGBA .npy).
+    Render(render::RenderArgs),
+    /// Print counts, bounds, fields, boundary, components and quality warnings of a mesh.
+    Info(info::InfoArgs),
+}
+
+/// Run the CLI; returns the process exit code (0 ok, 2 error).
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let res = match cli.command {
+        Command::Render(a) => render::run(a),
+        Command::Info(a) => info::run(a),
+    };
+    match res {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("tetcast: error: {e}");
+            2
+        }
+    }
+}
+
+/// Load a mesh file through the library's readers.
+pub(crate) fn load_mesh(path: &PathBuf) -> tetcast::Result<tetcast::Mesh> {
+    let raw = tetcast::io::read_mesh(path)?;
+    tetcast::Mesh::from_raw(raw).map_err(|e| match e {
+        tetcast::Error::Mesh(m) => tetcast::Error::Mesh(format!("{}: {m}", path.display())),
+        tetcast::Error::Field(m) => tetcast::Error::Field(format!("{}: {m}", path.display())),
+        other => other,
+    })
+}

@@ -1,0 +1,109 @@
+//! `tetcast render MESH --scene SCENE.json -o OUT.png [--raw OUT.npy]`
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use clap::Args;
+use tetcast::render::{render, RenderOptions};
+use tetcast::scene::Scene;
+
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Mesh file (.vtu, .vtk, TetGen .node/.ele).
+    mesh: PathBuf,
+    /// Scene JSON (camera, field, transfer function, …).
+    #[arg(long)]
+    scene: PathBuf,
+    /// Output PNG (composited over the scene's background).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also write float32 .npy, shape (H, W, 4), premultiplied RGBA before the background.
+    #[arg(long)]
+    raw: Option<PathBuf>,
+    /// Override the image size, e.g. 1024x768.
+    #[arg(long, value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// Override the scene's field.
+    #[arg(long)]
+    field: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print traversal statistics (rays, crossings, degenerate cases resolved, lost rays).
+    #[arg(long)]
+    stats: bool,
+    /// No progress bar or warnings.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (a, b) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}': expected WIDTHxHEIGHT, e.g. 512x512"))?;
+    let w: u32 = a.trim().parse().map_err(|_| format!("'{a}' is not a width"))?;
+    let h: u32 = b.trim().parse().map_err(|_| format!("'{b}' is not a height"))?;
+    if w == 0 || h == 0 {
+        return Err("width and height must be at least 1".into());
+    }
+    Ok((w, h))
+}
+
+pub fn run(a: RenderArgs) -> tetcast::Result<()> {
+    if let Some(t) = a.threads {
+        // Only fails if a global pool exists already; then the existing one is used.
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global();
+    }
+    let mut scene = Scene::from_file(&a.scene)?;
+    if let Some((w, h)) = a.size {
+        let c = scene.camera;
+        scene.camera = tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)?;
+    }
+    if let Some(f) = a.field {
+        scene.field = f;
+    }
+    let t0 = std::time::Instant::now();
+    let mesh = super::load_mesh(&a.mesh)?;
+    let load_s = t0.elapsed().as_secs_f64();
+    if !a.quiet {
+        for w in mesh.report().warnings() {
+            eprintln!("tetcast: warning: {}: {w}", a.mesh.display());
+        }
+    }
+    let show_bar = !a.quiet && std::io::stderr().is_terminal();
+    let bar = Mutex::new(None::<indicatif::ProgressBar>);
+    let progress = |done: u64, total: u64| {
+        if let Ok(mut b) = bar.lock() {
+            let pb = b.get_or_insert_with(|| {
+                let pb = indicatif::ProgressBar::new(total);
+                pb.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} tiles {elapsed}/{duration}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                pb
+            });
+            pb.set_position(done);
+        }
+    };
+    let opts = RenderOptions {
+        progress: if show_bar { Some(&progress) } else { None },
+        cancel: None,
+    };
+    let out = render(&mesh, &scene, &opts)?;
+    if let Ok(mut b) = bar.lock() {
+        if let Some(pb) = b.take() {
+            pb.finish_and_clear();
+        }
+    }
+    out.image.write_png(&a.output, scene.background)?;
+    if let Some(raw) = &a.raw {
+        out.image.write_npy(raw)?;
+    }
+    if a.stats {
+        let s = &out.stats;
+        println!(
+            "load {:.3} s, render {:.3} s, {} rays ({} hit), {} crossings, {} passes, {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
+            load_s, out.seconds, s.rays, s.rays_hit, s.crossings, s.passes, s.faces_tested, s.degenerate_resolved, s.lost_rays
+        );
+    }
+    Ok(())
+}

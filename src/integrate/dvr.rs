@@ -1,0 +1,216 @@
+//! Exact emission–absorption integration of linear segments.
+//!
+//! Along a segment the scalar is linear in `t`; the segment is split where it crosses
+//! transfer-function knots, so on each piece κ(t) and rgb(t) are linear in `t`:
+//! `κ(x) = κa + (κb − κa) x`, `c(x) = ca + (cb − ca) x`, `x = t/h ∈ [0, 1]`.
+//! With `E(x) = h(κa x + (κb − κa) x²/2)` the optical depth from the piece start, `τ = E(1)`:
+//! - transmittance `T = exp(−τ)` (exact);
+//! - colour `C = ∫ c κ e^{−E} dt`. Integrating by parts (`κ e^{−E} = −d/dt e^{−E}`):
+//!   `C = ca·P + cb·Q`, `P = ∫₀¹ (1 − e^{−E(x)}) dx`, `Q = ∫₀¹ (e^{−E(x)} − e^{−τ}) dx`,
+//!   `P + Q = 1 − T`. This is the Williams–Max closed form rearranged so that both terms are
+//!   non-negative (no cancellation for thin segments); `P` and `Q` are integrals of smooth
+//!   functions, evaluated with 3-point Gauss–Legendre on sub-intervals of optical depth
+//!   ≤ 0.5 (relative error below 1e-8). Constant colour needs no quadrature: `C = c(1 − T)`.
+//!
+//! Reference: P. L. Williams, N. Max, "A volume density optical model", 1992 VolVis;
+//! N. Max, "Optical models for direct volume rendering", IEEE TVCG 1(2), 1995.
+
+use super::{Accum, Flow, Segment, SegmentSink};
+use crate::transfer::TransferFunction;
+
+const GL_X: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
+const GL_W: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
+
+/// Premultiplied colour and transmittance of one linear piece of length `h` with extinction
+/// `ka → kb` and colour `ca → cb`.
+pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> ([f64; 3], f64) {
+    let a = ka * h;
+    let b = 0.5 * (kb - ka) * h;
+    let tau = a + b;
+    let t = (-tau).exp();
+    if ca == cb {
+        let o = -(-tau).exp_m1();
+        return (ca.map(|c| c * o), t);
+    }
+    let (p, q) = pq(a, b, tau, ka.max(kb) * h);
+    ([0, 1, 2].map(|k| ca[k] * p + cb[k] * q), t)
+}
+
+/// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`.
+fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
+    let n = ((m / 0.5).ceil() as usize).clamp(1, 4096);
+    let w = 1.0 / n as f64;
+    let et = (-tau).exp();
+    let (mut p, mut q) = (0.0, 0.0);
+    for j in 0..n {
+        let x0 = j as f64 * w;
+        let e0 = a * x0 + b * x0 * x0;
+        if e0 > 46.0 {
+            // e^{-E} < 1e-20 from here on: P gains the rest of the width, Q nothing.
+            p += 1.0 - x0;
+            break;
+        }
+        for k in 0..3 {
+            let x = x0 + GL_X[k] * w;
+            let e = a * x + b * x * x;
+            p += GL_W[k] * w * -(-e).exp_m1();
+            let d = (tau - e).max(0.0);
+            q += GL_W[k] * w * if d < 30.0 { et * d.exp_m1() } else { (-e).exp() - et };
+        }
+    }
+    (p, q)
+}
+
+/// The exact DVR integrator: a [`SegmentSink`] compositing front to back, with early ray
+/// termination when the accumulated opacity reaches `early_termination` (`>= 1` disables).
+#[derive(Debug, Clone)]
+pub struct ExactDvr<'a> {
+    tf: &'a TransferFunction,
+    early_termination: f64,
+    /// The accumulated colour and transmittance.
+    pub acc: Accum,
+}
+
+impl<'a> ExactDvr<'a> {
+    /// A fresh integrator for one ray.
+    pub fn new(tf: &'a TransferFunction, early_termination: f64) -> Self {
+        ExactDvr {
+            tf,
+            early_termination,
+            acc: Accum::default(),
+        }
+    }
+}
+
+/// Calls `f(h, ka, kb, ca, cb)` for each piece of `seg` between transfer-function knots, in
+/// ray order. Pieces of zero length are skipped.
+pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(f64, f64, f64, [f64; 3], [f64; 3]) -> bool) {
+    let len = seg.t1 - seg.t0;
+    if !(len > 0.0) {
+        return;
+    }
+    let (s0, s1) = (seg.s0, seg.s1);
+    if s0 == s1 {
+        let (c, k) = tf.eval_piece(tf.piece_index(s0), s0);
+        f(len, k, k, c, c);
+        return;
+    }
+    let knots = tf.knots();
+    let n = knots.len();
+    let ds = s1 - s0;
+    let up = ds > 0.0;
+    let mut s = s0;
+    let mut t = 0.0;
+    // Piece index: right limit going up, left limit going down.
+    let mut piece = if up { tf.piece_index(s0) } else { left_piece(tf, s0) };
+    for _ in 0..n + 2 {
+        let bound = if up {
+            if piece == usize::MAX {
+                knots[0].s
+            } else if piece + 1 < n {
+                knots[piece + 1].s
+            } else {
+                f64::INFINITY
+            }
+        } else if piece == usize::MAX {
+            f64::NEG_INFINITY
+        } else if piece + 1 >= n {
+            knots[n - 1].s
+        } else {
+            knots[piece].s
+        };
+        let end = if up { bound.min(s1) } else { bound.max(s1) };
+        let t_end = if end == s1 { len } else { ((end - s0) / ds * len).clamp(t, len) };
+        let h = t_end - t;
+        if h > 0.0 {
+            let (ca, ka) = tf.eval_piece(piece, s);
+            let (cb, kb) = tf.eval_piece(piece, end);
+            if !f(h, ka, kb, ca, cb) {
+                return;
+            }
+        }
+        if end == s1 {
+            return;
+        }
+        s = end;
+        t = t_end;
+        piece = if up { tf.piece_index(s) } else { left_piece(tf, s) };
+    }
+}
+
+/// Piece containing `s` approached from above (`knots[i].s < s <= knots[i+1].s`).
+fn left_piece(tf: &TransferFunction, s: f64) -> usize {
+    let k = tf.knots();
+    let i = k.partition_point(|x| x.s < s);
+    if i == 0 {
+        usize::MAX
+    } else if i >= k.len() {
+        k.len() - 1
+    } else {
+        i - 1
+    }
+}
+
+impl SegmentSink for ExactDvr<'_> {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        let acc = &mut self.acc;
+        let et = self.early_termination;
+        let mut stop = false;
+        for_each_piece(self.tf, seg, |h, ka, kb, ca, cb| {
+            let (c, t) = integrate_piece(h, ka, kb, ca, cb);
+            acc.add(c, t);
+            stop = acc.saturated(et);
+            !stop
+        });
+        if stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute-force reference: fine midpoint rule on the continuous integral.
+    fn reference(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> ([f64; 3], f64) {
+        let n = 200_000;
+        let dt = h / n as f64;
+        let mut tau = 0.0;
+        let mut c = [0.0; 3];
+        for i in 0..n {
+            let x = (i as f64 + 0.5) / n as f64;
+            let k = ka + (kb - ka) * x;
+            let tm = (-(tau + 0.5 * k * dt)).exp();
+            for j in 0..3 {
+                c[j] += (ca[j] + (cb[j] - ca[j]) * x) * k * tm * dt;
+            }
+            tau += k * dt;
+        }
+        (c, (-tau).exp())
+    }
+
+    #[test]
+    fn piece_matches_reference() {
+        for &(h, ka, kb) in &[(1.0, 0.0, 3.0), (0.01, 2.0, 0.0), (5.0, 10.0, 0.1), (0.3, 1e-6, 2e-6), (2.0, 40.0, 40.0)] {
+            let (ca, cb) = ([1.0, 0.2, 0.0], [0.0, 0.7, 1.0]);
+            let (c, t) = integrate_piece(h, ka, kb, ca, cb);
+            let (rc, rt) = reference(h, ka, kb, ca, cb);
+            assert!((t - rt).abs() < 1e-9, "T {t} vs {rt}");
+            for k in 0..3 {
+                assert!((c[k] - rc[k]).abs() < 1e-7 * (1.0 + rc[k]), "C {c:?} vs {rc:?} for {h} {ka} {kb}");
+            }
+            // Energy: C <= max colour * (1 - T).
+            assert!(c.iter().all(|&x| x <= (1.0 - t) + 1e-12));
+        }
+    }
+
+    #[test]
+    fn constant_is_closed_form() {
+        let (c, t) = integrate_piece(2.0, 0.7, 0.7, [0.5; 3], [0.5; 3]);
+        assert!((t - (-1.4f64).exp()).abs() < 1e-15);
+        assert!((c[0] - 0.5 * (1.0 - (-1.4f64).exp())).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,57 @@
+//! Integrators: consumers of ray segments ([`SegmentSink`]s), one file per scheme.
+//!
+//! - [`dvr::ExactDvr`]: the emission–absorption integral, exact per segment;
+//! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one).
+
+pub mod dvr;
+pub mod riemann;
+pub mod segment;
+
+pub use dvr::ExactDvr;
+pub use riemann::RiemannDvr;
+pub use segment::{Flow, Recorder, Segment, SegmentSink};
+
+/// Front-to-back accumulation state shared by the DVR integrators: premultiplied colour and
+/// the transmittance of everything in front.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accum {
+    /// Premultiplied colour `C` accumulated so far.
+    pub color: [f64; 3],
+    /// Transmittance `T` of what has been accumulated (`α = 1 − T`).
+    pub transmittance: f64,
+}
+
+impl Default for Accum {
+    fn default() -> Self {
+        Accum {
+            color: [0.0; 3],
+            transmittance: 1.0,
+        }
+    }
+}
+
+impl Accum {
+    /// Composite a slab with premultiplied colour `c` and transmittance `t` behind what is
+    /// already accumulated (front to back): `C += T·c`, `T *= t`.
+    #[inline]
+    pub fn add(&mut self, c: [f64; 3], t: f64) {
+        for k in 0..3 {
+            self.color[k] += self.transmittance * c[k];
+        }
+        self.transmittance *= t;
+    }
+    /// Accumulated opacity `1 − T`.
+    #[inline]
+    pub fn alpha(&self) -> f64 {
+        1.0 - self.transmittance
+    }
+    /// Premultiplied RGBA.
+    pub fn rgba(&self) -> [f64; 4] {
+        [self.color[0], self.color[1], self.color[2], self.alpha()]
+    }
+    /// True when the accumulated opacity reached `threshold` (< 1; `>= 1` never stops).
+    #[inline]
+    pub fn saturated(&self, threshold: f64) -> bool {
+        threshold < 1.0 && self.alpha() >= threshold
+    }
+}

@@ -1,0 +1,50 @@
+//! The textbook Riemann-sum integrator: samples at fixed ray distances `t_k = (k + ½)Δ`
+//! (`k ≥ 0`, measured from the ray origin), `α_k = 1 − exp(−κ(s_k)Δ)`, colour `rgb(s_k)·α_k`,
+//! composited front to back. Converges to [`super::ExactDvr`] as `Δ → 0`.
+
+use super::{Accum, Flow, Segment, SegmentSink};
+use crate::transfer::TransferFunction;
+
+/// Fixed-step Riemann DVR. Sample `k` belongs to the segment with `t0 <= t_k < t1`.
+#[derive(Debug, Clone)]
+pub struct RiemannDvr<'a> {
+    tf: &'a TransferFunction,
+    step: f64,
+    early_termination: f64,
+    /// The accumulated colour and transmittance.
+    pub acc: Accum,
+}
+
+impl<'a> RiemannDvr<'a> {
+    /// `step` is Δ in world units (> 0).
+    pub fn new(tf: &'a TransferFunction, step: f64, early_termination: f64) -> Self {
+        RiemannDvr {
+            tf,
+            step,
+            early_termination,
+            acc: Accum::default(),
+        }
+    }
+}
+
+impl SegmentSink for RiemannDvr<'_> {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        let d = self.step;
+        let mut k = (seg.t0 / d - 0.5).ceil().max(0.0);
+        loop {
+            let t = (k + 0.5) * d;
+            if t >= seg.t1 {
+                return Flow::Continue;
+            }
+            if t >= seg.t0 {
+                let (c, kappa) = self.tf.eval(seg.scalar_at(t));
+                let a = -(-kappa * d).exp_m1();
+                self.acc.add(c.map(|x| x * a), 1.0 - a);
+                if self.acc.saturated(self.early_termination) {
+                    return Flow::Stop;
+                }
+            }
+            k += 1.0;
+        }
+    }
+}

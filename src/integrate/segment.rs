@@ -1,0 +1,75 @@
+//! What ray traversal produces and integrators consume.
+
+/// One piece of a ray inside one cell, where the scalar is linear in `t`.
+///
+/// `t0 <= t1` are ray distances (world units, from the ray origin, `t0 >= 0`); `s0`, `s1`
+/// are the scalar values at those distances (equal for cell fields). Within one pass through
+/// the mesh, consecutive segments are contiguous: `next.t0 == prev.t1` bit-exactly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// Ray distance where the segment starts.
+    pub t0: f64,
+    /// Ray distance where it ends.
+    pub t1: f64,
+    /// Scalar at `t0`.
+    pub s0: f64,
+    /// Scalar at `t1`.
+    pub s1: f64,
+    /// The cell (tet id for the walker; linear cell index for the grid path).
+    pub cell: u32,
+}
+
+impl Segment {
+    /// Length `t1 - t0`.
+    #[inline]
+    pub fn length(&self) -> f64 {
+        self.t1 - self.t0
+    }
+    /// The scalar at distance `t` (linear between the endpoints).
+    #[inline]
+    pub fn scalar_at(&self, t: f64) -> f64 {
+        let l = self.t1 - self.t0;
+        if l <= 0.0 {
+            self.s0
+        } else {
+            self.s0 + (self.s1 - self.s0) * ((t - self.t0) / l)
+        }
+    }
+}
+
+/// Whether the producer should go on after a segment (the ripgrep-style `Sink` contract:
+/// an integrator returns `Stop` on early ray termination).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep producing segments.
+    Continue,
+    /// Stop this ray.
+    Stop,
+}
+
+/// A consumer of ray segments, pushed front to back (in increasing `t`).
+pub trait SegmentSink {
+    /// Consume one segment.
+    fn segment(&mut self, seg: &Segment) -> Flow;
+    /// The ray left the mesh (end of a pass; more passes may follow on non-convex meshes).
+    fn pass_end(&mut self) {}
+}
+
+/// A sink that records every segment (tests, debugging, `tetcast` tools).
+#[derive(Debug, Clone, Default)]
+pub struct Recorder {
+    /// The segments received, in order.
+    pub segments: Vec<Segment>,
+    /// Index into `segments` where each pass ended.
+    pub pass_ends: Vec<usize>,
+}
+
+impl SegmentSink for Recorder {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        self.segments.push(*seg);
+        Flow::Continue
+    }
+    fn pass_end(&mut self) {
+        self.pass_ends.push(self.segments.len());
+    }
+}

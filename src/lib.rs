@@ -1,0 +1,42 @@
+//! # tetcast — direct volume rendering of tetrahedral meshes by ray casting
+//!
+//! A ray finds the boundary face where it enters the mesh (a BVH over boundary faces), then
+//! walks from tet to tet through face adjacency (Garrity's method). The exit face of each tet
+//! is chosen with exact orientation predicates on the vertices projected onto the plane
+//! perpendicular to the ray, with a symbolic perturbation (simulation of simplicity), so the
+//! decision for a face is the same from both tets that share it: rays through vertices, along
+//! edges and inside face planes never leak, double count or loop. Each tet segment is
+//! integrated exactly under the emission–absorption model.
+//!
+//! Conventions used throughout:
+//! - world coordinates are `f64`, in the mesh's own units; ray parameter `t` is a distance in
+//!   those units along a unit direction, starting at the ray origin (`t ≥ 0`);
+//! - images are row-major with row 0 at the top, pixels sampled at their centres;
+//! - colours are linear (no gamma); accumulated colour is premultiplied by opacity.
+//!
+//! ```no_run
+//! use tetcast::{Mesh, scene::Scene, render::{render, RenderOptions}};
+//! let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+//! let tets = [[0u32, 1, 2, 3]];
+//! let mut mesh = Mesh::from_arrays(&points, &tets).unwrap();
+//! mesh.add_point_field("f", 1, &[0.0, 1.0, 0.5, 0.2]).unwrap();
+//! let scene = Scene::from_json_str(r#"{"image":{"width":32,"height":32},
+//!   "camera":{"projection":"perspective","eye":[2,2,2],"target":[0,0,0],"up":[0,0,1],"fov_y_deg":40},
+//!   "field":"f","transfer_function":{"points":[[0,0,0,1,0],[1,1,0,0,0.8]]}}"#).unwrap();
+//! let out = render(&mesh, &scene, &RenderOptions::default()).unwrap();
+//! assert_eq!(out.image.width, 32);
+//! ```
+
+pub mod camera;
+pub mod error;
+pub mod image;
+pub mod integrate;
+pub mod io;
+pub mod mesh;
+pub mod render;
+pub mod scene;
+pub mod transfer;
+pub mod traverse;
+
+pub use error::{Error, Location, Result};
+pub use mesh::Mesh;

@@ -1,0 +1,446 @@
+//! The tetrahedral mesh: positions, tets, fields, face adjacency, boundary and its BVH.
+//!
+//! [`Mesh::from_arrays`] validates on arrival: indices out of range, repeated vertex ids in a
+//! tet, NaN/Inf coordinates and faces shared by three or more tets are errors naming the
+//! count and the first offending ids. Inverted tets are re-oriented (vertices 2 and 3
+//! swapped) and counted. Zero- and near-zero-volume tets are kept, counted and reported in
+//! [`MeshReport`]; the walk passes through them correctly.
+
+pub mod field;
+pub mod geometry;
+mod sanity;
+pub mod topology;
+
+use std::time::Instant;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::io::RawMesh;
+use crate::traverse::bvh::BoundaryBvh;
+pub use field::{Association, Component, Field};
+pub use topology::{Adjacency, FaceRef, BOUNDARY, FACE_VERTS};
+
+/// A coordinate or field value type accepted by the in-memory builders (`f32` or `f64`).
+pub trait Real: Copy + Send + Sync {
+    /// Widen to `f64`.
+    fn to_f64(self) -> f64;
+}
+impl Real for f32 {
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+impl Real for f64 {
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// Relative threshold for "near-zero volume": `|V| < NEAR_ZERO_REL * mean |V|`.
+pub const NEAR_ZERO_REL: f64 = 1e-6;
+
+/// What validation found and fixed, and how long setup took.
+#[derive(Debug, Clone, Default)]
+pub struct MeshReport {
+    /// Tets given with negative orientation, re-oriented on load.
+    pub inverted_fixed: usize,
+    /// Tets of exactly zero volume (exact predicate). Kept in the topology.
+    pub zero_volume: usize,
+    /// Tets with `0 < |V| < NEAR_ZERO_REL * mean |V|` (slivers). Kept in the topology.
+    pub near_zero_volume: usize,
+    /// First zero- or near-zero-volume tet, if any.
+    pub first_degenerate: Option<u32>,
+    /// Interior faces whose two tets induce the same orientation on it (folded or
+    /// overlapping cells); 0 on a valid mesh.
+    pub inconsistent_faces: usize,
+    /// Points used by no tet.
+    pub unused_points: usize,
+    /// Smallest and largest tet volume (world units³).
+    pub volume_range: (f64, f64),
+    /// Sum of tet volumes.
+    pub total_volume: f64,
+    /// Seconds spent validating and orienting.
+    pub validate_s: f64,
+    /// Seconds spent building the face adjacency.
+    pub adjacency_s: f64,
+    /// Seconds spent building the boundary-face BVH.
+    pub bvh_s: f64,
+}
+
+impl MeshReport {
+    /// Human-readable warnings (empty when the mesh is clean).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.inverted_fixed > 0 {
+            w.push(format!("{} inverted tets re-oriented", self.inverted_fixed));
+        }
+        if self.zero_volume + self.near_zero_volume > 0 {
+            w.push(format!(
+                "{} zero-volume and {} near-zero-volume tets (|V| < {:e} x mean volume), first tet {}; kept, rays pass through them",
+                self.zero_volume,
+                self.near_zero_volume,
+                NEAR_ZERO_REL,
+                self.first_degenerate.unwrap_or(0)
+            ));
+        }
+        if self.inconsistent_faces > 0 {
+            w.push(format!(
+                "{} interior faces have inconsistently oriented tets on both sides (folded or overlapping cells)",
+                self.inconsistent_faces
+            ));
+        }
+        if self.unused_points > 0 {
+            w.push(format!("{} points are used by no tet", self.unused_points));
+        }
+        w
+    }
+}
+
+/// A validated tetrahedral mesh with its topology and ray-entry acceleration structure.
+#[derive(Debug, Clone)]
+pub struct Mesh {
+    points: Vec<DVec3>,
+    tets: Vec<[u32; 4]>,
+    adjacency: Adjacency,
+    fields: Vec<Field>,
+    bvh: BoundaryBvh,
+    report: MeshReport,
+    bounds: (DVec3, DVec3),
+}
+
+impl Mesh {
+    /// Build a mesh from in-memory arrays (`f32` or `f64` coordinates, 0-based vertex ids).
+    /// Validates, orients, builds adjacency and the boundary BVH. No fields yet: add them
+    /// with [`Mesh::add_point_field`] / [`Mesh::add_cell_field`].
+    pub fn from_arrays<R: Real>(points: &[[R; 3]], tets: &[[u32; 4]]) -> Result<Mesh> {
+        let pts: Vec<DVec3> = points
+            .par_iter()
+            .map(|p| DVec3::new(p[0].to_f64(), p[1].to_f64(), p[2].to_f64()))
+            .collect();
+        Self::build(pts, tets.to_vec())
+    }
+
+    /// Build a mesh from a reader's output, with its fields.
+    pub fn from_raw(raw: RawMesh) -> Result<Mesh> {
+        let pts = raw.points.iter().map(|p| DVec3::from_array(*p)).collect();
+        let mut mesh = Self::build(pts, raw.tets)?;
+        for f in raw.point_fields {
+            mesh.add_point_field(&f.name, f.components, &f.values)?;
+        }
+        for f in raw.cell_fields {
+            mesh.add_cell_field(&f.name, f.components, &f.values)?;
+        }
+        Ok(mesh)
+    }
+
+    fn build(points: Vec<DVec3>, mut tets: Vec<[u32; 4]>) -> Result<Mesh> {
+        let t0 = Instant::now();
+        if tets.is_empty() {
+            return Err(Error::Mesh("the mesh has no tetrahedra".into()));
+        }
+        if points.len() > u32::MAX as usize - 1 {
+            return Err(Error::Mesh(format!("{} points: at most {} are supported", points.len(), u32::MAX - 1)));
+        }
+        if tets.len() >= 1 << 30 {
+            return Err(Error::Mesh(format!("{} tets: at most 2^30 - 1 are supported", tets.len())));
+        }
+        let bad_pts: Vec<usize> = (0..points.len()).filter(|&i| !points[i].is_finite()).collect();
+        if let Some(&i) = bad_pts.first() {
+            return Err(Error::Mesh(format!(
+                "{} points have NaN or infinite coordinates, first point {i} = ({}, {}, {})",
+                bad_pts.len(),
+                points[i].x,
+                points[i].y,
+                points[i].z
+            )));
+        }
+        let np = points.len() as u32;
+        let out_of_range: Vec<usize> = (0..tets.len()).filter(|&t| tets[t].iter().any(|&v| v >= np)).collect();
+        if let Some(&t) = out_of_range.first() {
+            return Err(Error::Mesh(format!(
+                "{} tets have vertex ids out of range (mesh has {np} points, valid ids 0..{}), first tet {t} = {:?}",
+                out_of_range.len(),
+                np.saturating_sub(1),
+                tets[t]
+            )));
+        }
+        let repeated: Vec<usize> = (0..tets.len())
+            .filter(|&t| {
+                let v = tets[t];
+                (0..4).any(|i| (i + 1..4).any(|j| v[i] == v[j]))
+            })
+            .collect();
+        if let Some(&t) = repeated.first() {
+            return Err(Error::Mesh(format!(
+                "{} tets repeat a vertex id, first tet {t} = {:?}",
+                repeated.len(),
+                tets[t]
+            )));
+        }
+        // Orientation, exactly.
+        let orient: Vec<i8> = tets
+            .par_iter()
+            .map(|t| geometry::orientation(t.map(|v| points[v as usize])))
+            .collect();
+        let mut report = MeshReport::default();
+        for (t, o) in tets.iter_mut().zip(&orient) {
+            if *o < 0 {
+                t.swap(2, 3);
+                report.inverted_fixed += 1;
+            }
+        }
+        let vols: Vec<f64> = tets
+            .par_iter()
+            .map(|t| geometry::volume6(t.map(|v| points[v as usize])).abs() / 6.0)
+            .collect();
+        let total: f64 = vols.iter().sum();
+        let mean = total / tets.len() as f64;
+        report.total_volume = total;
+        report.volume_range = vols
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        for (t, (&o, &v)) in orient.iter().zip(&vols).enumerate() {
+            let zero = o == 0;
+            let near = !zero && v < NEAR_ZERO_REL * mean;
+            if zero {
+                report.zero_volume += 1;
+            }
+            if near {
+                report.near_zero_volume += 1;
+            }
+            if (zero || near) && report.first_degenerate.is_none() {
+                report.first_degenerate = Some(t as u32);
+            }
+        }
+        let mut used = vec![false; points.len()];
+        for t in &tets {
+            for &v in t {
+                used[v as usize] = true;
+            }
+        }
+        report.unused_points = used.iter().filter(|u| !**u).count();
+        report.validate_s = t0.elapsed().as_secs_f64();
+
+        let t1 = Instant::now();
+        let mut adjacency = topology::build_adjacency(&tets).map_err(|nm| {
+            Error::Mesh(format!(
+                "{} faces are shared by three or more tets, first face (vertices {:?}) shared by tets {:?}",
+                nm.faces, nm.first_face, nm.first_tets
+            ))
+        })?;
+        if report.zero_volume > 0 {
+            orient_flat_tets(&mut tets, &mut adjacency, &orient);
+        }
+        report.inconsistent_faces = count_inconsistent(&tets, &adjacency);
+        report.adjacency_s = t1.elapsed().as_secs_f64();
+
+        let bounds = geometry::bounds(&points);
+        let t2 = Instant::now();
+        let bvh = BoundaryBvh::build(&points, &tets, &adjacency.boundary);
+        report.bvh_s = t2.elapsed().as_secs_f64();
+        Ok(Mesh {
+            points,
+            tets,
+            adjacency,
+            fields: Vec::new(),
+            bvh,
+            report,
+            bounds,
+        })
+    }
+
+    /// Vertex positions (world units).
+    pub fn points(&self) -> &[DVec3] {
+        &self.points
+    }
+    /// Tets as 4 vertex ids, positively oriented (`det[p1-p0,p2-p0,p3-p0] >= 0`).
+    /// Tet ids are those of the input; vertex order may differ (re-oriented tets).
+    pub fn tets(&self) -> &[[u32; 4]] {
+        &self.tets
+    }
+    /// Face adjacency and boundary faces.
+    pub fn adjacency(&self) -> &Adjacency {
+        &self.adjacency
+    }
+    /// The BVH over boundary faces used to find where rays enter.
+    pub fn boundary_bvh(&self) -> &BoundaryBvh {
+        &self.bvh
+    }
+    /// What validation found (inverted, degenerate tets, …) and setup times.
+    pub fn report(&self) -> &MeshReport {
+        &self.report
+    }
+    /// Axis-aligned bounds (min, max) of all points.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        self.bounds
+    }
+    /// All fields.
+    pub fn fields(&self) -> &[Field] {
+        &self.fields
+    }
+    /// The number of tets.
+    pub fn num_tets(&self) -> usize {
+        self.tets.len()
+    }
+    /// The number of connected components (through shared faces).
+    pub fn num_components(&self) -> usize {
+        topology::count_components(&self.adjacency.neighbors)
+    }
+    /// Positions of the 4 vertices of tet `t`.
+    #[inline]
+    pub fn tet_points(&self, t: u32) -> [DVec3; 4] {
+        self.tets[t as usize].map(|v| self.points[v as usize])
+    }
+
+    /// Find a field by name; a point field is preferred when both exist.
+    pub fn field(&self, name: &str) -> Result<&Field> {
+        self.fields
+            .iter()
+            .find(|f| f.name == name && f.association == Association::Point)
+            .or_else(|| self.fields.iter().find(|f| f.name == name))
+            .ok_or_else(|| {
+                let names: Vec<String> = self
+                    .fields
+                    .iter()
+                    .map(|f| format!("{} ({}, {} comp.)", f.name, f.association, f.components))
+                    .collect();
+                Error::Field(format!(
+                    "no field named '{name}'; the mesh has {}",
+                    if names.is_empty() { "no fields".to_string() } else { names.join(", ") }
+                ))
+            })
+    }
+
+    /// Add (or replace) a point field: `values.len() == points * components`.
+    pub fn add_point_field<R: Real>(&mut self, name: &str, components: usize, values: &[R]) -> Result<()> {
+        self.put_field(name, Association::Point, components, values)
+    }
+    /// Add (or replace) a cell field: `values.len() == tets * components`, in input tet order.
+    pub fn add_cell_field<R: Real>(&mut self, name: &str, components: usize, values: &[R]) -> Result<()> {
+        self.put_field(name, Association::Cell, components, values)
+    }
+    /// Replace the values of an existing field (same association and component count), e.g.
+    /// each time step of a simulation. Topology and acceleration structures are kept.
+    pub fn replace_field_values<R: Real>(&mut self, name: &str, values: &[R]) -> Result<()> {
+        let f = self.field(name)?;
+        let (assoc, comps) = (f.association, f.components);
+        self.put_field(name, assoc, comps, values)
+    }
+
+    fn put_field<R: Real>(&mut self, name: &str, assoc: Association, components: usize, values: &[R]) -> Result<()> {
+        let count = match assoc {
+            Association::Point => self.points.len(),
+            Association::Cell => self.tets.len(),
+        };
+        let vals: Vec<f64> = values.iter().map(|v| v.to_f64()).collect();
+        field::check_values(name, assoc, count, components, &vals)?;
+        let f = Field {
+            name: name.to_string(),
+            association: assoc,
+            components,
+            values: vals,
+        };
+        match self.fields.iter_mut().find(|g| g.name == name && g.association == assoc) {
+            Some(g) => *g = f,
+            None => self.fields.push(f),
+        }
+        Ok(())
+    }
+
+    /// Check every topological invariant: symmetric neighbour links, shared faces with the
+    /// same vertices and opposite induced orientation, the boundary list equal to the faces
+    /// without neighbour, a closed boundary surface (every boundary edge used by an even
+    /// number of boundary faces), non-negative orientation of every tet.
+    pub fn sanity_check(&self) -> std::result::Result<(), String> {
+        sanity::check(self)
+    }
+}
+
+/// The oriented vertex ids of face `f` of `tet` (outward normal for a positive tet).
+#[inline]
+pub fn face_vertices(tet: &[u32; 4], f: usize) -> [u32; 3] {
+    let l = FACE_VERTS[f];
+    [tet[l[0]], tet[l[1]], tet[l[2]]]
+}
+
+/// True when the two oriented triangles have the same cyclic order.
+fn same_cycle(a: [u32; 3], b: [u32; 3]) -> bool {
+    a == b || a == [b[1], b[2], b[0]] || a == [b[2], b[0], b[1]]
+}
+
+/// Orient zero-volume tets consistently with their neighbours (the shared face must be
+/// induced with opposite orientations), propagating from tets of known orientation.
+fn orient_flat_tets(tets: &mut [[u32; 4]], adj: &mut Adjacency, orient: &[i8]) {
+    let n = tets.len();
+    let mut known: Vec<bool> = orient.iter().map(|&o| o != 0).collect();
+    let mut frontier: Vec<usize> = (0..n).filter(|&t| !known[t]).collect();
+    // Iterate until no flat tet can be decided any more (bounded by the number of flat tets).
+    for _ in 0..frontier.len().max(1) {
+        let mut progressed = false;
+        let mut rest = Vec::new();
+        for &t in &frontier {
+            let mut decided = None;
+            for f in 0..4 {
+                let nb = adj.neighbors[t][f];
+                if nb == BOUNDARY {
+                    continue;
+                }
+                let (u, g) = (FaceRef(nb).tet() as usize, FaceRef(nb).face());
+                if known[u] {
+                    decided = Some(same_cycle(face_vertices(&tets[t], f), face_vertices(&tets[u], g)));
+                    break;
+                }
+            }
+            match decided {
+                Some(flip) => {
+                    if flip {
+                        flip_tet(tets, adj, t);
+                    }
+                    known[t] = true;
+                    progressed = true;
+                }
+                None => rest.push(t),
+            }
+        }
+        frontier = rest;
+        if !progressed || frontier.is_empty() {
+            break;
+        }
+    }
+}
+
+/// Swap vertices 2 and 3 of tet `t`, keeping the adjacency consistent.
+fn flip_tet(tets: &mut [[u32; 4]], adj: &mut Adjacency, t: usize) {
+    tets[t].swap(2, 3);
+    adj.neighbors[t].swap(2, 3);
+    for f in [2usize, 3] {
+        let nb = adj.neighbors[t][f];
+        if nb != BOUNDARY {
+            let (u, g) = (FaceRef(nb).tet() as usize, FaceRef(nb).face());
+            adj.neighbors[u][g] = FaceRef::new(t as u32, f).0;
+        }
+    }
+    for b in adj.boundary.iter_mut() {
+        if b.tet() as usize == t && (b.face() == 2 || b.face() == 3) {
+            *b = FaceRef::new(t as u32, 5 - b.face());
+        }
+    }
+    adj.boundary.sort_unstable();
+}
+
+fn count_inconsistent(tets: &[[u32; 4]], adj: &Adjacency) -> usize {
+    let mut n = 0;
+    for (t, nbs) in adj.neighbors.iter().enumerate() {
+        for (f, &nb) in nbs.iter().enumerate() {
+            if nb != BOUNDARY {
+                let (u, g) = (FaceRef(nb).tet() as usize, FaceRef(nb).face());
+                if t < u && same_cycle(face_vertices(&tets[t], f), face_vertices(&tets[u], g)) {
+                    n += 1;
+                }
+            }
+        }
+    }
+    n
+}

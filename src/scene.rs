@@ -1,0 +1,315 @@
+//! The scene file (JSON): image size, camera, field, transfer function, mode, options.
+//! Parsed with serde into raw structs (unknown keys are errors naming the key), then
+//! validated into library objects ([`Scene`]) with errors that name the JSON path.
+//!
+//! ```json
+//! {
+//!   "image": {"width": 64, "height": 48},
+//!   "camera": {"projection": "perspective", "eye": [2,1,1], "target": [0,0,0], "up": [0,0,1], "fov_y_deg": 35},
+//!   "field": "f",
+//!   "transfer_function": {"points": [[0.0, 0.1,0.2,0.9, 0.0], [1.0, 1.0,0.2,0.1, 0.9]], "unit_distance": 0.1},
+//!   "mode": "dvr",
+//!   "background": [0, 0, 0, 1]
+//! }
+//! ```
+
+use std::path::Path;
+
+use glam::DVec3;
+use serde::Deserialize;
+
+use crate::camera::{Camera, Projection};
+use crate::error::{Error, Location, Result};
+use crate::mesh::Component;
+use crate::transfer::{OpacityModel, TransferFunction};
+
+/// Largest accepted image side, pixels.
+pub const MAX_IMAGE_SIDE: u32 = 32768;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    image: ImageFile,
+    camera: CameraFile,
+    field: String,
+    #[serde(default)]
+    component: Option<ComponentFile>,
+    transfer_function: TfFile,
+    #[serde(default)]
+    mode: Option<String>,
+    #[serde(default)]
+    background: Option<Vec<f64>>,
+    #[serde(default)]
+    early_termination: Option<f64>,
+    #[serde(default)]
+    integrator: Option<String>,
+    #[serde(default)]
+    step: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ImageFile {
+    width: u32,
+    height: u32,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    projection: String,
+    eye: [f64; 3],
+    target: [f64; 3],
+    up: [f64; 3],
+    #[serde(default)]
+    fov_y_deg: Option<f64>,
+    #[serde(default)]
+    height: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum ComponentFile {
+    Index(usize),
+    Name(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TfFile {
+    #[serde(default)]
+    points: Option<Vec<[f64; 5]>>,
+    #[serde(default)]
+    color: Option<Vec<[f64; 4]>>,
+    #[serde(default)]
+    opacity: Option<Vec<[f64; 2]>>,
+    #[serde(default)]
+    unit_distance: Option<f64>,
+    #[serde(default)]
+    opacity_model: Option<String>,
+}
+
+/// The compositing mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Direct volume rendering (emission–absorption).
+    #[default]
+    Dvr,
+}
+
+/// How DVR integrates each ray.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Integrator {
+    /// Exact per segment (default).
+    #[default]
+    Exact,
+    /// Riemann sum at a fixed step Δ (world units), samples at `(k + ½)Δ` from the origin.
+    Riemann {
+        /// Δ, world units.
+        step: f64,
+    },
+}
+
+/// A validated scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The camera, including the image size.
+    pub camera: Camera,
+    /// Name of the field to render.
+    pub field: String,
+    /// Component of a vector field (magnitude by default).
+    pub component: Component,
+    /// Transfer function.
+    pub transfer_function: TransferFunction,
+    /// Compositing mode.
+    pub mode: Mode,
+    /// Background RGBA (straight, not premultiplied) the PNG composites over.
+    pub background: [f64; 4],
+    /// Accumulated opacity at which a ray stops (default 0.999; 1.0 disables).
+    pub early_termination: f64,
+    /// DVR integrator.
+    pub integrator: Integrator,
+}
+
+impl Scene {
+    /// Image width in pixels.
+    pub fn width(&self) -> u32 {
+        self.camera.width
+    }
+    /// Image height in pixels.
+    pub fn height(&self) -> u32 {
+        self.camera.height
+    }
+
+    /// Read and validate a scene file; errors name the file.
+    pub fn from_file(path: &Path) -> Result<Scene> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            Error::parse(path, Location::Byte(e.valid_up_to() as u64), "scene file is not valid UTF-8")
+        })?;
+        Self::from_json_str(text).map_err(|e| e.with_scene_path(path))
+    }
+
+    /// Parse and validate a scene from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Scene> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let raw: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            let msg = strip_position(&inner.to_string());
+            Error::Scene {
+                path: None,
+                location: Location::JsonPath(if path == "." { "(top level)".into() } else { path }),
+                message: format!("{msg} (line {}, column {})", inner.line(), inner.column()),
+            }
+        })?;
+        raw.validate()
+    }
+}
+
+fn strip_position(s: &str) -> String {
+    match s.rfind(" at line ") {
+        Some(i) => s[..i].to_string(),
+        None => s.to_string(),
+    }
+}
+
+fn finite3(v: [f64; 3], path: &str) -> Result<DVec3> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(DVec3::from_array(v))
+    } else {
+        Err(Error::scene(path, "coordinates must be finite numbers"))
+    }
+}
+
+impl SceneFile {
+    fn validate(self) -> Result<Scene> {
+        let (w, h) = (self.image.width, self.image.height);
+        if w == 0 || h == 0 {
+            return Err(Error::scene("image", format!("image size {w}x{h}: width and height must be at least 1")));
+        }
+        if w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+            return Err(Error::scene("image", format!("image size {w}x{h}: at most {MAX_IMAGE_SIDE} pixels per side")));
+        }
+        let c = &self.camera;
+        let projection = match c.projection.as_str() {
+            "perspective" => {
+                if c.height.is_some() {
+                    return Err(Error::scene("camera.height", "'height' is for orthographic cameras; perspective uses 'fov_y_deg'"));
+                }
+                Projection::Perspective {
+                    fov_y_deg: c.fov_y_deg.unwrap_or(30.0),
+                }
+            }
+            "orthographic" => {
+                if c.fov_y_deg.is_some() {
+                    return Err(Error::scene("camera.fov_y_deg", "'fov_y_deg' is for perspective cameras; orthographic uses 'height'"));
+                }
+                Projection::Orthographic {
+                    height: c.height.ok_or_else(|| Error::scene("camera.height", "orthographic cameras need 'height' (world height of the image)"))?,
+                }
+            }
+            other => {
+                return Err(Error::scene(
+                    "camera.projection",
+                    format!("unknown projection '{other}' (expected \"perspective\" or \"orthographic\")"),
+                ))
+            }
+        };
+        let camera = Camera::new(
+            finite3(c.eye, "camera.eye")?,
+            finite3(c.target, "camera.target")?,
+            finite3(c.up, "camera.up")?,
+            projection,
+            w,
+            h,
+        )?;
+        let component = match &self.component {
+            None => Component::Magnitude,
+            Some(ComponentFile::Index(i)) => Component::Index(*i),
+            Some(ComponentFile::Name(n)) if n == "magnitude" => Component::Magnitude,
+            Some(ComponentFile::Name(n)) => {
+                return Err(Error::scene("component", format!("unknown component '{n}' (expected \"magnitude\" or 0, 1, 2, …)")))
+            }
+        };
+        let tff = &self.transfer_function;
+        let unit = tff.unit_distance.unwrap_or(1.0);
+        let model = match tff.opacity_model.as_deref() {
+            None | Some("slab") => OpacityModel::Slab,
+            Some("attenuation") => OpacityModel::Attenuation,
+            Some(o) => {
+                return Err(Error::scene(
+                    "transfer_function.opacity_model",
+                    format!("unknown opacity model '{o}' (expected \"slab\" or \"attenuation\")"),
+                ))
+            }
+        };
+        let tf = match (&tff.points, &tff.color, &tff.opacity) {
+            (Some(p), None, None) => TransferFunction::from_points(p, unit, model, "transfer_function")?,
+            (None, Some(c), Some(o)) => TransferFunction::from_split(c, o, unit, model, "transfer_function")?,
+            (Some(_), _, _) => {
+                return Err(Error::scene("transfer_function", "give either 'points' or 'color' + 'opacity', not both"));
+            }
+            _ => {
+                return Err(Error::scene(
+                    "transfer_function",
+                    "needs 'points' ([[s, r, g, b, a], …]) or both 'color' ([[s, r, g, b], …]) and 'opacity' ([[s, a], …])",
+                ))
+            }
+        };
+        let mode = match self.mode.as_deref() {
+            None | Some("dvr") => Mode::Dvr,
+            Some(m @ ("mip" | "average" | "xray" | "iso")) => {
+                return Err(Error::scene("mode", format!("mode '{m}' is not implemented yet (available: \"dvr\")")))
+            }
+            Some(m) => return Err(Error::scene("mode", format!("unknown mode '{m}' (expected \"dvr\")"))),
+        };
+        let background = match &self.background {
+            None => [0.0, 0.0, 0.0, 1.0],
+            Some(b) if b.len() == 3 || b.len() == 4 => {
+                let mut out = [0.0, 0.0, 0.0, 1.0];
+                for (i, &x) in b.iter().enumerate() {
+                    if !(0.0..=1.0).contains(&x) {
+                        return Err(Error::scene(format!("background[{i}]"), format!("{x} is outside [0, 1]")));
+                    }
+                    out[i] = x;
+                }
+                out
+            }
+            Some(b) => return Err(Error::scene("background", format!("expected 3 or 4 numbers (RGB or RGBA), got {}", b.len()))),
+        };
+        let early_termination = self.early_termination.unwrap_or(0.999);
+        if !(early_termination > 0.0 && early_termination <= 1.0) {
+            return Err(Error::scene("early_termination", format!("{early_termination} must be in (0, 1] (1 disables early termination)")));
+        }
+        let integrator = match self.integrator.as_deref() {
+            None | Some("exact") => {
+                if self.step.is_some() {
+                    return Err(Error::scene("step", "'step' applies to \"integrator\": \"riemann\" only"));
+                }
+                Integrator::Exact
+            }
+            Some("riemann") => {
+                let step = self.step.ok_or_else(|| Error::scene("step", "the riemann integrator needs 'step' (world units)"))?;
+                if !(step > 0.0 && step.is_finite()) {
+                    return Err(Error::scene("step", format!("{step} must be a positive number")));
+                }
+                Integrator::Riemann { step }
+            }
+            Some(o) => return Err(Error::scene("integrator", format!("unknown integrator '{o}' (expected \"exact\" or \"riemann\")"))),
+        };
+        Ok(Scene {
+            camera,
+            field: self.field,
+            component,
+            transfer_function: tf,
+            mode,
+            background,
+            early_termination,
+            integrator,
+        })
+    }
+}

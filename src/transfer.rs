@@ -1,0 +1,276 @@
+//! Transfer functions: scalar → colour and extinction.
+//!
+//! Control points `(s, r, g, b, a)` with non-decreasing `s` (equal `s` makes a step),
+//! clamped outside `[s_first, s_last]`. The opacity `a` is converted to an extinction
+//! coefficient κ (per world unit) at each control point:
+//! - `OpacityModel::Slab` (default): `a` is the opacity of a slab of thickness
+//!   `unit_distance`, `κ = −ln(1 − min(a, 1 − 1e−7)) / unit_distance`;
+//! - `OpacityModel::Attenuation` (VTK's unstructured-grid mappers): `κ = a / unit_distance`.
+//!
+//! Between control points κ and rgb are linear in `s`.
+
+use crate::error::{Error, Result};
+
+/// How control-point opacities become extinction coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OpacityModel {
+    /// `κ = −ln(1 − min(a, 1 − 1e−7)) / unit_distance` (opacity of a slab of unit thickness).
+    #[default]
+    Slab,
+    /// `κ = a / unit_distance` (VTK's unstructured mappers).
+    Attenuation,
+}
+
+/// One knot of the merged transfer function.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Knot {
+    /// Scalar value.
+    pub s: f64,
+    /// Linear RGB in [0, 1].
+    pub rgb: [f64; 3],
+    /// Extinction coefficient κ ≥ 0 (per world unit).
+    pub kappa: f64,
+}
+
+/// A piecewise-linear transfer function in (rgb, κ). Knots are sorted by `s`; two knots
+/// with the same `s` make a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransferFunction {
+    knots: Vec<Knot>,
+}
+
+fn kappa_of(a: f64, model: OpacityModel, unit: f64) -> f64 {
+    match model {
+        OpacityModel::Slab => -(1.0 - a.min(1.0 - 1e-7)).ln() / unit,
+        OpacityModel::Attenuation => a / unit,
+    }
+}
+
+fn check_sorted(path: &str, s: &[f64]) -> Result<()> {
+    if s.is_empty() {
+        return Err(Error::scene(path, "needs at least one control point"));
+    }
+    for (i, w) in s.windows(2).enumerate() {
+        if w[1] < w[0] {
+            return Err(Error::scene(
+                format!("{path}[{}]", i + 1),
+                format!("scalar {} is smaller than the previous one ({}); control points must be sorted by scalar", w[1], w[0]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_unit(x: f64, path: &str, what: &str) -> Result<()> {
+    if !(0.0..=1.0).contains(&x) {
+        return Err(Error::scene(path, format!("{what} {x} is outside [0, 1]")));
+    }
+    Ok(())
+}
+
+/// A piecewise-linear function on points `(x_i, y_i)` (sorted, steps allowed), evaluated
+/// with left (`right == false`) or right limits, clamped at the ends.
+fn eval_pl(xs: &[f64], ys: &[f64], x: f64, right: bool) -> f64 {
+    let n = xs.len();
+    if x < xs[0] || (x == xs[0] && !right) {
+        return ys[0];
+    }
+    if x > xs[n - 1] || (x == xs[n - 1] && right) {
+        return ys[n - 1];
+    }
+    // First index with xs[i] > x (right limit) or >= x (left limit).
+    let i = if right { xs.partition_point(|&v| v <= x) } else { xs.partition_point(|&v| v < x) };
+    if i == 0 {
+        return ys[0];
+    }
+    if i >= n {
+        return ys[n - 1];
+    }
+    if !right && xs[i] == x {
+        return ys[i];
+    }
+    if right && xs[i - 1] == x {
+        return ys[i - 1];
+    }
+    let (x0, x1, y0, y1) = (xs[i - 1], xs[i], ys[i - 1], ys[i]);
+    if x1 == x0 {
+        return y1;
+    }
+    y0 + (y1 - y0) * ((x - x0) / (x1 - x0))
+}
+
+impl TransferFunction {
+    /// From control points `(s, r, g, b, a)`. `path` is the JSON path used in errors.
+    pub fn from_points(points: &[[f64; 5]], unit_distance: f64, model: OpacityModel, path: &str) -> Result<Self> {
+        check_unit_distance(unit_distance, path)?;
+        let s: Vec<f64> = points.iter().map(|p| p[0]).collect();
+        check_finite(points.iter().flatten().copied(), &format!("{path}.points"))?;
+        check_sorted(&format!("{path}.points"), &s)?;
+        for (i, p) in points.iter().enumerate() {
+            for (k, what) in [(1, "red"), (2, "green"), (3, "blue"), (4, "opacity")] {
+                check_unit(p[k], &format!("{path}.points[{i}][{k}]"), what)?;
+            }
+        }
+        Ok(TransferFunction {
+            knots: points
+                .iter()
+                .map(|p| Knot {
+                    s: p[0],
+                    rgb: [p[1], p[2], p[3]],
+                    kappa: kappa_of(p[4], model, unit_distance),
+                })
+                .collect(),
+        })
+    }
+
+    /// From ParaView's split form: colour points `(s, r, g, b)` and opacity points `(s, a)`,
+    /// each piecewise linear on its own points (κ linear between opacity points).
+    pub fn from_split(color: &[[f64; 4]], opacity: &[[f64; 2]], unit_distance: f64, model: OpacityModel, path: &str) -> Result<Self> {
+        check_unit_distance(unit_distance, path)?;
+        check_finite(color.iter().flatten().copied(), &format!("{path}.color"))?;
+        check_finite(opacity.iter().flatten().copied(), &format!("{path}.opacity"))?;
+        let cs: Vec<f64> = color.iter().map(|p| p[0]).collect();
+        let os: Vec<f64> = opacity.iter().map(|p| p[0]).collect();
+        check_sorted(&format!("{path}.color"), &cs)?;
+        check_sorted(&format!("{path}.opacity"), &os)?;
+        for (i, p) in color.iter().enumerate() {
+            for (k, what) in [(1, "red"), (2, "green"), (3, "blue")] {
+                check_unit(p[k], &format!("{path}.color[{i}][{k}]"), what)?;
+            }
+        }
+        for (i, p) in opacity.iter().enumerate() {
+            check_unit(p[1], &format!("{path}.opacity[{i}][1]"), "opacity")?;
+        }
+        let kap: Vec<f64> = opacity.iter().map(|p| kappa_of(p[1], model, unit_distance)).collect();
+        let chan: Vec<Vec<f64>> = (1..4).map(|k| color.iter().map(|p| p[k]).collect()).collect();
+        // Union of breakpoints; at each, emit the left limit and, where any function jumps,
+        // the right limit too.
+        let mut xs: Vec<f64> = cs.iter().chain(os.iter()).copied().collect();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup();
+        let mut knots = Vec::with_capacity(xs.len() + 2);
+        for &x in &xs {
+            let at = |right: bool| Knot {
+                s: x,
+                rgb: [0, 1, 2].map(|k| eval_pl(&cs, &chan[k], x, right)),
+                kappa: eval_pl(&os, &kap, x, right),
+            };
+            let (l, r) = (at(false), at(true));
+            knots.push(l);
+            if r != l {
+                knots.push(r);
+            }
+        }
+        Ok(TransferFunction { knots })
+    }
+
+    /// The knots, sorted by scalar.
+    pub fn knots(&self) -> &[Knot] {
+        &self.knots
+    }
+
+    /// Colour and κ at scalar `s` (right limit at a step).
+    pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
+        let k = &self.knots;
+        let n = k.len();
+        if s <= k[0].s {
+            return if s == k[0].s { self.eval_piece(self.piece_index(s), s) } else { (k[0].rgb, k[0].kappa) };
+        }
+        if s >= k[n - 1].s {
+            return (k[n - 1].rgb, k[n - 1].kappa);
+        }
+        self.eval_piece(self.piece_index(s), s)
+    }
+
+    /// Index `i` of the piece `[knots[i].s, knots[i+1].s)` containing `s`; `usize::MAX` below
+    /// the first knot, `n - 1` at or above the last.
+    pub fn piece_index(&self, s: f64) -> usize {
+        let i = self.knots.partition_point(|k| k.s <= s);
+        if i == 0 {
+            usize::MAX
+        } else {
+            i - 1
+        }
+    }
+
+    /// Evaluate piece `i` (the linear function between knots i and i+1, or the constant
+    /// extension below the first / above the last knot) at `s`.
+    #[inline]
+    pub fn eval_piece(&self, i: usize, s: f64) -> ([f64; 3], f64) {
+        let k = &self.knots;
+        if i == usize::MAX {
+            return (k[0].rgb, k[0].kappa);
+        }
+        if i + 1 >= k.len() {
+            let l = k[k.len() - 1];
+            return (l.rgb, l.kappa);
+        }
+        let (a, b) = (k[i], k[i + 1]);
+        let w = if b.s > a.s { ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0) } else { 1.0 };
+        (
+            [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
+            a.kappa + (b.kappa - a.kappa) * w,
+        )
+    }
+
+    /// The smallest and largest knot scalar.
+    pub fn range(&self) -> (f64, f64) {
+        (self.knots[0].s, self.knots[self.knots.len() - 1].s)
+    }
+}
+
+fn check_unit_distance(u: f64, path: &str) -> Result<()> {
+    if !(u.is_finite() && u > 0.0) {
+        return Err(Error::scene(format!("{path}.unit_distance"), format!("must be a positive number, got {u}")));
+    }
+    Ok(())
+}
+
+fn check_finite(vals: impl Iterator<Item = f64>, path: &str) -> Result<()> {
+    for v in vals {
+        if !v.is_finite() {
+            return Err(Error::scene(path, format!("non-finite value {v}")));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slab_and_attenuation() {
+        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.5]], 2.0, OpacityModel::Slab, "tf").unwrap();
+        assert!((tf.eval(0.3).1 - (2f64).ln() / 2.0).abs() < 1e-15);
+        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.5]], 2.0, OpacityModel::Attenuation, "tf").unwrap();
+        assert_eq!(tf.eval(-4.0).1, 0.25);
+        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 1.0]], 1.0, OpacityModel::Slab, "tf").unwrap();
+        assert!((tf.eval(0.0).1 - 1e7f64.ln()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn split_form_merges_exactly() {
+        let color = [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]];
+        let opacity = [[0.5, 0.0], [0.5, 1.0], [2.0, 1.0]];
+        let tf = TransferFunction::from_split(&color, &opacity, 1.0, OpacityModel::Attenuation, "tf").unwrap();
+        // Knots at 0, 0.5 (left), 0.5 (right), 1, 2.
+        let s: Vec<f64> = tf.knots().iter().map(|k| k.s).collect();
+        assert_eq!(s, vec![0.0, 0.5, 0.5, 1.0, 2.0]);
+        assert_eq!(tf.eval(0.25), ([0.25; 3], 0.0));
+        assert_eq!(tf.eval(0.75), ([0.75; 3], 1.0));
+        assert_eq!(tf.eval(1.5), ([1.0; 3], 1.0));
+        assert_eq!(tf.eval(0.5).1, 1.0);
+    }
+
+    #[test]
+    fn errors() {
+        assert!(TransferFunction::from_points(&[], 1.0, OpacityModel::Slab, "tf").is_err());
+        let e = TransferFunction::from_points(&[[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]], 1.0, OpacityModel::Slab, "tf")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("tf.points[1]"), "{e}");
+        assert!(TransferFunction::from_points(&[[0.0, 0.0, 0.0, 0.0, 0.0]], 0.0, OpacityModel::Slab, "tf").is_err());
+        assert!(TransferFunction::from_points(&[[0.0, 0.0, 0.0, 0.0, 1.5]], 1.0, OpacityModel::Slab, "tf").is_err());
+    }
+}

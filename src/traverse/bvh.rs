@@ -1,0 +1,240 @@
+//! Entry location: a bounding-volume hierarchy over the boundary faces.
+//!
+//! Built once per mesh (median split on the longest centroid axis, leaves of up to
+//! [`LEAF_SIZE`] faces, O(n log n)). A query visits the boxes the ray's line meets within a
+//! `t` range and runs the walk's own exact crossing test on each face, so entry decisions
+//! agree with the walk's exit decisions bit for bit. Boxes are inflated by a small relative
+//! margin so that floating-point slab tests never reject a face the ray touches.
+
+use glam::DVec3;
+
+use super::predicates::orient_edge;
+use super::ray::RayFrame;
+use crate::mesh::{FaceRef, FACE_VERTS};
+
+/// Maximum faces per leaf.
+pub const LEAF_SIZE: usize = 4;
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Interior: index of the right child (the left one follows the node). Leaf: first face.
+    index: u32,
+    /// 0 for interior nodes, else the number of faces.
+    count: u32,
+}
+
+/// A BVH over boundary faces.
+#[derive(Debug, Clone, Default)]
+pub struct BoundaryBvh {
+    nodes: Vec<Node>,
+    faces: Vec<FaceRef>,
+}
+
+/// A boundary face crossed by a ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceHit {
+    /// Ray distance of the crossing.
+    pub t: f64,
+    /// The face (tet and local face index).
+    pub face: FaceRef,
+    /// True when the ray enters the mesh through it.
+    pub entering: bool,
+    /// Barycentric weights of the crossing point for the face's vertices, in the order of
+    /// [`FACE_VERTS`].
+    pub bary: [f64; 3],
+}
+
+impl BoundaryBvh {
+    /// Build over `boundary` faces of `tets`.
+    pub fn build(points: &[DVec3], tets: &[[u32; 4]], boundary: &[FaceRef]) -> BoundaryBvh {
+        if boundary.is_empty() {
+            return BoundaryBvh::default();
+        }
+        let (mut glo, mut ghi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let mut items: Vec<(FaceRef, DVec3, DVec3)> = boundary
+            .iter()
+            .map(|&f| {
+                let t = &tets[f.tet() as usize];
+                let l = FACE_VERTS[f.face()];
+                let p = [points[t[l[0]] as usize], points[t[l[1]] as usize], points[t[l[2]] as usize]];
+                let lo = p[0].min(p[1]).min(p[2]);
+                let hi = p[0].max(p[1]).max(p[2]);
+                glo = glo.min(lo);
+                ghi = ghi.max(hi);
+                (f, lo, hi)
+            })
+            .collect();
+        // Inflate by a margin relative to the mesh size and to the coordinate magnitude.
+        let margin = 1e-9 * (ghi - glo).length() + 1e-12 * glo.abs().max(ghi.abs()).max_element();
+        for it in items.iter_mut() {
+            it.1 -= DVec3::splat(margin);
+            it.2 += DVec3::splat(margin);
+        }
+        let mut nodes = Vec::with_capacity(2 * items.len() / LEAF_SIZE + 1);
+        build_rec(&mut items, 0, &mut nodes);
+        BoundaryBvh {
+            nodes,
+            faces: items.iter().map(|i| i.0).collect(),
+        }
+    }
+
+    /// Bytes used by the structure.
+    pub fn bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node>() + self.faces.len() * 4
+    }
+
+    /// Number of nodes.
+    pub fn num_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Append to `hits` every boundary face crossed by the (perturbed) line of `frame` whose
+    /// box meets the line within `[tmin, tmax]`. Hits outside the range may be included.
+    /// Returns the number of faces tested.
+    pub fn query(
+        &self,
+        frame: &RayFrame,
+        points: &[DVec3],
+        tets: &[[u32; 4]],
+        tmin: f64,
+        tmax: f64,
+        hits: &mut Vec<FaceHit>,
+    ) -> usize {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        let o = frame.o.to_array();
+        let d = frame.d.to_array();
+        let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+        let mut stack = [0u32; 64];
+        let mut sp = 1usize;
+        let mut tested = 0;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if !slab(node, &o, &d, &inv, tmin, tmax) {
+                continue;
+            }
+            if node.count > 0 {
+                let first = node.index as usize;
+                for &f in &self.faces[first..first + node.count as usize] {
+                    tested += 1;
+                    if let Some(h) = face_crossing(frame, points, tets, f) {
+                        hits.push(h);
+                    }
+                }
+            } else if sp + 2 <= stack.len() {
+                let me = stack[sp];
+                stack[sp] = node.index;
+                stack[sp + 1] = me + 1;
+                sp += 2;
+            }
+        }
+        tested
+    }
+}
+
+fn slab(n: &Node, o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], tmin: f64, tmax: f64) -> bool {
+    let (mut t0, mut t1) = (tmin, tmax);
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if o[k] < n.lo[k] || o[k] > n.hi[k] {
+                return false;
+            }
+        } else {
+            let a = (n.lo[k] - o[k]) * inv[k];
+            let b = (n.hi[k] - o[k]) * inv[k];
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+            if t0 > t1 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// The walk's crossing test on face `f`: `Some` with the crossing when the perturbed ray
+/// passes through it. Boundary faces are oriented outwards, so a crossing of negative sign
+/// (in the frame where `u × v = d`) enters the mesh.
+pub fn face_crossing(frame: &RayFrame, points: &[DVec3], tets: &[[u32; 4]], f: FaceRef) -> Option<FaceHit> {
+    let t = &tets[f.tet() as usize];
+    let l = FACE_VERTS[f.face()];
+    let p = [
+        frame.project(points[t[l[0]] as usize]),
+        frame.project(points[t[l[1]] as usize]),
+        frame.project(points[t[l[2]] as usize]),
+    ];
+    let (rab, sab, _) = orient_edge([p[0][0], p[0][1]], [p[1][0], p[1][1]]);
+    let (rbc, sbc, _) = orient_edge([p[1][0], p[1][1]], [p[2][0], p[2][1]]);
+    let (rca, sca, _) = orient_edge([p[2][0], p[2][1]], [p[0][0], p[0][1]]);
+    if sab == 0 || sab != sbc || sbc != sca {
+        return None;
+    }
+    let bary = barycentric(sab, rbc, rca, rab);
+    let tt = bary[0] * p[0][2] + bary[1] * p[1][2] + bary[2] * p[2][2];
+    Some(FaceHit {
+        t: tt,
+        face: f,
+        entering: sab < 0,
+        bary,
+    })
+}
+
+/// Barycentric weights of the (projected) ray in a crossed triangle (a, b, c) from the raw
+/// edge values `r_bc`, `r_ca`, `r_ab` and the crossing sign: non-negative, summing to 1.
+#[inline]
+pub fn barycentric(sign: i8, rbc: f64, rca: f64, rab: f64) -> [f64; 3] {
+    let s = sign as f64;
+    let w = [(s * rbc).max(0.0), (s * rca).max(0.0), (s * rab).max(0.0)];
+    let sum = w[0] + w[1] + w[2];
+    if sum > 0.0 && sum.is_finite() {
+        [w[0] / sum, w[1] / sum, w[2] / sum]
+    } else {
+        [1.0 / 3.0; 3]
+    }
+}
+
+fn build_rec(items: &mut [(FaceRef, DVec3, DVec3)], offset: usize, nodes: &mut Vec<Node>) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    let (mut clo, mut chi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for it in items.iter() {
+        lo = lo.min(it.1);
+        hi = hi.max(it.2);
+        let c = (it.1 + it.2) * 0.5;
+        clo = clo.min(c);
+        chi = chi.max(c);
+    }
+    let me = nodes.len();
+    nodes.push(Node {
+        lo: lo.to_array(),
+        hi: hi.to_array(),
+        index: offset as u32,
+        count: items.len() as u32,
+    });
+    if items.len() <= LEAF_SIZE {
+        return;
+    }
+    let ext = chi - clo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mid = items.len() / 2;
+    items.select_nth_unstable_by(mid, |a, b| {
+        let ca = a.1[axis] + a.2[axis];
+        let cb = b.1[axis] + b.2[axis];
+        ca.total_cmp(&cb)
+    });
+    let (left, right) = items.split_at_mut(mid);
+    build_rec(left, offset, nodes);
+    let r = nodes.len();
+    build_rec(right, offset + mid, nodes);
+    nodes[me].index = r as u32;
+    nodes[me].count = 0;
+}
