@@ -29,6 +29,7 @@
 
 pub mod camera;
 pub mod error;
+pub mod generate;
 pub mod image;
 pub mod integrate;
 pub mod io;

@@ -1,5 +1,6 @@
-//! Rendering a scene: rays from the camera, traced through the mesh, integrated, in parallel
-//! over 16×16 tiles with rayon. Output is deterministic (each pixel is computed on its own).
+//! Rendering a scene: rays from the camera, traced through the mesh, integrated by the
+//! scene's mode, in parallel over 16×16 tiles with rayon. Output is deterministic (each pixel
+//! is computed on its own, in any order).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -8,9 +9,16 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::image::Image;
-use crate::integrate::{Accum, ExactDvr, RiemannDvr};
+use crate::integrate::average::{Average, Xray};
+use crate::integrate::back_to_front::BackToFront;
+use crate::integrate::composite::{Composite, ShadeCtx};
+use crate::integrate::dvr::DepthProbe;
+use crate::integrate::mip::{mapped, Mip};
+use crate::integrate::shading::Shading;
+use crate::integrate::{ExactDvr, RiemannDvr};
+use crate::mesh::gradient::Gradients;
 use crate::mesh::{Association, Mesh};
-use crate::scene::{Integrator, Mode, Scene};
+use crate::scene::{Integrator, Mode, Order, Scene};
 use crate::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
 
 /// Tile side in pixels.
@@ -26,6 +34,9 @@ pub struct RenderOptions<'a> {
     pub progress: Option<ProgressFn<'a>>,
     /// Checked before each tile; when set, rendering stops with [`Error::Cancelled`].
     pub cancel: Option<&'a AtomicBool>,
+    /// Also produce the depth image (ray distance where opacity passes the scene's
+    /// `depth_threshold`).
+    pub depth: bool,
 }
 
 /// A rendered image and what it took.
@@ -33,6 +44,13 @@ pub struct RenderOptions<'a> {
 pub struct RenderOutput {
     /// Premultiplied RGBA, before the background.
     pub image: Image,
+    /// The mode's quantity per pixel (H×W, row 0 at the top): max scalar (MIP), mean scalar
+    /// (average), optical depth (xray), ray distance of the first isosurface hit (iso);
+    /// NaN where the ray misses. `None` for DVR.
+    pub values: Option<Vec<f32>>,
+    /// Ray distance where the accumulated opacity first passed the threshold (NaN where it
+    /// never did), when asked for.
+    pub depth: Option<Vec<f32>>,
     /// Traversal counters over all rays.
     pub stats: TraceStats,
     /// Wall-clock seconds of the render (tracing and integration).
@@ -56,27 +74,119 @@ pub fn render(mesh: &Mesh, scene: &Scene, opts: &RenderOptions) -> Result<Render
     render_with(&tracer, scene, opts)
 }
 
-/// Trace and integrate the ray of one pixel; premultiplied RGBA.
-pub fn shade_pixel(tracer: &Tracer, scene: &Scene, row: u32, col: u32, scratch: &mut TraceScratch, stats: &mut TraceStats) -> [f64; 4] {
-    let ray = scene.camera.ray(row, col);
-    let tf = &scene.transfer_function;
-    let acc: Accum = match (scene.mode, scene.integrator) {
-        (Mode::Dvr, Integrator::Exact) => {
-            let mut sink = ExactDvr::new(tf, scene.early_termination);
-            tracer.trace(&ray, &mut sink, scratch, stats);
-            sink.acc
+struct Ctx<'a> {
+    tracer: &'a Tracer<'a>,
+    scene: &'a Scene,
+    grads: Option<Gradients>,
+    max_grad: f64,
+    default_shading: Shading,
+    depth: bool,
+}
+
+/// One pixel's results: premultiplied RGBA, the mode's value, the depth.
+#[derive(Debug, Clone, Copy)]
+struct PixelOut {
+    rgba: [f64; 4],
+    value: f64,
+    depth: f64,
+}
+
+impl Ctx<'_> {
+    fn shade_ctx<'b>(&'b self, s: &'b Shading) -> Option<ShadeCtx<'b>> {
+        self.grads.as_ref().map(|g| ShadeCtx {
+            shading: s,
+            grads: g,
+            mesh: self.tracer.mesh(),
+            max_grad: self.max_grad,
+        })
+    }
+
+    fn pixel(&self, row: u32, col: u32, scratch: &mut TraceScratch, stats: &mut TraceStats) -> PixelOut {
+        let scene = self.scene;
+        let ray = scene.camera.ray(row, col);
+        let tf = &scene.transfer_function;
+        let tr = self.tracer;
+        let probe = self.depth.then(|| DepthProbe::new(scene.depth_threshold));
+        let nan = f64::NAN;
+        let out = |rgba: [f64; 4], value: f64, depth: Option<DepthProbe>| PixelOut {
+            rgba,
+            value,
+            depth: depth.map_or(nan, |d| d.t),
+        };
+        match scene.mode {
+            Mode::Dvr if scene.shading.is_none() && scene.isosurfaces.is_empty() => match (scene.integrator, scene.order) {
+                (Integrator::Exact, Order::FrontToBack) => {
+                    let mut sink = ExactDvr::new(tf, scene.early_termination);
+                    sink.depth = probe;
+                    tr.trace(&ray, &mut sink, scratch, stats);
+                    out(sink.acc.rgba(), nan, sink.depth)
+                }
+                (Integrator::Exact, Order::BackToFront) => {
+                    let mut sink = BackToFront::new(tf);
+                    tr.trace(&ray, &mut sink, scratch, stats);
+                    out(sink.rgba(), nan, None)
+                }
+                (Integrator::Riemann { step }, _) => {
+                    let mut sink = RiemannDvr::new(tf, step, scene.early_termination);
+                    tr.trace(&ray, &mut sink, scratch, stats);
+                    out(sink.acc.rgba(), nan, None)
+                }
+            },
+            Mode::Dvr | Mode::Iso => {
+                let surf = scene.shading.as_ref().unwrap_or(&self.default_shading);
+                let vol = scene.shading.as_ref().and_then(|s| self.shade_ctx(s));
+                let volume = scene.mode == Mode::Dvr;
+                let mut sink = Composite::new(tf, scene.early_termination, ray, volume, vol, self.shade_ctx(surf), &scene.isosurfaces);
+                sink.depth = probe;
+                tr.trace(&ray, &mut sink, scratch, stats);
+                let v = if scene.mode == Mode::Iso { sink.first_hit } else { nan };
+                out(sink.acc.rgba(), v, sink.depth)
+            }
+            Mode::Mip => {
+                let mut sink = Mip::default();
+                tr.trace(&ray, &mut sink, scratch, stats);
+                out(mapped(tf, sink.value()), sink.value().unwrap_or(nan), None)
+            }
+            Mode::Average => {
+                let mut sink = Average::default();
+                tr.trace(&ray, &mut sink, scratch, stats);
+                out(mapped(tf, sink.value()), sink.value().unwrap_or(nan), None)
+            }
+            Mode::Xray => {
+                let mut sink = Xray::new(tf);
+                tr.trace(&ray, &mut sink, scratch, stats);
+                let v = if sink.hit { sink.depth } else { nan };
+                out(sink.rgba(), v, None)
+            }
         }
-        (Mode::Dvr, Integrator::Riemann { step }) => {
-            let mut sink = RiemannDvr::new(tf, step, scene.early_termination);
-            tracer.trace(&ray, &mut sink, scratch, stats);
-            sink.acc
-        }
-    };
-    acc.rgba()
+    }
 }
 
 /// Render with a prepared tracer (reuse it across frames when only the camera changes).
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+    let needs_gradient = scene.shading.is_some() || !scene.isosurfaces.is_empty();
+    let grads = match (needs_gradient, tracer.scalars()) {
+        (false, _) => None,
+        (true, Scalars::Point(s)) => {
+            let smooth = scene.shading.as_ref().is_some_and(|s| s.smooth);
+            Some(Gradients::compute(tracer.mesh(), s, smooth))
+        }
+        (true, Scalars::Cell(_)) => {
+            return Err(Error::Field(format!(
+                "field '{}' is a cell field (constant per tet): isosurfaces and shading need a point field",
+                scene.field
+            )))
+        }
+    };
+    let max_grad = grads.as_ref().map_or(0.0, |g| g.cell.iter().map(|v| v.length()).fold(0.0, f64::max));
+    let ctx = Ctx {
+        tracer,
+        scene,
+        grads,
+        max_grad,
+        default_shading: Shading::default(),
+        depth: opts.depth,
+    };
     let start = Instant::now();
     let (w, h) = (scene.width(), scene.height());
     let tx = w.div_ceil(TILE);
@@ -84,7 +194,7 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
     let total = tx as u64 * ty as u64;
     let done = AtomicU64::new(0);
     let cancelled = AtomicBool::new(false);
-    let tiles: Vec<(u32, Vec<[f32; 4]>, TraceStats)> = (0..tx * ty)
+    let tiles: Vec<(u32, Vec<PixelOut>, TraceStats)> = (0..tx * ty)
         .into_par_iter()
         .map_init(TraceScratch::default, |scratch, tile| {
             let mut stats = TraceStats::default();
@@ -97,8 +207,7 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
             }
             for r in y0..y1 {
                 for c in x0..x1 {
-                    let p = shade_pixel(tracer, scene, r, c, scratch, &mut stats);
-                    px.push(p.map(|x| x as f32));
+                    px.push(ctx.pixel(r, c, scratch, &mut stats));
                 }
             }
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -111,7 +220,11 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
     if cancelled.load(Ordering::Relaxed) {
         return Err(Error::Cancelled);
     }
+    let n = w as usize * h as usize;
     let mut image = Image::new(w, h);
+    let has_values = scene.mode != Mode::Dvr;
+    let mut values = has_values.then(|| vec![f32::NAN; n]);
+    let mut depth = opts.depth.then(|| vec![f32::NAN; n]);
     let mut stats = TraceStats::default();
     for (tile, px, st) in tiles {
         stats.merge(&st);
@@ -120,13 +233,23 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
         let mut i = 0;
         for r in y0..y1 {
             for c in x0..x1 {
-                image.pixels[(r * w + c) as usize] = px[i];
+                let k = r as usize * w as usize + c as usize;
+                let p = px[i];
+                image.pixels[k] = p.rgba.map(|x| x as f32);
+                if let Some(v) = values.as_mut() {
+                    v[k] = p.value as f32;
+                }
+                if let Some(d) = depth.as_mut() {
+                    d[k] = p.depth as f32;
+                }
                 i += 1;
             }
         }
     }
     Ok(RenderOutput {
         image,
+        values,
+        depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
     })

@@ -21,6 +21,8 @@ use serde::Deserialize;
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Location, Result};
 use crate::mesh::Component;
+use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
+use crate::integrate::shading::{Light, Shading};
 use crate::transfer::{OpacityModel, TransferFunction};
 
 /// Largest accepted image side, pixels.
@@ -45,6 +47,54 @@ struct SceneFile {
     integrator: Option<String>,
     #[serde(default)]
     step: Option<f64>,
+    #[serde(default)]
+    isovalue: Option<f64>,
+    #[serde(default)]
+    isosurfaces: Option<Vec<IsoFile>>,
+    #[serde(default)]
+    shading: Option<ShadingFile>,
+    #[serde(default)]
+    order: Option<String>,
+    #[serde(default)]
+    depth_threshold: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IsoFile {
+    value: f64,
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    opacity: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShadingFile {
+    #[serde(default)]
+    ambient: Option<f64>,
+    #[serde(default)]
+    diffuse: Option<f64>,
+    #[serde(default)]
+    specular: Option<f64>,
+    #[serde(default)]
+    shininess: Option<f64>,
+    #[serde(default)]
+    gradient: Option<String>,
+    #[serde(default)]
+    gradient_modulation: Option<bool>,
+    #[serde(default)]
+    lights: Option<Vec<LightFile>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightFile {
+    #[serde(default)]
+    direction: Option<[f64; 3]>,
+    #[serde(default)]
+    intensity: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -92,9 +142,28 @@ struct TfFile {
 /// The compositing mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Mode {
-    /// Direct volume rendering (emission–absorption).
+    /// Direct volume rendering (emission–absorption), optionally shaded, optionally with
+    /// transparent isosurfaces.
     #[default]
     Dvr,
+    /// Maximum intensity projection.
+    Mip,
+    /// Mean scalar over the length inside the mesh.
+    Average,
+    /// Attenuation image: `1 − exp(−∫κ dt)` as grey.
+    Xray,
+    /// Isosurfaces only (first hit, or transparent surfaces composited front to back).
+    Iso,
+}
+
+/// Compositing order of DVR.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Order {
+    /// Front to back (with early ray termination).
+    #[default]
+    FrontToBack,
+    /// Back to front (the equivalence demonstration; no early termination).
+    BackToFront,
 }
 
 /// How DVR integrates each ray.
@@ -129,6 +198,15 @@ pub struct Scene {
     pub early_termination: f64,
     /// DVR integrator.
     pub integrator: Integrator,
+    /// Isosurfaces (iso mode, or composited with DVR).
+    pub isosurfaces: Vec<IsoSurface>,
+    /// Blinn–Phong shading of the volume (DVR) and surfaces; `None`: unshaded DVR, and
+    /// default shading for isosurfaces.
+    pub shading: Option<Shading>,
+    /// DVR compositing order.
+    pub order: Order,
+    /// Opacity at which the depth output records the ray distance (default 0.5).
+    pub depth_threshold: f64,
 }
 
 impl Scene {
@@ -262,11 +340,82 @@ impl SceneFile {
         };
         let mode = match self.mode.as_deref() {
             None | Some("dvr") => Mode::Dvr,
-            Some(m @ ("mip" | "average" | "xray" | "iso")) => {
-                return Err(Error::scene("mode", format!("mode '{m}' is not implemented yet (available: \"dvr\")")))
+            Some("mip") => Mode::Mip,
+            Some("average") => Mode::Average,
+            Some("xray") => Mode::Xray,
+            Some("iso") => Mode::Iso,
+            Some(m) => {
+                return Err(Error::scene(
+                    "mode",
+                    format!("unknown mode '{m}' (expected \"dvr\", \"mip\", \"average\", \"xray\" or \"iso\")"),
+                ))
             }
-            Some(m) => return Err(Error::scene("mode", format!("unknown mode '{m}' (expected \"dvr\")"))),
         };
+        let mut isosurfaces = Vec::new();
+        if let Some(v) = self.isovalue {
+            if mode != Mode::Iso {
+                return Err(Error::scene("isovalue", "'isovalue' applies to \"mode\": \"iso\"; use 'isosurfaces' to add surfaces to DVR"));
+            }
+            if !v.is_finite() {
+                return Err(Error::scene("isovalue", "must be a finite number"));
+            }
+            let (c, _) = tf.color_opacity(v);
+            isosurfaces.push(IsoSurface { value: v, color: c, opacity: 1.0 });
+        }
+        if let Some(list) = &self.isosurfaces {
+            if !matches!(mode, Mode::Iso | Mode::Dvr) {
+                return Err(Error::scene("isosurfaces", "isosurfaces apply to the \"iso\" and \"dvr\" modes"));
+            }
+            if list.len() + isosurfaces.len() > MAX_ISOSURFACES {
+                return Err(Error::scene("isosurfaces", format!("at most {MAX_ISOSURFACES} isosurfaces")));
+            }
+            for (i, iso) in list.iter().enumerate() {
+                let p = format!("isosurfaces[{i}]");
+                if !iso.value.is_finite() {
+                    return Err(Error::scene(format!("{p}.value"), "must be a finite number"));
+                }
+                let color = match iso.color {
+                    Some(c) => {
+                        for (k, x) in c.iter().enumerate() {
+                            if !(0.0..=1.0).contains(x) {
+                                return Err(Error::scene(format!("{p}.color[{k}]"), format!("{x} is outside [0, 1]")));
+                            }
+                        }
+                        c
+                    }
+                    None => tf.color_opacity(iso.value).0,
+                };
+                let opacity = iso.opacity.unwrap_or(1.0);
+                if !(0.0..=1.0).contains(&opacity) {
+                    return Err(Error::scene(format!("{p}.opacity"), format!("{opacity} is outside [0, 1]")));
+                }
+                isosurfaces.push(IsoSurface { value: iso.value, color, opacity });
+            }
+        }
+        if mode == Mode::Iso && isosurfaces.is_empty() {
+            return Err(Error::scene("isovalue", "\"mode\": \"iso\" needs 'isovalue' or 'isosurfaces'"));
+        }
+        let shading = match &self.shading {
+            None => None,
+            Some(sf) => Some(sf.validate()?),
+        };
+        if shading.is_some() && !matches!(mode, Mode::Dvr | Mode::Iso) {
+            return Err(Error::scene("shading", "shading applies to the \"dvr\" and \"iso\" modes"));
+        }
+        let order = match self.order.as_deref() {
+            None | Some("front_to_back") => Order::FrontToBack,
+            Some("back_to_front") => {
+                if mode != Mode::Dvr || shading.is_some() || !isosurfaces.is_empty() {
+                    return Err(Error::scene("order", "back_to_front is available for unshaded DVR without isosurfaces"));
+                }
+                Order::BackToFront
+            }
+            Some(o) => return Err(Error::scene("order", format!("unknown order '{o}' (expected \"front_to_back\" or \"back_to_front\")"))),
+        };
+        let depth_threshold = self.depth_threshold.unwrap_or(0.5);
+        if !(depth_threshold > 0.0 && depth_threshold < 1.0) {
+            return Err(Error::scene("depth_threshold", format!("{depth_threshold} must be in (0, 1)")));
+        }
         let background = match &self.background {
             None => [0.0, 0.0, 0.0, 1.0],
             Some(b) if b.len() == 3 || b.len() == 4 => {
@@ -310,6 +459,61 @@ impl SceneFile {
             background,
             early_termination,
             integrator,
+            isosurfaces,
+            shading,
+            order,
+            depth_threshold,
+        })
+    }
+}
+
+impl ShadingFile {
+    fn validate(&self) -> Result<Shading> {
+        let d = Shading::default();
+        let coef = |v: Option<f64>, def: f64, name: &str| -> Result<f64> {
+            let x = v.unwrap_or(def);
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(Error::scene(format!("shading.{name}"), format!("{x} must be a non-negative number")));
+            }
+            Ok(x)
+        };
+        let smooth = match self.gradient.as_deref() {
+            None | Some("cell") => false,
+            Some("smooth") => true,
+            Some(g) => return Err(Error::scene("shading.gradient", format!("unknown gradient '{g}' (expected \"cell\" or \"smooth\")"))),
+        };
+        let lights = match &self.lights {
+            None => d.lights.clone(),
+            Some(ls) if ls.is_empty() => return Err(Error::scene("shading.lights", "needs at least one light (omit it for a headlight)")),
+            Some(ls) => {
+                let mut out = Vec::new();
+                for (i, l) in ls.iter().enumerate() {
+                    let intensity = l.intensity.unwrap_or(1.0);
+                    if !(intensity.is_finite() && intensity >= 0.0) {
+                        return Err(Error::scene(format!("shading.lights[{i}].intensity"), "must be a non-negative number"));
+                    }
+                    out.push(match l.direction {
+                        None => Light::Headlight { intensity },
+                        Some(dir) => {
+                            let v = DVec3::from_array(dir);
+                            if !(v.is_finite() && v.length() > 0.0) {
+                                return Err(Error::scene(format!("shading.lights[{i}].direction"), "must be a non-zero vector"));
+                            }
+                            Light::Directional { direction: v.normalize(), intensity }
+                        }
+                    });
+                }
+                out
+            }
+        };
+        Ok(Shading {
+            ambient: coef(self.ambient, d.ambient, "ambient")?,
+            diffuse: coef(self.diffuse, d.diffuse, "diffuse")?,
+            specular: coef(self.specular, d.specular, "specular")?,
+            shininess: coef(self.shininess, d.shininess, "shininess")?,
+            lights,
+            smooth,
+            gradient_modulation: self.gradient_modulation.unwrap_or(false),
         })
     }
 }

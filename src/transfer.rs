@@ -30,6 +30,9 @@ pub struct Knot {
     pub rgb: [f64; 3],
     /// Extinction coefficient κ ≥ 0 (per world unit).
     pub kappa: f64,
+    /// The control-point opacity `a` itself (piecewise linear in `s`; used by the MIP,
+    /// average and isosurface modes, which map one scalar to `(a·rgb, a)`).
+    pub alpha: f64,
 }
 
 /// A piecewise-linear transfer function in (rgb, κ). Knots are sorted by `s`; two knots
@@ -118,6 +121,7 @@ impl TransferFunction {
                     s: p[0],
                     rgb: [p[1], p[2], p[3]],
                     kappa: kappa_of(p[4], model, unit_distance),
+                    alpha: p[4],
                 })
                 .collect(),
         })
@@ -142,6 +146,7 @@ impl TransferFunction {
             check_unit(p[1], &format!("{path}.opacity[{i}][1]"), "opacity")?;
         }
         let kap: Vec<f64> = opacity.iter().map(|p| kappa_of(p[1], model, unit_distance)).collect();
+        let alp: Vec<f64> = opacity.iter().map(|p| p[1]).collect();
         let chan: Vec<Vec<f64>> = (1..4).map(|k| color.iter().map(|p| p[k]).collect()).collect();
         // Union of breakpoints; at each, emit the left limit and, where any function jumps,
         // the right limit too.
@@ -154,6 +159,7 @@ impl TransferFunction {
                 s: x,
                 rgb: [0, 1, 2].map(|k| eval_pl(&cs, &chan[k], x, right)),
                 kappa: eval_pl(&os, &kap, x, right),
+                alpha: eval_pl(&os, &alp, x, right),
             };
             let (l, r) = (at(false), at(true));
             knots.push(l);
@@ -210,6 +216,26 @@ impl TransferFunction {
         (
             [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
             a.kappa + (b.kappa - a.kappa) * w,
+        )
+    }
+
+    /// Colour and opacity `a` at scalar `s` (right limit at a step), `a` in [0, 1]: what the
+    /// single-scalar modes (MIP, average, isosurface) show.
+    pub fn color_opacity(&self, s: f64) -> ([f64; 3], f64) {
+        let k = &self.knots;
+        let i = self.piece_index(s);
+        if i == usize::MAX {
+            return (k[0].rgb, k[0].alpha.clamp(0.0, 1.0));
+        }
+        if i + 1 >= k.len() {
+            let l = k[k.len() - 1];
+            return (l.rgb, l.alpha.clamp(0.0, 1.0));
+        }
+        let (a, b) = (k[i], k[i + 1]);
+        let w = if b.s > a.s { ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0) } else { 1.0 };
+        (
+            [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
+            (a.alpha + (b.alpha - a.alpha) * w).clamp(0.0, 1.0),
         )
     }
 

@@ -21,6 +21,19 @@ pub struct RenderArgs {
     /// Also write float32 .npy, shape (H, W, 4), premultiplied RGBA before the background.
     #[arg(long)]
     raw: Option<PathBuf>,
+    /// Write the mode's quantity as float32 .npy (H, W): max scalar (mip), mean scalar
+    /// (average), optical depth (xray), ray distance of the first surface hit (iso); NaN
+    /// where the ray misses.
+    #[arg(long)]
+    values: Option<PathBuf>,
+    /// Write float32 .npy (H, W) of the ray distance t where the accumulated opacity first
+    /// passes the scene's `depth_threshold` (default 0.5); NaN where it never does.
+    #[arg(long)]
+    depth: Option<PathBuf>,
+    /// With --depth: write view-space depth (distance along the camera's forward axis)
+    /// instead of the ray distance.
+    #[arg(long, requires = "depth")]
+    depth_view_z: bool,
     /// Override the image size, e.g. 1024x768.
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
@@ -84,9 +97,17 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
             pb.set_position(done);
         }
     };
+    if a.values.is_some() && scene.mode == tetcast::scene::Mode::Dvr {
+        return Err(tetcast::Error::Scene {
+            path: Some(a.scene.clone()),
+            location: tetcast::Location::JsonPath("mode".into()),
+            message: "--values needs mode mip, average, xray or iso (for DVR use --depth)".into(),
+        });
+    }
     let opts = RenderOptions {
         progress: if show_bar { Some(&progress) } else { None },
         cancel: None,
+        depth: a.depth.is_some(),
     };
     let out = render(&mesh, &scene, &opts)?;
     if let Ok(mut b) = bar.lock() {
@@ -97,6 +118,23 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     out.image.write_png(&a.output, scene.background)?;
     if let Some(raw) = &a.raw {
         out.image.write_npy(raw)?;
+    }
+    let shape = [scene.height() as usize, scene.width() as usize];
+    if let (Some(p), Some(v)) = (&a.values, &out.values) {
+        tetcast::image::write_npy_f32(p, &shape, v)?;
+    }
+    if let (Some(p), Some(d)) = (&a.depth, &out.depth) {
+        let mut d = d.clone();
+        if a.depth_view_z {
+            let cam = &scene.camera;
+            for r in 0..scene.height() {
+                for c in 0..scene.width() {
+                    let k = (r * scene.width() + c) as usize;
+                    d[k] *= cam.ray(r, c).dir.dot(cam.forward) as f32;
+                }
+            }
+        }
+        tetcast::image::write_npy_f32(p, &shape, &d)?;
     }
     if a.stats {
         let s = &out.stats;

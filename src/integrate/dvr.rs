@@ -61,6 +61,45 @@ fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
     (p, q)
 }
 
+/// Records the ray distance where the accumulated opacity first reaches a threshold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthProbe {
+    /// Opacity threshold in (0, 1).
+    pub threshold: f64,
+    /// The distance found, NaN until then.
+    pub t: f64,
+}
+
+impl DepthProbe {
+    /// A probe for `threshold`.
+    pub fn new(threshold: f64) -> Self {
+        DepthProbe { threshold, t: f64::NAN }
+    }
+    /// Called before compositing a piece with accumulated transmittance `acc_t`: finds the
+    /// exact distance inside the piece where `1 − acc_t·e^{−E(x)}` reaches the threshold.
+    #[inline]
+    pub fn piece(&mut self, acc_t: f64, p: &Piece, piece_t: f64) {
+        if !self.t.is_nan() || 1.0 - acc_t * piece_t < self.threshold {
+            return;
+        }
+        // Optical depth needed from the piece start: E(x) = a x + b x² = τ*.
+        let target = (acc_t / (1.0 - self.threshold)).ln().max(0.0);
+        let a = p.ka * p.h;
+        let b = 0.5 * (p.kb - p.ka) * p.h;
+        let disc = (a * a + 4.0 * b * target).max(0.0);
+        let denom = a + disc.sqrt();
+        let x = if denom > 0.0 { (2.0 * target / denom).clamp(0.0, 1.0) } else { 0.0 };
+        self.t = p.t + x * p.h;
+    }
+    /// Called when a surface of opacity `op` is composited at `t`.
+    #[inline]
+    pub fn surface(&mut self, acc_t_before: f64, op: f64, t: f64) {
+        if self.t.is_nan() && 1.0 - acc_t_before * (1.0 - op) >= self.threshold {
+            self.t = t;
+        }
+    }
+}
+
 /// The exact DVR integrator: a [`SegmentSink`] compositing front to back, with early ray
 /// termination when the accumulated opacity reaches `early_termination` (`>= 1` disables).
 #[derive(Debug, Clone)]
@@ -69,6 +108,8 @@ pub struct ExactDvr<'a> {
     early_termination: f64,
     /// The accumulated colour and transmittance.
     pub acc: Accum,
+    /// Optional depth output.
+    pub depth: Option<DepthProbe>,
 }
 
 impl<'a> ExactDvr<'a> {
@@ -78,13 +119,32 @@ impl<'a> ExactDvr<'a> {
             tf,
             early_termination,
             acc: Accum::default(),
+            depth: None,
         }
     }
 }
 
-/// Calls `f(h, ka, kb, ca, cb)` for each piece of `seg` between transfer-function knots, in
-/// ray order. Pieces of zero length are skipped.
-pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(f64, f64, f64, [f64; 3], [f64; 3]) -> bool) {
+/// One linear piece of a segment between transfer-function knots: it starts at ray distance
+/// `t`, has length `h`, extinction `ka → kb` and colour `ca → cb`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Piece {
+    /// Ray distance where the piece starts.
+    pub t: f64,
+    /// Length (> 0).
+    pub h: f64,
+    /// κ at the start.
+    pub ka: f64,
+    /// κ at the end.
+    pub kb: f64,
+    /// Colour at the start.
+    pub ca: [f64; 3],
+    /// Colour at the end.
+    pub cb: [f64; 3],
+}
+
+/// Calls `f(piece)` for each piece of `seg` between transfer-function knots, in ray order,
+/// until `f` returns false. Pieces of zero length are skipped.
+pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Piece) -> bool) {
     let len = seg.t1 - seg.t0;
     if !(len > 0.0) {
         return;
@@ -92,7 +152,14 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(f6
     let (s0, s1) = (seg.s0, seg.s1);
     if s0 == s1 {
         let (c, k) = tf.eval_piece(tf.piece_index(s0), s0);
-        f(len, k, k, c, c);
+        f(Piece {
+            t: seg.t0,
+            h: len,
+            ka: k,
+            kb: k,
+            ca: c,
+            cb: c,
+        });
         return;
     }
     let knots = tf.knots();
@@ -125,7 +192,14 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(f6
         if h > 0.0 {
             let (ca, ka) = tf.eval_piece(piece, s);
             let (cb, kb) = tf.eval_piece(piece, end);
-            if !f(h, ka, kb, ca, cb) {
+            if !f(Piece {
+                t: seg.t0 + t,
+                h,
+                ka,
+                kb,
+                ca,
+                cb,
+            }) {
                 return;
             }
         }
@@ -155,9 +229,13 @@ impl SegmentSink for ExactDvr<'_> {
     fn segment(&mut self, seg: &Segment) -> Flow {
         let acc = &mut self.acc;
         let et = self.early_termination;
+        let depth = &mut self.depth;
         let mut stop = false;
-        for_each_piece(self.tf, seg, |h, ka, kb, ca, cb| {
-            let (c, t) = integrate_piece(h, ka, kb, ca, cb);
+        for_each_piece(self.tf, seg, |p| {
+            let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
+            if let Some(d) = depth.as_mut() {
+                d.piece(acc.transmittance, &p, t);
+            }
             acc.add(c, t);
             stop = acc.saturated(et);
             !stop

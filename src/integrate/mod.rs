@@ -1,11 +1,20 @@
 //! Integrators: consumers of ray segments ([`SegmentSink`]s), one file per scheme.
 //!
 //! - [`dvr::ExactDvr`]: the emission–absorption integral, exact per segment;
-//! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one).
+//! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one);
+//! - [`composite::Composite`]: shaded DVR and transparent isosurfaces (first hit);
+//! - [`mip::Mip`], [`average::Average`], [`average::Xray`]: single-value modes;
+//! - [`back_to_front::BackToFront`]: back-to-front compositing (equivalence check).
 
+pub mod average;
+pub mod back_to_front;
+pub mod composite;
 pub mod dvr;
+pub mod iso;
+pub mod mip;
 pub mod riemann;
 pub mod segment;
+pub mod shading;
 
 pub use dvr::ExactDvr;
 pub use riemann::RiemannDvr;

@@ -8,6 +8,7 @@
 
 pub mod field;
 pub mod geometry;
+pub mod gradient;
 mod sanity;
 pub mod topology;
 

@@ -90,6 +90,11 @@ impl<'a> Tracer<'a> {
         self.mesh
     }
 
+    /// The scalars interpolated.
+    pub fn scalars(&self) -> Scalars<'a> {
+        self.scalars
+    }
+
     /// Trace one ray, pushing its segments (with `t >= 0`) into `sink` front to back, until
     /// the ray leaves the mesh for the last time or the sink says stop.
     pub fn trace<S: SegmentSink>(&self, ray: &Ray, sink: &mut S, scratch: &mut TraceScratch, stats: &mut TraceStats) {

@@ -1,0 +1,177 @@
+//! The general front-to-back compositor: exact DVR of the volume (optionally shaded with
+//! Blinn–Phong from the gradient) together with transparent, shaded isosurfaces, each
+//! composited at its exact crossing. With the volume off it is the isosurface mode.
+//!
+//! Shading keeps the integral exact: with a per-tet gradient the shading factors are
+//! constant along a segment, so the shaded emission `rgb·f + spec` is still linear in `t`.
+//! With smooth (vertex) gradients the factors are taken at the midpoint of each piece
+//! between isosurface crossings.
+
+use glam::DVec3;
+
+use super::dvr::{for_each_piece, integrate_piece, DepthProbe};
+use super::iso::{crossing, IsoSurface, MAX_ISOSURFACES};
+use super::shading::Shading;
+use super::{Accum, Flow, Segment, SegmentSink};
+use crate::mesh::gradient::Gradients;
+use crate::mesh::Mesh;
+use crate::transfer::TransferFunction;
+use crate::traverse::Ray;
+
+/// What shading needs: parameters, gradients and the mesh (for smooth gradients).
+#[derive(Debug, Clone, Copy)]
+pub struct ShadeCtx<'a> {
+    /// Blinn–Phong parameters.
+    pub shading: &'a Shading,
+    /// Gradients of the rendered scalar.
+    pub grads: &'a Gradients,
+    /// The mesh.
+    pub mesh: &'a Mesh,
+    /// Largest gradient magnitude (for gradient-magnitude modulation).
+    pub max_grad: f64,
+}
+
+/// The compositor for one ray.
+#[derive(Debug, Clone)]
+pub struct Composite<'a> {
+    tf: &'a TransferFunction,
+    early_termination: f64,
+    volume: bool,
+    volume_shading: Option<ShadeCtx<'a>>,
+    surface_shading: Option<ShadeCtx<'a>>,
+    isos: &'a [IsoSurface],
+    last: [f64; MAX_ISOSURFACES],
+    ray: Ray,
+    /// Accumulated colour and transmittance.
+    pub acc: Accum,
+    /// Ray distance of the first isosurface crossing (NaN if none).
+    pub first_hit: f64,
+    /// Optional depth output.
+    pub depth: Option<DepthProbe>,
+}
+
+impl<'a> Composite<'a> {
+    /// `volume`: integrate the volume (DVR) between surfaces; `volume_shading`: shade it;
+    /// `surface_shading`: shade the isosurfaces (unshaded surfaces show their colour).
+    pub fn new(
+        tf: &'a TransferFunction,
+        early_termination: f64,
+        ray: Ray,
+        volume: bool,
+        volume_shading: Option<ShadeCtx<'a>>,
+        surface_shading: Option<ShadeCtx<'a>>,
+        isos: &'a [IsoSurface],
+    ) -> Self {
+        Composite {
+            tf,
+            early_termination,
+            volume,
+            volume_shading,
+            surface_shading,
+            isos: &isos[..isos.len().min(MAX_ISOSURFACES)],
+            last: [f64::NAN; MAX_ISOSURFACES],
+            ray,
+            acc: Accum::default(),
+            first_hit: f64::NAN,
+            depth: None,
+        }
+    }
+
+    fn factors(&self, ctx: &ShadeCtx, cell: u32, t: f64) -> (f64, f64, f64) {
+        let g: DVec3 = ctx.grads.at(ctx.mesh, cell, self.ray.at(t));
+        let (f, sp) = ctx.shading.factors(g, self.ray.dir);
+        let m = if ctx.shading.gradient_modulation && ctx.max_grad > 0.0 { (g.length() / ctx.max_grad).min(1.0) } else { 1.0 };
+        (f, sp, m)
+    }
+
+    /// Integrate the volume on `[a, b]` of `seg`.
+    fn volume_part(&mut self, seg: &Segment, a: f64, b: f64) -> bool {
+        if !(b > a) || !self.volume {
+            return false;
+        }
+        let sub = Segment {
+            t0: a,
+            t1: b,
+            s0: seg.scalar_at(a),
+            s1: if b == seg.t1 { seg.s1 } else { seg.scalar_at(b) },
+            cell: seg.cell,
+        };
+        let (f, sp, m) = match self.volume_shading {
+            Some(ctx) => self.factors(&ctx, seg.cell, 0.5 * (a + b)),
+            None => (1.0, 0.0, 1.0),
+        };
+        let acc = &mut self.acc;
+        let depth = &mut self.depth;
+        let et = self.early_termination;
+        let mut stop = false;
+        for_each_piece(self.tf, &sub, |p| {
+            let ca = p.ca.map(|c| c * f + sp);
+            let cb = p.cb.map(|c| c * f + sp);
+            let (c, t) = integrate_piece(p.h, p.ka * m, p.kb * m, ca, cb);
+            if let Some(d) = depth.as_mut() {
+                let mut q = p;
+                q.ka *= m;
+                q.kb *= m;
+                d.piece(acc.transmittance, &q, t);
+            }
+            acc.add(c, t);
+            stop = acc.saturated(et);
+            !stop
+        });
+        stop
+    }
+
+    fn surface(&mut self, i: usize, cell: u32, t: f64) -> bool {
+        let iso = self.isos[i];
+        if self.first_hit.is_nan() {
+            self.first_hit = t;
+        }
+        let (f, sp) = match self.surface_shading {
+            Some(ctx) => {
+                let (f, sp, _) = self.factors(&ctx, cell, t);
+                (f, sp)
+            }
+            None => (1.0, 0.0),
+        };
+        let op = iso.opacity;
+        let c = iso.color.map(|x| (x * f + sp) * op);
+        if let Some(d) = self.depth.as_mut() {
+            d.surface(self.acc.transmittance, op, t);
+        }
+        self.acc.add(c, 1.0 - op);
+        self.acc.saturated(self.early_termination)
+    }
+}
+
+impl SegmentSink for Composite<'_> {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        // Crossings in this segment, sorted by distance.
+        let mut hits: [(f64, usize); MAX_ISOSURFACES] = [(0.0, 0); MAX_ISOSURFACES];
+        let mut n = 0;
+        for (i, iso) in self.isos.iter().enumerate() {
+            if let Some(t) = crossing(seg, iso.value) {
+                if t != self.last[i] {
+                    hits[n] = (t, i);
+                    n += 1;
+                }
+            }
+        }
+        let hits = &mut hits[..n];
+        hits.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut t = seg.t0;
+        for &(th, i) in hits.iter() {
+            if self.volume_part(seg, t, th) {
+                return Flow::Stop;
+            }
+            t = t.max(th);
+            self.last[i] = th;
+            if self.surface(i, seg.cell, th) {
+                return Flow::Stop;
+            }
+        }
+        if self.volume_part(seg, t, seg.t1) {
+            return Flow::Stop;
+        }
+        Flow::Continue
+    }
+}

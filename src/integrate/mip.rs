@@ -1,0 +1,50 @@
+//! Maximum intensity projection: the largest scalar along the ray. Exact on linear tets: the
+//! maximum of a linear function on a segment is attained at an endpoint. The pixel is the
+//! transfer function at that scalar, premultiplied: `(a·rgb, a)`.
+
+use super::{Flow, Segment, SegmentSink};
+use crate::transfer::TransferFunction;
+
+/// MIP sink.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mip {
+    /// Largest scalar seen (−∞ before any segment).
+    pub max: f64,
+    /// Whether any segment was seen.
+    pub hit: bool,
+}
+
+impl Default for Mip {
+    fn default() -> Self {
+        Mip {
+            max: f64::NEG_INFINITY,
+            hit: false,
+        }
+    }
+}
+
+impl SegmentSink for Mip {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        self.hit = true;
+        self.max = self.max.max(seg.s0).max(seg.s1);
+        Flow::Continue
+    }
+}
+
+/// `(a·rgb, a)` of the transfer function at `s`; all zero when `s` is `None`.
+pub fn mapped(tf: &TransferFunction, s: Option<f64>) -> [f64; 4] {
+    match s {
+        Some(s) => {
+            let (c, a) = tf.color_opacity(s);
+            [c[0] * a, c[1] * a, c[2] * a, a]
+        }
+        None => [0.0; 4],
+    }
+}
+
+impl Mip {
+    /// The scalar shown (None when the ray missed the mesh).
+    pub fn value(&self) -> Option<f64> {
+        self.hit.then_some(self.max)
+    }
+}
