@@ -49,18 +49,34 @@ pub struct Camera {
 
 impl Camera {
     /// Build and validate a camera. Errors use JSON paths under `camera.` (and `image.`).
-    pub fn new(eye: DVec3, target: DVec3, up: DVec3, projection: Projection, width: u32, height: u32) -> Result<Camera> {
+    pub fn new(
+        eye: DVec3,
+        target: DVec3,
+        up: DVec3,
+        projection: Projection,
+        width: u32,
+        height: u32,
+    ) -> Result<Camera> {
         if width == 0 || height == 0 {
-            return Err(Error::scene("image", format!("image size {width}x{height}: width and height must be at least 1")));
+            return Err(Error::scene(
+                "image",
+                format!("image size {width}x{height}: width and height must be at least 1"),
+            ));
         }
         for (name, v) in [("eye", eye), ("target", target), ("up", up)] {
             if !v.is_finite() {
-                return Err(Error::scene(format!("camera.{name}"), "coordinates must be finite numbers"));
+                return Err(Error::scene(
+                    format!("camera.{name}"),
+                    "coordinates must be finite numbers",
+                ));
             }
         }
         let f = target - eye;
         if f.length() <= 1e-300 || f.length() <= 1e-12 * eye.abs().max_element() {
-            return Err(Error::scene("camera.target", "eye and target coincide: the viewing direction is undefined"));
+            return Err(Error::scene(
+                "camera.target",
+                "eye and target coincide: the viewing direction is undefined",
+            ));
         }
         let forward = f.normalize();
         if up.length() == 0.0 {
@@ -68,19 +84,28 @@ impl Camera {
         }
         let r = forward.cross(up.normalize());
         if r.length() < 1e-9 {
-            return Err(Error::scene("camera.up", "up vector is parallel to the viewing direction"));
+            return Err(Error::scene(
+                "camera.up",
+                "up vector is parallel to the viewing direction",
+            ));
         }
         let right = r.normalize();
         let up2 = right.cross(forward);
         match projection {
             Projection::Perspective { fov_y_deg } => {
                 if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
-                    return Err(Error::scene("camera.fov_y_deg", format!("field of view {fov_y_deg} must be in (0, 180) degrees")));
+                    return Err(Error::scene(
+                        "camera.fov_y_deg",
+                        format!("field of view {fov_y_deg} must be in (0, 180) degrees"),
+                    ));
                 }
             }
             Projection::Orthographic { height } => {
                 if !(height > 0.0 && height.is_finite()) {
-                    return Err(Error::scene("camera.height", format!("orthographic height {height} must be a positive number")));
+                    return Err(Error::scene(
+                        "camera.height",
+                        format!("orthographic height {height} must be a positive number"),
+                    ));
                 }
             }
         }

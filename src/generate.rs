@@ -83,7 +83,11 @@ pub fn gaussians(p: [f64; 3]) -> f64 {
 /// `lin = x + 2y + 3z`, and cell field `cellid_mod7`.
 pub fn jittered_grid(spec: &GridSpec) -> RawMesh {
     let [nx, ny, nz] = spec.cells.map(|n| n.max(1));
-    let h = [spec.size[0] / nx as f64, spec.size[1] / ny as f64, spec.size[2] / nz as f64];
+    let h = [
+        spec.size[0] / nx as f64,
+        spec.size[1] / ny as f64,
+        spec.size[2] / nz as f64,
+    ];
     let mut rng = SplitMix(spec.seed);
     let vid = |i: usize, j: usize, k: usize| i + (nx + 1) * (j + (ny + 1) * k);
     let mut points = Vec::with_capacity((nx + 1) * (ny + 1) * (nz + 1));
@@ -94,14 +98,25 @@ pub fn jittered_grid(spec: &GridSpec) -> RawMesh {
                 let n = [nx, ny, nz];
                 let mut p = [0.0; 3];
                 for a in 0..3 {
-                    let jit = if idx[a] > 0 && idx[a] < n[a] { (rng.f64() * 2.0 - 1.0) * spec.jitter * h[a] } else { 0.0 };
+                    let jit = if idx[a] > 0 && idx[a] < n[a] {
+                        (rng.f64() * 2.0 - 1.0) * spec.jitter * h[a]
+                    } else {
+                        0.0
+                    };
                     p[a] = spec.origin[a] + idx[a] as f64 * h[a] + jit;
                 }
                 points.push(p);
             }
         }
     }
-    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
     let mut tets = Vec::with_capacity(6 * nx * ny * nz);
     for k in 0..nz {
         for j in 0..ny {
@@ -144,7 +159,10 @@ pub fn jittered_grid(spec: &GridSpec) -> RawMesh {
         rng.shuffle(&mut tets);
     }
     let f: Vec<f64> = points.iter().map(|p| gaussians(*p)).collect();
-    let lin: Vec<f64> = points.iter().map(|p| p[0] + 2.0 * p[1] + 3.0 * p[2]).collect();
+    let lin: Vec<f64> = points
+        .iter()
+        .map(|p| p[0] + 2.0 * p[1] + 3.0 * p[2])
+        .collect();
     let cid: Vec<f64> = (0..tets.len()).map(|i| (i % 7) as f64).collect();
     RawMesh {
         points,

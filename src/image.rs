@@ -52,8 +52,13 @@ impl Image {
         {
             let enc = image::codecs::png::PngEncoder::new(&mut buf);
             use image::ImageEncoder;
-            enc.write_image(&data, self.width, self.height, image::ExtendedColorType::Rgba8)
-                .map_err(|e| Error::parse(path, Location::None, format!("PNG encoding failed: {e}")))?;
+            enc.write_image(
+                &data,
+                self.width,
+                self.height,
+                image::ExtendedColorType::Rgba8,
+            )
+            .map_err(|e| Error::parse(path, Location::None, format!("PNG encoding failed: {e}")))?;
         }
         write_atomic(path, &buf)
     }
@@ -72,7 +77,11 @@ fn to8(x: f64) -> u8 {
 /// The bytes of a little-endian float32 `.npy` (format 1.0) of the given shape.
 pub fn npy_bytes_f32(shape: &[usize], data: &[f32]) -> Vec<u8> {
     let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
-    let shape_s = if dims.len() == 1 { format!("({},)", dims[0]) } else { format!("({})", dims.join(", ")) };
+    let shape_s = if dims.len() == 1 {
+        format!("({},)", dims[0])
+    } else {
+        format!("({})", dims.join(", "))
+    };
     let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_s}, }}");
     // Magic (6) + version (2) + header length (2) + header, padded with spaces to a multiple
     // of 64 and ended by a newline.
@@ -101,7 +110,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         path: path.to_path_buf(),
         source: e,
     };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let res = (|| {
         let mut f = std::fs::File::create(&tmp)?;

@@ -11,15 +11,15 @@ use crate::error::{Error, Result};
 use crate::image::Image;
 use crate::integrate::average::{Average, Xray};
 use crate::integrate::back_to_front::BackToFront;
-use crate::integrate::composite::{Composite, ShadeCtx};
+use crate::integrate::composite::{Composite, GradientField, ShadeCtx};
 use crate::integrate::dvr::DepthProbe;
 use crate::integrate::mip::{mapped, Mip};
 use crate::integrate::shading::Shading;
 use crate::integrate::{ExactDvr, RiemannDvr};
-use crate::mesh::gradient::Gradients;
+use crate::mesh::gradient::{Gradients, MeshGradients};
 use crate::mesh::{Association, Mesh};
 use crate::scene::{Integrator, Mode, Order, Scene};
-use crate::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
+use crate::traverse::{RaySource, Scalars, TraceStats, Tracer};
 
 /// Tile side in pixels.
 pub const TILE: u32 = 16;
@@ -74,10 +74,10 @@ pub fn render(mesh: &Mesh, scene: &Scene, opts: &RenderOptions) -> Result<Render
     render_with(&tracer, scene, opts)
 }
 
-struct Ctx<'a> {
-    tracer: &'a Tracer<'a>,
+struct Ctx<'a, Src: RaySource> {
+    src: &'a Src,
     scene: &'a Scene,
-    grads: Option<Gradients>,
+    grads: Option<&'a dyn GradientField>,
     max_grad: f64,
     default_shading: Shading,
     depth: bool,
@@ -91,21 +91,26 @@ struct PixelOut {
     depth: f64,
 }
 
-impl Ctx<'_> {
+impl<Src: RaySource> Ctx<'_, Src> {
     fn shade_ctx<'b>(&'b self, s: &'b Shading) -> Option<ShadeCtx<'b>> {
-        self.grads.as_ref().map(|g| ShadeCtx {
+        self.grads.map(|g| ShadeCtx {
             shading: s,
             grads: g,
-            mesh: self.tracer.mesh(),
             max_grad: self.max_grad,
         })
     }
 
-    fn pixel(&self, row: u32, col: u32, scratch: &mut TraceScratch, stats: &mut TraceStats) -> PixelOut {
+    fn pixel(
+        &self,
+        row: u32,
+        col: u32,
+        scratch: &mut Src::Scratch,
+        stats: &mut TraceStats,
+    ) -> PixelOut {
         let scene = self.scene;
         let ray = scene.camera.ray(row, col);
         let tf = &scene.transfer_function;
-        let tr = self.tracer;
+        let tr = self.src;
         let probe = self.depth.then(|| DepthProbe::new(scene.depth_threshold));
         let nan = f64::NAN;
         let out = |rgba: [f64; 4], value: f64, depth: Option<DepthProbe>| PixelOut {
@@ -114,47 +119,61 @@ impl Ctx<'_> {
             depth: depth.map_or(nan, |d| d.t),
         };
         match scene.mode {
-            Mode::Dvr if scene.shading.is_none() && scene.isosurfaces.is_empty() => match (scene.integrator, scene.order) {
-                (Integrator::Exact, Order::FrontToBack) => {
-                    let mut sink = ExactDvr::new(tf, scene.early_termination);
-                    sink.depth = probe;
-                    tr.trace(&ray, &mut sink, scratch, stats);
-                    out(sink.acc.rgba(), nan, sink.depth)
+            Mode::Dvr if scene.shading.is_none() && scene.isosurfaces.is_empty() => {
+                match (scene.integrator, scene.order) {
+                    (Integrator::Exact, Order::FrontToBack) => {
+                        let mut sink = ExactDvr::new(tf, scene.early_termination);
+                        sink.depth = probe;
+                        tr.trace_ray(&ray, &mut sink, scratch, stats);
+                        out(sink.acc.rgba(), nan, sink.depth)
+                    }
+                    (Integrator::Exact, Order::BackToFront) => {
+                        let mut sink = BackToFront::new(tf);
+                        tr.trace_ray(&ray, &mut sink, scratch, stats);
+                        out(sink.rgba(), nan, None)
+                    }
+                    (Integrator::Riemann { step }, _) => {
+                        let mut sink = RiemannDvr::new(tf, step, scene.early_termination);
+                        tr.trace_ray(&ray, &mut sink, scratch, stats);
+                        out(sink.acc.rgba(), nan, None)
+                    }
                 }
-                (Integrator::Exact, Order::BackToFront) => {
-                    let mut sink = BackToFront::new(tf);
-                    tr.trace(&ray, &mut sink, scratch, stats);
-                    out(sink.rgba(), nan, None)
-                }
-                (Integrator::Riemann { step }, _) => {
-                    let mut sink = RiemannDvr::new(tf, step, scene.early_termination);
-                    tr.trace(&ray, &mut sink, scratch, stats);
-                    out(sink.acc.rgba(), nan, None)
-                }
-            },
+            }
             Mode::Dvr | Mode::Iso => {
                 let surf = scene.shading.as_ref().unwrap_or(&self.default_shading);
                 let vol = scene.shading.as_ref().and_then(|s| self.shade_ctx(s));
                 let volume = scene.mode == Mode::Dvr;
-                let mut sink = Composite::new(tf, scene.early_termination, ray, volume, vol, self.shade_ctx(surf), &scene.isosurfaces);
+                let mut sink = Composite::new(
+                    tf,
+                    scene.early_termination,
+                    ray,
+                    volume,
+                    vol,
+                    self.shade_ctx(surf),
+                    &scene.isosurfaces,
+                );
                 sink.depth = probe;
-                tr.trace(&ray, &mut sink, scratch, stats);
-                let v = if scene.mode == Mode::Iso { sink.first_hit } else { nan };
+                tr.trace_ray(&ray, &mut sink, scratch, stats);
+                let v = if scene.mode == Mode::Iso {
+                    sink.first_hit
+                } else {
+                    nan
+                };
                 out(sink.acc.rgba(), v, sink.depth)
             }
             Mode::Mip => {
                 let mut sink = Mip::default();
-                tr.trace(&ray, &mut sink, scratch, stats);
+                tr.trace_ray(&ray, &mut sink, scratch, stats);
                 out(mapped(tf, sink.value()), sink.value().unwrap_or(nan), None)
             }
             Mode::Average => {
                 let mut sink = Average::default();
-                tr.trace(&ray, &mut sink, scratch, stats);
+                tr.trace_ray(&ray, &mut sink, scratch, stats);
                 out(mapped(tf, sink.value()), sink.value().unwrap_or(nan), None)
             }
             Mode::Xray => {
                 let mut sink = Xray::new(tf);
-                tr.trace(&ray, &mut sink, scratch, stats);
+                tr.trace_ray(&ray, &mut sink, scratch, stats);
                 let v = if sink.hit { sink.depth } else { nan };
                 out(sink.rgba(), v, None)
             }
@@ -178,9 +197,31 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
             )))
         }
     };
-    let max_grad = grads.as_ref().map_or(0.0, |g| g.cell.iter().map(|v| v.length()).fold(0.0, f64::max));
-    let ctx = Ctx {
+    let bound = grads.as_ref().map(|g| MeshGradients::new(tracer.mesh(), g));
+    render_source(
         tracer,
+        bound.as_ref().map(|b| b as &dyn GradientField),
+        scene,
+        opts,
+    )
+}
+
+/// Render any [`RaySource`] (tet walker or grid marcher) with the scene's mode. `grads` is
+/// needed when the scene asks for shading or isosurfaces.
+pub fn render_source<Src: RaySource>(
+    src: &Src,
+    grads: Option<&dyn GradientField>,
+    scene: &Scene,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    if grads.is_none() && (scene.shading.is_some() || !scene.isosurfaces.is_empty()) {
+        return Err(Error::Unsupported(
+            "shading and isosurfaces need gradients of the field".into(),
+        ));
+    }
+    let max_grad = grads.map_or(0.0, |g| g.max_magnitude());
+    let ctx = Ctx {
+        src,
         scene,
         grads,
         max_grad,
@@ -196,7 +237,7 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
     let cancelled = AtomicBool::new(false);
     let tiles: Vec<(u32, Vec<PixelOut>, TraceStats)> = (0..tx * ty)
         .into_par_iter()
-        .map_init(TraceScratch::default, |scratch, tile| {
+        .map_init(Src::Scratch::default, |scratch, tile| {
             let mut stats = TraceStats::default();
             let (x0, y0) = ((tile % tx) * TILE, (tile / tx) * TILE);
             let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));

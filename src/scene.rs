@@ -20,9 +20,9 @@ use serde::Deserialize;
 
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Location, Result};
-use crate::mesh::Component;
 use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
 use crate::integrate::shading::{Light, Shading};
+use crate::mesh::Component;
 use crate::transfer::{OpacityModel, TransferFunction};
 
 /// Largest accepted image side, pixels.
@@ -57,6 +57,8 @@ struct SceneFile {
     order: Option<String>,
     #[serde(default)]
     depth_threshold: Option<f64>,
+    #[serde(default)]
+    interpolation: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -207,6 +209,21 @@ pub struct Scene {
     pub order: Order,
     /// Opacity at which the depth output records the ray distance (default 0.5).
     pub depth_threshold: f64,
+    /// Sampling distance Δ (world units): the Riemann integrator's step, and the grid
+    /// marcher's (default there: half the smallest grid spacing).
+    pub step: Option<f64>,
+    /// Reconstruction of regular grids (trilinear by default).
+    pub interpolation: Interpolation,
+}
+
+/// Reconstruction filter of the uniform-grid path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// Trilinear interpolation of the 8 corner values.
+    #[default]
+    Trilinear,
+    /// The value of the nearest grid point.
+    Nearest,
 }
 
 impl Scene {
@@ -226,7 +243,11 @@ impl Scene {
             source: e,
         })?;
         let text = std::str::from_utf8(&bytes).map_err(|e| {
-            Error::parse(path, Location::Byte(e.valid_up_to() as u64), "scene file is not valid UTF-8")
+            Error::parse(
+                path,
+                Location::Byte(e.valid_up_to() as u64),
+                "scene file is not valid UTF-8",
+            )
         })?;
         Self::from_json_str(text).map_err(|e| e.with_scene_path(path))
     }
@@ -240,7 +261,11 @@ impl Scene {
             let msg = strip_position(&inner.to_string());
             Error::Scene {
                 path: None,
-                location: Location::JsonPath(if path == "." { "(top level)".into() } else { path }),
+                location: Location::JsonPath(if path == "." {
+                    "(top level)".into()
+                } else {
+                    path
+                }),
                 message: format!("{msg} (line {}, column {})", inner.line(), inner.column()),
             }
         })?;
@@ -267,16 +292,25 @@ impl SceneFile {
     fn validate(self) -> Result<Scene> {
         let (w, h) = (self.image.width, self.image.height);
         if w == 0 || h == 0 {
-            return Err(Error::scene("image", format!("image size {w}x{h}: width and height must be at least 1")));
+            return Err(Error::scene(
+                "image",
+                format!("image size {w}x{h}: width and height must be at least 1"),
+            ));
         }
         if w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-            return Err(Error::scene("image", format!("image size {w}x{h}: at most {MAX_IMAGE_SIDE} pixels per side")));
+            return Err(Error::scene(
+                "image",
+                format!("image size {w}x{h}: at most {MAX_IMAGE_SIDE} pixels per side"),
+            ));
         }
         let c = &self.camera;
         let projection = match c.projection.as_str() {
             "perspective" => {
                 if c.height.is_some() {
-                    return Err(Error::scene("camera.height", "'height' is for orthographic cameras; perspective uses 'fov_y_deg'"));
+                    return Err(Error::scene(
+                        "camera.height",
+                        "'height' is for orthographic cameras; perspective uses 'fov_y_deg'",
+                    ));
                 }
                 Projection::Perspective {
                     fov_y_deg: c.fov_y_deg.unwrap_or(30.0),
@@ -284,18 +318,26 @@ impl SceneFile {
             }
             "orthographic" => {
                 if c.fov_y_deg.is_some() {
-                    return Err(Error::scene("camera.fov_y_deg", "'fov_y_deg' is for perspective cameras; orthographic uses 'height'"));
+                    return Err(Error::scene(
+                        "camera.fov_y_deg",
+                        "'fov_y_deg' is for perspective cameras; orthographic uses 'height'",
+                    ));
                 }
                 Projection::Orthographic {
-                    height: c.height.ok_or_else(|| Error::scene("camera.height", "orthographic cameras need 'height' (world height of the image)"))?,
+                    height: c.height.ok_or_else(|| {
+                        Error::scene(
+                            "camera.height",
+                            "orthographic cameras need 'height' (world height of the image)",
+                        )
+                    })?,
                 }
             }
-            other => {
-                return Err(Error::scene(
-                    "camera.projection",
-                    format!("unknown projection '{other}' (expected \"perspective\" or \"orthographic\")"),
-                ))
-            }
+            other => return Err(Error::scene(
+                "camera.projection",
+                format!(
+                    "unknown projection '{other}' (expected \"perspective\" or \"orthographic\")"
+                ),
+            )),
         };
         let camera = Camera::new(
             finite3(c.eye, "camera.eye")?,
@@ -310,7 +352,10 @@ impl SceneFile {
             Some(ComponentFile::Index(i)) => Component::Index(*i),
             Some(ComponentFile::Name(n)) if n == "magnitude" => Component::Magnitude,
             Some(ComponentFile::Name(n)) => {
-                return Err(Error::scene("component", format!("unknown component '{n}' (expected \"magnitude\" or 0, 1, 2, …)")))
+                return Err(Error::scene(
+                    "component",
+                    format!("unknown component '{n}' (expected \"magnitude\" or 0, 1, 2, …)"),
+                ))
             }
         };
         let tff = &self.transfer_function;
@@ -360,25 +405,41 @@ impl SceneFile {
                 return Err(Error::scene("isovalue", "must be a finite number"));
             }
             let (c, _) = tf.color_opacity(v);
-            isosurfaces.push(IsoSurface { value: v, color: c, opacity: 1.0 });
+            isosurfaces.push(IsoSurface {
+                value: v,
+                color: c,
+                opacity: 1.0,
+            });
         }
         if let Some(list) = &self.isosurfaces {
             if !matches!(mode, Mode::Iso | Mode::Dvr) {
-                return Err(Error::scene("isosurfaces", "isosurfaces apply to the \"iso\" and \"dvr\" modes"));
+                return Err(Error::scene(
+                    "isosurfaces",
+                    "isosurfaces apply to the \"iso\" and \"dvr\" modes",
+                ));
             }
             if list.len() + isosurfaces.len() > MAX_ISOSURFACES {
-                return Err(Error::scene("isosurfaces", format!("at most {MAX_ISOSURFACES} isosurfaces")));
+                return Err(Error::scene(
+                    "isosurfaces",
+                    format!("at most {MAX_ISOSURFACES} isosurfaces"),
+                ));
             }
             for (i, iso) in list.iter().enumerate() {
                 let p = format!("isosurfaces[{i}]");
                 if !iso.value.is_finite() {
-                    return Err(Error::scene(format!("{p}.value"), "must be a finite number"));
+                    return Err(Error::scene(
+                        format!("{p}.value"),
+                        "must be a finite number",
+                    ));
                 }
                 let color = match iso.color {
                     Some(c) => {
                         for (k, x) in c.iter().enumerate() {
                             if !(0.0..=1.0).contains(x) {
-                                return Err(Error::scene(format!("{p}.color[{k}]"), format!("{x} is outside [0, 1]")));
+                                return Err(Error::scene(
+                                    format!("{p}.color[{k}]"),
+                                    format!("{x} is outside [0, 1]"),
+                                ));
                             }
                         }
                         c
@@ -387,34 +448,70 @@ impl SceneFile {
                 };
                 let opacity = iso.opacity.unwrap_or(1.0);
                 if !(0.0..=1.0).contains(&opacity) {
-                    return Err(Error::scene(format!("{p}.opacity"), format!("{opacity} is outside [0, 1]")));
+                    return Err(Error::scene(
+                        format!("{p}.opacity"),
+                        format!("{opacity} is outside [0, 1]"),
+                    ));
                 }
-                isosurfaces.push(IsoSurface { value: iso.value, color, opacity });
+                isosurfaces.push(IsoSurface {
+                    value: iso.value,
+                    color,
+                    opacity,
+                });
             }
         }
         if mode == Mode::Iso && isosurfaces.is_empty() {
-            return Err(Error::scene("isovalue", "\"mode\": \"iso\" needs 'isovalue' or 'isosurfaces'"));
+            return Err(Error::scene(
+                "isovalue",
+                "\"mode\": \"iso\" needs 'isovalue' or 'isosurfaces'",
+            ));
         }
         let shading = match &self.shading {
             None => None,
             Some(sf) => Some(sf.validate()?),
         };
         if shading.is_some() && !matches!(mode, Mode::Dvr | Mode::Iso) {
-            return Err(Error::scene("shading", "shading applies to the \"dvr\" and \"iso\" modes"));
+            return Err(Error::scene(
+                "shading",
+                "shading applies to the \"dvr\" and \"iso\" modes",
+            ));
         }
         let order = match self.order.as_deref() {
             None | Some("front_to_back") => Order::FrontToBack,
             Some("back_to_front") => {
                 if mode != Mode::Dvr || shading.is_some() || !isosurfaces.is_empty() {
-                    return Err(Error::scene("order", "back_to_front is available for unshaded DVR without isosurfaces"));
+                    return Err(Error::scene(
+                        "order",
+                        "back_to_front is available for unshaded DVR without isosurfaces",
+                    ));
                 }
                 Order::BackToFront
             }
-            Some(o) => return Err(Error::scene("order", format!("unknown order '{o}' (expected \"front_to_back\" or \"back_to_front\")"))),
+            Some(o) => {
+                return Err(Error::scene(
+                    "order",
+                    format!(
+                        "unknown order '{o}' (expected \"front_to_back\" or \"back_to_front\")"
+                    ),
+                ))
+            }
+        };
+        let interpolation = match self.interpolation.as_deref() {
+            None | Some("trilinear") => Interpolation::Trilinear,
+            Some("nearest") => Interpolation::Nearest,
+            Some(o) => {
+                return Err(Error::scene(
+                    "interpolation",
+                    format!("unknown interpolation '{o}' (expected \"trilinear\" or \"nearest\")"),
+                ))
+            }
         };
         let depth_threshold = self.depth_threshold.unwrap_or(0.5);
         if !(depth_threshold > 0.0 && depth_threshold < 1.0) {
-            return Err(Error::scene("depth_threshold", format!("{depth_threshold} must be in (0, 1)")));
+            return Err(Error::scene(
+                "depth_threshold",
+                format!("{depth_threshold} must be in (0, 1)"),
+            ));
         }
         let background = match &self.background {
             None => [0.0, 0.0, 0.0, 1.0],
@@ -422,33 +519,53 @@ impl SceneFile {
                 let mut out = [0.0, 0.0, 0.0, 1.0];
                 for (i, &x) in b.iter().enumerate() {
                     if !(0.0..=1.0).contains(&x) {
-                        return Err(Error::scene(format!("background[{i}]"), format!("{x} is outside [0, 1]")));
+                        return Err(Error::scene(
+                            format!("background[{i}]"),
+                            format!("{x} is outside [0, 1]"),
+                        ));
                     }
                     out[i] = x;
                 }
                 out
             }
-            Some(b) => return Err(Error::scene("background", format!("expected 3 or 4 numbers (RGB or RGBA), got {}", b.len()))),
+            Some(b) => {
+                return Err(Error::scene(
+                    "background",
+                    format!("expected 3 or 4 numbers (RGB or RGBA), got {}", b.len()),
+                ))
+            }
         };
         let early_termination = self.early_termination.unwrap_or(0.999);
         if !(early_termination > 0.0 && early_termination <= 1.0) {
-            return Err(Error::scene("early_termination", format!("{early_termination} must be in (0, 1] (1 disables early termination)")));
+            return Err(Error::scene(
+                "early_termination",
+                format!("{early_termination} must be in (0, 1] (1 disables early termination)"),
+            ));
         }
-        let integrator = match self.integrator.as_deref() {
-            None | Some("exact") => {
-                if self.step.is_some() {
-                    return Err(Error::scene("step", "'step' applies to \"integrator\": \"riemann\" only"));
-                }
-                Integrator::Exact
+        let step = match self.step {
+            None => None,
+            Some(st) if st > 0.0 && st.is_finite() => Some(st),
+            Some(st) => {
+                return Err(Error::scene(
+                    "step",
+                    format!("{st} must be a positive number (world units)"),
+                ))
             }
+        };
+        let integrator = match self.integrator.as_deref() {
+            None | Some("exact") => Integrator::Exact,
             Some("riemann") => {
-                let step = self.step.ok_or_else(|| Error::scene("step", "the riemann integrator needs 'step' (world units)"))?;
-                if !(step > 0.0 && step.is_finite()) {
-                    return Err(Error::scene("step", format!("{step} must be a positive number")));
-                }
+                let step = step.ok_or_else(|| {
+                    Error::scene("step", "the riemann integrator needs 'step' (world units)")
+                })?;
                 Integrator::Riemann { step }
             }
-            Some(o) => return Err(Error::scene("integrator", format!("unknown integrator '{o}' (expected \"exact\" or \"riemann\")"))),
+            Some(o) => {
+                return Err(Error::scene(
+                    "integrator",
+                    format!("unknown integrator '{o}' (expected \"exact\" or \"riemann\")"),
+                ))
+            }
         };
         Ok(Scene {
             camera,
@@ -463,6 +580,8 @@ impl SceneFile {
             shading,
             order,
             depth_threshold,
+            step,
+            interpolation,
         })
     }
 }
@@ -473,33 +592,55 @@ impl ShadingFile {
         let coef = |v: Option<f64>, def: f64, name: &str| -> Result<f64> {
             let x = v.unwrap_or(def);
             if !(x.is_finite() && x >= 0.0) {
-                return Err(Error::scene(format!("shading.{name}"), format!("{x} must be a non-negative number")));
+                return Err(Error::scene(
+                    format!("shading.{name}"),
+                    format!("{x} must be a non-negative number"),
+                ));
             }
             Ok(x)
         };
         let smooth = match self.gradient.as_deref() {
             None | Some("cell") => false,
             Some("smooth") => true,
-            Some(g) => return Err(Error::scene("shading.gradient", format!("unknown gradient '{g}' (expected \"cell\" or \"smooth\")"))),
+            Some(g) => {
+                return Err(Error::scene(
+                    "shading.gradient",
+                    format!("unknown gradient '{g}' (expected \"cell\" or \"smooth\")"),
+                ))
+            }
         };
         let lights = match &self.lights {
             None => d.lights.clone(),
-            Some(ls) if ls.is_empty() => return Err(Error::scene("shading.lights", "needs at least one light (omit it for a headlight)")),
+            Some(ls) if ls.is_empty() => {
+                return Err(Error::scene(
+                    "shading.lights",
+                    "needs at least one light (omit it for a headlight)",
+                ))
+            }
             Some(ls) => {
                 let mut out = Vec::new();
                 for (i, l) in ls.iter().enumerate() {
                     let intensity = l.intensity.unwrap_or(1.0);
                     if !(intensity.is_finite() && intensity >= 0.0) {
-                        return Err(Error::scene(format!("shading.lights[{i}].intensity"), "must be a non-negative number"));
+                        return Err(Error::scene(
+                            format!("shading.lights[{i}].intensity"),
+                            "must be a non-negative number",
+                        ));
                     }
                     out.push(match l.direction {
                         None => Light::Headlight { intensity },
                         Some(dir) => {
                             let v = DVec3::from_array(dir);
                             if !(v.is_finite() && v.length() > 0.0) {
-                                return Err(Error::scene(format!("shading.lights[{i}].direction"), "must be a non-zero vector"));
+                                return Err(Error::scene(
+                                    format!("shading.lights[{i}].direction"),
+                                    "must be a non-zero vector",
+                                ));
                             }
-                            Light::Directional { direction: v.normalize(), intensity }
+                            Light::Directional {
+                                direction: v.normalize(),
+                                intensity,
+                            }
                         }
                     });
                 }

@@ -82,7 +82,11 @@ fn eval_pl(xs: &[f64], ys: &[f64], x: f64, right: bool) -> f64 {
         return ys[n - 1];
     }
     // First index with xs[i] > x (right limit) or >= x (left limit).
-    let i = if right { xs.partition_point(|&v| v <= x) } else { xs.partition_point(|&v| v < x) };
+    let i = if right {
+        xs.partition_point(|&v| v <= x)
+    } else {
+        xs.partition_point(|&v| v < x)
+    };
     if i == 0 {
         return ys[0];
     }
@@ -104,7 +108,12 @@ fn eval_pl(xs: &[f64], ys: &[f64], x: f64, right: bool) -> f64 {
 
 impl TransferFunction {
     /// From control points `(s, r, g, b, a)`. `path` is the JSON path used in errors.
-    pub fn from_points(points: &[[f64; 5]], unit_distance: f64, model: OpacityModel, path: &str) -> Result<Self> {
+    pub fn from_points(
+        points: &[[f64; 5]],
+        unit_distance: f64,
+        model: OpacityModel,
+        path: &str,
+    ) -> Result<Self> {
         check_unit_distance(unit_distance, path)?;
         let s: Vec<f64> = points.iter().map(|p| p[0]).collect();
         check_finite(points.iter().flatten().copied(), &format!("{path}.points"))?;
@@ -129,10 +138,19 @@ impl TransferFunction {
 
     /// From ParaView's split form: colour points `(s, r, g, b)` and opacity points `(s, a)`,
     /// each piecewise linear on its own points (κ linear between opacity points).
-    pub fn from_split(color: &[[f64; 4]], opacity: &[[f64; 2]], unit_distance: f64, model: OpacityModel, path: &str) -> Result<Self> {
+    pub fn from_split(
+        color: &[[f64; 4]],
+        opacity: &[[f64; 2]],
+        unit_distance: f64,
+        model: OpacityModel,
+        path: &str,
+    ) -> Result<Self> {
         check_unit_distance(unit_distance, path)?;
         check_finite(color.iter().flatten().copied(), &format!("{path}.color"))?;
-        check_finite(opacity.iter().flatten().copied(), &format!("{path}.opacity"))?;
+        check_finite(
+            opacity.iter().flatten().copied(),
+            &format!("{path}.opacity"),
+        )?;
         let cs: Vec<f64> = color.iter().map(|p| p[0]).collect();
         let os: Vec<f64> = opacity.iter().map(|p| p[0]).collect();
         check_sorted(&format!("{path}.color"), &cs)?;
@@ -145,9 +163,14 @@ impl TransferFunction {
         for (i, p) in opacity.iter().enumerate() {
             check_unit(p[1], &format!("{path}.opacity[{i}][1]"), "opacity")?;
         }
-        let kap: Vec<f64> = opacity.iter().map(|p| kappa_of(p[1], model, unit_distance)).collect();
+        let kap: Vec<f64> = opacity
+            .iter()
+            .map(|p| kappa_of(p[1], model, unit_distance))
+            .collect();
         let alp: Vec<f64> = opacity.iter().map(|p| p[1]).collect();
-        let chan: Vec<Vec<f64>> = (1..4).map(|k| color.iter().map(|p| p[k]).collect()).collect();
+        let chan: Vec<Vec<f64>> = (1..4)
+            .map(|k| color.iter().map(|p| p[k]).collect())
+            .collect();
         // Union of breakpoints; at each, emit the left limit and, where any function jumps,
         // the right limit too.
         let mut xs: Vec<f64> = cs.iter().chain(os.iter()).copied().collect();
@@ -180,7 +203,11 @@ impl TransferFunction {
         let k = &self.knots;
         let n = k.len();
         if s <= k[0].s {
-            return if s == k[0].s { self.eval_piece(self.piece_index(s), s) } else { (k[0].rgb, k[0].kappa) };
+            return if s == k[0].s {
+                self.eval_piece(self.piece_index(s), s)
+            } else {
+                (k[0].rgb, k[0].kappa)
+            };
         }
         if s >= k[n - 1].s {
             return (k[n - 1].rgb, k[n - 1].kappa);
@@ -212,7 +239,11 @@ impl TransferFunction {
             return (l.rgb, l.kappa);
         }
         let (a, b) = (k[i], k[i + 1]);
-        let w = if b.s > a.s { ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0) } else { 1.0 };
+        let w = if b.s > a.s {
+            ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         (
             [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
             a.kappa + (b.kappa - a.kappa) * w,
@@ -232,7 +263,11 @@ impl TransferFunction {
             return (l.rgb, l.alpha.clamp(0.0, 1.0));
         }
         let (a, b) = (k[i], k[i + 1]);
-        let w = if b.s > a.s { ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0) } else { 1.0 };
+        let w = if b.s > a.s {
+            ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         (
             [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
             (a.alpha + (b.alpha - a.alpha) * w).clamp(0.0, 1.0),
@@ -247,7 +282,10 @@ impl TransferFunction {
 
 fn check_unit_distance(u: f64, path: &str) -> Result<()> {
     if !(u.is_finite() && u > 0.0) {
-        return Err(Error::scene(format!("{path}.unit_distance"), format!("must be a positive number, got {u}")));
+        return Err(Error::scene(
+            format!("{path}.unit_distance"),
+            format!("must be a positive number, got {u}"),
+        ));
     }
     Ok(())
 }
@@ -267,11 +305,29 @@ mod tests {
 
     #[test]
     fn slab_and_attenuation() {
-        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.5]], 2.0, OpacityModel::Slab, "tf").unwrap();
+        let tf = TransferFunction::from_points(
+            &[[0.0, 1.0, 0.0, 0.0, 0.5]],
+            2.0,
+            OpacityModel::Slab,
+            "tf",
+        )
+        .unwrap();
         assert!((tf.eval(0.3).1 - (2f64).ln() / 2.0).abs() < 1e-15);
-        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 0.5]], 2.0, OpacityModel::Attenuation, "tf").unwrap();
+        let tf = TransferFunction::from_points(
+            &[[0.0, 1.0, 0.0, 0.0, 0.5]],
+            2.0,
+            OpacityModel::Attenuation,
+            "tf",
+        )
+        .unwrap();
         assert_eq!(tf.eval(-4.0).1, 0.25);
-        let tf = TransferFunction::from_points(&[[0.0, 1.0, 0.0, 0.0, 1.0]], 1.0, OpacityModel::Slab, "tf").unwrap();
+        let tf = TransferFunction::from_points(
+            &[[0.0, 1.0, 0.0, 0.0, 1.0]],
+            1.0,
+            OpacityModel::Slab,
+            "tf",
+        )
+        .unwrap();
         assert!((tf.eval(0.0).1 - 1e7f64.ln()).abs() < 1e-6);
     }
 
@@ -279,7 +335,9 @@ mod tests {
     fn split_form_merges_exactly() {
         let color = [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]];
         let opacity = [[0.5, 0.0], [0.5, 1.0], [2.0, 1.0]];
-        let tf = TransferFunction::from_split(&color, &opacity, 1.0, OpacityModel::Attenuation, "tf").unwrap();
+        let tf =
+            TransferFunction::from_split(&color, &opacity, 1.0, OpacityModel::Attenuation, "tf")
+                .unwrap();
         // Knots at 0, 0.5 (left), 0.5 (right), 1, 2.
         let s: Vec<f64> = tf.knots().iter().map(|k| k.s).collect();
         assert_eq!(s, vec![0.0, 0.5, 0.5, 1.0, 2.0]);
@@ -292,11 +350,28 @@ mod tests {
     #[test]
     fn errors() {
         assert!(TransferFunction::from_points(&[], 1.0, OpacityModel::Slab, "tf").is_err());
-        let e = TransferFunction::from_points(&[[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]], 1.0, OpacityModel::Slab, "tf")
-            .unwrap_err()
-            .to_string();
+        let e = TransferFunction::from_points(
+            &[[1.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.0]],
+            1.0,
+            OpacityModel::Slab,
+            "tf",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("tf.points[1]"), "{e}");
-        assert!(TransferFunction::from_points(&[[0.0, 0.0, 0.0, 0.0, 0.0]], 0.0, OpacityModel::Slab, "tf").is_err());
-        assert!(TransferFunction::from_points(&[[0.0, 0.0, 0.0, 0.0, 1.5]], 1.0, OpacityModel::Slab, "tf").is_err());
+        assert!(TransferFunction::from_points(
+            &[[0.0, 0.0, 0.0, 0.0, 0.0]],
+            0.0,
+            OpacityModel::Slab,
+            "tf"
+        )
+        .is_err());
+        assert!(TransferFunction::from_points(
+            &[[0.0, 0.0, 0.0, 0.0, 1.5]],
+            1.0,
+            OpacityModel::Slab,
+            "tf"
+        )
+        .is_err());
     }
 }

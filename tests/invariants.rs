@@ -17,7 +17,9 @@ fn config(cases: u32) -> Config {
     Config {
         cases,
         rng_seed: RngSeed::Fixed(0x7e7ca57),
-        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))),
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions",
+        ))),
         ..Config::default()
     }
 }
@@ -66,59 +68,89 @@ fn box_chord(ray: &Ray) -> f64 {
 /// Rays: origins on a sphere around the box or inside it, directions towards random points;
 /// a third of them snapped to the grid (through vertices, along edges, in face planes).
 fn ray_strategy() -> impl Strategy<Value = (Ray, bool)> {
-    (0u8..3, prop::array::uniform3(-1.0f64..1.0), prop::array::uniform3(-1.0f64..1.0), any::<bool>()).prop_map(|(kind, a, b, inside)| {
-        let c = (LO + hi()) * 0.5;
-        let half = (hi() - LO) * 0.5;
-        let target = c + DVec3::from_array(b) * half * 1.2;
-        match kind {
-            0 => {
-                let o = if inside { c + DVec3::from_array(a) * half * 0.9 } else { c + DVec3::from_array(a).normalize_or(DVec3::X) * 4.0 };
-                (Ray::new(o, target - o), inside)
-            }
-            1 => {
-                // Axis-aligned ray through grid lines: snap the cross coordinates to multiples of H/2.
-                let axis = ((a[0] + 1.0) * 1.5) as usize % 3;
-                let mut o = DVec3::from_array(b) * half * 0.9 + c;
-                for k in 0..3 {
-                    o[k] = LO[k] + ((o[k] - LO[k]) / (H * 0.5)).round() * (H * 0.5);
+    (
+        0u8..3,
+        prop::array::uniform3(-1.0f64..1.0),
+        prop::array::uniform3(-1.0f64..1.0),
+        any::<bool>(),
+    )
+        .prop_map(|(kind, a, b, inside)| {
+            let c = (LO + hi()) * 0.5;
+            let half = (hi() - LO) * 0.5;
+            let target = c + DVec3::from_array(b) * half * 1.2;
+            match kind {
+                0 => {
+                    let o = if inside {
+                        c + DVec3::from_array(a) * half * 0.9
+                    } else {
+                        c + DVec3::from_array(a).normalize_or(DVec3::X) * 4.0
+                    };
+                    (Ray::new(o, target - o), inside)
                 }
-                o[axis] = LO[axis] - 1.0;
-                let mut d = DVec3::ZERO;
-                d[axis] = 1.0;
-                (Ray { origin: o, dir: d }, false)
-            }
-            _ => {
-                // Through two grid vertices (rays along edges, diagonals, or through vertices).
-                let snap = |v: DVec3| {
-                    let mut o = v;
+                1 => {
+                    // Axis-aligned ray through grid lines: snap the cross coordinates to multiples of H/2.
+                    let axis = ((a[0] + 1.0) * 1.5) as usize % 3;
+                    let mut o = DVec3::from_array(b) * half * 0.9 + c;
                     for k in 0..3 {
-                        o[k] = LO[k] + ((o[k] - LO[k]) / H).round().clamp(0.0, [N.0, N.1, N.2][k] as f64) * H;
+                        o[k] = LO[k] + ((o[k] - LO[k]) / (H * 0.5)).round() * (H * 0.5);
                     }
-                    o
-                };
-                let p = snap(c + DVec3::from_array(a) * half);
-                let q = snap(target);
-                let dir = if (q - p).length() > 0.0 { q - p } else { DVec3::new(1.0, 1.0, 1.0) };
-                (Ray::new(p - dir.normalize() * 5.0, dir), false)
+                    o[axis] = LO[axis] - 1.0;
+                    let mut d = DVec3::ZERO;
+                    d[axis] = 1.0;
+                    (Ray { origin: o, dir: d }, false)
+                }
+                _ => {
+                    // Through two grid vertices (rays along edges, diagonals, or through vertices).
+                    let snap = |v: DVec3| {
+                        let mut o = v;
+                        for k in 0..3 {
+                            o[k] = LO[k]
+                                + ((o[k] - LO[k]) / H)
+                                    .round()
+                                    .clamp(0.0, [N.0, N.1, N.2][k] as f64)
+                                    * H;
+                        }
+                        o
+                    };
+                    let p = snap(c + DVec3::from_array(a) * half);
+                    let q = snap(target);
+                    let dir = if (q - p).length() > 0.0 {
+                        q - p
+                    } else {
+                        DVec3::new(1.0, 1.0, 1.0)
+                    };
+                    (Ray::new(p - dir.normalize() * 5.0, dir), false)
+                }
             }
-        }
-    })
+        })
 }
 
 fn check_segments(segs: &[Segment], pass_ends: &[usize], mesh: &Mesh, s: &[f64]) {
     let mut start = 0;
     for &end in pass_ends {
         for k in start + 1..end {
-            assert_eq!(segs[k].t0.to_bits(), segs[k - 1].t1.to_bits(), "segments {k} and {} not contiguous", k - 1);
+            assert_eq!(
+                segs[k].t0.to_bits(),
+                segs[k - 1].t1.to_bits(),
+                "segments {k} and {} not contiguous",
+                k - 1
+            );
         }
         start = end;
     }
     for g in segs {
         assert!(g.t1 >= g.t0 && g.t0 >= 0.0);
         let t = mesh.tets()[g.cell as usize];
-        let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(s[v as usize]), b.max(s[v as usize])));
+        let (lo, hi) = t
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(s[v as usize]), b.max(s[v as usize]))
+            });
         let eps = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
-        assert!(g.s0 >= lo - eps && g.s0 <= hi + eps && g.s1 >= lo - eps && g.s1 <= hi + eps, "scalar outside its tet's range");
+        assert!(
+            g.s0 >= lo - eps && g.s0 <= hi + eps && g.s1 >= lo - eps && g.s1 <= hi + eps,
+            "scalar outside its tet's range"
+        );
     }
 }
 
@@ -191,7 +223,13 @@ fn adjacency_invariants_on_grids_and_holes() {
         let mesh = Mesh::from_arrays(&pts, &tets).unwrap();
         mesh.sanity_check().unwrap();
         // Every interior face shared by exactly two tets: count the faces.
-        let interior: usize = mesh.adjacency().neighbors.iter().flatten().filter(|&&x| x != tetcast::mesh::BOUNDARY).count();
+        let interior: usize = mesh
+            .adjacency()
+            .neighbors
+            .iter()
+            .flatten()
+            .filter(|&&x| x != tetcast::mesh::BOUNDARY)
+            .count();
         assert_eq!(interior % 2, 0);
         assert_eq!(interior + mesh.adjacency().boundary.len(), 4 * tets.len());
         let comps = mesh.num_components();
@@ -203,7 +241,9 @@ fn adjacency_invariants_on_grids_and_holes() {
 fn non_convex_passes_cover_the_mesh_exactly() {
     // Ring-shaped mesh: a ray through the hole exits and re-enters; total length equals the
     // sum of the oracle's merged intervals.
-    let (pts, tets) = kuhn_grid((5, 5, 1), 0.2, DVec3::new(-0.5, -0.5, 0.0), |i, j, _| !(i == 2 && j == 2));
+    let (pts, tets) = kuhn_grid((5, 5, 1), 0.2, DVec3::new(-0.5, -0.5, 0.0), |i, j, _| {
+        !(i == 2 && j == 2)
+    });
     let mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     let s = lin(&pts);
     let mut r = Rng(11);
@@ -215,7 +255,13 @@ fn non_convex_passes_cover_the_mesh_exactly() {
         assert_eq!(st.lost_rays, 0);
         check_segments(&rec.segments, &rec.pass_ends, &mesh, &s);
         let total: f64 = rec.segments.iter().map(|g| g.length()).sum();
-        let want: f64 = merge(&clip_all(&pts, &tets, Some(&s), None, &ray)).iter().map(|i| i.t1 - i.t0).sum();
-        assert!((total - want).abs() < 1e-9, "length {total} vs oracle {want}");
+        let want: f64 = merge(&clip_all(&pts, &tets, Some(&s), None, &ray))
+            .iter()
+            .map(|i| i.t1 - i.t0)
+            .sum();
+        assert!(
+            (total - want).abs() < 1e-9,
+            "length {total} vs oracle {want}"
+        );
     }
 }

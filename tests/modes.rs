@@ -12,7 +12,12 @@ use tetcast::Mesh;
 
 fn tf() -> OracleTf {
     OracleTf {
-        points: vec![[0.0, 0.1, 0.2, 0.9, 0.05], [1.5, 0.2, 0.9, 0.3, 0.4], [3.0, 1.0, 0.6, 0.1, 0.7], [6.0, 1.0, 0.1, 0.1, 0.95]],
+        points: vec![
+            [0.0, 0.1, 0.2, 0.9, 0.05],
+            [1.5, 0.2, 0.9, 0.3, 0.4],
+            [3.0, 1.0, 0.6, 0.1, 0.7],
+            [6.0, 1.0, 0.1, 0.1, 0.95],
+        ],
         unit: 0.5,
         attenuation: false,
     }
@@ -28,7 +33,9 @@ fn oracle_mapped(t: &OracleTf, s: f64) -> [f64; 4] {
     } else if s >= p[n - 1][0] {
         at(n - 1)
     } else {
-        let i = (0..n - 1).find(|&i| s >= p[i][0] && s < p[i + 1][0]).unwrap();
+        let i = (0..n - 1)
+            .find(|&i| s >= p[i][0] && s < p[i + 1][0])
+            .unwrap();
         let w = (s - p[i][0]) / (p[i + 1][0] - p[i][0]);
         let (a, b) = (at(i), at(i + 1));
         [0, 1, 2, 3].map(|k| a[k] + (b[k] - a[k]) * w)
@@ -44,10 +51,22 @@ struct Setup {
 }
 
 fn setup(non_convex: bool) -> Setup {
-    let keep = move |i: usize, j: usize, _k: usize| !non_convex || !(i == 2 && j == 2) && !(i == 4 && j == 0);
+    let keep = move |i: usize, j: usize, _k: usize| {
+        !non_convex || !(i == 2 && j == 2) && !(i == 4 && j == 0)
+    };
     let (mut pts, tets) = kuhn_grid((5, 5, 3), 0.25, DVec3::new(-0.6, -0.6, -0.4), keep);
-    jitter(&mut pts, DVec3::new(-0.6, -0.6, -0.4), DVec3::new(0.65, 0.65, 0.35), 0.25, if non_convex { 0.0 } else { 0.3 }, 3);
-    let s: Vec<f64> = pts.iter().map(|p| 3.0 + 2.5 * (3.0 * p[0]).sin() * (2.0 * p[1] + 0.5).cos() + p[2]).collect();
+    jitter(
+        &mut pts,
+        DVec3::new(-0.6, -0.6, -0.4),
+        DVec3::new(0.65, 0.65, 0.35),
+        0.25,
+        if non_convex { 0.0 } else { 0.3 },
+        3,
+    );
+    let s: Vec<f64> = pts
+        .iter()
+        .map(|p| 3.0 + 2.5 * (3.0 * p[0]).sin() * (2.0 * p[1] + 0.5).cos() + p[2])
+        .collect();
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("s", 1, &s).unwrap();
     Setup { pts, tets, s, mesh }
@@ -55,7 +74,15 @@ fn setup(non_convex: bool) -> Setup {
 
 fn run(m: &Mesh, json: &str) -> (Scene, RenderOutput) {
     let scene = Scene::from_json_str(json).unwrap();
-    let out = render(m, &scene, &RenderOptions { depth: true, ..Default::default() }).unwrap();
+    let out = render(
+        m,
+        &scene,
+        &RenderOptions {
+            depth: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(out.stats.lost_rays, 0);
     (scene, out)
 }
@@ -85,18 +112,28 @@ fn mip_average_xray_match_the_oracle() {
                         let got_v = vals[k] as f64;
                         let got = out.image.get(r, c);
                         if iv.is_empty() {
-                            assert!(got_v.is_nan() && got == [0.0; 4], "{mode}: miss expected at ({r},{c}), got {got_v}");
+                            assert!(
+                                got_v.is_nan() && got == [0.0; 4],
+                                "{mode}: miss expected at ({r},{c}), got {got_v}"
+                            );
                             continue;
                         }
                         covered += 1;
                         let (want_v, want) = match mode {
                             "mip" => {
-                                let m = iv.iter().map(|i| i.s0.max(i.s1)).fold(f64::NEG_INFINITY, f64::max);
+                                let m = iv
+                                    .iter()
+                                    .map(|i| i.s0.max(i.s1))
+                                    .fold(f64::NEG_INFINITY, f64::max);
                                 (m, oracle_mapped(&t, m))
                             }
                             "average" => {
                                 let l: f64 = iv.iter().map(|i| i.t1 - i.t0).sum();
-                                let a = iv.iter().map(|i| 0.5 * (i.s0 + i.s1) * (i.t1 - i.t0)).sum::<f64>() / l;
+                                let a = iv
+                                    .iter()
+                                    .map(|i| 0.5 * (i.s0 + i.s1) * (i.t1 - i.t0))
+                                    .sum::<f64>()
+                                    / l;
                                 (a, oracle_mapped(&t, a))
                             }
                             _ => {
@@ -112,9 +149,17 @@ fn mip_average_xray_match_the_oracle() {
                                 (tau, [a, a, a, a])
                             }
                         };
-                        assert!((got_v - want_v).abs() < 1e-4 * (1.0 + want_v.abs()), "{mode} value at ({r},{c}): {got_v} vs {want_v}");
+                        assert!(
+                            (got_v - want_v).abs() < 1e-4 * (1.0 + want_v.abs()),
+                            "{mode} value at ({r},{c}): {got_v} vs {want_v}"
+                        );
                         for k in 0..4 {
-                            assert!((got[k] as f64 - want[k]).abs() < 1e-4, "{mode} pixel ({r},{c}) ch {k}: {} vs {}", got[k], want[k]);
+                            assert!(
+                                (got[k] as f64 - want[k]).abs() < 1e-4,
+                                "{mode} pixel ({r},{c}) ch {k}: {} vs {}",
+                                got[k],
+                                want[k]
+                            );
                         }
                     }
                 }
@@ -131,7 +176,14 @@ fn iso_first_hit_matches_the_oracle() {
         let t = tf();
         for cam in CAMS {
             let v = 3.4;
-            let json = scene_json(20, 16, cam, "s", &t, &format!(r#","mode":"iso","isovalue":{v}"#));
+            let json = scene_json(
+                20,
+                16,
+                cam,
+                "s",
+                &t,
+                &format!(r#","mode":"iso","isovalue":{v}"#),
+            );
             let (scene, out) = run(&st.mesh, &json);
             let vals = out.values.as_ref().unwrap();
             let mut hits = 0;
@@ -151,10 +203,17 @@ fn iso_first_hit_matches_the_oracle() {
                         assert!(got.is_nan(), "iso: no hit expected at ({r},{c}), got {got}");
                     } else {
                         hits += 1;
-                        assert!((got - want).abs() < 1e-5, "iso t at ({r},{c}): {got} vs {want}");
+                        assert!(
+                            (got - want).abs() < 1e-5,
+                            "iso t at ({r},{c}): {got} vs {want}"
+                        );
                         assert!((out.image.get(r, c)[3] - 1.0).abs() < 1e-6);
                         // The depth output of an opaque surface is its distance.
-                        assert!((out.depth.as_ref().unwrap()[(r * 20 + c) as usize] as f64 - want).abs() < 1e-5);
+                        assert!(
+                            (out.depth.as_ref().unwrap()[(r * 20 + c) as usize] as f64 - want)
+                                .abs()
+                                < 1e-5
+                        );
                     }
                 }
             }
@@ -171,11 +230,21 @@ fn analytic_linear_field_along_x() {
     let s: Vec<f64> = pts.iter().map(|p| p[0]).collect();
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("s", 1, &s).unwrap();
-    let t = OracleTf { points: vec![[0.0, 1.0, 1.0, 1.0, 0.5], [1.0, 1.0, 1.0, 1.0, 0.5]], unit: 1.0, attenuation: false };
+    let t = OracleTf {
+        points: vec![[0.0, 1.0, 1.0, 1.0, 0.5], [1.0, 1.0, 1.0, 1.0, 0.5]],
+        unit: 1.0,
+        attenuation: false,
+    };
     let cam = r#"{"projection":"orthographic","eye":[-2,0.5,0.5],"target":[1,0.5,0.5],"up":[0,0,1],"height":0.8}"#;
     let (_, mip) = run(&mesh, &scene_json(8, 8, cam, "s", &t, r#","mode":"mip""#));
-    let (_, avg) = run(&mesh, &scene_json(8, 8, cam, "s", &t, r#","mode":"average""#));
-    let (_, iso) = run(&mesh, &scene_json(8, 8, cam, "s", &t, r#","mode":"iso","isovalue":0.3"#));
+    let (_, avg) = run(
+        &mesh,
+        &scene_json(8, 8, cam, "s", &t, r#","mode":"average""#),
+    );
+    let (_, iso) = run(
+        &mesh,
+        &scene_json(8, 8, cam, "s", &t, r#","mode":"iso","isovalue":0.3"#),
+    );
     for k in 0..64 {
         assert_eq!(mip.values.as_ref().unwrap()[k], 1.0);
         assert!((avg.values.as_ref().unwrap()[k] - 0.5).abs() < 1e-12);
@@ -203,7 +272,11 @@ fn plane_isosurface_shading_matches_blinn_phong() {
     let s: Vec<f64> = pts.iter().map(|p| p[0] + p[1]).collect();
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("s", 1, &s).unwrap();
-    let t = OracleTf { points: vec![[0.0, 0.5, 0.5, 0.5, 1.0], [2.0, 0.5, 0.5, 0.5, 1.0]], unit: 1.0, attenuation: false };
+    let t = OracleTf {
+        points: vec![[0.0, 0.5, 0.5, 0.5, 1.0], [2.0, 0.5, 0.5, 0.5, 1.0]],
+        unit: 1.0,
+        attenuation: false,
+    };
     let (ka, kd, ks, sh) = (0.1, 0.6, 0.3, 8.0);
     for gradient in ["cell", "smooth"] {
         let extra = format!(
@@ -215,7 +288,10 @@ fn plane_isosurface_shading_matches_blinn_phong() {
         let want = [0.8, 0.4, 0.2].map(|x| x * (ka + kd * c) + ks * c.powf(sh));
         for p in &out.image.pixels {
             for k in 0..3 {
-                assert!((p[k] as f64 - want[k]).abs() < 1e-6, "{gradient}: {p:?} vs {want:?}");
+                assert!(
+                    (p[k] as f64 - want[k]).abs() < 1e-6,
+                    "{gradient}: {p:?} vs {want:?}"
+                );
             }
             assert_eq!(p[3], 1.0);
         }
@@ -271,7 +347,12 @@ fn transparent_isosurfaces_with_dvr() {
             }
             let got = out.image.get(r, c);
             for k in 0..3 {
-                assert!((got[k] as f64 - col[k]).abs() < 2e-3, "({r},{c}) ch {k}: {} vs {}", got[k], col[k]);
+                assert!(
+                    (got[k] as f64 - col[k]).abs() < 2e-3,
+                    "({r},{c}) ch {k}: {} vs {}",
+                    got[k],
+                    col[k]
+                );
             }
             assert!((got[3] as f64 - (1.0 - tr)).abs() < 2e-3);
             checked += 1;
@@ -287,7 +368,10 @@ fn back_to_front_equals_front_to_back() {
         let t = tf();
         for cam in CAMS {
             let (_, a) = run(&st.mesh, &scene_json(20, 16, cam, "s", &t, ""));
-            let (_, b) = run(&st.mesh, &scene_json(20, 16, cam, "s", &t, r#","order":"back_to_front""#));
+            let (_, b) = run(
+                &st.mesh,
+                &scene_json(20, 16, cam, "s", &t, r#","order":"back_to_front""#),
+            );
             let mut max = 0.0f32;
             for (p, q) in a.image.pixels.iter().zip(&b.image.pixels) {
                 for k in 0..4 {
@@ -306,7 +390,11 @@ fn depth_of_constant_medium() {
     let (pts, tets) = kuhn_grid((2, 2, 2), 0.5, DVec3::ZERO, |_, _, _| true);
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("s", 1, &vec![1.0; pts.len()]).unwrap();
-    let t = OracleTf { points: vec![[0.0, 1.0, 1.0, 1.0, 0.9], [2.0, 1.0, 1.0, 1.0, 0.9]], unit: 1.0, attenuation: true };
+    let t = OracleTf {
+        points: vec![[0.0, 1.0, 1.0, 1.0, 0.9], [2.0, 1.0, 1.0, 1.0, 0.9]],
+        unit: 1.0,
+        attenuation: true,
+    };
     let cam = r#"{"projection":"orthographic","eye":[0.5,0.5,3],"target":[0.5,0.5,0],"up":[0,1,0],"height":0.5}"#;
     let (_, out) = run(&mesh, &scene_json(4, 4, cam, "s", &t, ""));
     let want = 2.0 + 2f64.ln() / 0.9;
@@ -321,26 +409,55 @@ fn mode_errors() {
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_cell_field("c", 1, &[1.0; 6]).unwrap();
     let t = tf();
-    let scene = Scene::from_json_str(&scene_json(4, 4, CAMS[0], "c", &t, r#","mode":"iso","isovalue":1"#)).unwrap();
-    let e = render(&mesh, &scene, &RenderOptions::default()).unwrap_err().to_string();
+    let scene = Scene::from_json_str(&scene_json(
+        4,
+        4,
+        CAMS[0],
+        "c",
+        &t,
+        r#","mode":"iso","isovalue":1"#,
+    ))
+    .unwrap();
+    let e = render(&mesh, &scene, &RenderOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cell field") && e.contains("point field"), "{e}");
     for (extra, want) in [
         (r#","mode":"iso""#, "needs 'isovalue'"),
         (r#","isovalue":1"#, "isovalue"),
         (r#","mode":"mip","shading":{}"#, "shading"),
         (r#","order":"back_to_front","shading":{}"#, "order"),
-        (r#","mode":"iso","isosurfaces":[{"value":1,"opacity":2}]"#, "isosurfaces[0].opacity"),
+        (
+            r#","mode":"iso","isosurfaces":[{"value":1,"opacity":2}]"#,
+            "isosurfaces[0].opacity",
+        ),
         (r#","shading":{"gradient":"wobbly"}"#, "shading.gradient"),
-        (r#","shading":{"lights":[{"direction":[0,0,0]}]}"#, "shading.lights[0].direction"),
+        (
+            r#","shading":{"lights":[{"direction":[0,0,0]}]}"#,
+            "shading.lights[0].direction",
+        ),
         (r#","depth_threshold":1.0"#, "depth_threshold"),
     ] {
-        let e = Scene::from_json_str(&scene_json(4, 4, CAMS[0], "c", &t, extra)).unwrap_err().to_string();
+        let e = Scene::from_json_str(&scene_json(4, 4, CAMS[0], "c", &t, extra))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(want), "expected '{want}' in {e}");
     }
     // MIP on a cell field: the largest cell value crossed.
     let mut m2 = Mesh::from_arrays(&pts, &tets).unwrap();
-    m2.add_cell_field("c", 1, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
-    let (_, out) = run(&m2, &scene_json(6, 6, r#"{"projection":"orthographic","eye":[0.5,0.5,3],"target":[0.5,0.5,0],"up":[0,1,0],"height":0.9}"#, "c", &t, r#","mode":"mip""#));
+    m2.add_cell_field("c", 1, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        .unwrap();
+    let (_, out) = run(
+        &m2,
+        &scene_json(
+            6,
+            6,
+            r#"{"projection":"orthographic","eye":[0.5,0.5,3],"target":[0.5,0.5,0],"up":[0,1,0],"height":0.9}"#,
+            "c",
+            &t,
+            r#","mode":"mip""#,
+        ),
+    );
     let v = out.values.unwrap();
     assert!(v.iter().all(|x| [1.0, 2.0, 3.0, 4.0, 5.0, 6.0].contains(x)));
     assert!(v.iter().any(|&x| x != v[0]));

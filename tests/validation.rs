@@ -11,43 +11,96 @@ use tetcast::traverse::{Ray, Scalars, TraceScratch, TraceStats, Tracer};
 use tetcast::Mesh;
 
 fn tet() -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
-    (vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], vec![[0, 1, 2, 3]])
+    (
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ],
+        vec![[0, 1, 2, 3]],
+    )
 }
 
 #[test]
 fn mesh_errors_name_count_and_first_ids() {
     let (p, _) = tet();
-    let e = Mesh::from_arrays(&p, &[[0, 1, 2, 3], [0, 1, 2, 7], [0, 9, 2, 3]]).unwrap_err().to_string();
-    assert!(e.contains("2 tets") && e.contains("first tet 1") && e.contains("out of range"), "{e}");
+    let e = Mesh::from_arrays(&p, &[[0, 1, 2, 3], [0, 1, 2, 7], [0, 9, 2, 3]])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("2 tets") && e.contains("first tet 1") && e.contains("out of range"),
+        "{e}"
+    );
     let mut q = p.clone();
     q[2][1] = f64::NAN;
     q[3][0] = f64::INFINITY;
-    let e = Mesh::from_arrays(&q, &[[0, 1, 2, 3]]).unwrap_err().to_string();
+    let e = Mesh::from_arrays(&q, &[[0, 1, 2, 3]])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("2 points") && e.contains("first point 2"), "{e}");
-    let e = Mesh::from_arrays(&p, &[[0, 1, 1, 3]]).unwrap_err().to_string();
+    let e = Mesh::from_arrays(&p, &[[0, 1, 1, 3]])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("repeat") && e.contains("first tet 0"), "{e}");
     let e = Mesh::from_arrays::<f64>(&p, &[]).unwrap_err().to_string();
     assert!(e.contains("no tetrahedra"), "{e}");
     // Three tets on one face.
-    let p5 = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.2, 0.2, 2.0]];
-    let e = Mesh::from_arrays(&p5, &[[0, 1, 2, 3], [0, 2, 1, 4], [0, 1, 2, 5]]).unwrap_err().to_string();
-    assert!(e.contains("1 faces are shared by three or more tets") && e.contains("[0, 1, 2]") && e.contains("tets [0, 1, 2]"), "{e}");
+    let p5 = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+        [0.2, 0.2, 2.0],
+    ];
+    let e = Mesh::from_arrays(&p5, &[[0, 1, 2, 3], [0, 2, 1, 4], [0, 1, 2, 5]])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("1 faces are shared by three or more tets")
+            && e.contains("[0, 1, 2]")
+            && e.contains("tets [0, 1, 2]"),
+        "{e}"
+    );
 }
 
 #[test]
 fn field_errors() {
     let (p, t) = tet();
     let mut m = Mesh::from_arrays(&p, &t).unwrap();
-    let e = m.add_point_field("f", 1, &[1.0, 2.0]).unwrap_err().to_string();
+    let e = m
+        .add_point_field("f", 1, &[1.0, 2.0])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("2 values given, expected 4"), "{e}");
-    let e = m.add_point_field("f", 1, &[1.0, f64::NAN, 2.0, 3.0]).unwrap_err().to_string();
+    let e = m
+        .add_point_field("f", 1, &[1.0, f64::NAN, 2.0, 3.0])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("1 non-finite") && e.contains("point 1"), "{e}");
     m.add_point_field("f", 1, &[1.0f32, 2.0, 3.0, 4.0]).unwrap();
     m.add_cell_field("c", 3, &[1.0, 2.0, 2.0]).unwrap();
     let e = m.field("nope").unwrap_err().to_string();
-    assert!(e.contains("no field named 'nope'") && e.contains("f (point, 1 comp.)") && e.contains("c (cell, 3 comp.)"), "{e}");
-    assert_eq!(m.field("c").unwrap().scalars(tetcast::mesh::Component::Magnitude).unwrap(), vec![3.0]);
-    let e = m.field("c").unwrap().scalars(tetcast::mesh::Component::Index(3)).unwrap_err().to_string();
+    assert!(
+        e.contains("no field named 'nope'")
+            && e.contains("f (point, 1 comp.)")
+            && e.contains("c (cell, 3 comp.)"),
+        "{e}"
+    );
+    assert_eq!(
+        m.field("c")
+            .unwrap()
+            .scalars(tetcast::mesh::Component::Magnitude)
+            .unwrap(),
+        vec![3.0]
+    );
+    let e = m
+        .field("c")
+        .unwrap()
+        .scalars(tetcast::mesh::Component::Index(3))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("3 components"), "{e}");
     // Replace values without rebuilding.
     m.replace_field_values("f", &[5.0, 6.0, 7.0, 8.0]).unwrap();
@@ -89,7 +142,10 @@ fn flat_and_sliver_tets_are_kept_and_walked_through() {
         tr.trace(&ray, &mut rec, &mut TraceScratch::default(), &mut st);
         assert_eq!(st.lost_rays, 0);
         let total: f64 = rec.segments.iter().map(|g| g.length()).sum();
-        let want: f64 = merge(&clip_all(&pts, &tets, Some(&s), None, &ray)).iter().map(|i| i.t1 - i.t0).sum();
+        let want: f64 = merge(&clip_all(&pts, &tets, Some(&s), None, &ray))
+            .iter()
+            .map(|i| i.t1 - i.t0)
+            .sum();
         assert!((total - want).abs() < 1e-9);
     }
 }
@@ -102,8 +158,8 @@ fn exactly_flat_tets_in_the_topology() {
         [1.0, 0.0, 0.0],
         [1.0, 1.0, 0.0],
         [0.0, 1.0, 0.0],
-        [0.5, 0.5, 0.0], // centre of the base, on the base plane
-        [0.5, 0.5, 1.0], // apex
+        [0.5, 0.5, 0.0],  // centre of the base, on the base plane
+        [0.5, 0.5, 1.0],  // apex
         [0.5, 0.5, -1.0], // bottom apex
     ];
     let mut tets = vec![];
@@ -115,7 +171,14 @@ fn exactly_flat_tets_in_the_topology() {
     assert_eq!(m.report().zero_volume, 0);
     m.sanity_check().unwrap();
     // Now a genuinely flat tet: four coplanar points on z = 0, with tets above and below it.
-    let pts2 = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.3, 0.3, 0.0], [0.3, 0.3, 1.0], [0.3, 0.3, -1.0]];
+    let pts2 = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.3, 0.3, 0.0],
+        [0.3, 0.3, 1.0],
+        [0.3, 0.3, -1.0],
+    ];
     // flat: (0,1,2,3) with 3 inside triangle 012. Above: tets (0,1,3,4),(1,2,3,4),(2,0,3,4) share
     // the faces of the flat tet's "upper" side (0,1,3),(1,2,3),(2,0,3); below: (0,1,2,5).
     let tets2 = vec![
@@ -132,14 +195,24 @@ fn exactly_flat_tets_in_the_topology() {
     let tr = Tracer::new(&m2, Scalars::Point(&s));
     let mut r = Rng(2);
     for k in 0..300 {
-        let o = DVec3::new(r.f64() * 0.6, r.f64() * 0.6, if k % 2 == 0 { 2.0 } else { -2.0 });
-        let ray = Ray::new(o, DVec3::new(0.3, 0.3, 0.0) + DVec3::new(r.f64() - 0.5, r.f64() - 0.5, 0.0) * 0.4 - o);
+        let o = DVec3::new(
+            r.f64() * 0.6,
+            r.f64() * 0.6,
+            if k % 2 == 0 { 2.0 } else { -2.0 },
+        );
+        let ray = Ray::new(
+            o,
+            DVec3::new(0.3, 0.3, 0.0) + DVec3::new(r.f64() - 0.5, r.f64() - 0.5, 0.0) * 0.4 - o,
+        );
         let mut rec = Recorder::default();
         let mut st = TraceStats::default();
         tr.trace(&ray, &mut rec, &mut TraceScratch::default(), &mut st);
         assert_eq!(st.lost_rays, 0);
         let total: f64 = rec.segments.iter().map(|g| g.length()).sum();
-        let want: f64 = merge(&clip_all(&pts2, &tets2, Some(&s), None, &ray)).iter().map(|i| i.t1 - i.t0).sum();
+        let want: f64 = merge(&clip_all(&pts2, &tets2, Some(&s), None, &ray))
+            .iter()
+            .map(|i| i.t1 - i.t0)
+            .sum();
         assert!((total - want).abs() < 1e-9, "{total} vs {want}");
     }
 }
@@ -154,21 +227,51 @@ const GOOD: &str = r#"{"image":{"width":8,"height":6},"camera":{"projection":"pe
 fn scene_errors_name_the_json_path() {
     Scene::from_json_str(GOOD).unwrap();
     let cases = [
-        (GOOD.replace("\"mode\"", "\"colour\":1,\"mode\""), "unknown field `colour`"),
+        (
+            GOOD.replace("\"mode\"", "\"colour\":1,\"mode\""),
+            "unknown field `colour`",
+        ),
         (GOOD.replace("\"width\":8", "\"width\":0"), "image"),
-        (GOOD.replace("\"fov_y_deg\":35", "\"fov_y_deg\":0"), "camera.fov_y_deg"),
-        (GOOD.replace("\"fov_y_deg\":35", "\"fov_y_deg\":180"), "camera.fov_y_deg"),
-        (GOOD.replace("\"eye\":[2,1,1]", "\"eye\":[0,0,0]"), "eye and target coincide"),
+        (
+            GOOD.replace("\"fov_y_deg\":35", "\"fov_y_deg\":0"),
+            "camera.fov_y_deg",
+        ),
+        (
+            GOOD.replace("\"fov_y_deg\":35", "\"fov_y_deg\":180"),
+            "camera.fov_y_deg",
+        ),
+        (
+            GOOD.replace("\"eye\":[2,1,1]", "\"eye\":[0,0,0]"),
+            "eye and target coincide",
+        ),
         (GOOD.replace("\"up\":[0,0,1]", "\"up\":[2,1,1]"), "parallel"),
-        (GOOD.replace("[[0,0,0,1,0],[1,1,0,0,0.9]]", "[[1,0,0,1,0],[0,1,0,0,0.9]]"), "transfer_function.points[1]"),
-        (GOOD.replace("[[0,0,0,1,0],[1,1,0,0,0.9]]", "[]"), "at least one control point"),
-        (GOOD.replace("\"unit_distance\":0.1", "\"unit_distance\":-1"), "transfer_function.unit_distance"),
+        (
+            GOOD.replace("[[0,0,0,1,0],[1,1,0,0,0.9]]", "[[1,0,0,1,0],[0,1,0,0,0.9]]"),
+            "transfer_function.points[1]",
+        ),
+        (
+            GOOD.replace("[[0,0,0,1,0],[1,1,0,0,0.9]]", "[]"),
+            "at least one control point",
+        ),
+        (
+            GOOD.replace("\"unit_distance\":0.1", "\"unit_distance\":-1"),
+            "transfer_function.unit_distance",
+        ),
         (GOOD.replace("\"dvr\"", "\"fancy\""), "unknown mode"),
-        (GOOD.replace("\"perspective\"", "\"fisheye\""), "camera.projection"),
+        (
+            GOOD.replace("\"perspective\"", "\"fisheye\""),
+            "camera.projection",
+        ),
         (GOOD.replace("[0,0,0,1]", "[0,0,2,1]"), "background[2]"),
-        (GOOD.replace("\"width\":8", "\"width\":\"8\""), "image.width"),
+        (
+            GOOD.replace("\"width\":8", "\"width\":\"8\""),
+            "image.width",
+        ),
         (GOOD.replace("[2,1,1]", "[2,1]"), "camera.eye"),
-        (GOOD.replace("\"mode\":\"dvr\"", "\"early_termination\":1.5"), "early_termination"),
+        (
+            GOOD.replace("\"mode\":\"dvr\"", "\"early_termination\":1.5"),
+            "early_termination",
+        ),
         (GOOD[..40].to_string(), "line 1"),
     ];
     for (json, want) in cases {
@@ -185,7 +288,12 @@ fn split_transfer_function_and_orthographic_scene() {
     );
     let s = Scene::from_json_str(&j).unwrap();
     assert_eq!(s.transfer_function.knots().len(), 3);
-    let o = GOOD.replace(r#""projection":"perspective""#, r#""projection":"orthographic""#).replace(r#""fov_y_deg":35"#, r#""height":2.0"#);
+    let o = GOOD
+        .replace(
+            r#""projection":"perspective""#,
+            r#""projection":"orthographic""#,
+        )
+        .replace(r#""fov_y_deg":35"#, r#""height":2.0"#);
     let s = Scene::from_json_str(&o).unwrap();
     let r = s.camera.ray(0, 0);
     assert!((r.dir.length() - 1.0).abs() < 1e-12);

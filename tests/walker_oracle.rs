@@ -35,7 +35,9 @@ fn lin_field(pts: &[[f64; 3]]) -> Vec<f64> {
 }
 
 fn smooth_field(pts: &[[f64; 3]]) -> Vec<f64> {
-    pts.iter().map(|p| 3.0 + 2.5 * (3.0 * p[0]).sin() * (2.0 * p[1] + 0.5).cos() + p[2]).collect()
+    pts.iter()
+        .map(|p| 3.0 + 2.5 * (3.0 * p[0]).sin() * (2.0 * p[1] + 0.5).cos() + p[2])
+        .collect()
 }
 
 /// Render with the library and compare every pixel with the oracle. Returns (max abs
@@ -61,7 +63,11 @@ fn check_sized(case: &Case, camera: &str, size: (u32, u32), tol: f64, what: &str
     for r in 0..scene.height() {
         for c in 0..scene.width() {
             let ray = scene.camera.ray(r, c);
-            let (ps, cs) = if case.cell { (None, Some(&case.field[..])) } else { (Some(&case.field[..]), None) };
+            let (ps, cs) = if case.cell {
+                (None, Some(&case.field[..]))
+            } else {
+                (Some(&case.field[..]), None)
+            };
             let want = oracle_pixel(&case.pts, &case.tets, ps, cs, &ray, &tf, 2e-4);
             let got = out.image.get(r, c);
             if want[3] > 1e-4 {
@@ -69,27 +75,44 @@ fn check_sized(case: &Case, camera: &str, size: (u32, u32), tol: f64, what: &str
             }
             for k in 0..4 {
                 let d = (got[k] as f64 - want[k]).abs();
-                assert!(d <= tol, "{what}: pixel ({r},{c}) channel {k}: walker {} oracle {} (diff {d:e})", got[k], want[k]);
+                assert!(
+                    d <= tol,
+                    "{what}: pixel ({r},{c}) channel {k}: walker {} oracle {} (diff {d:e})",
+                    got[k],
+                    want[k]
+                );
                 max = max.max(d);
             }
         }
     }
-    assert!(covered > 20, "{what}: only {covered} pixels cover the mesh: the test would prove nothing");
+    assert!(
+        covered > 20,
+        "{what}: only {covered} pixels cover the mesh: the test would prove nothing"
+    );
     (max, covered)
 }
 
 fn ortho(eye: [f64; 3], target: [f64; 3], up: [f64; 3], height: f64) -> String {
-    format!(r#"{{"projection":"orthographic","eye":{eye:?},"target":{target:?},"up":{up:?},"height":{height}}}"#)
+    format!(
+        r#"{{"projection":"orthographic","eye":{eye:?},"target":{target:?},"up":{up:?},"height":{height}}}"#
+    )
 }
 
 fn persp(eye: [f64; 3], target: [f64; 3], up: [f64; 3], fov: f64) -> String {
-    format!(r#"{{"projection":"perspective","eye":{eye:?},"target":{target:?},"up":{up:?},"fov_y_deg":{fov}}}"#)
+    format!(
+        r#"{{"projection":"perspective","eye":{eye:?},"target":{target:?},"up":{up:?},"fov_y_deg":{fov}}}"#
+    )
 }
 
 fn cube_grid(n: usize) -> Case {
     let (pts, tets) = kuhn_grid((n, n, n), 1.0 / n as f64, DVec3::ZERO, |_, _, _| true);
     let field = lin_field(&pts);
-    Case { pts, tets, field, cell: false }
+    Case {
+        pts,
+        tets,
+        field,
+        cell: false,
+    }
 }
 
 #[test]
@@ -107,7 +130,13 @@ fn aligned_orthographic_rays_through_vertices_edges_and_faces() {
         ([-2.0, 0.5, 0.5], [1.0, 0.5, 0.5], [0.0, 0.0, 1.0]),
         ([0.5, 0.5, 0.5], [0.5, 0.5, -1.0], [1.0, 0.0, 0.0]),
     ] {
-        let (max, cov) = check_sized(&case, &ortho(eye, target, up, 0.875), (7, 7), 1e-3, "aligned ortho");
+        let (max, cov) = check_sized(
+            &case,
+            &ortho(eye, target, up, 0.875),
+            (7, 7),
+            1e-3,
+            "aligned ortho",
+        );
         assert_eq!(cov, 49);
         eprintln!("aligned ortho {eye:?}: max diff {max:e}, {cov} pixels");
     }
@@ -121,7 +150,15 @@ fn boundary_grazing_rays_take_one_side() {
     let mut mesh = Mesh::from_arrays(&case.pts, &case.tets).unwrap();
     mesh.add_point_field("s", 1, &case.field).unwrap();
     let tf = tf();
-    let scene = Scene::from_json_str(&scene_json(9, 9, &ortho([0.5, 0.5, 3.0], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], 1.125), "s", &tf, "")).unwrap();
+    let scene = Scene::from_json_str(&scene_json(
+        9,
+        9,
+        &ortho([0.5, 0.5, 3.0], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], 1.125),
+        "s",
+        &tf,
+        "",
+    ))
+    .unwrap();
     let out = render(&mesh, &scene, &RenderOptions::default()).unwrap();
     assert_eq!(out.stats.lost_rays, 0);
     let mut on_boundary = 0;
@@ -130,18 +167,38 @@ fn boundary_grazing_rays_take_one_side() {
             let ray = scene.camera.ray(r, c);
             let got = out.image.get(r, c);
             let (x, y) = (ray.origin.x, ray.origin.y);
-            let on = [x, y].iter().any(|v| v.abs() < 1e-12 || (v - 1.0).abs() < 1e-12) && (-1e-12..=1.0 + 1e-12).contains(&x) && (-1e-12..=1.0 + 1e-12).contains(&y);
+            let on = [x, y]
+                .iter()
+                .any(|v| v.abs() < 1e-12 || (v - 1.0).abs() < 1e-12)
+                && (-1e-12..=1.0 + 1e-12).contains(&x)
+                && (-1e-12..=1.0 + 1e-12).contains(&y);
             if !on {
                 continue;
             }
             on_boundary += 1;
             // Just inside: move the origin 1e-9 towards the centre.
             let inward = (glam::DVec3::new(0.5, 0.5, ray.origin.z) - ray.origin).normalize() * 1e-9;
-            let inside = tetcast::traverse::Ray { origin: ray.origin + inward, dir: ray.dir };
-            let want_in = oracle_pixel(&case.pts, &case.tets, Some(&case.field), None, &inside, &tf, 2e-4);
-            let d_in = (0..4).map(|k| (got[k] as f64 - want_in[k]).abs()).fold(0.0, f64::max);
+            let inside = tetcast::traverse::Ray {
+                origin: ray.origin + inward,
+                dir: ray.dir,
+            };
+            let want_in = oracle_pixel(
+                &case.pts,
+                &case.tets,
+                Some(&case.field),
+                None,
+                &inside,
+                &tf,
+                2e-4,
+            );
+            let d_in = (0..4)
+                .map(|k| (got[k] as f64 - want_in[k]).abs())
+                .fold(0.0, f64::max);
             let d_out = (0..4).map(|k| got[k].abs() as f64).fold(0.0, f64::max);
-            assert!(d_in < 1e-3 || d_out < 1e-6, "pixel ({r},{c}) on the boundary: {got:?}, inside value {want_in:?}");
+            assert!(
+                d_in < 1e-3 || d_out < 1e-6,
+                "pixel ({r},{c}) on the boundary: {got:?}, inside value {want_in:?}"
+            );
         }
     }
     assert_eq!(on_boundary, 32);
@@ -153,35 +210,92 @@ fn rays_along_the_main_diagonal_edges() {
     // its central rays run along chains of diagonal edges through vertices.
     let case = cube_grid(4);
     for eye in [[-1.0, -1.0, -1.0], [2.0, 2.0, 2.0], [-0.75, -0.75, -0.75]] {
-        let (max, cov) = check(&case, &persp(eye, [0.5, 0.5, 0.5], [0.0, 0.0, 1.0], 50.0), 1e-3, "diagonal");
+        let (max, cov) = check(
+            &case,
+            &persp(eye, [0.5, 0.5, 0.5], [0.0, 0.0, 1.0], 50.0),
+            1e-3,
+            "diagonal",
+        );
         eprintln!("diagonal {eye:?}: max diff {max:e}, {cov} pixels");
     }
 }
 
 #[test]
 fn jittered_grid_perspective_and_orthographic() {
-    let (mut pts, tets) = kuhn_grid((5, 4, 3), 0.25, DVec3::new(-0.6, -0.5, -0.4), |_, _, _| true);
-    jitter(&mut pts, DVec3::new(-0.6, -0.5, -0.4), DVec3::new(0.65, 0.5, 0.35), 0.25, 0.3, 7);
+    let (mut pts, tets) = kuhn_grid((5, 4, 3), 0.25, DVec3::new(-0.6, -0.5, -0.4), |_, _, _| {
+        true
+    });
+    jitter(
+        &mut pts,
+        DVec3::new(-0.6, -0.5, -0.4),
+        DVec3::new(0.65, 0.5, 0.35),
+        0.25,
+        0.3,
+        7,
+    );
     let field = smooth_field(&pts);
-    let case = Case { pts, tets, field, cell: false };
-    check(&case, &persp([2.0, -1.5, 1.2], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 45.0), 1e-3, "jittered persp");
-    check(&case, &ortho([1.0, 2.0, -2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 2.0), 1e-3, "jittered ortho");
+    let case = Case {
+        pts,
+        tets,
+        field,
+        cell: false,
+    };
+    check(
+        &case,
+        &persp([2.0, -1.5, 1.2], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 45.0),
+        1e-3,
+        "jittered persp",
+    );
+    check(
+        &case,
+        &ortho([1.0, 2.0, -2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 2.0),
+        1e-3,
+        "jittered ortho",
+    );
 }
 
 #[test]
 fn non_convex_holes_and_components() {
     // A ring (hole in the middle) of 5x5x2 cubes, plus a separate block: rays exit and
     // re-enter several times.
-    let keep = |i: usize, j: usize, k: usize| !(i == 2 && j == 2) && !(k == 1 && i == 0 && j > 2) || (i == 6 && j == 2);
-    let (pts, tets) = kuhn_grid((7, 5, 2), 0.25, DVec3::new(-0.8, -0.6, -0.25), |i, j, k| keep(i, j, k) && (i < 5 || i == 6));
+    let keep = |i: usize, j: usize, k: usize| {
+        !(i == 2 && j == 2) && !(k == 1 && i == 0 && j > 2) || (i == 6 && j == 2)
+    };
+    let (pts, tets) = kuhn_grid((7, 5, 2), 0.25, DVec3::new(-0.8, -0.6, -0.25), |i, j, k| {
+        keep(i, j, k) && (i < 5 || i == 6)
+    });
     let field = smooth_field(&pts);
-    let case = Case { pts, tets, field, cell: false };
+    let case = Case {
+        pts,
+        tets,
+        field,
+        cell: false,
+    };
     let m = Mesh::from_arrays(&case.pts, &case.tets).unwrap();
-    assert!(m.num_components() >= 2, "want several components, got {}", m.num_components());
-    check(&case, &persp([1.5, -2.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 50.0), 1e-3, "non-convex persp");
+    assert!(
+        m.num_components() >= 2,
+        "want several components, got {}",
+        m.num_components()
+    );
+    check(
+        &case,
+        &persp([1.5, -2.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 50.0),
+        1e-3,
+        "non-convex persp",
+    );
     // Aligned along x through the hole and the gap: rays exactly in face planes.
-    check(&case, &ortho([-3.0, 0.025, 0.0], [0.0, 0.025, 0.0], [0.0, 0.0, 1.0], 2.5), 1e-3, "non-convex aligned");
-    check(&case, &ortho([0.2, -0.1, 3.0], [0.2, -0.1, 0.0], [0.0, 1.0, 0.0], 2.5), 1e-3, "non-convex top");
+    check(
+        &case,
+        &ortho([-3.0, 0.025, 0.0], [0.0, 0.025, 0.0], [0.0, 0.0, 1.0], 2.5),
+        1e-3,
+        "non-convex aligned",
+    );
+    check(
+        &case,
+        &ortho([0.2, -0.1, 3.0], [0.2, -0.1, 0.0], [0.0, 1.0, 0.0], 2.5),
+        1e-3,
+        "non-convex top",
+    );
 }
 
 #[test]
@@ -190,12 +304,28 @@ fn camera_inside_the_mesh() {
     // Eye exactly on a grid vertex (0.5, 0.5, 0.5), inside a tet, and on a face.
     for eye in [[0.5, 0.5, 0.5], [0.31, 0.42, 0.57], [0.5, 0.3, 0.41]] {
         for target in [[0.5, 0.5, -3.0], [1.0, 0.9, 0.8], [-1.0, 0.2, 0.5]] {
-            check(&case, &persp(eye, target, [0.0, 1.0, 0.3], 70.0), 1e-3, "inside persp");
+            check(
+                &case,
+                &persp(eye, target, [0.0, 1.0, 0.3], 70.0),
+                1e-3,
+                "inside persp",
+            );
         }
     }
     // Orthographic image plane cutting the mesh.
-    check_sized(&case, &ortho([0.5, 0.5, 0.5], [0.5, 0.5, -1.0], [0.0, 1.0, 0.0], 0.875), (7, 7), 1e-3, "ortho plane inside");
-    check(&case, &ortho([0.4, 0.55, 0.45], [1.4, 1.0, 0.0], [0.0, 0.0, 1.0], 1.5), 1e-3, "ortho oblique inside");
+    check_sized(
+        &case,
+        &ortho([0.5, 0.5, 0.5], [0.5, 0.5, -1.0], [0.0, 1.0, 0.0], 0.875),
+        (7, 7),
+        1e-3,
+        "ortho plane inside",
+    );
+    check(
+        &case,
+        &ortho([0.4, 0.55, 0.45], [1.4, 1.0, 0.0], [0.0, 0.0, 1.0], 1.5),
+        1e-3,
+        "ortho oblique inside",
+    );
 }
 
 #[test]
@@ -203,6 +333,16 @@ fn cell_field_constant_per_tet() {
     let mut case = cube_grid(3);
     case.field = (0..case.tets.len()).map(|i| (i % 7) as f64 * 0.8).collect();
     case.cell = true;
-    check(&case, &persp([2.0, -1.5, 1.7], [0.5, 0.5, 0.5], [0.0, 0.0, 1.0], 40.0), 1e-3, "cell persp");
-    check(&case, &ortho([0.5, 0.5, 3.0], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], 1.6), 1e-3, "cell aligned");
+    check(
+        &case,
+        &persp([2.0, -1.5, 1.7], [0.5, 0.5, 0.5], [0.0, 0.0, 1.0], 40.0),
+        1e-3,
+        "cell persp",
+    );
+    check(
+        &case,
+        &ortho([0.5, 0.5, 3.0], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], 1.6),
+        1e-3,
+        "cell aligned",
+    );
 }

@@ -25,15 +25,27 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     println!("tets        {}", mesh.num_tets());
     println!("boundary    {} faces", mesh.adjacency().boundary.len());
     println!("components  {}", mesh.num_components());
-    println!("bounds      [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]", lo.x, hi.x, lo.y, hi.y, lo.z, hi.z);
+    println!(
+        "bounds      [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
+        lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+    );
     println!(
         "volume      total {:.6e}, per tet min {:.3e} max {:.3e}",
         r.total_volume, r.volume_range.0, r.volume_range.1
     );
     for f in mesh.fields() {
-        let (a0, a1) = f.range(Component::Magnitude).unwrap_or((f64::NAN, f64::NAN));
-        let what = if f.components == 1 { "range" } else { "magnitude range" };
-        println!("field       {} ({}, {} comp.): {what} [{a0:.6e}, {a1:.6e}]", f.name, f.association, f.components);
+        let (a0, a1) = f
+            .range(Component::Magnitude)
+            .unwrap_or((f64::NAN, f64::NAN));
+        let what = if f.components == 1 {
+            "range"
+        } else {
+            "magnitude range"
+        };
+        println!(
+            "field       {} ({}, {} comp.): {what} [{a0:.6e}, {a1:.6e}]",
+            f.name, f.association, f.components
+        );
     }
     println!("quality     {} inverted (re-oriented), {} zero-volume, {} near-zero-volume, {} inconsistent faces, {} unused points",
         r.inverted_fixed, r.zero_volume, r.near_zero_volume, r.inconsistent_faces, r.unused_points);
@@ -58,7 +70,12 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     if a.check {
         match mesh.sanity_check() {
             Ok(()) => println!("check       all topological invariants hold"),
-            Err(e) => return Err(tetcast::Error::Mesh(format!("{}: sanity check failed: {e}", a.mesh.display()))),
+            Err(e) => {
+                return Err(tetcast::Error::Mesh(format!(
+                    "{}: sanity check failed: {e}",
+                    a.mesh.display()
+                )))
+            }
         }
     }
     Ok(())

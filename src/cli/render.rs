@@ -52,9 +52,17 @@ pub struct RenderArgs {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (a, b) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}': expected WIDTHxHEIGHT, e.g. 512x512"))?;
-    let w: u32 = a.trim().parse().map_err(|_| format!("'{a}' is not a width"))?;
-    let h: u32 = b.trim().parse().map_err(|_| format!("'{b}' is not a height"))?;
+    let (a, b) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}': expected WIDTHxHEIGHT, e.g. 512x512"))?;
+    let w: u32 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{a}' is not a width"))?;
+    let h: u32 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{b}' is not a height"))?;
     if w == 0 || h == 0 {
         return Err("width and height must be at least 1".into());
     }
@@ -64,12 +72,15 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     if let Some(t) = a.threads {
         // Only fails if a global pool exists already; then the existing one is used.
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build_global();
     }
     let mut scene = Scene::from_file(&a.scene)?;
     if let Some((w, h)) = a.size {
         let c = scene.camera;
-        scene.camera = tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)?;
+        scene.camera =
+            tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)?;
     }
     if let Some(f) = a.field {
         scene.field = f;
@@ -89,8 +100,10 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
             let pb = b.get_or_insert_with(|| {
                 let pb = indicatif::ProgressBar::new(total);
                 pb.set_style(
-                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} tiles {elapsed}/{duration}")
-                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} tiles {elapsed}/{duration}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
                 );
                 pb
             });

@@ -58,7 +58,11 @@ pub struct Xray<'a> {
 impl<'a> Xray<'a> {
     /// A fresh sink.
     pub fn new(tf: &'a TransferFunction) -> Self {
-        Xray { tf, depth: 0.0, hit: false }
+        Xray {
+            tf,
+            depth: 0.0,
+            hit: false,
+        }
     }
     /// Premultiplied grey `(1 − T, 1 − T, 1 − T, 1 − T)`.
     pub fn rgba(&self) -> [f64; 4] {

@@ -16,7 +16,10 @@ pub struct BackToFront<'a> {
 impl<'a> BackToFront<'a> {
     /// A fresh integrator for one ray.
     pub fn new(tf: &'a TransferFunction) -> Self {
-        BackToFront { tf, pieces: Vec::new() }
+        BackToFront {
+            tf,
+            pieces: Vec::new(),
+        }
     }
     /// Composite what was collected, back to front: premultiplied RGBA.
     pub fn rgba(&self) -> [f64; 4] {

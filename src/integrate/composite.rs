@@ -13,22 +13,36 @@ use super::dvr::{for_each_piece, integrate_piece, DepthProbe};
 use super::iso::{crossing, IsoSurface, MAX_ISOSURFACES};
 use super::shading::Shading;
 use super::{Accum, Flow, Segment, SegmentSink};
-use crate::mesh::gradient::Gradients;
-use crate::mesh::Mesh;
 use crate::transfer::TransferFunction;
 use crate::traverse::Ray;
 
-/// What shading needs: parameters, gradients and the mesh (for smooth gradients).
-#[derive(Debug, Clone, Copy)]
+/// A source of scalar gradients for shading: the tet mesh's (per tet or interpolated from
+/// the vertices) or a regular grid's.
+pub trait GradientField: Sync {
+    /// The gradient at world point `x`, which lies in cell `cell` (the segment's cell).
+    fn gradient_at(&self, cell: u32, x: DVec3) -> DVec3;
+    /// The largest gradient magnitude (for gradient-magnitude modulation).
+    fn max_magnitude(&self) -> f64;
+}
+
+/// What shading needs: parameters and gradients.
+#[derive(Clone, Copy)]
 pub struct ShadeCtx<'a> {
     /// Blinn–Phong parameters.
     pub shading: &'a Shading,
     /// Gradients of the rendered scalar.
-    pub grads: &'a Gradients,
-    /// The mesh.
-    pub mesh: &'a Mesh,
-    /// Largest gradient magnitude (for gradient-magnitude modulation).
+    pub grads: &'a dyn GradientField,
+    /// Largest gradient magnitude.
     pub max_grad: f64,
+}
+
+impl std::fmt::Debug for ShadeCtx<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ShadeCtx")
+            .field("shading", self.shading)
+            .field("max_grad", &self.max_grad)
+            .finish()
+    }
 }
 
 /// The compositor for one ray.
@@ -78,9 +92,13 @@ impl<'a> Composite<'a> {
     }
 
     fn factors(&self, ctx: &ShadeCtx, cell: u32, t: f64) -> (f64, f64, f64) {
-        let g: DVec3 = ctx.grads.at(ctx.mesh, cell, self.ray.at(t));
+        let g: DVec3 = ctx.grads.gradient_at(cell, self.ray.at(t));
         let (f, sp) = ctx.shading.factors(g, self.ray.dir);
-        let m = if ctx.shading.gradient_modulation && ctx.max_grad > 0.0 { (g.length() / ctx.max_grad).min(1.0) } else { 1.0 };
+        let m = if ctx.shading.gradient_modulation && ctx.max_grad > 0.0 {
+            (g.length() / ctx.max_grad).min(1.0)
+        } else {
+            1.0
+        };
         (f, sp, m)
     }
 
@@ -93,7 +111,11 @@ impl<'a> Composite<'a> {
             t0: a,
             t1: b,
             s0: seg.scalar_at(a),
-            s1: if b == seg.t1 { seg.s1 } else { seg.scalar_at(b) },
+            s1: if b == seg.t1 {
+                seg.s1
+            } else {
+                seg.scalar_at(b)
+            },
             cell: seg.cell,
         };
         let (f, sp, m) = match self.volume_shading {

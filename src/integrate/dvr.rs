@@ -55,7 +55,13 @@ fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
             let e = a * x + b * x * x;
             p += GL_W[k] * w * -(-e).exp_m1();
             let d = (tau - e).max(0.0);
-            q += GL_W[k] * w * if d < 30.0 { et * d.exp_m1() } else { (-e).exp() - et };
+            q += GL_W[k]
+                * w
+                * if d < 30.0 {
+                    et * d.exp_m1()
+                } else {
+                    (-e).exp() - et
+                };
         }
     }
     (p, q)
@@ -73,7 +79,10 @@ pub struct DepthProbe {
 impl DepthProbe {
     /// A probe for `threshold`.
     pub fn new(threshold: f64) -> Self {
-        DepthProbe { threshold, t: f64::NAN }
+        DepthProbe {
+            threshold,
+            t: f64::NAN,
+        }
     }
     /// Called before compositing a piece with accumulated transmittance `acc_t`: finds the
     /// exact distance inside the piece where `1 − acc_t·e^{−E(x)}` reaches the threshold.
@@ -88,7 +97,11 @@ impl DepthProbe {
         let b = 0.5 * (p.kb - p.ka) * p.h;
         let disc = (a * a + 4.0 * b * target).max(0.0);
         let denom = a + disc.sqrt();
-        let x = if denom > 0.0 { (2.0 * target / denom).clamp(0.0, 1.0) } else { 0.0 };
+        let x = if denom > 0.0 {
+            (2.0 * target / denom).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         self.t = p.t + x * p.h;
     }
     /// Called when a surface of opacity `op` is composited at `t`.
@@ -169,7 +182,11 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
     let mut s = s0;
     let mut t = 0.0;
     // Piece index: right limit going up, left limit going down.
-    let mut piece = if up { tf.piece_index(s0) } else { left_piece(tf, s0) };
+    let mut piece = if up {
+        tf.piece_index(s0)
+    } else {
+        left_piece(tf, s0)
+    };
     for _ in 0..n + 2 {
         let bound = if up {
             if piece == usize::MAX {
@@ -187,7 +204,11 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
             knots[piece].s
         };
         let end = if up { bound.min(s1) } else { bound.max(s1) };
-        let t_end = if end == s1 { len } else { ((end - s0) / ds * len).clamp(t, len) };
+        let t_end = if end == s1 {
+            len
+        } else {
+            ((end - s0) / ds * len).clamp(t, len)
+        };
         let h = t_end - t;
         if h > 0.0 {
             let (ca, ka) = tf.eval_piece(piece, s);
@@ -208,7 +229,11 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
         }
         s = end;
         t = t_end;
-        piece = if up { tf.piece_index(s) } else { left_piece(tf, s) };
+        piece = if up {
+            tf.piece_index(s)
+        } else {
+            left_piece(tf, s)
+        };
     }
 }
 
@@ -272,13 +297,22 @@ mod tests {
 
     #[test]
     fn piece_matches_reference() {
-        for &(h, ka, kb) in &[(1.0, 0.0, 3.0), (0.01, 2.0, 0.0), (5.0, 10.0, 0.1), (0.3, 1e-6, 2e-6), (2.0, 40.0, 40.0)] {
+        for &(h, ka, kb) in &[
+            (1.0, 0.0, 3.0),
+            (0.01, 2.0, 0.0),
+            (5.0, 10.0, 0.1),
+            (0.3, 1e-6, 2e-6),
+            (2.0, 40.0, 40.0),
+        ] {
             let (ca, cb) = ([1.0, 0.2, 0.0], [0.0, 0.7, 1.0]);
             let (c, t) = integrate_piece(h, ka, kb, ca, cb);
             let (rc, rt) = reference(h, ka, kb, ca, cb);
             assert!((t - rt).abs() < 1e-9, "T {t} vs {rt}");
             for k in 0..3 {
-                assert!((c[k] - rc[k]).abs() < 1e-7 * (1.0 + rc[k]), "C {c:?} vs {rc:?} for {h} {ka} {kb}");
+                assert!(
+                    (c[k] - rc[k]).abs() < 1e-7 * (1.0 + rc[k]),
+                    "C {c:?} vs {rc:?} for {h} {ka} {kb}"
+                );
             }
             // Energy: C <= max colour * (1 - T).
             assert!(c.iter().all(|&x| x <= (1.0 - t) + 1e-12));

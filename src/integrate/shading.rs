@@ -74,7 +74,10 @@ impl Shading {
         for l in &self.lights {
             let (lv, i) = match *l {
                 Light::Headlight { intensity } => (v, intensity),
-                Light::Directional { direction, intensity } => (-direction, intensity),
+                Light::Directional {
+                    direction,
+                    intensity,
+                } => (-direction, intensity),
             };
             diff += i * n.dot(lv).max(0.0);
             let h = (lv + v).normalize_or_zero();

@@ -85,14 +85,27 @@ impl Field {
         if s.is_empty() {
             return None;
         }
-        Some(s.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x))))
+        Some(
+            s.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                }),
+        )
     }
 }
 
 /// Check that `values` has `count * components` finite entries.
-pub(crate) fn check_values(name: &str, assoc: Association, count: usize, components: usize, values: &[f64]) -> Result<()> {
+pub(crate) fn check_values(
+    name: &str,
+    assoc: Association,
+    count: usize,
+    components: usize,
+    values: &[f64],
+) -> Result<()> {
     if components == 0 {
-        return Err(Error::Field(format!("{assoc} field '{name}': 0 components")));
+        return Err(Error::Field(format!(
+            "{assoc} field '{name}': 0 components"
+        )));
     }
     let want = count.checked_mul(components);
     if want != Some(values.len()) {
@@ -102,7 +115,12 @@ pub(crate) fn check_values(name: &str, assoc: Association, count: usize, compone
             count.saturating_mul(components)
         )));
     }
-    let bad: Vec<usize> = values.iter().enumerate().filter(|(_, v)| !v.is_finite()).map(|(i, _)| i).collect();
+    let bad: Vec<usize> = values
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| !v.is_finite())
+        .map(|(i, _)| i)
+        .collect();
     if let Some(&first) = bad.first() {
         return Err(Error::Field(format!(
             "{assoc} field '{name}': {} non-finite values (NaN or Inf), first at {assoc} {} component {} (value {})",

@@ -6,7 +6,11 @@ use glam::DVec3;
 /// (Shewchuk's adaptive predicate from the `robust` crate). `+1` is the VTK_TETRA
 /// ("positive") orientation, `0` a tet of exactly zero volume.
 pub fn orientation(p: [DVec3; 4]) -> i8 {
-    let c = |v: DVec3| robust::Coord3D { x: v.x, y: v.y, z: v.z };
+    let c = |v: DVec3| robust::Coord3D {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    };
     // robust::orient3d(a, b, c, d) = det[a-d, b-d, c-d] = -det[p1-p0, p2-p0, p3-p0].
     let o = robust::orient3d(c(p[0]), c(p[1]), c(p[2]), c(p[3]));
     if o < 0.0 {

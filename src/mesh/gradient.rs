@@ -5,6 +5,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::Mesh;
+use crate::integrate::composite::GradientField;
 
 /// Per-tet gradients of a point scalar, and optionally vertex gradients.
 #[derive(Debug, Clone, Default)]
@@ -49,7 +50,12 @@ impl Gradients {
         let cell: Vec<DVec3> = mesh
             .tets()
             .par_iter()
-            .map(|t| tet_gradient(t.map(|v| mesh.points()[v as usize]), t.map(|v| s[v as usize])))
+            .map(|t| {
+                tet_gradient(
+                    t.map(|v| mesh.points()[v as usize]),
+                    t.map(|v| s[v as usize]),
+                )
+            })
             .collect();
         let vertex = smooth.then(|| {
             let mut acc = vec![DVec3::ZERO; mesh.points().len()];
@@ -61,7 +67,10 @@ impl Gradients {
                     w[v as usize] += vol;
                 }
             }
-            acc.iter().zip(&w).map(|(a, &w)| if w > 0.0 { *a / w } else { DVec3::ZERO }).collect()
+            acc.iter()
+                .zip(&w)
+                .map(|(a, &w)| if w > 0.0 { *a / w } else { DVec3::ZERO })
+                .collect()
         });
         Gradients { cell, vertex }
     }
@@ -74,10 +83,40 @@ impl Gradients {
             Some(vg) => {
                 let ids = mesh.tets()[tet as usize];
                 match barycentric(mesh.tet_points(tet), x) {
-                    Some(l) => (0..4).map(|i| vg[ids[i] as usize] * l[i].clamp(0.0, 1.0)).sum::<DVec3>(),
+                    Some(l) => (0..4)
+                        .map(|i| vg[ids[i] as usize] * l[i].clamp(0.0, 1.0))
+                        .sum::<DVec3>(),
                     None => self.cell[tet as usize],
                 }
             }
         }
+    }
+}
+
+/// The gradients of a mesh's point scalar, bound to the mesh: a [`GradientField`].
+#[derive(Debug, Clone, Copy)]
+pub struct MeshGradients<'a> {
+    /// The mesh.
+    pub mesh: &'a Mesh,
+    /// Its gradients.
+    pub grads: &'a Gradients,
+    /// Largest per-tet gradient magnitude.
+    pub max: f64,
+}
+
+impl<'a> MeshGradients<'a> {
+    /// Bind `grads` to `mesh`.
+    pub fn new(mesh: &'a Mesh, grads: &'a Gradients) -> Self {
+        let max = grads.cell.iter().map(|v| v.length()).fold(0.0, f64::max);
+        MeshGradients { mesh, grads, max }
+    }
+}
+
+impl GradientField for MeshGradients<'_> {
+    fn gradient_at(&self, cell: u32, x: DVec3) -> DVec3 {
+        self.grads.at(self.mesh, cell, x)
+    }
+    fn max_magnitude(&self) -> f64 {
+        self.max
     }
 }

@@ -142,12 +142,21 @@ impl Mesh {
             return Err(Error::Mesh("the mesh has no tetrahedra".into()));
         }
         if points.len() > u32::MAX as usize - 1 {
-            return Err(Error::Mesh(format!("{} points: at most {} are supported", points.len(), u32::MAX - 1)));
+            return Err(Error::Mesh(format!(
+                "{} points: at most {} are supported",
+                points.len(),
+                u32::MAX - 1
+            )));
         }
         if tets.len() >= 1 << 30 {
-            return Err(Error::Mesh(format!("{} tets: at most 2^30 - 1 are supported", tets.len())));
+            return Err(Error::Mesh(format!(
+                "{} tets: at most 2^30 - 1 are supported",
+                tets.len()
+            )));
         }
-        let bad_pts: Vec<usize> = (0..points.len()).filter(|&i| !points[i].is_finite()).collect();
+        let bad_pts: Vec<usize> = (0..points.len())
+            .filter(|&i| !points[i].is_finite())
+            .collect();
         if let Some(&i) = bad_pts.first() {
             return Err(Error::Mesh(format!(
                 "{} points have NaN or infinite coordinates, first point {i} = ({}, {}, {})",
@@ -158,7 +167,9 @@ impl Mesh {
             )));
         }
         let np = points.len() as u32;
-        let out_of_range: Vec<usize> = (0..tets.len()).filter(|&t| tets[t].iter().any(|&v| v >= np)).collect();
+        let out_of_range: Vec<usize> = (0..tets.len())
+            .filter(|&t| tets[t].iter().any(|&v| v >= np))
+            .collect();
         if let Some(&t) = out_of_range.first() {
             return Err(Error::Mesh(format!(
                 "{} tets have vertex ids out of range (mesh has {np} points, valid ids 0..{}), first tet {t} = {:?}",
@@ -201,7 +212,9 @@ impl Mesh {
         report.total_volume = total;
         report.volume_range = vols
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
         for (t, (&o, &v)) in orient.iter().zip(&vols).enumerate() {
             let zero = o == 0;
             let near = !zero && v < NEAR_ZERO_REL * mean;
@@ -309,17 +322,31 @@ impl Mesh {
                     .collect();
                 Error::Field(format!(
                     "no field named '{name}'; the mesh has {}",
-                    if names.is_empty() { "no fields".to_string() } else { names.join(", ") }
+                    if names.is_empty() {
+                        "no fields".to_string()
+                    } else {
+                        names.join(", ")
+                    }
                 ))
             })
     }
 
     /// Add (or replace) a point field: `values.len() == points * components`.
-    pub fn add_point_field<R: Real>(&mut self, name: &str, components: usize, values: &[R]) -> Result<()> {
+    pub fn add_point_field<R: Real>(
+        &mut self,
+        name: &str,
+        components: usize,
+        values: &[R],
+    ) -> Result<()> {
         self.put_field(name, Association::Point, components, values)
     }
     /// Add (or replace) a cell field: `values.len() == tets * components`, in input tet order.
-    pub fn add_cell_field<R: Real>(&mut self, name: &str, components: usize, values: &[R]) -> Result<()> {
+    pub fn add_cell_field<R: Real>(
+        &mut self,
+        name: &str,
+        components: usize,
+        values: &[R],
+    ) -> Result<()> {
         self.put_field(name, Association::Cell, components, values)
     }
     /// Replace the values of an existing field (same association and component count), e.g.
@@ -330,7 +357,13 @@ impl Mesh {
         self.put_field(name, assoc, comps, values)
     }
 
-    fn put_field<R: Real>(&mut self, name: &str, assoc: Association, components: usize, values: &[R]) -> Result<()> {
+    fn put_field<R: Real>(
+        &mut self,
+        name: &str,
+        assoc: Association,
+        components: usize,
+        values: &[R],
+    ) -> Result<()> {
         let count = match assoc {
             Association::Point => self.points.len(),
             Association::Cell => self.tets.len(),
@@ -343,7 +376,11 @@ impl Mesh {
             components,
             values: vals,
         };
-        match self.fields.iter_mut().find(|g| g.name == name && g.association == assoc) {
+        match self
+            .fields
+            .iter_mut()
+            .find(|g| g.name == name && g.association == assoc)
+        {
             Some(g) => *g = f,
             None => self.fields.push(f),
         }
@@ -390,7 +427,10 @@ fn orient_flat_tets(tets: &mut [[u32; 4]], adj: &mut Adjacency, orient: &[i8]) {
                 }
                 let (u, g) = (FaceRef(nb).tet() as usize, FaceRef(nb).face());
                 if known[u] {
-                    decided = Some(same_cycle(face_vertices(&tets[t], f), face_vertices(&tets[u], g)));
+                    decided = Some(same_cycle(
+                        face_vertices(&tets[t], f),
+                        face_vertices(&tets[u], g),
+                    ));
                     break;
                 }
             }

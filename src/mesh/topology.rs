@@ -75,7 +75,9 @@ pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
     let mut keys: Vec<(u128, u32)> = tets
         .par_iter()
         .enumerate()
-        .flat_map_iter(|(t, tet)| (0..4).map(move |f| (pack(face_key(tet, f)), FaceRef::new(t as u32, f).0)))
+        .flat_map_iter(|(t, tet)| {
+            (0..4).map(move |f| (pack(face_key(tet, f)), FaceRef::new(t as u32, f).0))
+        })
         .collect();
     keys.par_sort_unstable();
     let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
@@ -108,12 +110,19 @@ pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
         let k = keys[i].0;
         return Err(NonManifold {
             faces: bad,
-            first_tets: keys[i..j].iter().take(8).map(|x| FaceRef(x.1).tet()).collect(),
+            first_tets: keys[i..j]
+                .iter()
+                .take(8)
+                .map(|x| FaceRef(x.1).tet())
+                .collect(),
             first_face: [(k >> 64) as u32, (k >> 32) as u32, k as u32],
         });
     }
     boundary.sort_unstable();
-    Ok(Adjacency { neighbors, boundary })
+    Ok(Adjacency {
+        neighbors,
+        boundary,
+    })
 }
 
 /// Number of connected components (tets connected through shared faces).

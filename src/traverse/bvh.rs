@@ -58,7 +58,11 @@ impl BoundaryBvh {
             .map(|&f| {
                 let t = &tets[f.tet() as usize];
                 let l = FACE_VERTS[f.face()];
-                let p = [points[t[l[0]] as usize], points[t[l[1]] as usize], points[t[l[2]] as usize]];
+                let p = [
+                    points[t[l[0]] as usize],
+                    points[t[l[1]] as usize],
+                    points[t[l[2]] as usize],
+                ];
                 let lo = p[0].min(p[1]).min(p[2]);
                 let hi = p[0].max(p[1]).max(p[2]);
                 glo = glo.min(lo);
@@ -159,7 +163,12 @@ fn slab(n: &Node, o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], tmin: f64, tmax: f
 /// The walk's crossing test on face `f`: `Some` with the crossing when the perturbed ray
 /// passes through it. Boundary faces are oriented outwards, so a crossing of negative sign
 /// (in the frame where `u × v = d`) enters the mesh.
-pub fn face_crossing(frame: &RayFrame, points: &[DVec3], tets: &[[u32; 4]], f: FaceRef) -> Option<FaceHit> {
+pub fn face_crossing(
+    frame: &RayFrame,
+    points: &[DVec3],
+    tets: &[[u32; 4]],
+    f: FaceRef,
+) -> Option<FaceHit> {
     let t = &tets[f.tet() as usize];
     let l = FACE_VERTS[f.face()];
     let p = [

@@ -21,3 +21,33 @@ pub mod walk;
 
 pub use ray::Ray;
 pub use walk::{Scalars, TraceScratch, TraceStats, Tracer};
+
+use crate::integrate::SegmentSink;
+
+/// Anything that turns a ray into segments pushed front to back into a sink: the tet walker
+/// ([`Tracer`]) and the uniform-grid marcher. The renderer and the integrators are shared.
+pub trait RaySource: Sync {
+    /// Per-thread scratch memory.
+    type Scratch: Default + Send;
+    /// Push the segments of `ray` (with `t >= 0`) into `sink` until it says stop.
+    fn trace_ray<S: SegmentSink>(
+        &self,
+        ray: &Ray,
+        sink: &mut S,
+        scratch: &mut Self::Scratch,
+        stats: &mut TraceStats,
+    );
+}
+
+impl RaySource for Tracer<'_> {
+    type Scratch = TraceScratch;
+    fn trace_ray<S: SegmentSink>(
+        &self,
+        ray: &Ray,
+        sink: &mut S,
+        scratch: &mut TraceScratch,
+        stats: &mut TraceStats,
+    ) {
+        self.trace(ray, sink, scratch, stats)
+    }
+}

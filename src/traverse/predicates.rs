@@ -56,7 +56,15 @@ mod tests {
 
     #[test]
     fn antisymmetric_and_perturbed() {
-        let pts = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [-1.0, -1.0], [2.0, 2.0], [1e-300, 3.0], [0.1, 0.3]];
+        let pts = [
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [0.0, 1.0],
+            [-1.0, -1.0],
+            [2.0, 2.0],
+            [1e-300, 3.0],
+            [0.1, 0.3],
+        ];
         for a in pts {
             for b in pts {
                 let (v1, s1, _) = orient_edge(a, b);
@@ -71,7 +79,11 @@ mod tests {
         assert_eq!(orient_edge([-1.0, 0.0], [1.0, 0.0]).1, 1);
         // Near-degenerate input: the filter must defer to the exact predicate.
         let (a, b) = ([0.1, 0.3], [0.3, 0.9000000000000001]);
-        let exact = robust::orient2d(robust::Coord { x: a[0], y: a[1] }, robust::Coord { x: b[0], y: b[1] }, robust::Coord { x: 0.0, y: 0.0 });
+        let exact = robust::orient2d(
+            robust::Coord { x: a[0], y: a[1] },
+            robust::Coord { x: b[0], y: b[1] },
+            robust::Coord { x: 0.0, y: 0.0 },
+        );
         assert!(exact != 0.0);
         assert_eq!(orient_edge(a, b).1 as f64, exact.signum());
     }

@@ -47,7 +47,12 @@ impl RayFrame {
         let b = d.x * d.y * a;
         let u = DVec3::new(1.0 + sign * d.x * d.x * a, sign * b, -sign * d.x);
         let v = d.cross(u);
-        RayFrame { o: ray.origin, d, u, v }
+        RayFrame {
+            o: ray.origin,
+            d,
+            u,
+            v,
+        }
     }
     /// Project a point: `[x, y, z]` with `z` the ray distance of its foot point.
     #[inline]

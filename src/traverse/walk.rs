@@ -97,7 +97,13 @@ impl<'a> Tracer<'a> {
 
     /// Trace one ray, pushing its segments (with `t >= 0`) into `sink` front to back, until
     /// the ray leaves the mesh for the last time or the sink says stop.
-    pub fn trace<S: SegmentSink>(&self, ray: &Ray, sink: &mut S, scratch: &mut TraceScratch, stats: &mut TraceStats) {
+    pub fn trace<S: SegmentSink>(
+        &self,
+        ray: &Ray,
+        sink: &mut S,
+        scratch: &mut TraceScratch,
+        stats: &mut TraceStats,
+    ) {
         stats.rays += 1;
         let frame = RayFrame::new(ray);
         let o = ray.origin;
@@ -106,11 +112,22 @@ impl<'a> Tracer<'a> {
         let hits = &mut scratch.hits;
         hits.clear();
         let tmin = if inside_box { f64::NEG_INFINITY } else { 0.0 };
-        stats.faces_tested += mesh.boundary_bvh().query(&frame, mesh.points(), mesh.tets(), tmin, f64::INFINITY, hits) as u64;
+        stats.faces_tested += mesh.boundary_bvh().query(
+            &frame,
+            mesh.points(),
+            mesh.tets(),
+            tmin,
+            f64::INFINITY,
+            hits,
+        ) as u64;
         if hits.is_empty() {
             return;
         }
-        hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.entering.cmp(&b.entering)).then(a.face.cmp(&b.face)));
+        hits.sort_unstable_by(|a, b| {
+            a.t.total_cmp(&b.t)
+                .then(a.entering.cmp(&b.entering))
+                .then(a.face.cmp(&b.face))
+        });
         // A pass that starts behind the origin and has not ended there contains the origin.
         let neg_entries = hits.iter().filter(|h| h.entering && h.t < 0.0).count();
         let neg_exits = hits.iter().filter(|h| !h.entering && h.t < 0.0).count();
@@ -169,7 +186,9 @@ impl<'a> Tracer<'a> {
         let mut s_in = match self.scalars {
             Scalars::Point(s) => {
                 let l = FACE_VERTS[fin];
-                h.bary[0] * s[v[l[0]].id as usize] + h.bary[1] * s[v[l[1]].id as usize] + h.bary[2] * s[v[l[2]].id as usize]
+                h.bary[0] * s[v[l[0]].id as usize]
+                    + h.bary[1] * s[v[l[1]].id as usize]
+                    + h.bary[2] * s[v[l[2]].id as usize]
             }
             Scalars::Cell(c) => c[tet as usize],
         };
@@ -185,7 +204,8 @@ impl<'a> Tracer<'a> {
             let mut sg = [[0i8; 4]; 4];
             for i in 0..4 {
                 for j in i + 1..4 {
-                    let (r, s, degenerate) = orient_edge([v[i].p[0], v[i].p[1]], [v[j].p[0], v[j].p[1]]);
+                    let (r, s, degenerate) =
+                        orient_edge([v[i].p[0], v[i].p[1]], [v[j].p[0], v[j].p[1]]);
                     stats.degenerate_resolved += degenerate as u64;
                     raw[i][j] = r;
                     raw[j][i] = -r;
@@ -216,7 +236,9 @@ impl<'a> Tracer<'a> {
             let (s0, s1) = match self.scalars {
                 Scalars::Point(sc) => (
                     s_in,
-                    w[0] * sc[v[a].id as usize] + w[1] * sc[v[b].id as usize] + w[2] * sc[v[c].id as usize],
+                    w[0] * sc[v[a].id as usize]
+                        + w[1] * sc[v[b].id as usize]
+                        + w[2] * sc[v[c].id as usize],
                 ),
                 Scalars::Cell(cv) => (cv[tet as usize], cv[tet as usize]),
             };

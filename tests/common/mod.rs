@@ -13,7 +13,12 @@ use tetcast::traverse::Ray;
 /// Vertices of a structured grid of `n.0 x n.1 x n.2` cubes of size `h` starting at `origin`,
 /// each cube split into 6 tets around its main diagonal (Kuhn/Freudenthal). `keep(i, j, k)`
 /// chooses the cubes that exist (non-convex shapes, holes, several components).
-pub fn kuhn_grid(n: (usize, usize, usize), h: f64, origin: DVec3, keep: impl Fn(usize, usize, usize) -> bool) -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
+pub fn kuhn_grid(
+    n: (usize, usize, usize),
+    h: f64,
+    origin: DVec3,
+    keep: impl Fn(usize, usize, usize) -> bool,
+) -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
     let (nx, ny, nz) = n;
     let vid = |i: usize, j: usize, k: usize| (i + (nx + 1) * (j + (ny + 1) * k)) as u32;
     let mut pts = Vec::new();
@@ -25,7 +30,14 @@ pub fn kuhn_grid(n: (usize, usize, usize), h: f64, origin: DVec3, keep: impl Fn(
         }
     }
     let mut tets = Vec::new();
-    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
@@ -119,7 +131,10 @@ impl OracleTf {
                 let w = (s - p[i][0]) / (p[i + 1][0] - p[i][0]);
                 let (c0, k0) = at(i);
                 let (c1, k1) = at(i + 1);
-                return ([0, 1, 2].map(|k| c0[k] + (c1[k] - c0[k]) * w), k0 + (k1 - k0) * w);
+                return (
+                    [0, 1, 2].map(|k| c0[k] + (c1[k] - c0[k]) * w),
+                    k0 + (k1 - k0) * w,
+                );
             }
         }
         at(n - 1)
@@ -155,7 +170,13 @@ fn interp(p: DVec3, v: [DVec3; 4], s: [f64; 4]) -> f64 {
 
 /// Clip the ray against every tet (closed half-spaces), keep positive-length parts at t >= 0,
 /// sorted by t0. `cell` gives one value per tet instead of per point.
-pub fn clip_all(points: &[[f64; 3]], tets: &[[u32; 4]], point_s: Option<&[f64]>, cell_s: Option<&[f64]>, ray: &Ray) -> Vec<Interval> {
+pub fn clip_all(
+    points: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    point_s: Option<&[f64]>,
+    cell_s: Option<&[f64]>,
+    ray: &Ray,
+) -> Vec<Interval> {
     let (o, d) = (ray.origin, ray.dir);
     let mut out = Vec::new();
     for (ti, t) in tets.iter().enumerate() {
@@ -196,7 +217,13 @@ pub fn clip_all(points: &[[f64; 3]], tets: &[[u32; 4]], point_s: Option<&[f64]>,
             (None, Some(cs)) => (cs[ti], cs[ti]),
             _ => (0.0, 0.0),
         };
-        out.push(Interval { t0: lo, t1: hi, s0, s1, tet: ti });
+        out.push(Interval {
+            t0: lo,
+            t1: hi,
+            s0,
+            s1,
+            tet: ti,
+        });
     }
     out.sort_by(|a, b| a.t0.total_cmp(&b.t0));
     out
@@ -211,7 +238,13 @@ pub fn merge(iv: &[Interval]) -> Vec<Interval> {
         if i.t1 > a {
             let l = i.t1 - i.t0;
             let s_at = |t: f64| i.s0 + (i.s1 - i.s0) * ((t - i.t0) / l);
-            out.push(Interval { t0: a, t1: i.t1, s0: s_at(a), s1: i.s1, tet: i.tet });
+            out.push(Interval {
+                t0: a,
+                t1: i.t1,
+                s0: s_at(a),
+                s1: i.s1,
+                tet: i.tet,
+            });
             end = i.t1;
         }
     }
@@ -241,20 +274,36 @@ pub fn integrate(iv: &[Interval], tf: &OracleTf, h: f64) -> [f64; 4] {
 }
 
 /// The oracle's pixel: clip, merge, integrate.
-pub fn oracle_pixel(points: &[[f64; 3]], tets: &[[u32; 4]], point_s: Option<&[f64]>, cell_s: Option<&[f64]>, ray: &Ray, tf: &OracleTf, h: f64) -> [f64; 4] {
+pub fn oracle_pixel(
+    points: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    point_s: Option<&[f64]>,
+    cell_s: Option<&[f64]>,
+    ray: &Ray,
+    tf: &OracleTf,
+    h: f64,
+) -> [f64; 4] {
     let iv = merge(&clip_all(points, tets, point_s, cell_s, ray));
     integrate(&iv, tf, h)
 }
 
 /// A scene JSON string for tests.
 pub fn scene_json(w: u32, h: u32, camera: &str, field: &str, tf: &OracleTf, extra: &str) -> String {
-    let pts: Vec<String> = tf.points.iter().map(|p| format!("[{},{},{},{},{}]", p[0], p[1], p[2], p[3], p[4])).collect();
+    let pts: Vec<String> = tf
+        .points
+        .iter()
+        .map(|p| format!("[{},{},{},{},{}]", p[0], p[1], p[2], p[3], p[4]))
+        .collect();
     format!(
         r#"{{"image":{{"width":{w},"height":{h}}},"camera":{camera},"field":"{field}",
         "transfer_function":{{"points":[{}],"unit_distance":{},"opacity_model":"{}"}},
         "early_termination":1.0{extra}}}"#,
         pts.join(","),
         tf.unit,
-        if tf.attenuation { "attenuation" } else { "slab" }
+        if tf.attenuation {
+            "attenuation"
+        } else {
+            "slab"
+        }
     )
 }
