@@ -332,12 +332,14 @@ impl SceneFile {
                     })?,
                 }
             }
-            other => return Err(Error::scene(
-                "camera.projection",
-                format!(
+            other => {
+                return Err(Error::scene(
+                    "camera.projection",
+                    format!(
                     "unknown projection '{other}' (expected \"perspective\" or \"orthographic\")"
                 ),
-            )),
+                ))
+            }
         };
         let camera = Camera::new(
             finite3(c.eye, "camera.eye")?,

@@ -51,9 +51,8 @@ struct Setup {
 }
 
 fn setup(non_convex: bool) -> Setup {
-    let keep = move |i: usize, j: usize, _k: usize| {
-        !non_convex || !(i == 2 && j == 2) && !(i == 4 && j == 0)
-    };
+    let keep =
+        move |i: usize, j: usize, _k: usize| !non_convex || !(i == 2 && j == 2 || i == 4 && j == 0);
     let (mut pts, tets) = kuhn_grid((5, 5, 3), 0.25, DVec3::new(-0.6, -0.6, -0.4), keep);
     jitter(
         &mut pts,

@@ -259,7 +259,7 @@ fn non_convex_holes_and_components() {
     // A ring (hole in the middle) of 5x5x2 cubes, plus a separate block: rays exit and
     // re-enter several times.
     let keep = |i: usize, j: usize, k: usize| {
-        !(i == 2 && j == 2) && !(k == 1 && i == 0 && j > 2) || (i == 6 && j == 2)
+        !(i == 2 && j == 2 || k == 1 && i == 0 && j > 2) || (i == 6 && j == 2)
     };
     let (pts, tets) = kuhn_grid((7, 5, 2), 0.25, DVec3::new(-0.8, -0.6, -0.25), |i, j, k| {
         keep(i, j, k) && (i < 5 || i == 6)

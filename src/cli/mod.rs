@@ -4,8 +4,6 @@
 mod info;
 mod render;
 
-use std::path::PathBuf;
-
 use clap::{Parser, Subcommand};
 
 /// Direct volume rendering of tetrahedral meshes by ray casting.
@@ -48,7 +46,7 @@ pub fn run() -> i32 {
 }
 
 /// Load a mesh file through the library's readers.
-pub(crate) fn load_mesh(path: &PathBuf) -> tetcast::Result<tetcast::Mesh> {
+pub(crate) fn load_mesh(path: &std::path::Path) -> tetcast::Result<tetcast::Mesh> {
     let raw = tetcast::io::read_mesh(path)?;
     tetcast::Mesh::from_raw(raw).map_err(|e| match e {
         tetcast::Error::Mesh(m) => tetcast::Error::Mesh(format!("{}: {m}", path.display())),

@@ -104,7 +104,7 @@ impl<'a> Composite<'a> {
 
     /// Integrate the volume on `[a, b]` of `seg`.
     fn volume_part(&mut self, seg: &Segment, a: f64, b: f64) -> bool {
-        if !(b > a) || !self.volume {
+        if b.is_nan() || b <= a || !self.volume {
             return false;
         }
         let sub = Segment {

@@ -10,7 +10,8 @@
 //!   `P + Q = 1 − T`. This is the Williams–Max closed form rearranged so that both terms are
 //!   non-negative (no cancellation for thin segments); `P` and `Q` are integrals of smooth
 //!   functions, evaluated with 3-point Gauss–Legendre on sub-intervals of optical depth
-//!   ≤ 0.5 (relative error below 1e-8). Constant colour needs no quadrature: `C = c(1 − T)`.
+//!   ≤ 0.25 (relative error about 1e-10), or below optical depth 0.1 from their moment series.
+//!   Constant colour needs no quadrature: `C = c(1 − T)`.
 //!
 //! Reference: P. L. Williams, N. Max, "A volume density optical model", 1992 VolVis;
 //! N. Max, "Optical models for direct volume rendering", IEEE TVCG 1(2), 1995.
@@ -36,9 +37,42 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
     ([0, 1, 2].map(|k| ca[k] * p + cb[k] * q), t)
 }
 
+/// Below this optical depth `P` comes from its moment series (truncation error < τ⁷/5040).
+pub const SERIES_TAU: f64 = 0.1;
+
 /// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`.
 fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
-    let n = ((m / 0.5).ceil() as usize).clamp(1, 4096);
+    if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
+        // P = ∫₀¹ (1 − e^{−E}) dx = Σ_{n≥1} (−1)^{n+1} m_n / n!,
+        // m_n = ∫₀¹ (a x + b x²)^n dx = Σ_j C(n, j) a^{n−j} b^j / (n + j + 1); 0 ≤ E ≤ τ.
+        let (a2, b2) = (a * a, b * b);
+        let m1 = a / 2.0 + b / 3.0;
+        let m2 = a2 / 3.0 + a * b / 2.0 + b2 / 5.0;
+        let m3 = a2 * a / 4.0 + 0.6 * a2 * b + 0.5 * a * b2 + b2 * b / 7.0;
+        let m4 = a2 * a2 / 5.0
+            + (2.0 / 3.0) * a2 * a * b
+            + (6.0 / 7.0) * a2 * b2
+            + 0.5 * a * b2 * b
+            + b2 * b2 / 9.0;
+        let m5 = a2 * a2 * a / 6.0
+            + (5.0 / 7.0) * a2 * a2 * b
+            + 1.25 * a2 * a * b2
+            + (10.0 / 9.0) * a2 * b2 * b
+            + 0.5 * a * b2 * b2
+            + b2 * b2 * b / 11.0;
+        let (a3, b3) = (a2 * a, b2 * b);
+        let m6 = a3 * a3 / 7.0
+            + 0.75 * a3 * a2 * b
+            + (15.0 / 9.0) * a2 * a2 * b2
+            + 2.0 * a3 * b3
+            + (15.0 / 11.0) * a2 * b2 * b2
+            + 0.5 * a * b3 * b2
+            + b3 * b3 / 13.0;
+        let p = m1 - m2 / 2.0 + m3 / 6.0 - m4 / 24.0 + m5 / 120.0 - m6 / 720.0;
+        let q = -(-tau).exp_m1() - p;
+        return (p, q.max(0.0));
+    }
+    let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
     let w = 1.0 / n as f64;
     let et = (-tau).exp();
     let (mut p, mut q) = (0.0, 0.0);
@@ -159,7 +193,7 @@ pub struct Piece {
 /// until `f` returns false. Pieces of zero length are skipped.
 pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Piece) -> bool) {
     let len = seg.t1 - seg.t0;
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return;
     }
     let (s0, s1) = (seg.s0, seg.s1);
@@ -316,6 +350,29 @@ mod tests {
             }
             // Energy: C <= max colour * (1 - T).
             assert!(c.iter().all(|&x| x <= (1.0 - t) + 1e-12));
+        }
+    }
+
+    #[test]
+    fn series_and_quadrature_agree() {
+        // Just below and above the series threshold, both branches match the reference.
+        for &(h, ka, kb) in &[
+            (0.099, 1.0, 0.0),
+            (0.05, 0.0, 3.99),
+            (0.1, 0.5, 1.5),
+            (0.02, 4.9, 0.1),
+            (0.101, 1.0, 0.99),
+        ] {
+            let (ca, cb) = ([1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
+            let (c, _) = integrate_piece(h, ka, kb, ca, cb);
+            let (rc, _) = reference(h, ka, kb, ca, cb);
+            for k in 0..3 {
+                // Series truncation bound: τ⁷/5040 ≤ 2e-11 at τ = 0.1.
+                assert!(
+                    (c[k] - rc[k]).abs() < 1e-10,
+                    "{h} {ka} {kb}: {c:?} vs {rc:?}"
+                );
+            }
         }
     }
 

@@ -44,8 +44,8 @@ impl Accum {
     /// already accumulated (front to back): `C += T·c`, `T *= t`.
     #[inline]
     pub fn add(&mut self, c: [f64; 3], t: f64) {
-        for k in 0..3 {
-            self.color[k] += self.transmittance * c[k];
+        for (acc, x) in self.color.iter_mut().zip(c) {
+            *acc += self.transmittance * x;
         }
         self.transmittance *= t;
     }

@@ -61,7 +61,7 @@ impl Shading {
     /// `(colour factor, added specular)` for gradient `g` seen along ray direction `d`.
     pub fn factors(&self, g: DVec3, d: DVec3) -> (f64, f64) {
         let len = g.length();
-        if !(len > 0.0) || !len.is_finite() {
+        if len.is_nan() || len <= 0.0 || !len.is_finite() {
             return (self.ambient, 0.0);
         }
         let v = -d;

@@ -44,6 +44,12 @@ pub struct FaceHit {
     /// Barycentric weights of the crossing point for the face's vertices, in the order of
     /// [`FACE_VERTS`].
     pub bary: [f64; 3],
+    /// Projected vertices `[x, y, z]` in the order of [`FACE_VERTS`].
+    pub proj: [[f64; 3]; 3],
+    /// Raw orientations of the directed edges 0→1, 1→2, 2→0.
+    pub raw: [f64; 3],
+    /// The crossing sign (common sign of the three edges).
+    pub sign: i8,
 }
 
 impl BoundaryBvh {
@@ -189,6 +195,9 @@ pub fn face_crossing(
         face: f,
         entering: sab < 0,
         bary,
+        proj: p,
+        raw: [rab, rbc, rca],
+        sign: sab,
     })
 }
 

@@ -66,12 +66,6 @@ pub struct Tracer<'a> {
     hi: DVec3,
 }
 
-#[derive(Clone, Copy)]
-struct Vtx {
-    id: u32,
-    p: [f64; 3],
-}
-
 impl<'a> Tracer<'a> {
     /// A tracer over `mesh` interpolating `scalars` (lengths must match the mesh).
     pub fn new(mesh: &'a Mesh, scalars: Scalars<'a>) -> Tracer<'a> {
@@ -140,9 +134,7 @@ impl<'a> Tracer<'a> {
         let mut any = false;
         let step_bound = mesh.num_tets() as u64 + 8;
         let mut steps_left = step_bound;
-        let n = hits.len();
-        for i in 0..n {
-            let h = hits[i];
+        for (i, &h) in hits.iter().enumerate() {
             if !h.entering || (h.t < 0.0 && Some(i) != straddle) {
                 continue;
             }
@@ -162,6 +154,14 @@ impl<'a> Tracer<'a> {
 
     /// Walk one pass from boundary entry `h`. Returns the flow, the distance where the pass
     /// ended and whether any part of it lay at `t >= 0`.
+    ///
+    /// The state carried from tet to tet is the entry face only: its three vertices (id,
+    /// projection, scalar) in a cyclic order whose three directed edges all have the sign
+    /// `sigma`, and those edges' raw orientations. In the next tet only the vertex opposite
+    /// the entry face is new: with `q_i = sigma · sign(w → v_i)` the ray leaves through the
+    /// face opposite `v0` iff `q2 < 0 < q1`, opposite `v1` iff `q0 < 0 < q2`, opposite `v2`
+    /// iff `q1 < 0 < q0` (exactly one holds; Platis & Theoharis 2003 use the same decision
+    /// with Plücker coordinates).
     fn walk<S: SegmentSink>(
         &self,
         frame: &RayFrame,
@@ -175,21 +175,25 @@ impl<'a> Tracer<'a> {
         let points = mesh.points();
         let tets = mesh.tets();
         let nbrs = &mesh.adjacency().neighbors;
+        let point_s: &[f64] = match self.scalars {
+            Scalars::Point(s) => s,
+            Scalars::Cell(_) => &[],
+        };
+        let sval = |id: u32| point_s.get(id as usize).copied().unwrap_or(0.0);
         let mut tet = h.face.tet();
         let mut fin = h.face.face();
         let ids = tets[tet as usize];
-        let mut v: [Vtx; 4] = [0, 1, 2, 3].map(|i| Vtx {
-            id: ids[i],
-            p: frame.project(points[ids[i] as usize]),
+        let l = FACE_VERTS[fin];
+        let mut v = [0, 1, 2].map(|k| FaceVertex {
+            id: ids[l[k]],
+            p: h.proj[k],
+            s: sval(ids[l[k]]),
         });
+        let mut raw = h.raw;
+        let sigma = h.sign;
         let mut t_in = h.t.max(t_floor);
         let mut s_in = match self.scalars {
-            Scalars::Point(s) => {
-                let l = FACE_VERTS[fin];
-                h.bary[0] * s[v[l[0]].id as usize]
-                    + h.bary[1] * s[v[l[1]].id as usize]
-                    + h.bary[2] * s[v[l[2]].id as usize]
-            }
+            Scalars::Point(_) => h.bary[0] * v[0].s + h.bary[1] * v[1].s + h.bary[2] * v[2].s,
             Scalars::Cell(c) => c[tet as usize],
         };
         let mut any = false;
@@ -199,47 +203,43 @@ impl<'a> Tracer<'a> {
                 return (Flow::Stop, t_in, any);
             }
             *steps_left -= 1;
-            // Orientation of every directed edge i -> j of the tet.
-            let mut raw = [[0f64; 4]; 4];
-            let mut sg = [[0i8; 4]; 4];
-            for i in 0..4 {
-                for j in i + 1..4 {
-                    let (r, s, degenerate) =
-                        orient_edge([v[i].p[0], v[i].p[1]], [v[j].p[0], v[j].p[1]]);
-                    stats.degenerate_resolved += degenerate as u64;
-                    raw[i][j] = r;
-                    raw[j][i] = -r;
-                    sg[i][j] = s;
-                    sg[j][i] = -s;
-                }
+            let ids = tets[tet as usize];
+            let wid = ids[fin];
+            let wp = frame.project(points[wid as usize]);
+            let w = FaceVertex {
+                id: wid,
+                p: wp,
+                s: sval(wid),
+            };
+            // Directed edges w -> v_i.
+            let mut rw = [0.0; 3];
+            let mut q = [0i8; 3];
+            for k in 0..3 {
+                let (r, sg, degenerate) = orient_edge([wp[0], wp[1]], [v[k].p[0], v[k].p[1]]);
+                stats.degenerate_resolved += degenerate as u64;
+                rw[k] = r;
+                q[k] = sg * sigma;
             }
-            let mut exit = None;
-            for f in 0..4 {
-                if f == fin {
-                    continue;
-                }
-                let [a, b, c] = FACE_VERTS[f];
-                let s = sg[a][b];
-                if s != 0 && s == sg[b][c] && s == sg[c][a] {
-                    exit = Some((f, s));
-                    break;
-                }
-            }
-            let Some((f, s)) = exit else {
+            // Exit face opposite v[k]: the new face in cyclic order (v[k+1], v[k+2], w) with
+            // edges v[k+1]→v[k+2] (old), v[k+2]→w = −(w→v[k+2]), w→v[k+1].
+            let k = if q[2] < 0 && q[1] > 0 {
+                0
+            } else if q[0] < 0 && q[2] > 0 {
+                1
+            } else if q[1] < 0 && q[0] > 0 {
+                2
+            } else {
                 stats.lost_rays += 1;
                 return (Flow::Stop, t_in, any);
             };
-            let [a, b, c] = FACE_VERTS[f];
-            let w = barycentric(s, raw[b][c], raw[c][a], raw[a][b]);
-            let t_face = w[0] * v[a].p[2] + w[1] * v[b].p[2] + w[2] * v[c].p[2];
+            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+            let nv = [v[k1], v[k2], w];
+            let nraw = [raw[k1], -rw[k2], rw[k1]];
+            let wts = barycentric(sigma, nraw[1], nraw[2], nraw[0]);
+            let t_face = wts[0] * nv[0].p[2] + wts[1] * nv[1].p[2] + wts[2] * nv[2].p[2];
             let t_out = t_face.max(t_in);
             let (s0, s1) = match self.scalars {
-                Scalars::Point(sc) => (
-                    s_in,
-                    w[0] * sc[v[a].id as usize]
-                        + w[1] * sc[v[b].id as usize]
-                        + w[2] * sc[v[c].id as usize],
-                ),
+                Scalars::Point(_) => (s_in, wts[0] * nv[0].s + wts[1] * nv[1].s + wts[2] * nv[2].s),
                 Scalars::Cell(cv) => (cv[tet as usize], cv[tet as usize]),
             };
             stats.crossings += 1;
@@ -260,38 +260,30 @@ impl<'a> Tracer<'a> {
                     return (Flow::Stop, t_out, any);
                 }
             }
+            // Local index of the exit face = local index of the vertex opposite it (v[k]).
+            let Some(f) = ids.iter().position(|&x| x == v[k].id) else {
+                stats.lost_rays += 1;
+                return (Flow::Stop, t_out, any);
+            };
             let nb = nbrs[tet as usize][f];
             if nb == BOUNDARY {
                 return (Flow::Continue, t_out, any);
             }
             let next = FaceRef(nb);
-            let ntet = next.tet();
-            let nfin = next.face();
-            let nids = tets[ntet as usize];
-            let mut nv = [v[0]; 4];
-            for k in 0..4 {
-                let id = nids[k];
-                nv[k] = if k == nfin {
-                    Vtx {
-                        id,
-                        p: frame.project(points[id as usize]),
-                    }
-                } else {
-                    // One of the three shared vertices: reuse its projection.
-                    match [v[a], v[b], v[c]].into_iter().find(|x| x.id == id) {
-                        Some(x) => x,
-                        None => Vtx {
-                            id,
-                            p: frame.project(points[id as usize]),
-                        },
-                    }
-                };
-            }
+            tet = next.tet();
+            fin = next.face();
             v = nv;
-            tet = ntet;
-            fin = nfin;
+            raw = nraw;
             t_in = t_out;
             s_in = s1;
         }
     }
+}
+
+/// A vertex of the current entry face: id, projection `[x, y, z]` and scalar.
+#[derive(Clone, Copy)]
+struct FaceVertex {
+    id: u32,
+    p: [f64; 3],
+    s: f64,
 }

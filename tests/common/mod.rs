@@ -206,7 +206,7 @@ pub fn clip_all(
                 hi = hi.min(-a / b);
             }
         }
-        if empty || !(hi > lo) {
+        if empty || hi.is_nan() || hi <= lo {
             continue;
         }
         let (s0, s1) = match (point_s, cell_s) {

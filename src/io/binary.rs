@@ -1,0 +1,349 @@
+//! Helpers shared by the binary parts of the readers and writers: scalar types and their
+//! decoding, a streaming base64 decoder, bounded zlib inflation and atomic file writes.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+use crate::{Error, Result};
+
+/// A numeric element type of a binary array.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    I64,
+    U64,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    /// Size of one value in bytes.
+    pub(crate) fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::I64 | Scalar::U64 | Scalar::F64 => 8,
+        }
+    }
+
+    /// The type named by a VTK XML `type=` attribute (`Int8` … `Float64`).
+    pub(crate) fn from_vtk_xml(name: &str) -> Option<Scalar> {
+        Some(match name {
+            "Int8" | "Char" => Scalar::I8,
+            "UInt8" | "UChar" => Scalar::U8,
+            "Int16" => Scalar::I16,
+            "UInt16" => Scalar::U16,
+            "Int32" => Scalar::I32,
+            "UInt32" => Scalar::U32,
+            "Int64" => Scalar::I64,
+            "UInt64" => Scalar::U64,
+            "Float32" => Scalar::F32,
+            "Float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    /// Whether this is a floating-point type.
+    pub(crate) fn is_float(self) -> bool {
+        matches!(self, Scalar::F32 | Scalar::F64)
+    }
+}
+
+/// Reads the first `N` bytes of `b` as an array (callers pass slices of length `N`).
+fn arr<const N: usize>(b: &[u8]) -> [u8; N] {
+    let mut a = [0u8; N];
+    for (d, s) in a.iter_mut().zip(b) {
+        *d = *s;
+    }
+    a
+}
+
+/// Decodes one value of type `ty` from `b` (`b.len() == ty.size()`) as `f64`.
+pub(crate) fn value_f64(b: &[u8], ty: Scalar, big: bool) -> f64 {
+    macro_rules! conv {
+        ($t:ty, $n:literal) => {{
+            let a = arr::<$n>(b);
+            (if big {
+                <$t>::from_be_bytes(a)
+            } else {
+                <$t>::from_le_bytes(a)
+            }) as f64
+        }};
+    }
+    match ty {
+        Scalar::I8 => conv!(i8, 1),
+        Scalar::U8 => conv!(u8, 1),
+        Scalar::I16 => conv!(i16, 2),
+        Scalar::U16 => conv!(u16, 2),
+        Scalar::I32 => conv!(i32, 4),
+        Scalar::U32 => conv!(u32, 4),
+        Scalar::I64 => conv!(i64, 8),
+        Scalar::U64 => conv!(u64, 8),
+        Scalar::F32 => conv!(f32, 4),
+        Scalar::F64 => conv!(f64, 8),
+    }
+}
+
+/// Decodes one integer value; `None` for float types and for `UInt64` values above `i64::MAX`.
+pub(crate) fn value_i64(b: &[u8], ty: Scalar, big: bool) -> Option<i64> {
+    macro_rules! conv {
+        ($t:ty, $n:literal) => {{
+            let a = arr::<$n>(b);
+            i64::try_from(if big {
+                <$t>::from_be_bytes(a)
+            } else {
+                <$t>::from_le_bytes(a)
+            })
+            .ok()
+        }};
+    }
+    match ty {
+        Scalar::I8 => conv!(i8, 1),
+        Scalar::U8 => conv!(u8, 1),
+        Scalar::I16 => conv!(i16, 2),
+        Scalar::U16 => conv!(u16, 2),
+        Scalar::I32 => conv!(i32, 4),
+        Scalar::U32 => conv!(u32, 4),
+        Scalar::I64 => conv!(i64, 8),
+        Scalar::U64 => conv!(u64, 8),
+        Scalar::F32 | Scalar::F64 => None,
+    }
+}
+
+/// Decodes a whole buffer of values as `f64` (a trailing partial value is ignored; callers
+/// check the length first).
+pub(crate) fn decode_f64(bytes: &[u8], ty: Scalar, big: bool) -> Vec<f64> {
+    bytes
+        .chunks_exact(ty.size())
+        .map(|c| value_f64(c, ty, big))
+        .collect()
+}
+
+/// Decodes a whole buffer of integer values. `Err(i)` gives the index of the first value that
+/// is not an integer representable as `i64`.
+pub(crate) fn decode_i64(
+    bytes: &[u8],
+    ty: Scalar,
+    big: bool,
+) -> std::result::Result<Vec<i64>, usize> {
+    bytes
+        .chunks_exact(ty.size())
+        .enumerate()
+        .map(|(i, c)| value_i64(c, ty, big).ok_or(i))
+        .collect()
+}
+
+/// Reads an unsigned header integer of 4 or 8 bytes.
+pub(crate) fn read_uint(b: &[u8], big: bool) -> u64 {
+    if b.len() == 8 {
+        let a = arr::<8>(b);
+        if big {
+            u64::from_be_bytes(a)
+        } else {
+            u64::from_le_bytes(a)
+        }
+    } else {
+        let a = arr::<4>(b);
+        u64::from(if big {
+            u32::from_be_bytes(a)
+        } else {
+            u32::from_le_bytes(a)
+        })
+    }
+}
+
+fn b64_value(c: u8) -> Option<u8> {
+    match c {
+        b'A'..=b'Z' => Some(c - b'A'),
+        b'a'..=b'z' => Some(c - b'a' + 26),
+        b'0'..=b'9' => Some(c - b'0' + 52),
+        b'+' => Some(62),
+        b'/' => Some(63),
+        _ => None,
+    }
+}
+
+/// A base64 decoder that hands out bytes on demand. Padding (`=`) ends a group, after which
+/// decoding goes on with a fresh group: this reads both one stream and a concatenation of
+/// separately encoded streams (VTK and meshio encode the block header and the data apart).
+/// ASCII whitespace is skipped.
+pub(crate) struct B64Reader<'a> {
+    text: &'a [u8],
+    pos: usize,
+    pending: [u8; 3],
+    pend_start: usize,
+    pend_end: usize,
+}
+
+impl<'a> B64Reader<'a> {
+    pub(crate) fn new(text: &'a [u8]) -> Self {
+        B64Reader {
+            text,
+            pos: 0,
+            pending: [0; 3],
+            pend_start: 0,
+            pend_end: 0,
+        }
+    }
+
+    /// An upper bound on the number of bytes still obtainable.
+    pub(crate) fn max_remaining(&self) -> usize {
+        (self.text.len() - self.pos.min(self.text.len())) / 4 * 3
+            + 3
+            + (self.pend_end - self.pend_start)
+    }
+
+    /// Decodes the next group of 4 characters into `pending`.
+    fn next_group(&mut self) -> std::result::Result<(), String> {
+        let mut vals = [0u8; 4];
+        let mut n = 0;
+        let mut pad = 0;
+        while n < 4 {
+            let Some(&c) = self.text.get(self.pos) else {
+                return Err(if n == 0 {
+                    "base64 data ends too early".to_string()
+                } else {
+                    format!(
+                        "base64 data ends inside a group of 4 characters at character {}",
+                        self.pos
+                    )
+                });
+            };
+            if c.is_ascii_whitespace() {
+                self.pos += 1;
+                continue;
+            }
+            if c == b'=' {
+                if n < 2 {
+                    return Err(format!(
+                        "misplaced base64 padding '=' at character {}",
+                        self.pos
+                    ));
+                }
+                pad += 1;
+            } else if pad > 0 {
+                return Err(format!(
+                    "base64 character after padding at character {}",
+                    self.pos
+                ));
+            } else if let Some(v) = b64_value(c) {
+                if let Some(slot) = vals.get_mut(n) {
+                    *slot = v;
+                }
+            } else {
+                return Err(format!(
+                    "invalid base64 character {:?} at character {}",
+                    char::from(c),
+                    self.pos
+                ));
+            }
+            n += 1;
+            self.pos += 1;
+        }
+        let w = (u32::from(vals[0]) << 18)
+            | (u32::from(vals[1]) << 12)
+            | (u32::from(vals[2]) << 6)
+            | u32::from(vals[3]);
+        self.pending = [(w >> 16) as u8, (w >> 8) as u8, w as u8];
+        self.pend_start = 0;
+        self.pend_end = 3 - pad;
+        Ok(())
+    }
+
+    /// Decodes exactly `n` more bytes.
+    pub(crate) fn take(&mut self, n: usize) -> std::result::Result<Vec<u8>, String> {
+        if n > self.max_remaining() {
+            return Err(format!(
+                "needs {n} bytes but the base64 data can hold at most {}",
+                self.max_remaining()
+            ));
+        }
+        let mut out = Vec::with_capacity(n);
+        while out.len() < n {
+            if self.pend_start == self.pend_end {
+                self.next_group()?;
+            }
+            let want = n - out.len();
+            let have = self.pend_end - self.pend_start;
+            let k = want.min(have);
+            out.extend_from_slice(
+                self.pending
+                    .get(self.pend_start..self.pend_start + k)
+                    .unwrap_or(&[]),
+            );
+            self.pend_start += k;
+        }
+        Ok(out)
+    }
+}
+
+/// Inflates one zlib stream that must produce exactly `expected` bytes. The caller bounds
+/// `expected` by what the compressed data can provide.
+pub(crate) fn inflate_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(expected);
+    let dec = flate2::read::ZlibDecoder::new(data);
+    dec.take(expected as u64 + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("corrupt zlib data ({e})"))?;
+    if out.len() != expected {
+        return Err(format!(
+            "zlib data inflates to {}{} bytes, the header says {expected}",
+            out.len(),
+            if out.len() > expected { " or more" } else { "" }
+        ));
+    }
+    Ok(out)
+}
+
+/// Compresses `data` as one zlib stream.
+pub(crate) fn deflate(data: &[u8]) -> Vec<u8> {
+    let mut enc = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    // Writing into a Vec cannot fail.
+    let _ = enc.write_all(data);
+    enc.finish().unwrap_or_default()
+}
+
+/// Writes `bytes` to `<path>.tmp` and renames it to `path`, so that a failure never leaves a
+/// half-written file under the final name.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let io_err = |p: &Path, source| Error::Io {
+        path: p.to_path_buf(),
+        source,
+    };
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(&tmp, e));
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, e));
+    }
+    Ok(())
+}
+
+/// Reads a whole file.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Formats an `f64` so that parsing it back gives the same bits (shortest round trip).
+pub(crate) fn fmt_f64(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}

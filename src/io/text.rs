@@ -1,0 +1,220 @@
+//! A byte cursor for formats that mix text lines with binary blocks (legacy VTK, Gmsh) and
+//! helpers for whole-text formats. It reads whitespace-separated tokens, whole lines and raw
+//! byte blocks, and reports places as line numbers (text) or byte offsets (binary files).
+
+use std::path::Path;
+use std::str::FromStr;
+
+use crate::{Error, Location, Result};
+
+/// Checks that `bytes` is UTF-8; the error names the byte offset (`base` + position).
+pub(crate) fn check_utf8<'a>(bytes: &'a [u8], base: usize, path: &Path) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        Error::parse(
+            path,
+            Location::Byte((base + e.valid_up_to()) as u64),
+            "invalid UTF-8 in a text part of the file",
+        )
+    })
+}
+
+/// See the module documentation.
+#[derive(Clone)]
+pub(crate) struct Cursor<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: usize,
+    tok_pos: usize,
+    tok_line: usize,
+    /// Report places as byte offsets (binary files) rather than line numbers.
+    pub(crate) byte_locs: bool,
+    pub(crate) path: &'a Path,
+}
+
+impl<'a> Cursor<'a> {
+    pub(crate) fn new(bytes: &'a [u8], path: &'a Path) -> Self {
+        Cursor {
+            bytes,
+            pos: 0,
+            line: 1,
+            tok_pos: 0,
+            tok_line: 1,
+            byte_locs: false,
+            path,
+        }
+    }
+
+    /// Current byte offset.
+    pub(crate) fn pos(&self) -> usize {
+        self.pos
+    }
+
+    /// Bytes from the current position to the end.
+    pub(crate) fn rest(&self) -> &'a [u8] {
+        self.bytes.get(self.pos..).unwrap_or(&[])
+    }
+
+    /// The place of the last token (or line) read.
+    pub(crate) fn tok_loc(&self) -> Location {
+        if self.byte_locs {
+            Location::Byte(self.tok_pos as u64)
+        } else {
+            Location::Line(self.tok_line)
+        }
+    }
+
+    /// The current place.
+    pub(crate) fn here(&self) -> Location {
+        if self.byte_locs {
+            Location::Byte(self.pos as u64)
+        } else {
+            Location::Line(self.line)
+        }
+    }
+
+    /// An error at the last token.
+    pub(crate) fn err(&self, msg: impl Into<String>) -> Error {
+        Error::parse(self.path, self.tok_loc(), msg)
+    }
+
+    /// An error at the current position.
+    pub(crate) fn err_here(&self, msg: impl Into<String>) -> Error {
+        Error::parse(self.path, self.here(), msg)
+    }
+
+    fn skip_ws(&mut self) {
+        while let Some(&c) = self.bytes.get(self.pos) {
+            if !c.is_ascii_whitespace() {
+                break;
+            }
+            if c == b'\n' {
+                self.line += 1;
+            }
+            self.pos += 1;
+        }
+    }
+
+    fn utf8(&self, b: &'a [u8], start: usize) -> Result<&'a str> {
+        check_utf8(b, start, self.path)
+    }
+
+    /// The next whitespace-separated token, `None` at the end of the data.
+    pub(crate) fn token(&mut self) -> Result<Option<&'a str>> {
+        self.skip_ws();
+        let start = self.pos;
+        self.tok_pos = start;
+        self.tok_line = self.line;
+        while let Some(&c) = self.bytes.get(self.pos) {
+            if c.is_ascii_whitespace() {
+                break;
+            }
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Ok(None);
+        }
+        let b = self.bytes.get(start..self.pos).unwrap_or(&[]);
+        self.utf8(b, start).map(Some)
+    }
+
+    /// The next token; at the end of the data an error saying `what` was expected.
+    pub(crate) fn expect(&mut self, what: &str) -> Result<&'a str> {
+        match self.token()? {
+            Some(t) => Ok(t),
+            None => Err(self.err_here(format!("expected {what}, found the end of the file"))),
+        }
+    }
+
+    /// The next token parsed as `T`.
+    pub(crate) fn parse<T: FromStr>(&mut self, what: &str) -> Result<T> {
+        let t = self.expect(what)?;
+        t.parse()
+            .map_err(|_| self.err(format!("expected {what}, found {t:?}")))
+    }
+
+    /// The rest of the current line (without the line break), moving past the line break.
+    /// `None` at the end of the data.
+    pub(crate) fn line(&mut self) -> Result<Option<&'a str>> {
+        if self.pos >= self.bytes.len() {
+            return Ok(None);
+        }
+        let start = self.pos;
+        self.tok_pos = start;
+        self.tok_line = self.line;
+        let rest = self.rest();
+        let (len, next) = match rest.iter().position(|&c| c == b'\n') {
+            Some(i) => (i, i + 1),
+            None => (rest.len(), rest.len()),
+        };
+        let mut b = rest.get(..len).unwrap_or(&[]);
+        if let Some(stripped) = b.strip_suffix(b"\r") {
+            b = stripped;
+        }
+        self.pos += next;
+        if next > len {
+            self.line += 1;
+        }
+        self.utf8(b, start).map(Some)
+    }
+
+    /// Moves past the next line break (the end of the current line).
+    pub(crate) fn end_line(&mut self) {
+        let rest = self.rest();
+        match rest.iter().position(|&c| c == b'\n') {
+            Some(i) => {
+                self.pos += i + 1;
+                self.line += 1;
+            }
+            None => self.pos = self.bytes.len(),
+        }
+    }
+
+    /// Takes `n` raw bytes; an error naming `what` if fewer remain.
+    pub(crate) fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        let rest = self.rest();
+        match rest.get(..n) {
+            Some(b) => {
+                self.tok_pos = self.pos;
+                self.tok_line = self.line;
+                self.pos += n;
+                if !self.byte_locs {
+                    self.line += b.iter().filter(|&&c| c == b'\n').count();
+                }
+                Ok(b)
+            }
+            None => Err(self.err_here(format!(
+                "{what} needs {n} bytes of binary data but only {} remain",
+                rest.len()
+            ))),
+        }
+    }
+
+    /// Whether the data at the current position (without skipping anything) starts with
+    /// `kw`, compared without regard to ASCII case.
+    pub(crate) fn starts_with_ci(&self, kw: &str) -> bool {
+        self.rest()
+            .get(..kw.len())
+            .is_some_and(|b| b.eq_ignore_ascii_case(kw.as_bytes()))
+    }
+
+    /// Reads `n` whitespace-separated numbers of type `T`; `what` names them in errors.
+    pub(crate) fn numbers<T: FromStr>(&mut self, n: usize, what: &str) -> Result<Vec<T>> {
+        let mut v = Vec::with_capacity(n.min(self.rest().len() / 2 + 1));
+        for i in 0..n {
+            let Some(t) = self.token()? else {
+                return Err(self.err_here(format!(
+                    "{what}: expected {n} values, the file ends after {i}"
+                )));
+            };
+            match t.parse() {
+                Ok(x) => v.push(x),
+                Err(_) => {
+                    return Err(self.err(format!(
+                        "{what}: value {i} is {t:?}, not a number of the expected type"
+                    )))
+                }
+            }
+        }
+        Ok(v)
+    }
+}

@@ -1,0 +1,299 @@
+//! Decoding of VTK XML `DataArray` elements: `format="ascii"`, `"binary"` (base64, inline) and
+//! `"appended"` (raw or base64 `AppendedData`), uncompressed or zlib-compressed.
+
+use std::borrow::Cow;
+use std::path::Path;
+
+use roxmltree::Node;
+
+use super::binary::{self, B64Reader, Scalar};
+use crate::{Error, Location, Result};
+
+/// The `AppendedData` section of a file.
+#[derive(Clone, Copy)]
+pub(crate) enum Appended<'a> {
+    /// The file has none.
+    None,
+    /// Raw bytes following the `_`.
+    Raw(&'a [u8]),
+    /// Base64 text following the `_`.
+    Base64(&'a [u8]),
+}
+
+/// File-wide settings needed to decode arrays.
+pub(crate) struct Ctx<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) big_endian: bool,
+    pub(crate) header_u64: bool,
+    pub(crate) zlib: bool,
+    pub(crate) appended: Appended<'a>,
+}
+
+/// What an array must hold: one of `counts` values; `desc` explains it in messages.
+pub(crate) struct Expect<'s> {
+    pub(crate) counts: &'s [usize],
+    pub(crate) desc: &'s str,
+}
+
+impl Expect<'_> {
+    fn check(&self, n: usize) -> std::result::Result<(), String> {
+        if self.counts.contains(&n) {
+            Ok(())
+        } else {
+            Err(format!("holds {n} values, expected {}", self.desc))
+        }
+    }
+}
+
+/// The element type of an array, `None` for types that are not numeric (String, Bit, …).
+pub(crate) fn array_type(node: Node) -> Option<Scalar> {
+    node.attribute("type").and_then(Scalar::from_vtk_xml)
+}
+
+/// The element's text (all text children, concatenated).
+fn text_of<'a>(node: Node<'a, '_>) -> Cow<'a, str> {
+    let mut parts = node
+        .children()
+        .filter(|c| c.is_text())
+        .filter_map(|c| c.text());
+    let first = parts.next().unwrap_or("");
+    match parts.next() {
+        None => Cow::Borrowed(first),
+        Some(second) => {
+            let mut s = String::from(first);
+            s.push_str(second);
+            parts.for_each(|p| s.push_str(p));
+            Cow::Owned(s)
+        }
+    }
+}
+
+/// Reads a numeric array as `f64`.
+pub(crate) fn read_f64(ctx: &Ctx, node: Node, loc: &str, exp: &Expect) -> Result<Vec<f64>> {
+    let e = |m: String| Error::parse(ctx.path, Location::Element(loc.to_string()), m);
+    let ty = numeric_type(node).map_err(e)?;
+    if is_ascii(node) {
+        let text = text_of(node);
+        let mut v = Vec::new();
+        for (i, t) in text.split_ascii_whitespace().enumerate() {
+            v.push(
+                t.parse::<f64>()
+                    .map_err(|_| e(format!("value {i} is {t:?}, not a number")))?,
+            );
+        }
+        exp.check(v.len()).map_err(e)?;
+        Ok(v)
+    } else {
+        let b = payload(ctx, node, ty, exp).map_err(e)?;
+        Ok(binary::decode_f64(&b, ty, ctx.big_endian))
+    }
+}
+
+/// Reads an integer array as `i64`.
+pub(crate) fn read_i64(ctx: &Ctx, node: Node, loc: &str, exp: &Expect) -> Result<Vec<i64>> {
+    let e = |m: String| Error::parse(ctx.path, Location::Element(loc.to_string()), m);
+    let ty = numeric_type(node).map_err(e)?;
+    if ty.is_float() {
+        return Err(e(format!(
+            "type {:?} is not an integer type",
+            node.attribute("type").unwrap_or("")
+        )));
+    }
+    if is_ascii(node) {
+        let text = text_of(node);
+        let mut v = Vec::new();
+        for (i, t) in text.split_ascii_whitespace().enumerate() {
+            v.push(
+                t.parse::<i64>()
+                    .map_err(|_| e(format!("value {i} is {t:?}, not an integer")))?,
+            );
+        }
+        exp.check(v.len()).map_err(e)?;
+        Ok(v)
+    } else {
+        let b = payload(ctx, node, ty, exp).map_err(e)?;
+        binary::decode_i64(&b, ty, ctx.big_endian).map_err(|i| {
+            e(format!(
+                "value {i} is larger than the largest 64-bit signed integer"
+            ))
+        })
+    }
+}
+
+fn numeric_type(node: Node) -> std::result::Result<Scalar, String> {
+    match node.attribute("type") {
+        None => Err("DataArray has no type attribute".into()),
+        Some(t) => Scalar::from_vtk_xml(t).ok_or_else(|| {
+            format!(
+                "unknown data type {t:?}; expected Int8, UInt8, Int16, UInt16, Int32, UInt32, \
+                 Int64, UInt64, Float32 or Float64"
+            )
+        }),
+    }
+}
+
+fn is_ascii(node: Node) -> bool {
+    !matches!(node.attribute("format"), Some(f) if f != "ascii")
+}
+
+/// Where the bytes of a binary array come from.
+enum Source<'a> {
+    Raw(&'a [u8]),
+    B64(B64Reader<'a>),
+}
+
+impl<'a> Source<'a> {
+    fn max_remaining(&self) -> usize {
+        match self {
+            Source::Raw(b) => b.len(),
+            Source::B64(r) => r.max_remaining(),
+        }
+    }
+
+    fn take(&mut self, n: usize) -> std::result::Result<Cow<'a, [u8]>, String> {
+        match self {
+            Source::Raw(b) => match (b.get(..n), b.get(n..)) {
+                (Some(head), Some(tail)) => {
+                    *b = tail;
+                    Ok(Cow::Borrowed(head))
+                }
+                _ => Err(format!(
+                    "needs {n} more bytes but only {} are present",
+                    b.len()
+                )),
+            },
+            Source::B64(r) => r.take(n).map(Cow::Owned),
+        }
+    }
+}
+
+/// The decoded bytes of a `binary` or `appended` array, checked against `exp`.
+fn payload(
+    ctx: &Ctx,
+    node: Node,
+    ty: Scalar,
+    exp: &Expect,
+) -> std::result::Result<Vec<u8>, String> {
+    let format = node.attribute("format").unwrap_or("ascii");
+    let text;
+    let mut src = match format {
+        "binary" => {
+            text = text_of(node);
+            Source::B64(B64Reader::new(text.as_bytes()))
+        }
+        "appended" => {
+            let off = node
+                .attribute("offset")
+                .ok_or("format=\"appended\" but no offset attribute")?;
+            let off: usize = off
+                .trim()
+                .parse()
+                .map_err(|_| format!("offset {off:?} is not a non-negative integer"))?;
+            let (data, enc) = match ctx.appended {
+                Appended::None => {
+                    return Err("format=\"appended\" but the file has no AppendedData".into())
+                }
+                Appended::Raw(d) => (d, "raw"),
+                Appended::Base64(d) => (d, "base64"),
+            };
+            let Some(tail) = data.get(off..) else {
+                return Err(format!(
+                    "offset {off} is past the end of the AppendedData ({} bytes)",
+                    data.len()
+                ));
+            };
+            if enc == "raw" {
+                Source::Raw(tail)
+            } else {
+                Source::B64(B64Reader::new(tail))
+            }
+        }
+        other => {
+            return Err(format!(
+                "unknown format {other:?}; expected ascii, binary or appended"
+            ))
+        }
+    };
+    decode_blocks(&mut src, ctx, ty, exp)
+}
+
+fn decode_blocks(
+    src: &mut Source,
+    ctx: &Ctx,
+    ty: Scalar,
+    exp: &Expect,
+) -> std::result::Result<Vec<u8>, String> {
+    let hs = if ctx.header_u64 { 8 } else { 4 };
+    let header = |src: &mut Source, what: &str| -> std::result::Result<usize, String> {
+        let b = src
+            .take(hs)
+            .map_err(|e| format!("reading the {what} in the header: {e}"))?;
+        usize::try_from(binary::read_uint(&b, ctx.big_endian))
+            .map_err(|_| format!("the {what} in the header is too large"))
+    };
+    let check_bytes = |nbytes: usize| -> std::result::Result<(), String> {
+        if nbytes % ty.size() != 0 {
+            return Err(format!(
+                "holds {nbytes} bytes, not a whole number of {}-byte values",
+                ty.size()
+            ));
+        }
+        exp.check(nbytes / ty.size())
+    };
+    if !ctx.zlib {
+        let n = header(src, "byte count")?;
+        check_bytes(n)?;
+        if n > src.max_remaining() {
+            return Err(format!(
+                "the header claims {n} bytes but at most {} are present",
+                src.max_remaining()
+            ));
+        }
+        return src.take(n).map(Cow::into_owned);
+    }
+    let nblocks = header(src, "number of blocks")?;
+    let block = header(src, "block size")?;
+    let last = header(src, "last block size")?;
+    if nblocks.saturating_mul(hs) > src.max_remaining() {
+        return Err(format!(
+            "the header claims {nblocks} zlib blocks, more than the data can hold"
+        ));
+    }
+    let mut csizes = Vec::with_capacity(nblocks);
+    for _ in 0..nblocks {
+        csizes.push(header(src, "compressed block size")?);
+    }
+    let last_size = if last == 0 { block } else { last };
+    let total_u = match nblocks {
+        0 => Some(0),
+        n => (n - 1)
+            .checked_mul(block)
+            .and_then(|s| s.checked_add(last_size)),
+    }
+    .ok_or("the uncompressed size in the header is too large")?;
+    check_bytes(total_u)?;
+    let total_c = csizes
+        .iter()
+        .try_fold(0usize, |a, &c| a.checked_add(c))
+        .ok_or("the compressed sizes in the header are too large")?;
+    if total_c > src.max_remaining() {
+        return Err(format!(
+            "the zlib blocks need {total_c} bytes but at most {} are present",
+            src.max_remaining()
+        ));
+    }
+    if total_u > total_c.saturating_mul(1100).saturating_add(64) {
+        return Err(format!(
+            "the header claims {total_u} uncompressed bytes from {total_c} compressed bytes, more than zlib can produce"
+        ));
+    }
+    let mut out = Vec::with_capacity(total_u);
+    for (i, &cs) in csizes.iter().enumerate() {
+        let cdata = src.take(cs).map_err(|e| format!("zlib block {i}: {e}"))?;
+        let usize_i = if i + 1 == nblocks { last_size } else { block };
+        let b =
+            binary::inflate_exact(&cdata, usize_i).map_err(|e| format!("zlib block {i}: {e}"))?;
+        out.extend_from_slice(&b);
+    }
+    Ok(out)
+}
