@@ -30,6 +30,7 @@
 pub mod camera;
 pub mod error;
 pub mod generate;
+pub mod grid;
 pub mod image;
 pub mod integrate;
 pub mod io;

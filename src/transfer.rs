@@ -40,6 +40,77 @@ pub struct Knot {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransferFunction {
     knots: Vec<Knot>,
+    /// The linear pieces: `lins[0]` is the constant extension below the first knot,
+    /// `lins[j]` (1 ≤ j < n) lies between knots j−1 and j, `lins[n]` is the constant
+    /// extension above the last knot. A step (two knots at one scalar) gives a piece of zero
+    /// width that lookups never select.
+    lins: Vec<Lin>,
+}
+
+/// One linear piece of a transfer function: on `[lo, hi]`,
+/// `κ(s) = k0 + dk·(s − lo)` and `rgb(s) = c0 + dc·(s − lo)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lin {
+    /// Lower end (−∞ for the extension below the first knot).
+    pub lo: f64,
+    /// Upper end (+∞ for the extension above the last knot).
+    pub hi: f64,
+    /// κ at `lo` (or the constant).
+    pub k0: f64,
+    /// dκ/ds.
+    pub dk: f64,
+    /// rgb at `lo` (or the constant).
+    pub c0: [f64; 3],
+    /// d(rgb)/ds.
+    pub dc: [f64; 3],
+    /// Where `s − lo` is measured from (`lo`, or the knot for the infinite extensions).
+    pub origin: f64,
+}
+
+impl Lin {
+    /// κ and rgb at `s` (not clamped to the piece).
+    #[inline]
+    pub fn at(&self, s: f64) -> ([f64; 3], f64) {
+        let x = s - self.origin;
+        (
+            [self.c0[0] + self.dc[0] * x, self.c0[1] + self.dc[1] * x, self.c0[2] + self.dc[2] * x],
+            (self.k0 + self.dk * x).max(0.0),
+        )
+    }
+}
+
+fn lins_of(k: &[Knot]) -> Vec<Lin> {
+    let n = k.len();
+    let constant = |kn: &Knot, lo: f64, hi: f64| Lin {
+        lo,
+        hi,
+        k0: kn.kappa,
+        dk: 0.0,
+        c0: kn.rgb,
+        dc: [0.0; 3],
+        origin: kn.s,
+    };
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(constant(&k[0], f64::NEG_INFINITY, k[0].s));
+    for w in k.windows(2) {
+        let ds = w[1].s - w[0].s;
+        let (dc, dk) = if ds > 0.0 {
+            ([0, 1, 2].map(|c| (w[1].rgb[c] - w[0].rgb[c]) / ds), (w[1].kappa - w[0].kappa) / ds)
+        } else {
+            ([0.0; 3], 0.0)
+        };
+        out.push(Lin {
+            lo: w[0].s,
+            hi: w[1].s,
+            k0: w[0].kappa,
+            dk,
+            c0: w[0].rgb,
+            dc,
+            origin: w[0].s,
+        });
+    }
+    out.push(constant(&k[n - 1], k[n - 1].s, f64::INFINITY));
+    out
 }
 
 fn kappa_of(a: f64, model: OpacityModel, unit: f64) -> f64 {
@@ -123,16 +194,18 @@ impl TransferFunction {
                 check_unit(p[k], &format!("{path}.points[{i}][{k}]"), what)?;
             }
         }
+        let knots: Vec<Knot> = points
+            .iter()
+            .map(|p| Knot {
+                s: p[0],
+                rgb: [p[1], p[2], p[3]],
+                kappa: kappa_of(p[4], model, unit_distance),
+                alpha: p[4],
+            })
+            .collect();
         Ok(TransferFunction {
-            knots: points
-                .iter()
-                .map(|p| Knot {
-                    s: p[0],
-                    rgb: [p[1], p[2], p[3]],
-                    kappa: kappa_of(p[4], model, unit_distance),
-                    alpha: p[4],
-                })
-                .collect(),
+            lins: lins_of(&knots),
+            knots,
         })
     }
 
@@ -190,7 +263,10 @@ impl TransferFunction {
                 knots.push(r);
             }
         }
-        Ok(TransferFunction { knots })
+        Ok(TransferFunction {
+            lins: lins_of(&knots),
+            knots,
+        })
     }
 
     /// The knots, sorted by scalar.
@@ -200,64 +276,37 @@ impl TransferFunction {
 
     /// Colour and κ at scalar `s` (right limit at a step).
     pub fn eval(&self, s: f64) -> ([f64; 3], f64) {
-        let k = &self.knots;
-        let n = k.len();
-        if s <= k[0].s {
-            return if s == k[0].s {
-                self.eval_piece(self.piece_index(s), s)
-            } else {
-                (k[0].rgb, k[0].kappa)
-            };
-        }
-        if s >= k[n - 1].s {
-            return (k[n - 1].rgb, k[n - 1].kappa);
-        }
-        self.eval_piece(self.piece_index(s), s)
+        self.lins[self.lin_right(s)].at(s)
     }
 
-    /// Index `i` of the piece `[knots[i].s, knots[i+1].s)` containing `s`; `usize::MAX` below
-    /// the first knot, `n - 1` at or above the last.
-    pub fn piece_index(&self, s: f64) -> usize {
-        let i = self.knots.partition_point(|k| k.s <= s);
-        if i == 0 {
-            usize::MAX
-        } else {
-            i - 1
-        }
+    /// The linear pieces (see the field docs: extension, inner pieces, extension).
+    pub fn lins(&self) -> &[Lin] {
+        &self.lins
     }
 
-    /// Evaluate piece `i` (the linear function between knots i and i+1, or the constant
-    /// extension below the first / above the last knot) at `s`.
+    /// Index of the piece containing `s` approached from below (right limit at a knot):
+    /// the number of knots with `knot.s <= s`.
     #[inline]
-    pub fn eval_piece(&self, i: usize, s: f64) -> ([f64; 3], f64) {
-        let k = &self.knots;
-        if i == usize::MAX {
-            return (k[0].rgb, k[0].kappa);
-        }
-        if i + 1 >= k.len() {
-            let l = k[k.len() - 1];
-            return (l.rgb, l.kappa);
-        }
-        let (a, b) = (k[i], k[i + 1]);
-        let w = if b.s > a.s {
-            ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        (
-            [0, 1, 2].map(|c| a.rgb[c] + (b.rgb[c] - a.rgb[c]) * w),
-            a.kappa + (b.kappa - a.kappa) * w,
-        )
+    pub fn lin_right(&self, s: f64) -> usize {
+        self.knots.partition_point(|k| k.s <= s)
+    }
+
+    /// Index of the piece containing `s` approached from above (left limit at a knot):
+    /// the number of knots with `knot.s < s`.
+    #[inline]
+    pub fn lin_left(&self, s: f64) -> usize {
+        self.knots.partition_point(|k| k.s < s)
     }
 
     /// Colour and opacity `a` at scalar `s` (right limit at a step), `a` in [0, 1]: what the
     /// single-scalar modes (MIP, average, isosurface) show.
     pub fn color_opacity(&self, s: f64) -> ([f64; 3], f64) {
         let k = &self.knots;
-        let i = self.piece_index(s);
-        if i == usize::MAX {
+        let j = self.lin_right(s);
+        if j == 0 {
             return (k[0].rgb, k[0].alpha.clamp(0.0, 1.0));
         }
+        let i = j - 1;
         if i + 1 >= k.len() {
             let l = k[k.len() - 1];
             return (l.rgb, l.alpha.clamp(0.0, 1.0));

@@ -1,6 +1,9 @@
 //! Command-line parsing (clap) and dispatch. Raw arguments are parsed here, then validated
 //! into library objects; every error is printed as one line and exits with code 2.
 
+mod bench;
+mod compare;
+mod generate;
 mod info;
 mod render;
 
@@ -20,6 +23,13 @@ enum Command {
     Render(render::RenderArgs),
     /// Print counts, bounds, fields, boundary, components and quality warnings of a mesh.
     Info(info::InfoArgs),
+    /// Benchmark: setup times, frame time, rays/s, ns per tet crossing, bytes per tet.
+    Bench(bench::BenchArgs),
+    /// Write a jittered structured tet grid of any size with analytic fields (no Python).
+    Generate(generate::GenerateArgs),
+    /// Compare the tet path with resample-and-march on a regular grid (RMSE, max error, PSNR;
+    /// difference image; convergence sweep).
+    Compare(compare::CompareArgs),
 }
 
 /// Run the CLI; returns the process exit code (0 ok, 2 error).
@@ -35,6 +45,9 @@ pub fn run() -> i32 {
     let res = match cli.command {
         Command::Render(a) => render::run(a),
         Command::Info(a) => info::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Generate(a) => generate::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     match res {
         Ok(()) => 0,

@@ -10,7 +10,8 @@ use tetcast::scene::Scene;
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// Mesh file (.vtu, .vtk, TetGen .node/.ele).
+    /// Mesh file (.vtu, .vtk, TetGen .node/.ele), or a regular grid (.vti, .nrrd, .nhdr,
+    /// .vtk STRUCTURED_POINTS) rendered by the grid marcher.
     mesh: PathBuf,
     /// Scene JSON (camera, field, transfer function, …).
     #[arg(long)]
@@ -51,7 +52,7 @@ pub struct RenderArgs {
     quiet: bool,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (a, b) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("'{s}': expected WIDTHxHEIGHT, e.g. 512x512"))?;
@@ -86,10 +87,19 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
         scene.field = f;
     }
     let t0 = std::time::Instant::now();
-    let mesh = super::load_mesh(&a.mesh)?;
+    // Regular grids (.vti, .nrrd, .nhdr, .vtk STRUCTURED_POINTS) go through the grid marcher.
+    let grid = if tetcast::grid::is_grid_path(&a.mesh) {
+        Some(tetcast::grid::load_volume(&a.mesh, &scene.field, scene.component)?)
+    } else {
+        None
+    };
+    let mesh = match grid {
+        Some(_) => None,
+        None => Some(super::load_mesh(&a.mesh)?),
+    };
     let load_s = t0.elapsed().as_secs_f64();
     if !a.quiet {
-        for w in mesh.report().warnings() {
+        for w in mesh.iter().flat_map(|m| m.report().warnings()) {
             eprintln!("tetcast: warning: {}: {w}", a.mesh.display());
         }
     }
@@ -122,7 +132,11 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
         cancel: None,
         depth: a.depth.is_some(),
     };
-    let out = render(&mesh, &scene, &opts)?;
+    let out = match (&grid, &mesh) {
+        (Some(v), _) => tetcast::grid::render_volume(v, &scene, &opts, true)?,
+        (None, Some(m)) => render(m, &scene, &opts)?,
+        (None, None) => return Err(tetcast::Error::Unsupported("nothing to render".into())),
+    };
     if let Ok(mut b) = bar.lock() {
         if let Some(pb) = b.take() {
             pb.finish_and_clear();

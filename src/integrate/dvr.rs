@@ -28,12 +28,12 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
     let a = ka * h;
     let b = 0.5 * (kb - ka) * h;
     let tau = a + b;
-    let t = (-tau).exp();
+    let em = (-tau).exp_m1();
+    let (o, t) = (-em, 1.0 + em);
     if ca == cb {
-        let o = -(-tau).exp_m1();
         return (ca.map(|c| c * o), t);
     }
-    let (p, q) = pq(a, b, tau, ka.max(kb) * h);
+    let (p, q) = pq(a, b, tau, o, ka.max(kb) * h);
     ([0, 1, 2].map(|k| ca[k] * p + cb[k] * q), t)
 }
 
@@ -41,7 +41,7 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
 pub const SERIES_TAU: f64 = 0.1;
 
 /// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`.
-fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
+fn pq(a: f64, b: f64, tau: f64, opacity: f64, m: f64) -> (f64, f64) {
     if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
         // P = ∫₀¹ (1 − e^{−E}) dx = Σ_{n≥1} (−1)^{n+1} m_n / n!,
         // m_n = ∫₀¹ (a x + b x²)^n dx = Σ_j C(n, j) a^{n−j} b^j / (n + j + 1); 0 ≤ E ≤ τ.
@@ -69,7 +69,7 @@ fn pq(a: f64, b: f64, tau: f64, m: f64) -> (f64, f64) {
             + 0.5 * a * b3 * b2
             + b3 * b3 / 13.0;
         let p = m1 - m2 / 2.0 + m3 / 6.0 - m4 / 24.0 + m5 / 120.0 - m6 / 720.0;
-        let q = -(-tau).exp_m1() - p;
+        let q = opacity - p;
         return (p, q.max(0.0));
     }
     let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
@@ -191,14 +191,16 @@ pub struct Piece {
 
 /// Calls `f(piece)` for each piece of `seg` between transfer-function knots, in ray order,
 /// until `f` returns false. Pieces of zero length are skipped.
+#[inline]
 pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Piece) -> bool) {
     let len = seg.t1 - seg.t0;
     if len.is_nan() || len <= 0.0 {
         return;
     }
     let (s0, s1) = (seg.s0, seg.s1);
+    let lins = tf.lins();
     if s0 == s1 {
-        let (c, k) = tf.eval_piece(tf.piece_index(s0), s0);
+        let (c, k) = lins[tf.lin_right(s0)].at(s0);
         f(Piece {
             t: seg.t0,
             h: len,
@@ -209,44 +211,21 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
         });
         return;
     }
-    let knots = tf.knots();
-    let n = knots.len();
+    let up = s1 > s0;
+    // Right limits going up, left limits going down, so steps are crossed, not entered.
+    let mut j = if up { tf.lin_right(s0) } else { tf.lin_left(s0) };
     let ds = s1 - s0;
-    let up = ds > 0.0;
     let mut s = s0;
     let mut t = 0.0;
-    // Piece index: right limit going up, left limit going down.
-    let mut piece = if up {
-        tf.piece_index(s0)
-    } else {
-        left_piece(tf, s0)
-    };
-    for _ in 0..n + 2 {
-        let bound = if up {
-            if piece == usize::MAX {
-                knots[0].s
-            } else if piece + 1 < n {
-                knots[piece + 1].s
-            } else {
-                f64::INFINITY
-            }
-        } else if piece == usize::MAX {
-            f64::NEG_INFINITY
-        } else if piece + 1 >= n {
-            knots[n - 1].s
-        } else {
-            knots[piece].s
-        };
-        let end = if up { bound.min(s1) } else { bound.max(s1) };
-        let t_end = if end == s1 {
-            len
-        } else {
-            ((end - s0) / ds * len).clamp(t, len)
-        };
+    for _ in 0..lins.len() + 1 {
+        let lin = &lins[j];
+        let end = if up { lin.hi.min(s1) } else { lin.lo.max(s1) };
+        let last = end == s1;
+        let t_end = if last { len } else { ((end - s0) / ds * len).clamp(t, len) };
         let h = t_end - t;
         if h > 0.0 {
-            let (ca, ka) = tf.eval_piece(piece, s);
-            let (cb, kb) = tf.eval_piece(piece, end);
+            let (ca, ka) = lin.at(s);
+            let (cb, kb) = lin.at(end);
             if !f(Piece {
                 t: seg.t0 + t,
                 h,
@@ -258,29 +237,12 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
                 return;
             }
         }
-        if end == s1 {
+        if last {
             return;
         }
         s = end;
         t = t_end;
-        piece = if up {
-            tf.piece_index(s)
-        } else {
-            left_piece(tf, s)
-        };
-    }
-}
-
-/// Piece containing `s` approached from above (`knots[i].s < s <= knots[i+1].s`).
-fn left_piece(tf: &TransferFunction, s: f64) -> usize {
-    let k = tf.knots();
-    let i = k.partition_point(|x| x.s < s);
-    if i == 0 {
-        usize::MAX
-    } else if i >= k.len() {
-        k.len() - 1
-    } else {
-        i - 1
+        j = if up { tf.lin_right(s) } else { tf.lin_left(s) };
     }
 }
 
@@ -291,6 +253,10 @@ impl SegmentSink for ExactDvr<'_> {
         let depth = &mut self.depth;
         let mut stop = false;
         for_each_piece(self.tf, seg, |p| {
+            if p.ka == 0.0 && p.kb == 0.0 {
+                // Fully transparent piece: nothing is emitted or absorbed.
+                return true;
+            }
             let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
             if let Some(d) = depth.as_mut() {
                 d.piece(acc.transmittance, &p, t);

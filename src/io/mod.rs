@@ -18,10 +18,12 @@
 
 pub(crate) mod binary;
 pub mod gmsh;
+pub mod nrrd;
 pub mod raw;
 pub mod tetgen;
 pub(crate) mod text;
 pub mod vtk_legacy;
+pub mod vti;
 pub mod vtu;
 mod vtu_data;
 mod vtu_write;

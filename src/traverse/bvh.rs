@@ -146,6 +146,107 @@ impl BoundaryBvh {
     }
 }
 
+/// The next entry along a ray after a previous one, in the order of `(t, face)`.
+#[derive(Debug, Clone, Copy)]
+pub struct EntryQuery {
+    /// Entries with `t` below this are ignored (the end of the previous pass minus a slack).
+    pub t_lo: f64,
+    /// The previous entry `(t, face)`: only entries after it in `(t, face)` order count.
+    pub after: Option<(f64, FaceRef)>,
+}
+
+impl BoundaryBvh {
+    /// The first boundary face through which the ray enters the mesh at or after `q`
+    /// (closest-first traversal, pruned by the best distance found). Returns the hit and the
+    /// number of faces tested.
+    pub fn first_entry(&self, frame: &RayFrame, points: &[DVec3], tets: &[[u32; 4]], q: &EntryQuery) -> (Option<FaceHit>, usize) {
+        if self.nodes.is_empty() {
+            return (None, 0);
+        }
+        let o = frame.o.to_array();
+        let d = frame.d.to_array();
+        let inv = [1.0 / d[0], 1.0 / d[1], 1.0 / d[2]];
+        let mut best: Option<FaceHit> = None;
+        let mut best_t = f64::INFINITY;
+        let mut stack = [(0u32, 0f64); 64];
+        let mut sp = 1usize;
+        let mut tested = 0;
+        let t_lo = q.t_lo.max(0.0);
+        while sp > 0 {
+            sp -= 1;
+            let (ni, tnear) = stack[sp];
+            if tnear > best_t {
+                continue;
+            }
+            let node = &self.nodes[ni as usize];
+            if node.count > 0 {
+                let first = node.index as usize;
+                for &f in &self.faces[first..first + node.count as usize] {
+                    tested += 1;
+                    let Some(h) = face_crossing(frame, points, tets, f) else { continue };
+                    if !h.entering || h.t < t_lo {
+                        continue;
+                    }
+                    if let Some((pt, pf)) = q.after {
+                        if h.t < pt || (h.t == pt && h.face <= pf) {
+                            continue;
+                        }
+                    }
+                    if h.t < best_t || (h.t == best_t && best.is_some_and(|b| h.face < b.face)) {
+                        best_t = h.t;
+                        best = Some(h);
+                    }
+                }
+                continue;
+            }
+            let (l, r) = (ni + 1, node.index);
+            let tl = slab_t(&self.nodes[l as usize], &o, &d, &inv, t_lo, best_t);
+            let tr = slab_t(&self.nodes[r as usize], &o, &d, &inv, t_lo, best_t);
+            // Push the farther child first so the nearer is visited next.
+            let mut push = |n: u32, t: Option<f64>| {
+                if let Some(t) = t {
+                    if sp < stack.len() {
+                        stack[sp] = (n, t);
+                        sp += 1;
+                    }
+                }
+            };
+            match (tl, tr) {
+                (Some(a), Some(b)) if a <= b => {
+                    push(r, tr);
+                    push(l, tl);
+                }
+                _ => {
+                    push(l, tl);
+                    push(r, tr);
+                }
+            }
+        }
+        (best, tested)
+    }
+}
+
+/// Entry distance of the line into the node's box within `[tmin, tmax]`, if it meets it.
+fn slab_t(n: &Node, o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], tmin: f64, tmax: f64) -> Option<f64> {
+    let (mut t0, mut t1) = (tmin, tmax);
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if o[k] < n.lo[k] || o[k] > n.hi[k] {
+                return None;
+            }
+        } else {
+            let a = (n.lo[k] - o[k]) * inv[k];
+            let b = (n.hi[k] - o[k]) * inv[k];
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some(t0)
+}
+
 fn slab(n: &Node, o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], tmin: f64, tmax: f64) -> bool {
     let (mut t0, mut t1) = (tmin, tmax);
     for k in 0..3 {
@@ -209,7 +310,8 @@ pub fn barycentric(sign: i8, rbc: f64, rca: f64, rab: f64) -> [f64; 3] {
     let w = [(s * rbc).max(0.0), (s * rca).max(0.0), (s * rab).max(0.0)];
     let sum = w[0] + w[1] + w[2];
     if sum > 0.0 && sum.is_finite() {
-        [w[0] / sum, w[1] / sum, w[2] / sum]
+        let inv = 1.0 / sum;
+        [w[0] * inv, w[1] * inv, w[2] * inv]
     } else {
         [1.0 / 3.0; 3]
     }

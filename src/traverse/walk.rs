@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::bvh::{barycentric, FaceHit};
+use super::bvh::{barycentric, EntryQuery, FaceHit};
 use super::predicates::orient_edge;
 use super::ray::{Ray, RayFrame};
 use crate::integrate::{Flow, Segment, SegmentSink};
@@ -64,6 +64,8 @@ pub struct Tracer<'a> {
     /// Inflated mesh bounds: an origin outside them cannot be inside the mesh.
     lo: DVec3,
     hi: DVec3,
+    /// Rounding slack for "the next entry lies beyond the last exit" (world units).
+    slack: f64,
 }
 
 impl<'a> Tracer<'a> {
@@ -76,6 +78,7 @@ impl<'a> Tracer<'a> {
             scalars,
             lo: lo - DVec3::splat(m),
             hi: hi + DVec3::splat(m),
+            slack: 1e-9 * (hi - lo).length(),
         }
     }
 
@@ -103,25 +106,42 @@ impl<'a> Tracer<'a> {
         let o = ray.origin;
         let inside_box = o.cmpge(self.lo).all() && o.cmple(self.hi).all();
         let mesh = self.mesh;
+        let step_bound = mesh.num_tets() as u64 + 8;
+        let mut steps_left = step_bound;
+        let mut any = false;
+        if !inside_box {
+            // The origin is outside the mesh: find entries one at a time, closest first. Each
+            // pass ends at an exit; the next entry lies beyond it (up to rounding: a small
+            // slack, plus the strict (t, face) order, which also guarantees termination).
+            let mut q = EntryQuery { t_lo: 0.0, after: None };
+            loop {
+                let (hit, tested) = mesh.boundary_bvh().first_entry(&frame, mesh.points(), mesh.tets(), &q);
+                stats.faces_tested += tested as u64;
+                let Some(h) = hit else { break };
+                stats.passes += 1;
+                let (flow, t_end, hit_any) = self.walk(&frame, &h, 0.0, sink, stats, &mut steps_left);
+                any |= hit_any;
+                sink.pass_end();
+                if flow == Flow::Stop {
+                    break;
+                }
+                q = EntryQuery {
+                    t_lo: t_end - self.slack,
+                    after: Some((h.t, h.face)),
+                };
+            }
+            if any {
+                stats.rays_hit += 1;
+            }
+            return;
+        }
         let hits = &mut scratch.hits;
         hits.clear();
-        let tmin = if inside_box { f64::NEG_INFINITY } else { 0.0 };
-        stats.faces_tested += mesh.boundary_bvh().query(
-            &frame,
-            mesh.points(),
-            mesh.tets(),
-            tmin,
-            f64::INFINITY,
-            hits,
-        ) as u64;
+        stats.faces_tested += mesh.boundary_bvh().query(&frame, mesh.points(), mesh.tets(), f64::NEG_INFINITY, f64::INFINITY, hits) as u64;
         if hits.is_empty() {
             return;
         }
-        hits.sort_unstable_by(|a, b| {
-            a.t.total_cmp(&b.t)
-                .then(a.entering.cmp(&b.entering))
-                .then(a.face.cmp(&b.face))
-        });
+        hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.entering.cmp(&b.entering)).then(a.face.cmp(&b.face)));
         // A pass that starts behind the origin and has not ended there contains the origin.
         let neg_entries = hits.iter().filter(|h| h.entering && h.t < 0.0).count();
         let neg_exits = hits.iter().filter(|h| !h.entering && h.t < 0.0).count();
@@ -131,9 +151,6 @@ impl<'a> Tracer<'a> {
             None
         };
         let mut t_done = f64::NEG_INFINITY;
-        let mut any = false;
-        let step_bound = mesh.num_tets() as u64 + 8;
-        let mut steps_left = step_bound;
         for (i, &h) in hits.iter().enumerate() {
             if !h.entering || (h.t < 0.0 && Some(i) != straddle) {
                 continue;
@@ -233,13 +250,19 @@ impl<'a> Tracer<'a> {
                 return (Flow::Stop, t_in, any);
             };
             let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
-            let nv = [v[k1], v[k2], w];
-            let nraw = [raw[k1], -rw[k2], rw[k1]];
-            let wts = barycentric(sigma, nraw[1], nraw[2], nraw[0]);
-            let t_face = wts[0] * nv[0].p[2] + wts[1] * nv[1].p[2] + wts[2] * nv[2].p[2];
+            // The exit face in the cyclic order (w, v[k1], v[k2]): w takes v[k]'s place.
+            // Its edges: w→v[k1] (rw[k1]), v[k1]→v[k2] (raw[k1]), v[k2]→w (−rw[k2]).
+            let vk_id = v[k].id;
+            v[k] = w;
+            raw[k] = rw[k1];
+            raw[k2] = -rw[k2];
+            // Barycentric weight of vertex i is the raw orientation of the opposite edge.
+            let wts = barycentric(sigma, raw[k1], raw[k2], raw[k]);
+            let (i0, i1, i2) = (k, k1, k2);
+            let t_face = wts[0] * v[i0].p[2] + wts[1] * v[i1].p[2] + wts[2] * v[i2].p[2];
             let t_out = t_face.max(t_in);
             let (s0, s1) = match self.scalars {
-                Scalars::Point(_) => (s_in, wts[0] * nv[0].s + wts[1] * nv[1].s + wts[2] * nv[2].s),
+                Scalars::Point(_) => (s_in, wts[0] * v[i0].s + wts[1] * v[i1].s + wts[2] * v[i2].s),
                 Scalars::Cell(cv) => (cv[tet as usize], cv[tet as usize]),
             };
             stats.crossings += 1;
@@ -261,7 +284,7 @@ impl<'a> Tracer<'a> {
                 }
             }
             // Local index of the exit face = local index of the vertex opposite it (v[k]).
-            let Some(f) = ids.iter().position(|&x| x == v[k].id) else {
+            let Some(f) = ids.iter().position(|&x| x == vk_id) else {
                 stats.lost_rays += 1;
                 return (Flow::Stop, t_out, any);
             };
@@ -272,8 +295,6 @@ impl<'a> Tracer<'a> {
             let next = FaceRef(nb);
             tet = next.tet();
             fin = next.face();
-            v = nv;
-            raw = nraw;
             t_in = t_out;
             s_in = s1;
         }

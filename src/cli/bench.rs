@@ -1,0 +1,163 @@
+//! `tetcast bench MESH --scene S [--frames N] [--threads T] [--json]`: setup times, median
+//! frame time with the camera orbiting 0.5° per frame, rays/s, crossings, ns per crossing
+//! per thread, bytes per tet, peak RSS. `MESH` may be `gen:N` for a generated jittered,
+//! shuffled grid of about N tets (no file needed).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+use tetcast::camera::Camera;
+use tetcast::integrate::{Flow, Segment, SegmentSink};
+use tetcast::render::{render_with, scene_scalars, RenderOptions};
+use tetcast::scene::Scene;
+use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
+use tetcast::Mesh;
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Mesh file, or `gen:N` for a generated jittered grid of about N tets.
+    mesh: String,
+    /// Scene JSON.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Timed frames (after one warm-up frame).
+    #[arg(long, default_value_t = 5)]
+    frames: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override the image size, e.g. 1024x1024.
+    #[arg(long, value_parser = super::render::parse_size)]
+    size: Option<(u32, u32)>,
+    /// Measure the walk alone (a trivial integrator that only counts segments).
+    #[arg(long)]
+    walk_only: bool,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+struct Count(u64);
+impl SegmentSink for Count {
+    fn segment(&mut self, s: &Segment) -> Flow {
+        self.0 += (s.t1 >= s.t0) as u64;
+        Flow::Continue
+    }
+}
+
+fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// The camera orbited by `deg` degrees about the up axis through the target.
+fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
+    let target = c.eye + c.forward * target_dist;
+    let q = DQuat::from_axis_angle(c.up, deg.to_radians());
+    let eye = target + q * (c.eye - target);
+    Camera::new(eye, target, c.up, c.projection, c.width, c.height)
+}
+
+pub fn run(a: BenchArgs) -> tetcast::Result<()> {
+    if let Some(t) = a.threads {
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global();
+    }
+    let threads = rayon::current_num_threads();
+    let mut scene = Scene::from_file(&a.scene)?;
+    if let Some((w, h)) = a.size {
+        let c = scene.camera;
+        scene.camera = Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)?;
+    }
+    let t0 = Instant::now();
+    let raw = match a.mesh.strip_prefix("gen:") {
+        Some(n) => {
+            let n: usize = n.parse().map_err(|_| tetcast::Error::Unsupported(format!("'{}': expected gen:N with N a number of tets", a.mesh)))?;
+            tetcast::generate::jittered_grid(&tetcast::generate::GridSpec::with_tets(n))
+        }
+        None => tetcast::io::read_mesh(std::path::Path::new(&a.mesh))?,
+    };
+    let read_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let mesh = Mesh::from_raw(raw)?;
+    let build_s = t1.elapsed().as_secs_f64();
+    let r = mesh.report().clone();
+    let (assoc, values) = scene_scalars(&mesh, &scene)?;
+    let scalars = match assoc {
+        tetcast::mesh::Association::Point => Scalars::Point(&values),
+        tetcast::mesh::Association::Cell => Scalars::Cell(&values),
+    };
+    let tracer = Tracer::new(&mesh, scalars);
+    let (lo, hi) = mesh.bounds();
+    let centre = (lo + hi) * 0.5;
+    let dist = (centre - scene.camera.eye).dot(scene.camera.forward).max(1e-9);
+    let mut times = Vec::new();
+    let mut stats = TraceStats::default();
+    for f in 0..=a.frames {
+        let mut s = scene.clone();
+        s.camera = orbit(&scene.camera, dist, 0.5 * f as f64)?;
+        let t = Instant::now();
+        let st = if a.walk_only {
+            let (w, h) = (s.width(), s.height());
+            (0..h)
+                .into_par_iter()
+                .map(|row| {
+                    let mut st = TraceStats::default();
+                    let mut sc = TraceScratch::default();
+                    for c in 0..w {
+                        let mut k = Count(0);
+                        tracer.trace(&s.camera.ray(row, c), &mut k, &mut sc, &mut st);
+                    }
+                    st
+                })
+                .reduce(TraceStats::default, |mut x, y| {
+                    x.merge(&y);
+                    x
+                })
+        } else {
+            render_with(&tracer, &s, &RenderOptions::default())?.stats
+        };
+        let dt = t.elapsed().as_secs_f64();
+        if f > 0 {
+            times.push(dt);
+            stats.merge(&st);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let frame_s = if times.is_empty() { f64::NAN } else { times[times.len() / 2] };
+    let frames = a.frames.max(1) as f64;
+    let rays = (scene.width() as u64 * scene.height() as u64) as f64;
+    let crossings = stats.crossings as f64 / frames;
+    let ns_per_crossing = frame_s * threads as f64 * 1e9 / crossings.max(1.0);
+    let n = mesh.num_tets() as f64;
+    let walk_bytes = mesh.points().len() * 24 + mesh.num_tets() * 32 + values.len() * 8;
+    let bvh_bytes = mesh.boundary_bvh().bytes();
+    let bytes_per_tet = (walk_bytes + bvh_bytes) as f64 / n;
+    let rss = peak_rss_bytes().unwrap_or(0);
+    if a.json {
+        println!(
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
+            a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
+            rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, r.bvh_s, frame_s, a.frames,
+            rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
+            stats.degenerate_resolved, a.walk_only
+        );
+    } else {
+        println!("mesh            {} ({} tets, {} points, {} boundary faces)", a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len());
+        println!("read            {read_s:.3} s");
+        println!("setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s)", r.validate_s, r.adjacency_s, r.bvh_s);
+        println!("frame           {frame_s:.4} s median of {} ({}x{}, {threads} threads{})", a.frames, scene.width(), scene.height(), if a.walk_only { ", walk only" } else { "" });
+        println!("rays/s          {:.3} M", rays / frame_s / 1e6);
+        println!("crossings       {crossings:.0} per frame ({:.1} per ray)", crossings / rays);
+        println!("ns/crossing     {ns_per_crossing:.1} per thread");
+        println!("bytes/tet       {bytes_per_tet:.1} ({} B walk structures + {} B BVH)", walk_bytes, bvh_bytes);
+        println!("peak RSS        {:.1} MB", rss as f64 / 1e6);
+        println!("lost rays       {}", stats.lost_rays);
+    }
+    let _ = DVec3::ZERO;
+    Ok(())
+}

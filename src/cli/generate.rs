@@ -1,0 +1,41 @@
+//! `tetcast generate --tets N -o out.vtu`: a jittered structured tet grid with point fields
+//! `f` (the peer's Gaussians) and `lin`, cell field `cellid_mod7`; shuffled storage order.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use tetcast::generate::{jittered_grid, GridSpec};
+use tetcast::io::vtu::{write_vtu, VtuEncoding};
+
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// About this many tets (6 per grid cube).
+    #[arg(long)]
+    tets: usize,
+    /// Output .vtu (binary, zlib-compressed).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Interior vertex jitter as a fraction of the cell size (< 0.5).
+    #[arg(long, default_value_t = 0.25)]
+    jitter: f64,
+    /// Keep the structured storage order (default: shuffled, like solver output).
+    #[arg(long)]
+    ordered: bool,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
+    if !(0.0..0.5).contains(&a.jitter) {
+        return Err(tetcast::Error::Unsupported(format!("--jitter {} must be in [0, 0.5)", a.jitter)));
+    }
+    let mut spec = GridSpec::with_tets(a.tets.max(6));
+    spec.jitter = a.jitter;
+    spec.shuffle = !a.ordered;
+    spec.seed = a.seed;
+    let raw = jittered_grid(&spec);
+    write_vtu(&a.output, &raw, VtuEncoding::AppendedRaw { zlib: true })?;
+    println!("{}: {} points, {} tets", a.output.display(), raw.points.len(), raw.tets.len());
+    Ok(())
+}
