@@ -22,6 +22,7 @@ use crate::camera::{Camera, Projection};
 use crate::error::{Error, Location, Result};
 use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
 use crate::integrate::shading::{Light, Shading};
+use crate::io::text::one_line;
 use crate::mesh::Component;
 use crate::transfer::{OpacityModel, TransferFunction};
 
@@ -256,9 +257,10 @@ impl Scene {
     pub fn from_json_str(text: &str) -> Result<Scene> {
         let de = &mut serde_json::Deserializer::from_str(text);
         let raw: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
+            // Keys and values quoted from the input may hold control characters.
+            let path = one_line(&e.path().to_string());
             let inner = e.into_inner();
-            let msg = strip_position(&inner.to_string());
+            let msg = one_line(&strip_position(&inner.to_string()));
             Error::Scene {
                 path: None,
                 location: Location::JsonPath(if path == "." {

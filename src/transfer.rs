@@ -73,7 +73,11 @@ impl Lin {
     pub fn at(&self, s: f64) -> ([f64; 3], f64) {
         let x = s - self.origin;
         (
-            [self.c0[0] + self.dc[0] * x, self.c0[1] + self.dc[1] * x, self.c0[2] + self.dc[2] * x],
+            [
+                self.c0[0] + self.dc[0] * x,
+                self.c0[1] + self.dc[1] * x,
+                self.c0[2] + self.dc[2] * x,
+            ],
             (self.k0 + self.dk * x).max(0.0),
         )
     }
@@ -95,7 +99,10 @@ fn lins_of(k: &[Knot]) -> Vec<Lin> {
     for w in k.windows(2) {
         let ds = w[1].s - w[0].s;
         let (dc, dk) = if ds > 0.0 {
-            ([0, 1, 2].map(|c| (w[1].rgb[c] - w[0].rgb[c]) / ds), (w[1].kappa - w[0].kappa) / ds)
+            (
+                [0, 1, 2].map(|c| (w[1].rgb[c] - w[0].rgb[c]) / ds),
+                (w[1].kappa - w[0].kappa) / ds,
+            )
         } else {
             ([0.0; 3], 0.0)
         };

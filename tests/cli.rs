@@ -20,17 +20,34 @@ fn npy_header(bytes: &[u8]) -> String {
 
 fn npy_f32(bytes: &[u8]) -> Vec<f32> {
     let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    bytes[10 + len..].chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    bytes[10 + len..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
 }
 
 #[test]
 fn render_every_committed_mesh() {
-    let meshes = ["sphere_5k", "torus_8k", "cavity", "two_spheres", "torus_ftw", "torus_tw", "sphere_10k"];
+    let meshes = [
+        "sphere_5k",
+        "torus_8k",
+        "cavity",
+        "two_spheres",
+        "torus_ftw",
+        "torus_tw",
+        "sphere_10k",
+    ];
     for m in meshes {
         let png = tmp(&format!("{m}.png"));
         let raw = tmp(&format!("{m}.npy"));
         let out = bin()
-            .args(["render", &format!("meshes/{m}.vtu"), "--scene", &format!("meshes/{m}.scene.json"), "-o"])
+            .args([
+                "render",
+                &format!("meshes/{m}.vtu"),
+                "--scene",
+                &format!("meshes/{m}.scene.json"),
+                "-o",
+            ])
             .arg(&png)
             .arg("--raw")
             .arg(&raw)
@@ -38,20 +55,36 @@ fn render_every_committed_mesh() {
             .output()
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{m}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{m}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         assert!(stdout.contains(" 0 lost rays"), "{m}: {stdout}");
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         // IHDR width and height.
-        assert_eq!(u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]), 48);
-        assert_eq!(u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]), 40);
+        assert_eq!(
+            u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]),
+            48
+        );
+        assert_eq!(
+            u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]),
+            40
+        );
         let npy = std::fs::read(&raw).unwrap();
-        assert!(npy_header(&npy).contains("'shape': (40, 48, 4)"), "{}", npy_header(&npy));
+        assert!(
+            npy_header(&npy).contains("'shape': (40, 48, 4)"),
+            "{}",
+            npy_header(&npy)
+        );
         let px = npy_f32(&npy);
         assert_eq!(px.len(), 40 * 48 * 4);
         let covered = px.chunks(4).filter(|p| p[3] > 0.01).count();
         assert!(covered > 200, "{m}: only {covered} pixels covered");
-        assert!(px.iter().all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0 + 1e-6));
+        assert!(px
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0 + 1e-6));
     }
 }
 
@@ -77,7 +110,13 @@ fn tetgen_and_vtu_give_the_same_image() {
 fn values_and_depth_outputs() {
     let v = tmp("mip_values.npy");
     let st = bin()
-        .args(["render", "meshes/torus_8k.vtu", "--scene", "docs/scenes/torus_8k.mip.json", "-o"])
+        .args([
+            "render",
+            "meshes/torus_8k.vtu",
+            "--scene",
+            "docs/scenes/torus_8k.mip.json",
+            "-o",
+        ])
         .arg(tmp("mip.png"))
         .arg("--values")
         .arg(&v)
@@ -88,12 +127,22 @@ fn values_and_depth_outputs() {
     let vals = npy_f32(&std::fs::read(&v).unwrap());
     assert_eq!(vals.len(), 32 * 32);
     let hit: Vec<f32> = vals.iter().copied().filter(|x| !x.is_nan()).collect();
-    assert!(hit.len() > 100 && hit.len() < 1024, "the torus covers part of the image: {}", hit.len());
+    assert!(
+        hit.len() > 100 && hit.len() < 1024,
+        "the torus covers part of the image: {}",
+        hit.len()
+    );
     // Within the field range of torus_8k (tetcast info: [1.012883e-2, 1.106401e0]).
     assert!(hit.iter().all(|&x| (0.0101..=1.10641).contains(&x)));
     let d = tmp("depth.npy");
     let st = bin()
-        .args(["render", "meshes/torus_8k.vtu", "--scene", "docs/scenes/torus_8k.iso.json", "-o"])
+        .args([
+            "render",
+            "meshes/torus_8k.vtu",
+            "--scene",
+            "docs/scenes/torus_8k.iso.json",
+            "-o",
+        ])
         .arg(tmp("iso.png"))
         .arg("--depth")
         .arg(&d)
@@ -104,10 +153,19 @@ fn values_and_depth_outputs() {
     let depth = npy_f32(&std::fs::read(&d).unwrap());
     let hit: Vec<f32> = depth.iter().copied().filter(|x| !x.is_nan()).collect();
     // The eye is about 4.26 from the centre of a torus of outer radius 1.4.
-    assert!(!hit.is_empty() && hit.iter().all(|&t| (2.5..5.7).contains(&t)), "{hit:?}");
+    assert!(
+        !hit.is_empty() && hit.iter().all(|&t| (2.5..5.7).contains(&t)),
+        "{hit:?}"
+    );
     // --values with DVR is refused with exit code 2.
     let out = bin()
-        .args(["render", "meshes/torus_8k.vtu", "--scene", "meshes/torus_8k.scene.json", "-o"])
+        .args([
+            "render",
+            "meshes/torus_8k.vtu",
+            "--scene",
+            "meshes/torus_8k.scene.json",
+            "-o",
+        ])
         .arg(tmp("x.png"))
         .arg("--values")
         .arg(tmp("x.npy"))
@@ -119,13 +177,26 @@ fn values_and_depth_outputs() {
 
 #[test]
 fn info_reports_the_mesh() {
-    let out = bin().args(["info", "meshes/two_spheres.vtu", "--check"]).output().unwrap();
+    let out = bin()
+        .args(["info", "meshes/two_spheres.vtu", "--check"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    for want in ["tets        2980", "points      681", "components  2", "boundary    692 faces", "field       f (point, 1 comp.)", "all topological invariants hold"] {
+    for want in [
+        "tets        2980",
+        "points      681",
+        "components  2",
+        "boundary    692 faces",
+        "field       f (point, 1 comp.)",
+        "all topological invariants hold",
+    ] {
         assert!(s.contains(want), "missing '{want}' in:\n{s}");
     }
-    let out = bin().args(["info", "meshes/torus_tw.vtu"]).output().unwrap();
+    let out = bin()
+        .args(["info", "meshes/torus_tw.vtu"])
+        .output()
+        .unwrap();
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(s.contains("3 inverted (re-oriented)"), "{s}");
 }
@@ -133,21 +204,52 @@ fn info_reports_the_mesh() {
 #[test]
 fn bench_json_and_generate() {
     let out = bin()
-        .args(["bench", "gen:3000", "--scene", "meshes/sphere_10k.scene.json", "--frames", "1", "--size", "24x24", "--json"])
+        .args([
+            "bench",
+            "gen:3000",
+            "--scene",
+            "meshes/sphere_10k.scene.json",
+            "--frames",
+            "1",
+            "--size",
+            "24x24",
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = String::from_utf8_lossy(&out.stdout);
     let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap();
-    for k in ["tets", "rays", "crossings", "setup_s", "frame_s", "ns_per_crossing", "bytes_per_tet", "threads", "lost_rays"] {
+    for k in [
+        "tets",
+        "rays",
+        "crossings",
+        "setup_s",
+        "frame_s",
+        "ns_per_crossing",
+        "bytes_per_tet",
+        "threads",
+        "lost_rays",
+    ] {
         assert!(v.get(k).is_some(), "missing {k} in {s}");
     }
     assert_eq!(v["lost_rays"], 0);
     assert_eq!(v["rays"], 576);
     let g = tmp("gen.vtu");
-    let out = bin().args(["generate", "--tets", "6000", "-o"]).arg(&g).output().unwrap();
+    let out = bin()
+        .args(["generate", "--tets", "6000", "-o"])
+        .arg(&g)
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let info = bin().arg("info").arg(&g).arg("--check").output().unwrap();
     let s = String::from_utf8_lossy(&info.stdout);
-    assert!(s.contains("tets        6000") && s.contains("all topological invariants hold"), "{s}");
+    assert!(
+        s.contains("tets        6000") && s.contains("all topological invariants hold"),
+        "{s}"
+    );
 }

@@ -65,7 +65,9 @@ fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
 
 pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     if let Some(t) = a.threads {
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(t.max(1)).build_global();
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build_global();
     }
     let threads = rayon::current_num_threads();
     let mut scene = Scene::from_file(&a.scene)?;
@@ -76,7 +78,12 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let t0 = Instant::now();
     let raw = match a.mesh.strip_prefix("gen:") {
         Some(n) => {
-            let n: usize = n.parse().map_err(|_| tetcast::Error::Unsupported(format!("'{}': expected gen:N with N a number of tets", a.mesh)))?;
+            let n: usize = n.parse().map_err(|_| {
+                tetcast::Error::Unsupported(format!(
+                    "'{}': expected gen:N with N a number of tets",
+                    a.mesh
+                ))
+            })?;
             tetcast::generate::jittered_grid(&tetcast::generate::GridSpec::with_tets(n))
         }
         None => tetcast::io::read_mesh(std::path::Path::new(&a.mesh))?,
@@ -94,7 +101,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let tracer = Tracer::new(&mesh, scalars);
     let (lo, hi) = mesh.bounds();
     let centre = (lo + hi) * 0.5;
-    let dist = (centre - scene.camera.eye).dot(scene.camera.forward).max(1e-9);
+    let dist = (centre - scene.camera.eye)
+        .dot(scene.camera.forward)
+        .max(1e-9);
     let mut times = Vec::new();
     let mut stats = TraceStats::default();
     for f in 0..=a.frames {
@@ -128,7 +137,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
     }
     times.sort_by(f64::total_cmp);
-    let frame_s = if times.is_empty() { f64::NAN } else { times[times.len() / 2] };
+    let frame_s = if times.is_empty() {
+        f64::NAN
+    } else {
+        times[times.len() / 2]
+    };
     let frames = a.frames.max(1) as f64;
     let rays = (scene.width() as u64 * scene.height() as u64) as f64;
     let crossings = stats.crossings as f64 / frames;
@@ -147,14 +160,32 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             stats.degenerate_resolved, a.walk_only
         );
     } else {
-        println!("mesh            {} ({} tets, {} points, {} boundary faces)", a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len());
+        println!(
+            "mesh            {} ({} tets, {} points, {} boundary faces)",
+            a.mesh,
+            mesh.num_tets(),
+            mesh.points().len(),
+            mesh.adjacency().boundary.len()
+        );
         println!("read            {read_s:.3} s");
         println!("setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s)", r.validate_s, r.adjacency_s, r.bvh_s);
-        println!("frame           {frame_s:.4} s median of {} ({}x{}, {threads} threads{})", a.frames, scene.width(), scene.height(), if a.walk_only { ", walk only" } else { "" });
+        println!(
+            "frame           {frame_s:.4} s median of {} ({}x{}, {threads} threads{})",
+            a.frames,
+            scene.width(),
+            scene.height(),
+            if a.walk_only { ", walk only" } else { "" }
+        );
         println!("rays/s          {:.3} M", rays / frame_s / 1e6);
-        println!("crossings       {crossings:.0} per frame ({:.1} per ray)", crossings / rays);
+        println!(
+            "crossings       {crossings:.0} per frame ({:.1} per ray)",
+            crossings / rays
+        );
         println!("ns/crossing     {ns_per_crossing:.1} per thread");
-        println!("bytes/tet       {bytes_per_tet:.1} ({} B walk structures + {} B BVH)", walk_bytes, bvh_bytes);
+        println!(
+            "bytes/tet       {bytes_per_tet:.1} ({} B walk structures + {} B BVH)",
+            walk_bytes, bvh_bytes
+        );
         println!("peak RSS        {:.1} MB", rss as f64 / 1e6);
         println!("lost rays       {}", stats.lost_rays);
     }

@@ -145,22 +145,36 @@ pub fn run(a: CompareArgs) -> Result<()> {
             )));
         }
     }
-    let mesh = super::load_mesh(&a.mesh)?;
-    let tet = render(&mesh, &scene, &RenderOptions::default())?;
-    let skip = !a.no_skip;
-    let (w, h) = (scene.width(), scene.height());
-    println!("mesh {}: {} tets; image {w}x{h}; tet path {:.3} s (exact integral, early termination off on both paths)", a.mesh.display(), mesh.num_tets(), tet.seconds);
-    if let Some(list) = &a.sweep {
-        return sweep(&a, &mesh, &scene, &tet, list, skip);
-    }
-    let res = match (a.grid, a.spacing) {
-        (Some(n), None) => Resolution::Longest(n),
-        (None, Some(hs)) => Resolution::Spacing(hs),
+    // Check the resolution before the (slow) renders.
+    let res = match (a.grid, a.spacing, &a.sweep) {
+        (_, _, Some(list)) => {
+            if list.is_empty() || list.iter().any(|&n| n < 2) {
+                return Err(Error::Unsupported(
+                    "--sweep: resolutions must be integers >= 2".into(),
+                ));
+            }
+            None
+        }
+        (Some(n), None, None) => Some(Resolution::Longest(n)),
+        (None, Some(hs), None) => Some(Resolution::Spacing(hs)),
         _ => {
             return Err(Error::Unsupported(
                 "compare needs one of --grid N, --spacing h or --sweep".into(),
             ))
         }
+    };
+    let mesh = super::load_mesh(&a.mesh)?;
+    if let Some(r) = res {
+        let (lo, hi) = mesh.bounds();
+        tetcast::grid::resample::grid_for_box(lo, hi, r)?;
+    }
+    let tet = render(&mesh, &scene, &RenderOptions::default())?;
+    let skip = !a.no_skip;
+    let (w, h) = (scene.width(), scene.height());
+    println!("mesh {}: {} tets; image {w}x{h}; tet path {:.3} s (exact integral, early termination off on both paths)", a.mesh.display(), mesh.num_tets(), tet.seconds);
+    let Some(res) = res else {
+        let list = a.sweep.clone().unwrap_or_default();
+        return sweep(&a, &mesh, &scene, &tet, &list, skip);
     };
     let row = run_grid(&mesh, &scene, &tet, res, a.step, a.tol, skip)?;
     let r = &row.rep;
@@ -206,11 +220,6 @@ fn sweep(
     list: &[usize],
     skip: bool,
 ) -> Result<()> {
-    if list.is_empty() || list.iter().any(|&n| n < 2) {
-        return Err(Error::Unsupported(
-            "--sweep: resolutions must be integers >= 2".into(),
-        ));
-    }
     if let Some(o) = &a.output {
         tet.image.write_png(&sibling(o, "_tet"), scene.background)?;
     }

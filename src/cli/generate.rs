@@ -28,7 +28,10 @@ pub struct GenerateArgs {
 
 pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     if !(0.0..0.5).contains(&a.jitter) {
-        return Err(tetcast::Error::Unsupported(format!("--jitter {} must be in [0, 0.5)", a.jitter)));
+        return Err(tetcast::Error::Unsupported(format!(
+            "--jitter {} must be in [0, 0.5)",
+            a.jitter
+        )));
     }
     let mut spec = GridSpec::with_tets(a.tets.max(6));
     spec.jitter = a.jitter;
@@ -36,6 +39,11 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     spec.seed = a.seed;
     let raw = jittered_grid(&spec);
     write_vtu(&a.output, &raw, VtuEncoding::AppendedRaw { zlib: true })?;
-    println!("{}: {} points, {} tets", a.output.display(), raw.points.len(), raw.tets.len());
+    println!(
+        "{}: {} points, {} tets",
+        a.output.display(),
+        raw.points.len(),
+        raw.tets.len()
+    );
     Ok(())
 }

@@ -60,10 +60,27 @@ pub fn run() -> i32 {
 
 /// Load a mesh file through the library's readers.
 pub(crate) fn load_mesh(path: &std::path::Path) -> tetcast::Result<tetcast::Mesh> {
-    let raw = tetcast::io::read_mesh(path)?;
-    tetcast::Mesh::from_raw(raw).map_err(|e| match e {
+    load_mesh_with(path, None, true)
+}
+
+/// Load a mesh file, optionally welding vertices closer than `weld` (a warning line reports
+/// what was merged unless `quiet`).
+pub(crate) fn load_mesh_with(path: &std::path::Path, weld: Option<f64>, quiet: bool) -> tetcast::Result<tetcast::Mesh> {
+    let mut raw = tetcast::io::read_mesh(path)?;
+    if let Some(eps) = weld {
+        let w = tetcast::mesh::quality::weld(&mut raw, eps);
+        if !quiet {
+            eprintln!("tetcast: {}: welded {} points (eps {eps}), dropped {} collapsed tets", path.display(), w.merged, w.dropped_tets);
+        }
+    }
+    tetcast::Mesh::from_raw(raw).map_err(|e| with_path(e, path))
+}
+
+/// Prefix mesh and field errors with the file they came from.
+pub(crate) fn with_path(e: tetcast::Error, path: &std::path::Path) -> tetcast::Error {
+    match e {
         tetcast::Error::Mesh(m) => tetcast::Error::Mesh(format!("{}: {m}", path.display())),
         tetcast::Error::Field(m) => tetcast::Error::Field(format!("{}: {m}", path.display())),
         other => other,
-    })
+    }
 }

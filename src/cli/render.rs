@@ -50,6 +50,10 @@ pub struct RenderArgs {
     /// No progress bar or warnings.
     #[arg(short, long)]
     quiet: bool,
+    /// Merge mesh vertices closer than EPS (world units) on load (duplicated vertices leave
+    /// cracks that rays cross as boundaries).
+    #[arg(long, value_name = "EPS")]
+    weld: Option<f64>,
 }
 
 pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -89,13 +93,17 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     let t0 = std::time::Instant::now();
     // Regular grids (.vti, .nrrd, .nhdr, .vtk STRUCTURED_POINTS) go through the grid marcher.
     let grid = if tetcast::grid::is_grid_path(&a.mesh) {
-        Some(tetcast::grid::load_volume(&a.mesh, &scene.field, scene.component)?)
+        Some(tetcast::grid::load_volume(
+            &a.mesh,
+            &scene.field,
+            scene.component,
+        )?)
     } else {
         None
     };
     let mesh = match grid {
         Some(_) => None,
-        None => Some(super::load_mesh(&a.mesh)?),
+        None => Some(super::load_mesh_with(&a.mesh, a.weld, a.quiet)?),
     };
     let load_s = t0.elapsed().as_secs_f64();
     if !a.quiet {

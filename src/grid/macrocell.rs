@@ -91,8 +91,8 @@ impl Macrocells {
         self.ranges
             .iter()
             .map(|&(lo, hi)| {
-                if !(lo <= hi) {
-                    return true;
+                if lo > hi {
+                    return true; // no valid point
                 }
                 tf.is_some_and(|tf| kappa_zero_on(tf, lo as f64, hi as f64))
             })

@@ -29,6 +29,10 @@
 //! bit-identical. Transparency by the transfer function is only used for DVR without
 //! isosurfaces (MIP and average need every sample; X-ray reports whether the ray met any
 //! sample); empty (all-masked) macrocells are skipped in every mode.
+//!
+//! Counters ([`TraceStats`]): `rays`; `rays_hit` and `passes` count rays that produced at
+//! least one segment (one pass per ray: `pass_end` is called once, after the last segment);
+//! `crossings` counts the segments (used samples). The tet-only counters stay 0.
 
 use glam::DVec3;
 

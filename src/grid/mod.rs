@@ -4,7 +4,7 @@
 //!
 //! - [`volume`]: grid geometry (dimensions, origin, spacing, direction) and point scalars with
 //!   a validity mask;
-//! - [`resample`]: tet mesh → grid (scan conversion, barycentric interpolation, masking);
+//! - [`mod@resample`]: tet mesh → grid (scan conversion, barycentric interpolation, masking);
 //! - [`march`]: the marcher ([`crate::traverse::RaySource`]), with empty-space skipping over
 //!   [`macrocell`]s;
 //! - [`gradient`]: central-difference gradients for shading;

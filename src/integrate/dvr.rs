@@ -213,7 +213,11 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
     }
     let up = s1 > s0;
     // Right limits going up, left limits going down, so steps are crossed, not entered.
-    let mut j = if up { tf.lin_right(s0) } else { tf.lin_left(s0) };
+    let mut j = if up {
+        tf.lin_right(s0)
+    } else {
+        tf.lin_left(s0)
+    };
     let ds = s1 - s0;
     let mut s = s0;
     let mut t = 0.0;
@@ -221,7 +225,11 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
         let lin = &lins[j];
         let end = if up { lin.hi.min(s1) } else { lin.lo.max(s1) };
         let last = end == s1;
-        let t_end = if last { len } else { ((end - s0) / ds * len).clamp(t, len) };
+        let t_end = if last {
+            len
+        } else {
+            ((end - s0) / ds * len).clamp(t, len)
+        };
         let h = t_end - t;
         if h > 0.0 {
             let (ca, ka) = lin.at(s);

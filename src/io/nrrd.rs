@@ -21,6 +21,7 @@
 //!      `centers` (or `centerings`) `cell`, sample `i` lies at `min + (i + ½)·spacing`, i.e.
 //!      the origin is shifted by half a spacing; `node` (and unknown) puts it at
 //!      `min + i·spacing`. The grid is axis-aligned.
+//!
 //!   `space` names such as `right-anterior-superior` are taken at face value: the world
 //!   coordinates are those of the named space, with no conversion between RAS and LPS.
 //!
@@ -193,7 +194,7 @@ pub fn parse_nrrd(bytes: &[u8], path: &Path) -> Result<GridData> {
         .map(|x| x.parse::<u64>())
         .collect::<std::result::Result<_, _>>()
         .map_err(|_| perr(sl, format!("sizes {s:?} are not integers")))?;
-    if sizes.len() != dim || sizes.iter().any(|&n| n == 0) {
+    if sizes.len() != dim || sizes.contains(&0) {
         return Err(perr(
             sl,
             format!("sizes {s:?}: expected {dim} positive integers"),

@@ -18,6 +18,20 @@ pub(crate) fn check_utf8<'a>(bytes: &'a [u8], base: usize, path: &Path) -> Resul
     })
 }
 
+/// `s` with its control characters escaped (`\n`, `\r`, `\u{1b}`, …), so that a message
+/// quoting the input stays one printable line.
+pub(crate) fn one_line(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_debug().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// See the module documentation.
 #[derive(Clone)]
 pub(crate) struct Cursor<'a> {

@@ -107,7 +107,8 @@ fn extent(node: Node, attr: &str, path: &Path, loc: &str) -> Result<[i64; 6]> {
         )
     })?;
     for a in 0..3 {
-        if e[2 * a + 1] < e[2 * a] || e[2 * a + 1] - e[2 * a] >= 1 << 32 {
+        let len = e[2 * a + 1].checked_sub(e[2 * a]);
+        if !len.is_some_and(|l| (0..1 << 32).contains(&l)) {
             return Err(Error::parse(
                 path,
                 el(loc),
@@ -227,7 +228,7 @@ pub fn parse_vti(bytes: &[u8], path: &Path) -> Result<GridData> {
         .map_err(|m| Error::parse(path, el("ImageData"), m))?;
 
     // Decode every piece first (sizes checked against the data), then assemble.
-    let mut pieces: Vec<([i64; 6], Vec<(String, usize, Vec<f64>)>)> = Vec::new();
+    let mut pieces: Vec<Piece> = Vec::new();
     let mut covered = 0usize;
     for (p, piece) in img
         .children()

@@ -40,7 +40,7 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         Error::parse(
             path,
             Location::Line(e.pos().row as usize),
-            format!("malformed XML: {e}"),
+            format!("malformed XML: {}", super::text::one_line(&e.to_string())),
         )
     })?;
     let root = doc.root_element();

@@ -2,6 +2,22 @@
 
 use glam::DVec3;
 
+/// Largest coordinate magnitude accepted, 2^300 (about 2.0e90): with larger values the
+/// products inside the exact predicates could overflow.
+pub const COORD_MAX: f64 = 2.037035976334486e90;
+/// Smallest non-zero coordinate magnitude accepted, 2^-300 (about 4.9e-91): with smaller
+/// values the products inside the exact predicates could underflow.
+pub const COORD_MIN: f64 = 4.909093465297727e-91;
+
+/// Whether every coordinate is 0 or has a magnitude in `[COORD_MIN, COORD_MAX]`, the range
+/// where [`orientation`] is exact (Shewchuk's predicates are exact only when no product
+/// overflows or underflows). Coordinates that are NaN or infinite are outside it.
+pub fn in_exact_range(p: DVec3) -> bool {
+    p.to_array()
+        .iter()
+        .all(|&x| x == 0.0 || (COORD_MIN..=COORD_MAX).contains(&x.abs()))
+}
+
 /// Sign of the signed volume `det[p1-p0, p2-p0, p3-p0]`, evaluated exactly
 /// (Shewchuk's adaptive predicate from the `robust` crate). `+1` is the VTK_TETRA
 /// ("positive") orientation, `0` a tet of exactly zero volume.

@@ -9,6 +9,7 @@
 pub mod field;
 pub mod geometry;
 pub mod gradient;
+pub mod quality;
 mod sanity;
 pub mod topology;
 
@@ -161,6 +162,21 @@ impl Mesh {
             return Err(Error::Mesh(format!(
                 "{} points have NaN or infinite coordinates, first point {i} = ({}, {}, {})",
                 bad_pts.len(),
+                points[i].x,
+                points[i].y,
+                points[i].z
+            )));
+        }
+        let extreme: Vec<usize> = (0..points.len())
+            .filter(|&i| !geometry::in_exact_range(points[i]))
+            .collect();
+        if let Some(&i) = extreme.first() {
+            return Err(Error::Mesh(format!(
+                "{} points have coordinates outside the supported range (0, or magnitudes from \
+                 {:e} to {:e}, where the orientation tests are exact), first point {i} = ({}, {}, {})",
+                extreme.len(),
+                geometry::COORD_MIN,
+                geometry::COORD_MAX,
                 points[i].x,
                 points[i].y,
                 points[i].z

@@ -159,7 +159,13 @@ impl BoundaryBvh {
     /// The first boundary face through which the ray enters the mesh at or after `q`
     /// (closest-first traversal, pruned by the best distance found). Returns the hit and the
     /// number of faces tested.
-    pub fn first_entry(&self, frame: &RayFrame, points: &[DVec3], tets: &[[u32; 4]], q: &EntryQuery) -> (Option<FaceHit>, usize) {
+    pub fn first_entry(
+        &self,
+        frame: &RayFrame,
+        points: &[DVec3],
+        tets: &[[u32; 4]],
+        q: &EntryQuery,
+    ) -> (Option<FaceHit>, usize) {
         if self.nodes.is_empty() {
             return (None, 0);
         }
@@ -183,7 +189,9 @@ impl BoundaryBvh {
                 let first = node.index as usize;
                 for &f in &self.faces[first..first + node.count as usize] {
                     tested += 1;
-                    let Some(h) = face_crossing(frame, points, tets, f) else { continue };
+                    let Some(h) = face_crossing(frame, points, tets, f) else {
+                        continue;
+                    };
                     if !h.entering || h.t < t_lo {
                         continue;
                     }
@@ -227,7 +235,14 @@ impl BoundaryBvh {
 }
 
 /// Entry distance of the line into the node's box within `[tmin, tmax]`, if it meets it.
-fn slab_t(n: &Node, o: &[f64; 3], d: &[f64; 3], inv: &[f64; 3], tmin: f64, tmax: f64) -> Option<f64> {
+fn slab_t(
+    n: &Node,
+    o: &[f64; 3],
+    d: &[f64; 3],
+    inv: &[f64; 3],
+    tmin: f64,
+    tmax: f64,
+) -> Option<f64> {
     let (mut t0, mut t1) = (tmin, tmax);
     for k in 0..3 {
         if d[k] == 0.0 {

@@ -113,13 +113,19 @@ impl<'a> Tracer<'a> {
             // The origin is outside the mesh: find entries one at a time, closest first. Each
             // pass ends at an exit; the next entry lies beyond it (up to rounding: a small
             // slack, plus the strict (t, face) order, which also guarantees termination).
-            let mut q = EntryQuery { t_lo: 0.0, after: None };
+            let mut q = EntryQuery {
+                t_lo: 0.0,
+                after: None,
+            };
             loop {
-                let (hit, tested) = mesh.boundary_bvh().first_entry(&frame, mesh.points(), mesh.tets(), &q);
+                let (hit, tested) =
+                    mesh.boundary_bvh()
+                        .first_entry(&frame, mesh.points(), mesh.tets(), &q);
                 stats.faces_tested += tested as u64;
                 let Some(h) = hit else { break };
                 stats.passes += 1;
-                let (flow, t_end, hit_any) = self.walk(&frame, &h, 0.0, sink, stats, &mut steps_left);
+                let (flow, t_end, hit_any) =
+                    self.walk(&frame, &h, 0.0, sink, stats, &mut steps_left);
                 any |= hit_any;
                 sink.pass_end();
                 if flow == Flow::Stop {
@@ -137,11 +143,22 @@ impl<'a> Tracer<'a> {
         }
         let hits = &mut scratch.hits;
         hits.clear();
-        stats.faces_tested += mesh.boundary_bvh().query(&frame, mesh.points(), mesh.tets(), f64::NEG_INFINITY, f64::INFINITY, hits) as u64;
+        stats.faces_tested += mesh.boundary_bvh().query(
+            &frame,
+            mesh.points(),
+            mesh.tets(),
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            hits,
+        ) as u64;
         if hits.is_empty() {
             return;
         }
-        hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.entering.cmp(&b.entering)).then(a.face.cmp(&b.face)));
+        hits.sort_unstable_by(|a, b| {
+            a.t.total_cmp(&b.t)
+                .then(a.entering.cmp(&b.entering))
+                .then(a.face.cmp(&b.face))
+        });
         // A pass that starts behind the origin and has not ended there contains the origin.
         let neg_entries = hits.iter().filter(|h| h.entering && h.t < 0.0).count();
         let neg_exits = hits.iter().filter(|h| !h.entering && h.t < 0.0).count();

@@ -1,0 +1,94 @@
+//! `mesh::quality`: the report on raw meshes (including ones `render` rejects), and welding.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use tetcast::io::{RawField, RawMesh};
+use tetcast::mesh::quality::{analyze, weld};
+use tetcast::Mesh;
+
+fn raw(pts: Vec<[f64; 3]>, tets: Vec<[u32; 4]>) -> RawMesh {
+    let f = pts.iter().map(|p| p[0] + p[1]).collect();
+    RawMesh {
+        points: pts,
+        tets,
+        point_fields: vec![RawField { name: "f".into(), components: 1, values: f }],
+        cell_fields: vec![],
+    }
+}
+
+#[test]
+fn cracked_grid_is_reported_and_welded() {
+    let (pts, tets) = kuhn_grid((2, 2, 2), 0.5, DVec3::ZERO, |_, _, _| true);
+    // Duplicate the 9 vertices on x = 0.5 for the tets on the right.
+    let mut p2 = pts.clone();
+    let mut map = std::collections::HashMap::new();
+    let t2: Vec<[u32; 4]> = tets
+        .iter()
+        .map(|t| {
+            let right = t.iter().map(|&v| pts[v as usize][0]).sum::<f64>() > 2.0;
+            t.map(|v| {
+                if right && pts[v as usize][0] == 0.5 {
+                    *map.entry(v).or_insert_with(|| {
+                        p2.push(pts[v as usize]);
+                        (p2.len() - 1) as u32
+                    })
+                } else {
+                    v
+                }
+            })
+        })
+        .collect();
+    let mut r = raw(p2, t2);
+    let q = analyze(&r);
+    assert_eq!(q.duplicate_points, 9);
+    assert_eq!(q.boundary_components, 2);
+    assert_eq!(q.open_edges, 0);
+    assert_eq!(Mesh::from_raw(r.clone()).unwrap().num_components(), 2);
+    let w = weld(&mut r, 1e-9);
+    assert_eq!((w.merged, w.dropped_tets), (9, 0));
+    let m = Mesh::from_raw(r.clone()).unwrap();
+    assert_eq!(m.num_components(), 1);
+    m.sanity_check().unwrap();
+    let q = analyze(&r);
+    assert_eq!((q.duplicate_points, q.boundary_components), (0, 1));
+    // The 9 welded copies are now unused.
+    assert_eq!(q.unused_points, 9, "{q:?}");
+}
+
+#[test]
+fn what_render_rejects_is_reported() {
+    let pts = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.2, 0.2, 2.0], [f64::NAN, 0.0, 0.0]];
+    let r = raw(pts, vec![[0, 1, 2, 3], [0, 2, 1, 4], [1, 0, 2, 5], [0, 1, 2, 9], [0, 0, 1, 2]]);
+    let q = analyze(&r);
+    assert_eq!(q.non_manifold_faces.0, 1);
+    assert_eq!(q.non_manifold_faces.1, Some([0, 1, 2]));
+    assert_eq!(q.bad_indices, (1, Some(3)));
+    assert_eq!(q.repeated_ids, (1, Some(4)));
+    assert_eq!(q.non_finite_points, (1, Some(6)));
+    assert_eq!(q.inverted, 1, "tet 2 is given negatively oriented");
+    // Three tets on one face: the boundary surface without that face is not closed.
+    assert!(q.open_edges > 0);
+    assert!(Mesh::from_raw(r).is_err());
+}
+
+#[test]
+fn radius_ratio_histogram() {
+    // A regular tet has ratio 1; a flat one 0.
+    let s = 1.0 / 2f64.sqrt();
+    let r = raw(
+        vec![[1.0, 0.0, -s], [-1.0, 0.0, -s], [0.0, 1.0, s], [0.0, -1.0, s], [5.0, 0.0, 0.0], [6.0, 0.0, 0.0], [5.0, 1.0, 0.0], [5.3, 0.3, 1e-4]],
+        vec![[0, 1, 2, 3], [4, 5, 6, 7]],
+    );
+    let q = analyze(&r);
+    assert_eq!(q.ratio_histogram.iter().sum::<usize>(), 2);
+    assert_eq!(q.ratio_histogram[6], 1, "{:?}", q.ratio_histogram);
+    // A cap of height 1e-4 over a unit triangle: r_in ~ 1e-4, r_circ ~ 1e4, ratio ~ 1e-8.
+    assert_eq!(q.ratio_histogram[0], 1, "{:?}", q.ratio_histogram);
+    assert!(q.min_ratio.0 < 1e-6 && q.min_ratio.0 > 0.0 && q.min_ratio.1 == 1, "{:?}", q.min_ratio);
+    // Collinear-ish: exactly flat.
+    let f = raw(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]], vec![[0, 1, 2, 3]]);
+    let q = analyze(&f);
+    assert_eq!((q.zero_volume, q.ratio_histogram[0], q.min_ratio.0), (1, 1, 0.0));
+}
