@@ -335,12 +335,13 @@ impl SceneFile {
                 }
             }
             other => {
+                let other = one_line(other);
                 return Err(Error::scene(
                     "camera.projection",
                     format!(
                     "unknown projection '{other}' (expected \"perspective\" or \"orthographic\")"
                 ),
-                ))
+                ));
             }
         };
         let camera = Camera::new(
@@ -356,10 +357,11 @@ impl SceneFile {
             Some(ComponentFile::Index(i)) => Component::Index(*i),
             Some(ComponentFile::Name(n)) if n == "magnitude" => Component::Magnitude,
             Some(ComponentFile::Name(n)) => {
+                let n = one_line(n);
                 return Err(Error::scene(
                     "component",
                     format!("unknown component '{n}' (expected \"magnitude\" or 0, 1, 2, …)"),
-                ))
+                ));
             }
         };
         let tff = &self.transfer_function;
@@ -368,10 +370,11 @@ impl SceneFile {
             None | Some("slab") => OpacityModel::Slab,
             Some("attenuation") => OpacityModel::Attenuation,
             Some(o) => {
+                let o = one_line(o);
                 return Err(Error::scene(
                     "transfer_function.opacity_model",
                     format!("unknown opacity model '{o}' (expected \"slab\" or \"attenuation\")"),
-                ))
+                ));
             }
         };
         let tf = match (&tff.points, &tff.color, &tff.opacity) {
@@ -394,10 +397,11 @@ impl SceneFile {
             Some("xray") => Mode::Xray,
             Some("iso") => Mode::Iso,
             Some(m) => {
+                let m = one_line(m);
                 return Err(Error::scene(
                     "mode",
                     format!("unknown mode '{m}' (expected \"dvr\", \"mip\", \"average\", \"xray\" or \"iso\")"),
-                ))
+                ));
             }
         };
         let mut isosurfaces = Vec::new();
@@ -492,22 +496,24 @@ impl SceneFile {
                 Order::BackToFront
             }
             Some(o) => {
+                let o = one_line(o);
                 return Err(Error::scene(
                     "order",
                     format!(
                         "unknown order '{o}' (expected \"front_to_back\" or \"back_to_front\")"
                     ),
-                ))
+                ));
             }
         };
         let interpolation = match self.interpolation.as_deref() {
             None | Some("trilinear") => Interpolation::Trilinear,
             Some("nearest") => Interpolation::Nearest,
             Some(o) => {
+                let o = one_line(o);
                 return Err(Error::scene(
                     "interpolation",
                     format!("unknown interpolation '{o}' (expected \"trilinear\" or \"nearest\")"),
-                ))
+                ));
             }
         };
         let depth_threshold = self.depth_threshold.unwrap_or(0.5);
@@ -565,10 +571,11 @@ impl SceneFile {
                 Integrator::Riemann { step }
             }
             Some(o) => {
+                let o = one_line(o);
                 return Err(Error::scene(
                     "integrator",
                     format!("unknown integrator '{o}' (expected \"exact\" or \"riemann\")"),
-                ))
+                ));
             }
         };
         Ok(Scene {
@@ -607,10 +614,11 @@ impl ShadingFile {
             None | Some("cell") => false,
             Some("smooth") => true,
             Some(g) => {
+                let g = one_line(g);
                 return Err(Error::scene(
                     "shading.gradient",
                     format!("unknown gradient '{g}' (expected \"cell\" or \"smooth\")"),
-                ))
+                ));
             }
         };
         let lights = match &self.lights {

@@ -298,6 +298,25 @@ impl TransferFunction {
         self.knots.partition_point(|k| k.s <= s)
     }
 
+    /// [`Self::lin_right`], trying `hint` first (along a ray the scalar changes little, so the
+    /// previous piece is usually right).
+    #[inline]
+    pub fn lin_right_hint(&self, s: f64, hint: usize) -> usize {
+        match self.lins.get(hint) {
+            Some(l) if l.lo <= s && s < l.hi => hint,
+            _ => self.lin_right(s),
+        }
+    }
+
+    /// [`Self::lin_left`], trying `hint` first.
+    #[inline]
+    pub fn lin_left_hint(&self, s: f64, hint: usize) -> usize {
+        match self.lins.get(hint) {
+            Some(l) if l.lo < s && s <= l.hi => hint,
+            _ => self.lin_left(s),
+        }
+    }
+
     /// Index of the piece containing `s` approached from above (left limit at a knot):
     /// the number of knots with `knot.s < s`.
     #[inline]

@@ -13,7 +13,11 @@ fn raw(pts: Vec<[f64; 3]>, tets: Vec<[u32; 4]>) -> RawMesh {
     RawMesh {
         points: pts,
         tets,
-        point_fields: vec![RawField { name: "f".into(), components: 1, values: f }],
+        point_fields: vec![RawField {
+            name: "f".into(),
+            components: 1,
+            values: f,
+        }],
         cell_fields: vec![],
     }
 }
@@ -59,8 +63,25 @@ fn cracked_grid_is_reported_and_welded() {
 
 #[test]
 fn what_render_rejects_is_reported() {
-    let pts = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.2, 0.2, 2.0], [f64::NAN, 0.0, 0.0]];
-    let r = raw(pts, vec![[0, 1, 2, 3], [0, 2, 1, 4], [1, 0, 2, 5], [0, 1, 2, 9], [0, 0, 1, 2]]);
+    let pts = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+        [0.2, 0.2, 2.0],
+        [f64::NAN, 0.0, 0.0],
+    ];
+    let r = raw(
+        pts,
+        vec![
+            [0, 1, 2, 3],
+            [0, 2, 1, 4],
+            [1, 0, 2, 5],
+            [0, 1, 2, 9],
+            [0, 0, 1, 2],
+        ],
+    );
     let q = analyze(&r);
     assert_eq!(q.non_manifold_faces.0, 1);
     assert_eq!(q.non_manifold_faces.1, Some([0, 1, 2]));
@@ -78,7 +99,16 @@ fn radius_ratio_histogram() {
     // A regular tet has ratio 1; a flat one 0.
     let s = 1.0 / 2f64.sqrt();
     let r = raw(
-        vec![[1.0, 0.0, -s], [-1.0, 0.0, -s], [0.0, 1.0, s], [0.0, -1.0, s], [5.0, 0.0, 0.0], [6.0, 0.0, 0.0], [5.0, 1.0, 0.0], [5.3, 0.3, 1e-4]],
+        vec![
+            [1.0, 0.0, -s],
+            [-1.0, 0.0, -s],
+            [0.0, 1.0, s],
+            [0.0, -1.0, s],
+            [5.0, 0.0, 0.0],
+            [6.0, 0.0, 0.0],
+            [5.0, 1.0, 0.0],
+            [5.3, 0.3, 1e-4],
+        ],
         vec![[0, 1, 2, 3], [4, 5, 6, 7]],
     );
     let q = analyze(&r);
@@ -86,9 +116,24 @@ fn radius_ratio_histogram() {
     assert_eq!(q.ratio_histogram[6], 1, "{:?}", q.ratio_histogram);
     // A cap of height 1e-4 over a unit triangle: r_in ~ 1e-4, r_circ ~ 1e4, ratio ~ 1e-8.
     assert_eq!(q.ratio_histogram[0], 1, "{:?}", q.ratio_histogram);
-    assert!(q.min_ratio.0 < 1e-6 && q.min_ratio.0 > 0.0 && q.min_ratio.1 == 1, "{:?}", q.min_ratio);
+    assert!(
+        q.min_ratio.0 < 1e-6 && q.min_ratio.0 > 0.0 && q.min_ratio.1 == 1,
+        "{:?}",
+        q.min_ratio
+    );
     // Collinear-ish: exactly flat.
-    let f = raw(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]], vec![[0, 1, 2, 3]]);
+    let f = raw(
+        vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ],
+        vec![[0, 1, 2, 3]],
+    );
     let q = analyze(&f);
-    assert_eq!((q.zero_volume, q.ratio_histogram[0], q.min_ratio.0), (1, 1, 0.0));
+    assert_eq!(
+        (q.zero_volume, q.ratio_histogram[0], q.min_ratio.0),
+        (1, 1, 0.0)
+    );
 }

@@ -21,27 +21,56 @@ pub struct InfoArgs {
 fn print_quality(q: &tetcast::mesh::quality::QualityReport) {
     use tetcast::mesh::quality::RATIO_BINS;
     println!("check       {} points, {} tets", q.points, q.tets);
-    let first = |x: &(usize, Option<usize>)| x.1.map(|i| format!(", first {i}")).unwrap_or_default();
-    println!("  indices out of range    {}{}", q.bad_indices.0, first(&q.bad_indices));
-    println!("  repeated vertex ids     {}{}", q.repeated_ids.0, first(&q.repeated_ids));
-    println!("  non-finite points       {}{}", q.non_finite_points.0, first(&q.non_finite_points));
+    let first =
+        |x: &(usize, Option<usize>)| x.1.map(|i| format!(", first {i}")).unwrap_or_default();
+    println!(
+        "  indices out of range    {}{}",
+        q.bad_indices.0,
+        first(&q.bad_indices)
+    );
+    println!(
+        "  repeated vertex ids     {}{}",
+        q.repeated_ids.0,
+        first(&q.repeated_ids)
+    );
+    println!(
+        "  non-finite points       {}{}",
+        q.non_finite_points.0,
+        first(&q.non_finite_points)
+    );
     for (name, n) in &q.non_finite_values {
         println!("  non-finite values       {n} in field '{name}'");
     }
     println!("  inverted tets           {}", q.inverted);
     println!("  zero-volume tets        {}", q.zero_volume);
-    println!("  duplicate points        {} (exactly coincident; --weld EPS merges near ones)", q.duplicate_points);
+    println!(
+        "  duplicate points        {} (exactly coincident; --weld EPS merges near ones)",
+        q.duplicate_points
+    );
     println!(
         "  non-manifold faces      {}{}",
         q.non_manifold_faces.0,
-        q.non_manifold_faces.1.map(|f| format!(", first {f:?}")).unwrap_or_default()
+        q.non_manifold_faces
+            .1
+            .map(|f| format!(", first {f:?}"))
+            .unwrap_or_default()
     );
-    println!("  boundary faces          {}, {} surface components, {} open edges", q.boundary_faces, q.boundary_components, q.open_edges);
+    println!(
+        "  boundary faces          {}, {} surface components, {} open edges",
+        q.boundary_faces, q.boundary_components, q.open_edges
+    );
     println!("  unused points           {}", q.unused_points);
-    println!("  radius ratio (3 r_in / r_circ, 1 = regular): min {:.3e} (tet {})", q.min_ratio.0, q.min_ratio.1);
+    println!(
+        "  radius ratio (3 r_in / r_circ, 1 = regular): min {:.3e} (tet {})",
+        q.min_ratio.0, q.min_ratio.1
+    );
     let mut lo = 0.0;
     for (i, &hi) in RATIO_BINS.iter().enumerate() {
-        println!("    [{lo:<6}, {:<6})  {}", if i + 1 == RATIO_BINS.len() { 1.0 } else { hi }, q.ratio_histogram[i]);
+        println!(
+            "    [{lo:<6}, {:<6})  {}",
+            if i + 1 == RATIO_BINS.len() { 1.0 } else { hi },
+            q.ratio_histogram[i]
+        );
         lo = hi;
     }
 }
@@ -51,7 +80,10 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let mut raw = tetcast::io::read_mesh(&a.mesh)?;
     if let Some(eps) = a.weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps);
-        println!("weld        {} points merged (eps {eps}), {} collapsed tets dropped", w.merged, w.dropped_tets);
+        println!(
+            "weld        {} points merged (eps {eps}), {} collapsed tets dropped",
+            w.merged, w.dropped_tets
+        );
     }
     if a.check {
         print_quality(&tetcast::mesh::quality::analyze(&raw));

@@ -65,12 +65,21 @@ pub(crate) fn load_mesh(path: &std::path::Path) -> tetcast::Result<tetcast::Mesh
 
 /// Load a mesh file, optionally welding vertices closer than `weld` (a warning line reports
 /// what was merged unless `quiet`).
-pub(crate) fn load_mesh_with(path: &std::path::Path, weld: Option<f64>, quiet: bool) -> tetcast::Result<tetcast::Mesh> {
+pub(crate) fn load_mesh_with(
+    path: &std::path::Path,
+    weld: Option<f64>,
+    quiet: bool,
+) -> tetcast::Result<tetcast::Mesh> {
     let mut raw = tetcast::io::read_mesh(path)?;
     if let Some(eps) = weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps);
         if !quiet {
-            eprintln!("tetcast: {}: welded {} points (eps {eps}), dropped {} collapsed tets", path.display(), w.merged, w.dropped_tets);
+            eprintln!(
+                "tetcast: {}: welded {} points (eps {eps}), dropped {} collapsed tets",
+                path.display(),
+                w.merged,
+                w.dropped_tets
+            );
         }
     }
     tetcast::Mesh::from_raw(raw).map_err(|e| with_path(e, path))

@@ -28,13 +28,36 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
     let a = ka * h;
     let b = 0.5 * (kb - ka) * h;
     let tau = a + b;
-    let em = (-tau).exp_m1();
+    let em = expm1_neg(tau);
     let (o, t) = (-em, 1.0 + em);
     if ca == cb {
         return (ca.map(|c| c * o), t);
     }
     let (p, q) = pq(a, b, tau, o, ka.max(kb) * h);
     ([0, 1, 2].map(|k| ca[k] * p + cb[k] * q), t)
+}
+
+/// `exp(−x) − 1` for `x ≥ 0`: a Taylor polynomial below 0.125 (degree 10, truncation below
+/// 0.125¹¹/11! ≈ 3e-18, i.e. at rounding level), `f64::exp_m1` above.
+#[inline]
+pub fn expm1_neg(x: f64) -> f64 {
+    if x < 0.125 {
+        let y = -x;
+        // Horner form of Σ_{n=1..10} yⁿ/n!.
+        let mut p = 1.0 / 3_628_800.0;
+        p = p * y + 1.0 / 362_880.0;
+        p = p * y + 1.0 / 40_320.0;
+        p = p * y + 1.0 / 5_040.0;
+        p = p * y + 1.0 / 720.0;
+        p = p * y + 1.0 / 120.0;
+        p = p * y + 1.0 / 24.0;
+        p = p * y + 1.0 / 6.0;
+        p = p * y + 0.5;
+        p = p * y + 1.0;
+        p * y
+    } else {
+        (-x).exp_m1()
+    }
 }
 
 /// Below this optical depth `P` comes from its moment series (truncation error < τ⁷/5040).
@@ -157,6 +180,7 @@ pub struct ExactDvr<'a> {
     pub acc: Accum,
     /// Optional depth output.
     pub depth: Option<DepthProbe>,
+    hint: usize,
 }
 
 impl<'a> ExactDvr<'a> {
@@ -167,6 +191,7 @@ impl<'a> ExactDvr<'a> {
             early_termination,
             acc: Accum::default(),
             depth: None,
+            hint: 0,
         }
     }
 }
@@ -192,7 +217,19 @@ pub struct Piece {
 /// Calls `f(piece)` for each piece of `seg` between transfer-function knots, in ray order,
 /// until `f` returns false. Pieces of zero length are skipped.
 #[inline]
-pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Piece) -> bool) {
+pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, f: impl FnMut(Piece) -> bool) {
+    let mut hint = 0;
+    for_each_piece_hint(tf, seg, &mut hint, f)
+}
+
+/// [`for_each_piece`] with a piece-index hint carried from segment to segment.
+#[inline]
+pub fn for_each_piece_hint(
+    tf: &TransferFunction,
+    seg: &Segment,
+    hint: &mut usize,
+    mut f: impl FnMut(Piece) -> bool,
+) {
     let len = seg.t1 - seg.t0;
     if len.is_nan() || len <= 0.0 {
         return;
@@ -200,7 +237,8 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
     let (s0, s1) = (seg.s0, seg.s1);
     let lins = tf.lins();
     if s0 == s1 {
-        let (c, k) = lins[tf.lin_right(s0)].at(s0);
+        *hint = tf.lin_right_hint(s0, *hint);
+        let (c, k) = lins[*hint].at(s0);
         f(Piece {
             t: seg.t0,
             h: len,
@@ -246,6 +284,7 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, mut f: impl FnMut(Pi
             }
         }
         if last {
+            *hint = j;
             return;
         }
         s = end;
@@ -260,7 +299,7 @@ impl SegmentSink for ExactDvr<'_> {
         let et = self.early_termination;
         let depth = &mut self.depth;
         let mut stop = false;
-        for_each_piece(self.tf, seg, |p| {
+        for_each_piece_hint(self.tf, seg, &mut self.hint, |p| {
             if p.ka == 0.0 && p.kb == 0.0 {
                 // Fully transparent piece: nothing is emitted or absorbed.
                 return true;
@@ -347,6 +386,18 @@ mod tests {
                     "{h} {ka} {kb}: {c:?} vs {rc:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn fast_expm1_matches_libm() {
+        for i in 0..=2000 {
+            let x = i as f64 * 1e-4;
+            let (a, b) = (expm1_neg(x), (-x).exp_m1());
+            assert!(
+                (a - b).abs() <= 2.0 * f64::EPSILON * b.abs(),
+                "{x}: {a} vs {b}"
+            );
         }
     }
 

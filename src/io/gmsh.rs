@@ -15,7 +15,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::binary::read_file;
-use super::text::{check_utf8, Cursor};
+use super::text::{check_utf8, one_line, Cursor};
 use super::{RawField, RawMesh};
 use crate::{Error, Location, Result};
 
@@ -478,7 +478,8 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         "4.1" => true,
         v => {
             return Err(c.err(format!(
-                "MSH version {v} is not supported; expected 2.x or 4.1"
+                "MSH version {} is not supported; expected 2.x or 4.1",
+                one_line(v)
             )))
         }
     };
@@ -549,8 +550,9 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             "$ElementData" => m.data(false)?,
             s if s.starts_with('$') => {
                 let end = format!("$End{}", s.get(1..).unwrap_or(""));
-                let at = find_word(m.c.rest(), end.as_bytes())
-                    .ok_or_else(|| m.c.err(format!("section {s} has no {end}")))?;
+                let at = find_word(m.c.rest(), end.as_bytes()).ok_or_else(|| {
+                    m.c.err(format!("section {} has no {}", one_line(s), one_line(&end)))
+                })?;
                 m.c.take(at + end.len(), s)?;
             }
             s => {

@@ -377,7 +377,7 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
                     let nt = r.count(aargs.get(1), "a number of tuples", &aloc)?;
                     let ty = r.ty(aargs.get(2), &aloc)?;
                     let n = mul(nc, nt, "FIELD array").map_err(e)?;
-                    let values = r.f64s(n, ty, aname)?;
+                    let values = r.f64s(n, ty, &format!("FIELD array {aname:?}"))?;
                     let field = RawField {
                         name: decode_name(aname),
                         components: nc,

@@ -60,9 +60,14 @@ fn radius_ratio(p: [DVec3; 4]) -> f64 {
     if v6 == 0.0 {
         return 0.0;
     }
-    let area: f64 = FACE_VERTS.iter().map(|f| 0.5 * (p[f[1]] - p[f[0]]).cross(p[f[2]] - p[f[0]]).length()).sum();
+    let area: f64 = FACE_VERTS
+        .iter()
+        .map(|f| 0.5 * (p[f[1]] - p[f[0]]).cross(p[f[2]] - p[f[0]]).length())
+        .sum();
     let r_in = 0.5 * v6 / area; // 3V / A
-    let num = b.cross(c) * a.length_squared() + c.cross(a) * b.length_squared() + a.cross(b) * c.length_squared();
+    let num = b.cross(c) * a.length_squared()
+        + c.cross(a) * b.length_squared()
+        + a.cross(b) * c.length_squared();
     let r_circ = num.length() / (2.0 * v6); // |…| / (12 V)
     if r_circ > 0.0 && r_circ.is_finite() {
         (3.0 * r_in / r_circ).clamp(0.0, 1.0)
@@ -123,7 +128,10 @@ pub fn analyze(raw: &RawMesh) -> QualityReport {
         if q < r.min_ratio.0 {
             r.min_ratio = (q, t);
         }
-        let bin = RATIO_BINS.iter().position(|&b| q < b).unwrap_or(RATIO_BINS.len() - 1);
+        let bin = RATIO_BINS
+            .iter()
+            .position(|&b| q < b)
+            .unwrap_or(RATIO_BINS.len() - 1);
         r.ratio_histogram[bin] += 1;
     }
     if r.min_ratio.0.is_infinite() {
@@ -131,17 +139,25 @@ pub fn analyze(raw: &RawMesh) -> QualityReport {
     }
     r.unused_points = used.iter().filter(|u| !**u).count();
     // Exact duplicate positions among the points tets use.
-    let mut order: Vec<usize> = (0..np).filter(|&i| used[i] && raw.points[i].iter().all(|x| x.is_finite())).collect();
+    let mut order: Vec<usize> = (0..np)
+        .filter(|&i| used[i] && raw.points[i].iter().all(|x| x.is_finite()))
+        .collect();
     order.sort_by(|&a, &b| {
         let (p, q) = (raw.points[a], raw.points[b]);
-        p[0].total_cmp(&q[0]).then(p[1].total_cmp(&q[1])).then(p[2].total_cmp(&q[2]))
+        p[0].total_cmp(&q[0])
+            .then(p[1].total_cmp(&q[1]))
+            .then(p[2].total_cmp(&q[2]))
     });
-    r.duplicate_points = order.windows(2).filter(|w| raw.points[w[0]] == raw.points[w[1]]).count();
+    r.duplicate_points = order
+        .windows(2)
+        .filter(|w| raw.points[w[0]] == raw.points[w[1]])
+        .count();
     // Faces.
     let mut faces: HashMap<[u32; 3], (u32, [u32; 3])> = HashMap::new();
     for &t in &good {
         let tet = &raw.tets[t];
-        let flip = geometry::orientation(tet.map(|v| DVec3::from_array(raw.points[v as usize]))) < 0;
+        let flip =
+            geometry::orientation(tet.map(|v| DVec3::from_array(raw.points[v as usize]))) < 0;
         for (f, l) in FACE_VERTS.iter().enumerate() {
             let mut o = [tet[l[0]], tet[l[1]], tet[l[2]]];
             if flip {
@@ -176,7 +192,10 @@ pub fn analyze(raw: &RawMesh) -> QualityReport {
             e.1.push(fi);
         }
     }
-    r.open_edges = edges.values().filter(|(net, fs)| *net != 0 || fs.len() % 2 == 1).count();
+    r.open_edges = edges
+        .values()
+        .filter(|(net, fs)| *net != 0 || fs.len() % 2 == 1)
+        .count();
     // Boundary components by union-find over shared edges.
     let mut parent: Vec<usize> = (0..boundary.len()).collect();
     fn find(p: &mut [usize], mut x: usize) -> usize {
@@ -194,7 +213,9 @@ pub fn analyze(raw: &RawMesh) -> QualityReport {
             }
         }
     }
-    r.boundary_components = (0..boundary.len()).filter(|&i| find(&mut parent, i) == i).count();
+    r.boundary_components = (0..boundary.len())
+        .filter(|&i| find(&mut parent, i) == i)
+        .count();
     r
 }
 
@@ -231,7 +252,9 @@ pub fn weld(raw: &mut RawMesh, eps: f64) -> WeldReport {
                     if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
                         for &j in list {
                             let q = raw.points[j as usize];
-                            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                            let d2 = (p[0] - q[0]).powi(2)
+                                + (p[1] - q[1]).powi(2)
+                                + (p[2] - q[2]).powi(2);
                             if d2 <= eps * eps {
                                 found = Some(j);
                                 break 'search;

@@ -65,58 +65,121 @@ pub fn face_key(tet: &[u32; 4], f: usize) -> [u32; 3] {
     k
 }
 
-#[inline]
-fn pack(k: [u32; 3]) -> u128 {
-    (k[0] as u128) << 64 | (k[1] as u128) << 32 | k[2] as u128
-}
+/// Per chunk of buckets: paired faces, boundary faces, non-manifold count and the first one.
+type BucketResult = (
+    Vec<(u32, u32)>,
+    Vec<FaceRef>,
+    usize,
+    Option<([u32; 3], Vec<u32>)>,
+);
 
 /// Build the face adjacency of `tets` (vertex ids must be valid and distinct in each tet).
+///
+/// O(n): a counting sort of the 4n faces by their smallest vertex id, then, inside each bucket
+/// (the few faces around one vertex), a small sort by the two other ids to pair faces up.
+/// Buckets are processed in parallel.
 pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
-    let mut keys: Vec<(u128, u32)> = tets
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(t, tet)| {
-            (0..4).map(move |f| (pack(face_key(tet, f)), FaceRef::new(t as u32, f).0))
-        })
-        .collect();
-    keys.par_sort_unstable();
-    let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
-    let mut boundary = Vec::new();
-    let mut bad = 0usize;
-    let mut first_bad: Option<(usize, usize)> = None;
-    let mut i = 0;
-    while i < keys.len() {
-        let mut j = i + 1;
-        while j < keys.len() && keys[j].0 == keys[i].0 {
-            j += 1;
+    let nv = tets
+        .iter()
+        .flat_map(|t| t.iter())
+        .copied()
+        .max()
+        .map_or(0, |m| m as usize + 1);
+    // Counting sort of faces by smallest vertex.
+    let mut start = vec![0u32; nv + 1];
+    for t in tets {
+        for f in 0..4 {
+            let k = face_key(t, f);
+            start[k[0] as usize + 1] += 1;
         }
-        match j - i {
-            1 => boundary.push(FaceRef(keys[i].1)),
-            2 => {
-                let (a, b) = (FaceRef(keys[i].1), FaceRef(keys[i + 1].1));
-                neighbors[a.tet() as usize][a.face()] = b.0;
-                neighbors[b.tet() as usize][b.face()] = a.0;
-            }
-            _ => {
-                bad += 1;
-                if first_bad.is_none() {
-                    first_bad = Some((i, j));
+    }
+    for i in 0..nv {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut faces = vec![0u32; tets.len() * 4];
+    for (ti, t) in tets.iter().enumerate() {
+        for f in 0..4 {
+            let k = face_key(t, f);
+            let slot = &mut fill[k[0] as usize];
+            faces[*slot as usize] = FaceRef::new(ti as u32, f).0;
+            *slot += 1;
+        }
+    }
+    // Pair faces within each bucket; buckets in parallel chunks.
+    let chunk = (nv / (rayon::current_num_threads() * 8)).max(1024);
+    let bucket_ranges: Vec<(usize, usize)> = (0..nv)
+        .step_by(chunk)
+        .map(|b| (b, (b + chunk).min(nv)))
+        .collect();
+    let results: Vec<BucketResult> = bucket_ranges
+        .par_iter()
+        .map(|&(b0, b1)| {
+            let mut pairs = Vec::new();
+            let mut boundary = Vec::new();
+            let mut bad = 0usize;
+            let mut first_bad = None;
+            let mut local: Vec<(u64, u32)> = Vec::new();
+            for b in b0..b1 {
+                let (lo, hi) = (start[b] as usize, start[b + 1] as usize);
+                local.clear();
+                for &fr in &faces[lo..hi] {
+                    let r = FaceRef(fr);
+                    let k = face_key(&tets[r.tet() as usize], r.face());
+                    local.push(((k[1] as u64) << 32 | k[2] as u64, fr));
+                }
+                local.sort_unstable();
+                let mut i = 0;
+                while i < local.len() {
+                    let mut j = i + 1;
+                    while j < local.len() && local[j].0 == local[i].0 {
+                        j += 1;
+                    }
+                    match j - i {
+                        1 => boundary.push(FaceRef(local[i].1)),
+                        2 => pairs.push((local[i].1, local[i + 1].1)),
+                        _ => {
+                            bad += 1;
+                            if first_bad.is_none() {
+                                let key = [b as u32, (local[i].0 >> 32) as u32, local[i].0 as u32];
+                                first_bad = Some((
+                                    key,
+                                    local[i..j]
+                                        .iter()
+                                        .take(8)
+                                        .map(|x| FaceRef(x.1).tet())
+                                        .collect(),
+                                ));
+                            }
+                        }
+                    }
+                    i = j;
                 }
             }
-        }
-        i = j;
-    }
-    if let Some((i, j)) = first_bad {
-        let k = keys[i].0;
+            (pairs, boundary, bad, first_bad)
+        })
+        .collect();
+    let bad: usize = results.iter().map(|r| r.2).sum();
+    if bad > 0 {
+        let (first_face, first_tets) = results
+            .iter()
+            .find_map(|r| r.3.clone())
+            .unwrap_or(([0; 3], Vec::new()));
         return Err(NonManifold {
             faces: bad,
-            first_tets: keys[i..j]
-                .iter()
-                .take(8)
-                .map(|x| FaceRef(x.1).tet())
-                .collect(),
-            first_face: [(k >> 64) as u32, (k >> 32) as u32, k as u32],
+            first_tets,
+            first_face,
         });
+    }
+    let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
+    let mut boundary = Vec::new();
+    for (pairs, bnd, _, _) in results {
+        for (a, b) in pairs {
+            let (a, b) = (FaceRef(a), FaceRef(b));
+            neighbors[a.tet() as usize][a.face()] = b.0;
+            neighbors[b.tet() as usize][b.face()] = a.0;
+        }
+        boundary.extend(bnd);
     }
     boundary.sort_unstable();
     Ok(Adjacency {

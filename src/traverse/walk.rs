@@ -256,17 +256,18 @@ impl<'a> Tracer<'a> {
             }
             // Exit face opposite v[k]: the new face in cyclic order (v[k+1], v[k+2], w) with
             // edges v[k+1]→v[k+2] (old), v[k+2]→w = −(w→v[k+2]), w→v[k+1].
-            let k = if q[2] < 0 && q[1] > 0 {
-                0
-            } else if q[0] < 0 && q[2] > 0 {
-                1
-            } else if q[1] < 0 && q[0] > 0 {
-                2
-            } else {
+            // Branch-free: which face is the exit is unpredictable from step to step.
+            let code = ((q[2] < 0) & (q[1] > 0)) as u32
+                | (((q[0] < 0) & (q[2] > 0)) as u32) << 1
+                | (((q[1] < 0) & (q[0] > 0)) as u32) << 2;
+            if code == 0 {
                 stats.lost_rays += 1;
                 return (Flow::Stop, t_in, any);
-            };
-            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+            }
+            let k = code.trailing_zeros() as usize;
+            const NEXT: [usize; 3] = [1, 2, 0];
+            const PREV: [usize; 3] = [2, 0, 1];
+            let (k1, k2) = (NEXT[k], PREV[k]);
             // The exit face in the cyclic order (w, v[k1], v[k2]): w takes v[k]'s place.
             // Its edges: w→v[k1] (rw[k1]), v[k1]→v[k2] (raw[k1]), v[k2]→w (−rw[k2]).
             let vk_id = v[k].id;
@@ -301,10 +302,13 @@ impl<'a> Tracer<'a> {
                 }
             }
             // Local index of the exit face = local index of the vertex opposite it (v[k]).
-            let Some(f) = ids.iter().position(|&x| x == vk_id) else {
+            let f = (ids[1] == vk_id) as usize
+                | ((ids[2] == vk_id) as usize) << 1
+                | ((ids[3] == vk_id) as usize * 3);
+            if ids[f] != vk_id {
                 stats.lost_rays += 1;
                 return (Flow::Stop, t_out, any);
-            };
+            }
             let nb = nbrs[tet as usize][f];
             if nb == BOUNDARY {
                 return (Flow::Continue, t_out, any);
