@@ -208,6 +208,46 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(120))]
+
+    /// Random Delaunay-like meshes: the box [0,1]² × [0,0.6], so the chord is known.
+    #[test]
+    fn walk_invariants_on_delaunay_prism_meshes(seed in 0u64..10_000, a in prop::array::uniform3(0.0f64..1.0), b in prop::array::uniform3(0.0f64..1.0), inside in any::<bool>()) {
+        let (pts, tets) = delaunay_prisms(25, 3, 0.2, seed);
+        let mesh = Mesh::from_arrays(&pts, &tets).unwrap();
+        mesh.sanity_check().unwrap();
+        prop_assert_eq!(mesh.report().inverted_fixed, 0);
+        let s = lin(&pts);
+        let (lo, hi) = (DVec3::ZERO, DVec3::new(1.0, 1.0, 0.6));
+        let c = (lo + hi) * 0.5;
+        let o = if inside { lo + DVec3::from_array(a) * (hi - lo) } else { c + (DVec3::from_array(a) - 0.5).normalize_or(DVec3::X) * 3.0 };
+        let target = lo + DVec3::from_array(b) * (hi - lo);
+        let ray = Ray::new(o, target - o);
+        let (rec, st) = trace(&mesh, &s, &ray);
+        prop_assert_eq!(st.lost_rays, 0);
+        check_segments(&rec.segments, &rec.pass_ends, &mesh, &s);
+        prop_assert!(rec.pass_ends.len() <= 1);
+        let mut seen: Vec<u32> = rec.segments.iter().map(|g| g.cell).collect();
+        seen.sort_unstable();
+        let n = seen.len();
+        seen.dedup();
+        prop_assert_eq!(seen.len(), n, "a tet was visited twice");
+        // Chord of the box along the ray, t >= 0.
+        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+        for k in 0..3 {
+            let (oo, d) = (ray.origin[k], ray.dir[k]);
+            if d == 0.0 { continue; }
+            let (p, q) = ((lo[k] - oo) / d, (hi[k] - oo) / d);
+            t0 = t0.max(p.min(q));
+            t1 = t1.min(p.max(q));
+        }
+        let chord = (t1 - t0).max(0.0);
+        let total: f64 = rec.segments.iter().map(|g| g.length()).sum();
+        prop_assert!((total - chord).abs() <= 1e-9 * (1.0 + chord), "length {} vs chord {}", total, chord);
+    }
+}
+
 fn lin(pts: &[[f64; 3]]) -> Vec<f64> {
     pts.iter().map(|p| p[0] - 2.0 * p[1] + 0.5 * p[2]).collect()
 }

@@ -346,3 +346,35 @@ fn cell_field_constant_per_tet() {
         "cell aligned",
     );
 }
+
+#[test]
+fn delaunay_prism_mesh_with_eye_on_vertices() {
+    // An unstructured mesh (2-D Delaunay extruded in jittered layers); the eye sits exactly on
+    // mesh vertices (interior and boundary) and rays aim at other vertices.
+    let (pts, tets) = delaunay_prisms(40, 4, 0.25, 17);
+    let field = smooth_field(&pts);
+    let case = Case {
+        pts: pts.clone(),
+        tets,
+        field,
+        cell: false,
+    };
+    check(
+        &case,
+        &persp([2.0, -1.2, 1.5], [0.5, 0.5, 0.5], [0.0, 0.0, 1.0], 40.0),
+        1e-3,
+        "delaunay outside",
+    );
+    for (e, t) in [
+        (pts.len() / 2, 3usize),
+        (pts.len() / 3, pts.len() - 1),
+        (5, pts.len() / 2),
+    ] {
+        check(
+            &case,
+            &persp(pts[e], pts[t], [0.0, 0.0, 1.0], 90.0),
+            1e-3,
+            "delaunay eye on a vertex",
+        );
+    }
+}

@@ -174,8 +174,8 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     if a.stats {
         let s = &out.stats;
         println!(
-            "load {:.3} s, render {:.3} s, {} rays ({} hit), {} crossings, {} passes, {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
-            load_s, out.seconds, s.rays, s.rays_hit, s.crossings, s.passes, s.faces_tested, s.degenerate_resolved, s.lost_rays
+            "load {:.3} s, render {:.3} s, {} rays ({} hit), {} crossings, {} passes ({} re-entries), {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
+            load_s, out.seconds, s.rays, s.rays_hit, s.crossings, s.passes, s.reentries, s.faces_tested, s.degenerate_resolved, s.lost_rays
         );
     }
     Ok(())

@@ -61,7 +61,7 @@ impl Field {
                 Component::Magnitude | Component::Index(0) => Ok(self.values.clone()),
                 Component::Index(i) => Err(Error::Field(format!(
                     "field '{}' has 1 component; component {i} does not exist",
-                    self.name
+                    crate::io::text::one_line(&self.name)
                 ))),
             };
         }
@@ -74,7 +74,7 @@ impl Field {
             Component::Index(i) if i < k => Ok(self.values.chunks_exact(k).map(|t| t[i]).collect()),
             Component::Index(i) => Err(Error::Field(format!(
                 "field '{}' has {k} components (0..{}); component {i} does not exist",
-                self.name,
+                crate::io::text::one_line(&self.name),
                 k - 1
             ))),
         }
@@ -102,6 +102,8 @@ pub(crate) fn check_values(
     components: usize,
     values: &[f64],
 ) -> Result<()> {
+    // Names come from files: keep the messages on one printable line.
+    let name = crate::io::text::one_line(name);
     if components == 0 {
         return Err(Error::Field(format!(
             "{assoc} field '{name}': 0 components"

@@ -331,10 +331,14 @@ impl Mesh {
             .find(|f| f.name == name && f.association == Association::Point)
             .or_else(|| self.fields.iter().find(|f| f.name == name))
             .ok_or_else(|| {
+                let name = crate::io::text::one_line(name);
                 let names: Vec<String> = self
                     .fields
                     .iter()
-                    .map(|f| format!("{} ({}, {} comp.)", f.name, f.association, f.components))
+                    .map(|f| {
+                        let n = crate::io::text::one_line(&f.name);
+                        format!("{n} ({}, {} comp.)", f.association, f.components)
+                    })
                     .collect();
                 Error::Field(format!(
                     "no field named '{name}'; the mesh has {}",

@@ -35,6 +35,9 @@ pub struct TraceStats {
     pub degenerate_resolved: u64,
     /// Rays whose walk failed (no exit face found, or the step bound hit). 0 on valid meshes.
     pub lost_rays: u64,
+    /// Re-entries: passes after a ray's first (it left the mesh and the entry search found
+    /// where it comes back: non-convex meshes, holes, components, cracks).
+    pub reentries: u64,
 }
 
 impl TraceStats {
@@ -47,6 +50,7 @@ impl TraceStats {
         self.faces_tested += o.faces_tested;
         self.degenerate_resolved += o.degenerate_resolved;
         self.lost_rays += o.lost_rays;
+        self.reentries += o.reentries;
     }
 }
 
@@ -102,6 +106,19 @@ impl<'a> Tracer<'a> {
         stats: &mut TraceStats,
     ) {
         stats.rays += 1;
+        let passes_before = stats.passes;
+        self.trace_passes(ray, sink, scratch, stats);
+        let passes = stats.passes - passes_before;
+        stats.reentries += passes.saturating_sub(1);
+    }
+
+    fn trace_passes<S: SegmentSink>(
+        &self,
+        ray: &Ray,
+        sink: &mut S,
+        scratch: &mut TraceScratch,
+        stats: &mut TraceStats,
+    ) {
         let frame = RayFrame::new(ray);
         let o = ray.origin;
         let inside_box = o.cmpge(self.lo).all() && o.cmple(self.hi).all();

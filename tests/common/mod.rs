@@ -307,3 +307,68 @@ pub fn scene_json(w: u32, h: u32, camera: &str, field: &str, tf: &OracleTf, extr
         }
     )
 }
+
+/// A "Delaunay-like" unstructured tet mesh of the box [0,1]² × [0, layers·dz]: a 2-D Delaunay
+/// triangulation (spade) of the 4 corners, random boundary points and random interior points,
+/// extruded into `layers` prism layers; interior layer heights are jittered per vertex, and
+/// each prism is split into 3 tets with the diagonal of every side quad running from the
+/// lower-id bottom vertex to the higher-id top vertex (so neighbouring prisms conform).
+pub fn delaunay_prisms(
+    n_interior: usize,
+    layers: usize,
+    dz: f64,
+    seed: u64,
+) -> (Vec<[f64; 3]>, Vec<[u32; 4]>) {
+    use spade::{DelaunayTriangulation, Point2, Triangulation};
+    let mut r = Rng(seed);
+    let mut pts2: Vec<[f64; 2]> = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    for k in 0..8 {
+        let u = 0.05 + 0.9 * r.f64();
+        pts2.push(match k % 4 {
+            0 => [u, 0.0],
+            1 => [1.0, u],
+            2 => [u, 1.0],
+            _ => [0.0, u],
+        });
+    }
+    for _ in 0..n_interior {
+        pts2.push([0.02 + 0.96 * r.f64(), 0.02 + 0.96 * r.f64()]);
+    }
+    let mut dt: DelaunayTriangulation<Point2<f64>> = DelaunayTriangulation::new();
+    let mut handle_to_id = std::collections::HashMap::new();
+    for (i, p) in pts2.iter().enumerate() {
+        if let Ok(h) = dt.insert(Point2::new(p[0], p[1])) {
+            handle_to_id.entry(h.index()).or_insert(i);
+        }
+    }
+    let n2 = pts2.len();
+    let mut pts = Vec::with_capacity(n2 * (layers + 1));
+    for l in 0..=layers {
+        for p in &pts2 {
+            let jit = if l == 0 || l == layers {
+                0.0
+            } else {
+                (r.f64() - 0.5) * 0.6 * dz
+            };
+            pts.push([p[0], p[1], l as f64 * dz + jit]);
+        }
+    }
+    let mut tets = Vec::new();
+    for f in dt.inner_faces() {
+        let vs = f.vertices().map(|v| handle_to_id[&v.fix().index()] as u32);
+        let mut t = vs;
+        t.sort_unstable();
+        let [a, b, c] = t;
+        for l in 0..layers as u32 {
+            let (lo, hi) = (l * n2 as u32, (l + 1) * n2 as u32);
+            for tet in [
+                [a + lo, b + lo, c + lo, c + hi],
+                [a + lo, b + lo, b + hi, c + hi],
+                [a + lo, a + hi, b + hi, c + hi],
+            ] {
+                tets.push(orient(&pts, tet));
+            }
+        }
+    }
+    (pts, tets)
+}
