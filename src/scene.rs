@@ -261,14 +261,27 @@ impl Scene {
             let path = one_line(&e.path().to_string());
             let inner = e.into_inner();
             let msg = one_line(&strip_position(&inner.to_string()));
+            let (line, column) = (inner.line(), inner.column());
+            let (location, message) = match path.as_str() {
+                // No JSON path is known (syntax errors before the first key): the place is
+                // the line and column.
+                "?" => (
+                    Location::Element(format!("line {line}, column {column}")),
+                    msg,
+                ),
+                "." => (
+                    Location::JsonPath("(top level)".into()),
+                    format!("{msg} (line {line}, column {column})"),
+                ),
+                _ => (
+                    Location::JsonPath(path),
+                    format!("{msg} (line {line}, column {column})"),
+                ),
+            };
             Error::Scene {
                 path: None,
-                location: Location::JsonPath(if path == "." {
-                    "(top level)".into()
-                } else {
-                    path
-                }),
-                message: format!("{msg} (line {}, column {})", inner.line(), inner.column()),
+                location,
+                message,
             }
         })?;
         raw.validate()

@@ -321,3 +321,27 @@ fn perspective_pixel_rays_follow_the_contract() {
     let f = (DVec3::ZERO - DVec3::new(2.0, 1.0, 1.0)).normalize();
     assert!((c.right - f.cross(DVec3::Z).normalize()).length() < 1e-14);
 }
+
+#[test]
+fn convexity_is_detected_exactly() {
+    for (name, convex) in [
+        ("sphere_5k", true),
+        ("sphere_10k", true),
+        ("torus_8k", false),
+        ("cavity", false),
+        ("two_spheres", false),
+        ("torus_tw", false),
+    ] {
+        let m =
+            Mesh::from_raw(tetcast::io::read_mesh(format!("meshes/{name}.vtu").as_ref()).unwrap())
+                .unwrap();
+        assert_eq!(m.is_convex(), convex, "{name}");
+    }
+    // A box grid is convex (coplanar boundary faces count as convex); with a notch it is not.
+    let (p, t) = kuhn_grid((3, 3, 2), 0.5, DVec3::ZERO, |_, _, _| true);
+    assert!(Mesh::from_arrays(&p, &t).unwrap().is_convex());
+    let (p, t) = kuhn_grid((3, 3, 2), 0.5, DVec3::ZERO, |i, j, k| {
+        !(i == 2 && j == 2 && k == 1)
+    });
+    assert!(!Mesh::from_arrays(&p, &t).unwrap().is_convex());
+}

@@ -152,7 +152,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let bytes_per_tet = (walk_bytes + bvh_bytes) as f64 / n;
     let rss = peak_rss_bytes().unwrap_or(0);
     if a.json {
-        println!(
+        outln!(
             "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, r.bvh_s, frame_s, a.frames,
@@ -160,34 +160,35 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             stats.degenerate_resolved, a.walk_only
         );
     } else {
-        println!(
+        outln!(
             "mesh            {} ({} tets, {} points, {} boundary faces)",
             a.mesh,
             mesh.num_tets(),
             mesh.points().len(),
             mesh.adjacency().boundary.len()
         );
-        println!("read            {read_s:.3} s");
-        println!("setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s)", r.validate_s, r.adjacency_s, r.bvh_s);
-        println!(
+        outln!("read            {read_s:.3} s");
+        outln!("setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s)", r.validate_s, r.adjacency_s, r.bvh_s);
+        outln!(
             "frame           {frame_s:.4} s median of {} ({}x{}, {threads} threads{})",
             a.frames,
             scene.width(),
             scene.height(),
             if a.walk_only { ", walk only" } else { "" }
         );
-        println!("rays/s          {:.3} M", rays / frame_s / 1e6);
-        println!(
+        outln!("rays/s          {:.3} M", rays / frame_s / 1e6);
+        outln!(
             "crossings       {crossings:.0} per frame ({:.1} per ray)",
             crossings / rays
         );
-        println!("ns/crossing     {ns_per_crossing:.1} per thread");
-        println!(
+        outln!("ns/crossing     {ns_per_crossing:.1} per thread");
+        outln!(
             "bytes/tet       {bytes_per_tet:.1} ({} B walk structures + {} B BVH)",
-            walk_bytes, bvh_bytes
+            walk_bytes,
+            bvh_bytes
         );
-        println!("peak RSS        {:.1} MB", rss as f64 / 1e6);
-        println!("lost rays       {}", stats.lost_rays);
+        outln!("peak RSS        {:.1} MB", rss as f64 / 1e6);
+        outln!("lost rays       {}", stats.lost_rays);
     }
     let _ = DVec3::ZERO;
     Ok(())

@@ -171,14 +171,14 @@ pub fn run(a: CompareArgs) -> Result<()> {
     let tet = render(&mesh, &scene, &RenderOptions::default())?;
     let skip = !a.no_skip;
     let (w, h) = (scene.width(), scene.height());
-    println!("mesh {}: {} tets; image {w}x{h}; tet path {:.3} s (exact integral, early termination off on both paths)", a.mesh.display(), mesh.num_tets(), tet.seconds);
+    outln!("mesh {}: {} tets; image {w}x{h}; tet path {:.3} s (exact integral, early termination off on both paths)", a.mesh.display(), mesh.num_tets(), tet.seconds);
     let Some(res) = res else {
         let list = a.sweep.clone().unwrap_or_default();
         return sweep(&a, &mesh, &scene, &tet, &list, skip);
     };
     let row = run_grid(&mesh, &scene, &tet, res, a.step, a.tol, skip)?;
     let r = &row.rep;
-    println!(
+    outln!(
         "grid {} (spacing {:.5}), step {:.5}; resampled {} points ({} inside) in {:.3} s = {:.3e} points/s; grid path {:.3} s",
         fmt_dims(&row.vol), row.vol.geometry().spacing().max_element(), row.step, r.points, r.inside, r.seconds, r.points_per_second, row.out.seconds
     );
@@ -205,7 +205,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
 fn write_diff(path: &Path, tet: &RenderOutput, row: &Row) -> Result<()> {
     let scale = row.diff.max_abs[4].max(row.diff.tol).max(1e-12);
     false_colour(&tet.image, &row.out.image, scale).write_png(path, [0.0, 0.0, 0.0, 1.0])?;
-    println!(
+    outln!(
         "difference image {} (black 0 .. white {scale:.3e}, largest channel difference per pixel)",
         path.display()
     );
@@ -223,9 +223,9 @@ fn sweep(
     if let Some(o) = &a.output {
         tet.image.write_png(&sibling(o, "_tet"), scene.background)?;
     }
-    println!();
-    println!("| N | grid | h | Δ | max abs | RMSE | mean abs | PSNR dB | px > tol | order max | order RMSE | order mean | resample s | points/s | march s |");
-    println!("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    outln!();
+    outln!("| N | grid | h | Δ | max abs | RMSE | mean abs | PSNR dB | px > tol | order max | order RMSE | order mean | resample s | points/s | march s |");
+    outln!("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let mut prev: Option<(f64, ImageDiff)> = None;
     for &n in list {
         let mut sc = scene.clone();
@@ -238,7 +238,7 @@ fn sweep(
                 format!("{:.2}", observed_order(*hp, f(dp), h, f(d)))
             })
         };
-        println!(
+        outln!(
             "| {n} | {} | {h:.4} | {:.4} | {:.3e} | {:.3e} | {:.3e} | {:.1} | {:.2}% | {} | {} | {} | {:.2} | {:.2e} | {:.2} |",
             fmt_dims(&row.vol), row.step, d.max_abs[4], d.rmse[4], d.mean_abs[4], d.psnr[4], 100.0 * d.frac_above[4],
             ord(|x| x.max_abs[4]), ord(|x| x.rmse[4]), ord(|x| x.mean_abs[4]),
@@ -254,7 +254,7 @@ fn sweep(
         }
         prev = Some((h, row.diff));
     }
-    println!();
-    println!("errors over all four premultiplied RGBA channels in [0, 1]; order = log(e1/e2) / log(h1/h2) between successive rows (log2 of the error ratio per halving of h)");
+    outln!();
+    outln!("errors over all four premultiplied RGBA channels in [0, 1]; order = log(e1/e2) / log(h1/h2) between successive rows (log2 of the error ratio per halving of h)");
     Ok(())
 }

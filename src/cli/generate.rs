@@ -39,7 +39,7 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     spec.seed = a.seed;
     let raw = jittered_grid(&spec);
     write_vtu(&a.output, &raw, VtuEncoding::AppendedRaw { zlib: true })?;
-    println!(
+    outln!(
         "{}: {} points, {} tets",
         a.output.display(),
         raw.points.len(),

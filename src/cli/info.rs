@@ -20,34 +20,34 @@ pub struct InfoArgs {
 
 fn print_quality(q: &tetcast::mesh::quality::QualityReport) {
     use tetcast::mesh::quality::RATIO_BINS;
-    println!("check       {} points, {} tets", q.points, q.tets);
+    outln!("check       {} points, {} tets", q.points, q.tets);
     let first =
         |x: &(usize, Option<usize>)| x.1.map(|i| format!(", first {i}")).unwrap_or_default();
-    println!(
+    outln!(
         "  indices out of range    {}{}",
         q.bad_indices.0,
         first(&q.bad_indices)
     );
-    println!(
+    outln!(
         "  repeated vertex ids     {}{}",
         q.repeated_ids.0,
         first(&q.repeated_ids)
     );
-    println!(
+    outln!(
         "  non-finite points       {}{}",
         q.non_finite_points.0,
         first(&q.non_finite_points)
     );
     for (name, n) in &q.non_finite_values {
-        println!("  non-finite values       {n} in field '{name}'");
+        outln!("  non-finite values       {n} in field '{name}'");
     }
-    println!("  inverted tets           {}", q.inverted);
-    println!("  zero-volume tets        {}", q.zero_volume);
-    println!(
+    outln!("  inverted tets           {}", q.inverted);
+    outln!("  zero-volume tets        {}", q.zero_volume);
+    outln!(
         "  duplicate points        {} (exactly coincident; --weld EPS merges near ones)",
         q.duplicate_points
     );
-    println!(
+    outln!(
         "  non-manifold faces      {}{}",
         q.non_manifold_faces.0,
         q.non_manifold_faces
@@ -55,18 +55,21 @@ fn print_quality(q: &tetcast::mesh::quality::QualityReport) {
             .map(|f| format!(", first {f:?}"))
             .unwrap_or_default()
     );
-    println!(
+    outln!(
         "  boundary faces          {}, {} surface components, {} open edges",
-        q.boundary_faces, q.boundary_components, q.open_edges
+        q.boundary_faces,
+        q.boundary_components,
+        q.open_edges
     );
-    println!("  unused points           {}", q.unused_points);
-    println!(
+    outln!("  unused points           {}", q.unused_points);
+    outln!(
         "  radius ratio (3 r_in / r_circ, 1 = regular): min {:.3e} (tet {})",
-        q.min_ratio.0, q.min_ratio.1
+        q.min_ratio.0,
+        q.min_ratio.1
     );
     let mut lo = 0.0;
     for (i, &hi) in RATIO_BINS.iter().enumerate() {
-        println!(
+        outln!(
             "    [{lo:<6}, {:<6})  {}",
             if i + 1 == RATIO_BINS.len() { 1.0 } else { hi },
             q.ratio_histogram[i]
@@ -80,9 +83,10 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let mut raw = tetcast::io::read_mesh(&a.mesh)?;
     if let Some(eps) = a.weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps);
-        println!(
+        outln!(
             "weld        {} points merged (eps {eps}), {} collapsed tets dropped",
-            w.merged, w.dropped_tets
+            w.merged,
+            w.dropped_tets
         );
     }
     if a.check {
@@ -91,7 +95,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let mesh = match tetcast::Mesh::from_raw(raw) {
         Ok(m) => m,
         Err(e) if a.check => {
-            println!("render      rejects this mesh: {e}");
+            outln!("render      rejects this mesh: {e}");
             return Ok(());
         }
         Err(e) => return Err(super::with_path(e, &a.mesh)),
@@ -99,18 +103,25 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let load_s = t0.elapsed().as_secs_f64();
     let r = mesh.report();
     let (lo, hi) = mesh.bounds();
-    println!("file        {}", a.mesh.display());
-    println!("points      {}", mesh.points().len());
-    println!("tets        {}", mesh.num_tets());
-    println!("boundary    {} faces", mesh.adjacency().boundary.len());
-    println!("components  {}", mesh.num_components());
-    println!(
+    outln!("file        {}", a.mesh.display());
+    outln!("points      {}", mesh.points().len());
+    outln!("tets        {}", mesh.num_tets());
+    outln!("boundary    {} faces", mesh.adjacency().boundary.len());
+    outln!("components  {}", mesh.num_components());
+    outln!(
         "bounds      [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
-        lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+        lo.x,
+        hi.x,
+        lo.y,
+        hi.y,
+        lo.z,
+        hi.z
     );
-    println!(
+    outln!(
         "volume      total {:.6e}, per tet min {:.3e} max {:.3e}",
-        r.total_volume, r.volume_range.0, r.volume_range.1
+        r.total_volume,
+        r.volume_range.0,
+        r.volume_range.1
     );
     for f in mesh.fields() {
         let (a0, a1) = f
@@ -121,15 +132,17 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
         } else {
             "magnitude range"
         };
-        println!(
+        outln!(
             "field       {} ({}, {} comp.): {what} [{a0:.6e}, {a1:.6e}]",
-            f.name, f.association, f.components
+            f.name,
+            f.association,
+            f.components
         );
     }
-    println!("quality     {} inverted (re-oriented), {} zero-volume, {} near-zero-volume, {} inconsistent faces, {} unused points",
+    outln!("quality     {} inverted (re-oriented), {} zero-volume, {} near-zero-volume, {} inconsistent faces, {} unused points",
         r.inverted_fixed, r.zero_volume, r.near_zero_volume, r.inconsistent_faces, r.unused_points);
     for w in r.warnings() {
-        println!("warning     {w}");
+        outln!("warning     {w}");
     }
     let pts = mesh.points().len() * 24;
     let tets = mesh.num_tets() * 16;
@@ -137,18 +150,20 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let bvh = mesh.boundary_bvh().bytes();
     let fields: usize = mesh.fields().iter().map(|f| f.values.len() * 8).sum();
     let total = pts + tets + adj + bvh + fields;
-    println!(
+    outln!(
         "memory      {:.2} MB: points {pts} B, tets {tets} B, adjacency {adj} B, boundary BVH {bvh} B, fields {fields} B ({:.1} B per tet)",
         total as f64 / 1e6,
         total as f64 / mesh.num_tets() as f64
     );
-    println!(
+    outln!(
         "setup       load+build {load_s:.3} s (validate {:.3} s, adjacency {:.3} s, BVH {:.3} s)",
-        r.validate_s, r.adjacency_s, r.bvh_s
+        r.validate_s,
+        r.adjacency_s,
+        r.bvh_s
     );
     if a.check {
         match mesh.sanity_check() {
-            Ok(()) => println!("check       all topological invariants hold"),
+            Ok(()) => outln!("check       all topological invariants hold"),
             Err(e) => {
                 return Err(tetcast::Error::Mesh(format!(
                     "{}: sanity check failed: {e}",

@@ -1,6 +1,23 @@
 //! Command-line parsing (clap) and dispatch. Raw arguments are parsed here, then validated
 //! into library objects; every error is printed as one line and exits with code 2.
 
+/// `println!` that never panics: a closed stdout (`tetcast info x | head`) is not an error
+/// worth a panic; the output is simply dropped.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `eprintln!` that never panics (stderr closed).
+macro_rules! errln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 mod bench;
 mod compare;
 mod generate;
@@ -52,7 +69,7 @@ pub fn run() -> i32 {
     match res {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("tetcast: error: {e}");
+            errln!("tetcast: error: {e}");
             2
         }
     }
@@ -74,7 +91,7 @@ pub(crate) fn load_mesh_with(
     if let Some(eps) = weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps);
         if !quiet {
-            eprintln!(
+            errln!(
                 "tetcast: {}: welded {} points (eps {eps}), dropped {} collapsed tets",
                 path.display(),
                 w.merged,

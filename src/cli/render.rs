@@ -108,7 +108,7 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     let load_s = t0.elapsed().as_secs_f64();
     if !a.quiet {
         for w in mesh.iter().flat_map(|m| m.report().warnings()) {
-            eprintln!("tetcast: warning: {}: {w}", a.mesh.display());
+            errln!("tetcast: warning: {}: {w}", a.mesh.display());
         }
     }
     let show_bar = !a.quiet && std::io::stderr().is_terminal();
@@ -173,7 +173,7 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     }
     if a.stats {
         let s = &out.stats;
-        println!(
+        outln!(
             "load {:.3} s, render {:.3} s, {} rays ({} hit), {} crossings, {} passes ({} re-entries), {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
             load_s, out.seconds, s.rays, s.rays_hit, s.crossings, s.passes, s.reentries, s.faces_tested, s.degenerate_resolved, s.lost_rays
         );

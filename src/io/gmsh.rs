@@ -144,6 +144,11 @@ impl<'a> Msh<'a> {
 
     /// A count, checked to be non-negative and at most `bytes_each` per item of the data left.
     fn count(&mut self, v: i64, what: &str, min_bytes_each: usize) -> Result<usize> {
+        if v < 0 {
+            return Err(self
+                .c
+                .err(format!("{what} is {v}; expected a non-negative count")));
+        }
         usize::try_from(v)
             .ok()
             .filter(|&n| n.saturating_mul(min_bytes_each) <= self.c.rest().len())

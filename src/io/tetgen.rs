@@ -348,10 +348,17 @@ fn parse_ele(text: &str, path: &Path, base: i64, mesh: &mut RawMesh) -> Result<(
             let id: i64 = num(t.get(1 + k), "a node id", path, l)?;
             let local = id.checked_sub(base).filter(|&x| (0..n_points).contains(&x));
             *v = local.and_then(|x| u32::try_from(x).ok()).ok_or_else(|| {
-                err(l, format!(
-                    "tetrahedron {idx}: node {id} does not exist (the .node file has nodes {base}..={})",
-                    base + n_points - 1
-                ))
+                let have = if n_points == 0 {
+                    "no nodes".to_string()
+                } else {
+                    format!("nodes {base}..={}", base + n_points - 1)
+                };
+                err(
+                    l,
+                    format!(
+                        "tetrahedron {idx}: node {id} does not exist (the .node file has {have})"
+                    ),
+                )
             })?;
         }
         mesh.tets.push(tet);

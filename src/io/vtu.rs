@@ -37,10 +37,24 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     }
     let (head, appended) = split_appended(bytes, path)?;
     let doc = roxmltree::Document::parse(&head).map_err(|e| {
+        // These two are only detected at the end of the text; roxmltree places them at 1:1.
+        let at_end = matches!(
+            e,
+            roxmltree::Error::UnclosedRootNode | roxmltree::Error::UnexpectedEndOfStream
+        );
+        let (line, what) = if at_end {
+            let last = head.lines().count().max(1);
+            (last, " (the file ends here)")
+        } else {
+            (e.pos().row as usize, "")
+        };
         Error::parse(
             path,
-            Location::Line(e.pos().row as usize),
-            format!("malformed XML: {}", super::text::one_line(&e.to_string())),
+            Location::Line(line),
+            format!(
+                "malformed XML: {}{what}",
+                super::text::one_line(&e.to_string())
+            ),
         )
     })?;
     let root = doc.root_element();

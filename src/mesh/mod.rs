@@ -6,6 +6,7 @@
 //! swapped) and counted. Zero- and near-zero-volume tets are kept, counted and reported in
 //! [`MeshReport`]; the walk passes through them correctly.
 
+mod convexity;
 pub mod field;
 pub mod geometry;
 pub mod gradient;
@@ -67,7 +68,7 @@ pub struct MeshReport {
     pub validate_s: f64,
     /// Seconds spent building the face adjacency.
     pub adjacency_s: f64,
-    /// Seconds spent building the boundary-face BVH.
+    /// Seconds spent building the boundary-face BVH (and testing convexity).
     pub bvh_s: f64,
 }
 
@@ -110,6 +111,7 @@ pub struct Mesh {
     bvh: BoundaryBvh,
     report: MeshReport,
     bounds: (DVec3, DVec3),
+    convex: bool,
 }
 
 impl Mesh {
@@ -269,6 +271,7 @@ impl Mesh {
         let bounds = geometry::bounds(&points);
         let t2 = Instant::now();
         let bvh = BoundaryBvh::build(&points, &tets, &adjacency.boundary);
+        let convex = convexity::is_convex(&points, &tets, &adjacency);
         report.bvh_s = t2.elapsed().as_secs_f64();
         Ok(Mesh {
             points,
@@ -278,6 +281,7 @@ impl Mesh {
             bvh,
             report,
             bounds,
+            convex,
         })
     }
 
@@ -313,6 +317,11 @@ impl Mesh {
     /// The number of tets.
     pub fn num_tets(&self) -> usize {
         self.tets.len()
+    }
+    /// True when the mesh is exactly convex (one component, one locally convex closed
+    /// boundary surface): rays enter it at most once.
+    pub fn is_convex(&self) -> bool {
+        self.convex
     }
     /// The number of connected components (through shared faces).
     pub fn num_components(&self) -> usize {

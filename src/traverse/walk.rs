@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::bvh::{barycentric, EntryQuery, FaceHit};
+use super::bvh::{barycentric, face_crossing, EntryQuery, FaceHit};
 use super::predicates::orient_edge;
 use super::ray::{Ray, RayFrame};
 use crate::integrate::{Flow, Segment, SegmentSink};
@@ -58,6 +58,9 @@ impl TraceStats {
 #[derive(Debug, Default)]
 pub struct TraceScratch {
     hits: Vec<FaceHit>,
+    /// The entry face of the previous ray traced with this scratch (coherence hint for
+    /// convex meshes).
+    last_entry: Option<FaceRef>,
 }
 
 /// Traces rays through a mesh with one choice of scalar.
@@ -126,6 +129,44 @@ impl<'a> Tracer<'a> {
         let step_bound = mesh.num_tets() as u64 + 8;
         let mut steps_left = step_bound;
         let mut any = false;
+        if !inside_box && mesh.is_convex() {
+            // A convex mesh is entered at most once. Neighbouring pixels usually enter through
+            // the same face: try the previous ray's entry face first (the exact crossing test
+            // makes any entering crossing at t >= 0 *the* entry), else the BVH.
+            let hinted = scratch
+                .last_entry
+                .and_then(|f| face_crossing(&frame, mesh.points(), mesh.tets(), f))
+                .filter(|h| h.entering && h.t >= 0.0);
+            let h = match hinted {
+                Some(h) => {
+                    stats.faces_tested += 1;
+                    Some(h)
+                }
+                None => {
+                    let (hit, tested) = mesh.boundary_bvh().first_entry(
+                        &frame,
+                        mesh.points(),
+                        mesh.tets(),
+                        &EntryQuery {
+                            t_lo: 0.0,
+                            after: None,
+                        },
+                    );
+                    stats.faces_tested += tested as u64 + scratch.last_entry.is_some() as u64;
+                    hit
+                }
+            };
+            if let Some(h) = h {
+                scratch.last_entry = Some(h.face);
+                stats.passes += 1;
+                let (_, _, hit_any) = self.walk(&frame, &h, 0.0, sink, stats, &mut steps_left);
+                sink.pass_end();
+                if hit_any {
+                    stats.rays_hit += 1;
+                }
+            }
+            return;
+        }
         if !inside_box {
             // The origin is outside the mesh: find entries one at a time, closest first. Each
             // pass ends at an exit; the next entry lies beyond it (up to rounding: a small
