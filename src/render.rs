@@ -70,7 +70,11 @@ pub fn render(mesh: &Mesh, scene: &Scene, opts: &RenderOptions) -> Result<Render
         Association::Point => Scalars::Point(&values),
         Association::Cell => Scalars::Cell(&values),
     };
-    let tracer = Tracer::new(mesh, scalars);
+    let mut tracer = Tracer::new(mesh, scalars);
+    if let crate::camera::Projection::Perspective { .. } = scene.camera.projection {
+        // Every ray starts at the eye: locate it once, so rays start in its tet.
+        tracer = tracer.with_origin(scene.camera.eye);
+    }
     render_with(&tracer, scene, opts)
 }
 

@@ -47,6 +47,16 @@ fn check(case: &Case, camera: &str, tol: f64, what: &str) -> (f64, usize) {
 }
 
 fn check_sized(case: &Case, camera: &str, size: (u32, u32), tol: f64, what: &str) -> (f64, usize) {
+    check_stats(case, camera, size, tol, what).0
+}
+
+fn check_stats(
+    case: &Case,
+    camera: &str,
+    size: (u32, u32),
+    tol: f64,
+    what: &str,
+) -> ((f64, usize), tetcast::traverse::TraceStats) {
     let mut mesh = Mesh::from_arrays(&case.pts, &case.tets).unwrap();
     mesh.sanity_check().unwrap();
     if case.cell {
@@ -89,7 +99,7 @@ fn check_sized(case: &Case, camera: &str, size: (u32, u32), tol: f64, what: &str
         covered > 20,
         "{what}: only {covered} pixels cover the mesh: the test would prove nothing"
     );
-    (max, covered)
+    ((max, covered), out.stats)
 }
 
 fn ortho(eye: [f64; 3], target: [f64; 3], up: [f64; 3], height: f64) -> String {

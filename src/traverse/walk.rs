@@ -38,6 +38,8 @@ pub struct TraceStats {
     /// Re-entries: passes after a ray's first (it left the mesh and the entry search found
     /// where it comes back: non-convex meshes, holes, components, cracks).
     pub reentries: u64,
+    /// Rays that started in the tet containing their origin (camera inside the mesh).
+    pub origin_starts: u64,
 }
 
 impl TraceStats {
@@ -51,6 +53,7 @@ impl TraceStats {
         self.degenerate_resolved += o.degenerate_resolved;
         self.lost_rays += o.lost_rays;
         self.reentries += o.reentries;
+        self.origin_starts += o.origin_starts;
     }
 }
 
@@ -73,6 +76,8 @@ pub struct Tracer<'a> {
     hi: DVec3,
     /// Rounding slack for "the next entry lies beyond the last exit" (world units).
     slack: f64,
+    /// A point known to lie strictly inside a tet (the perspective eye), and that tet.
+    origin_tet: Option<(DVec3, u32, [f64; 4])>,
 }
 
 impl<'a> Tracer<'a> {
@@ -86,7 +91,31 @@ impl<'a> Tracer<'a> {
             lo: lo - DVec3::splat(m),
             hi: hi + DVec3::splat(m),
             slack: 1e-9 * (hi - lo).length(),
+            origin_tet: None,
         }
+    }
+
+    /// Locate `origin` (e.g. a perspective eye shared by all rays) in the mesh, so that rays
+    /// starting there begin in the tet containing it instead of walking in from behind. Only
+    /// a point strictly inside a tet (all barycentric coordinates above 1e-9) is used; on a
+    /// face, edge or vertex the rays fall back to walking from their entry behind the origin.
+    /// Brute force over all tets (O(n), in parallel): once per frame.
+    pub fn with_origin(mut self, origin: DVec3) -> Self {
+        use rayon::prelude::*;
+        let inside = origin.cmpge(self.lo).all() && origin.cmple(self.hi).all();
+        if !inside {
+            return self;
+        }
+        let mesh = self.mesh;
+        self.origin_tet = (0..mesh.num_tets() as u32)
+            .into_par_iter()
+            .filter_map(|t| {
+                let l = crate::mesh::gradient::barycentric(mesh.tet_points(t), origin)?;
+                (l.iter().all(|&x| x > 1e-9)).then_some((t, l))
+            })
+            .min_by_key(|(t, _)| *t)
+            .map(|(t, l)| (origin, t, l));
+        self
     }
 
     /// The mesh traced.
@@ -199,6 +228,15 @@ impl<'a> Tracer<'a> {
             }
             return;
         }
+        if let Some((o, t0, lambda)) = self.origin_tet {
+            if o == ray.origin {
+                if let Some(()) =
+                    self.trace_from_origin_tet(&frame, t0, lambda, sink, stats, &mut steps_left)
+                {
+                    return;
+                }
+            }
+        }
         let hits = &mut scratch.hits;
         hits.clear();
         stats.faces_tested += mesh.boundary_bvh().query(
@@ -242,6 +280,142 @@ impl<'a> Tracer<'a> {
         if any {
             stats.rays_hit += 1;
         }
+    }
+
+    /// Start in tet `t0`, which strictly contains the ray origin (barycentric `lambda`): the
+    /// perturbed ray crosses two of its faces, one behind (t < 0) and one ahead; walk on from
+    /// the one ahead, then search for re-entries. `None` when the configuration is not the
+    /// expected one (the caller then falls back to walking in from behind).
+    fn trace_from_origin_tet<S: SegmentSink>(
+        &self,
+        frame: &RayFrame,
+        t0: u32,
+        lambda: [f64; 4],
+        sink: &mut S,
+        stats: &mut TraceStats,
+        steps_left: &mut u64,
+    ) -> Option<()> {
+        let mesh = self.mesh;
+        let ids = mesh.tets()[t0 as usize];
+        let mut best: Option<FaceHit> = None;
+        let mut crossed = 0;
+        for f in 0..4 {
+            if let Some(h) = face_crossing(frame, mesh.points(), mesh.tets(), FaceRef::new(t0, f)) {
+                crossed += 1;
+                match best {
+                    Some(b) if b.t >= h.t => {}
+                    _ => best = Some(h),
+                }
+            }
+        }
+        let exit = best?;
+        if crossed != 2 || exit.t < 0.0 {
+            return None;
+        }
+        stats.passes += 1;
+        stats.origin_starts += 1;
+        let l = FACE_VERTS[exit.face.face()];
+        let (s0, s1) = match self.scalars {
+            Scalars::Point(s) => (
+                (0..4).map(|i| lambda[i] * s[ids[i] as usize]).sum::<f64>(),
+                exit.bary[0] * s[ids[l[0]] as usize]
+                    + exit.bary[1] * s[ids[l[1]] as usize]
+                    + exit.bary[2] * s[ids[l[2]] as usize],
+            ),
+            Scalars::Cell(c) => (c[t0 as usize], c[t0 as usize]),
+        };
+        stats.crossings += 1;
+        stats.rays_hit += 1;
+        let seg = Segment {
+            t0: 0.0,
+            t1: exit.t,
+            s0,
+            s1,
+            cell: t0,
+        };
+        if sink.segment(&seg) == Flow::Stop {
+            sink.pass_end();
+            return Some(());
+        }
+        // Continue into the neighbour through the exit face: the same face seen from there.
+        let nb = mesh.adjacency().neighbors[t0 as usize][exit.face.face()];
+        let mut t_end = exit.t;
+        if nb != BOUNDARY {
+            let next = FaceRef(nb);
+            let nids = mesh.tets()[next.tet() as usize];
+            let nl = FACE_VERTS[next.face()];
+            // Re-express the crossing in the neighbour's vertex order (on a consistently
+            // oriented mesh its face cycle is the reverse of ours, so the sign flips).
+            let pos = |id: u32| (0..3).find(|&k| ids[l[k]] == id);
+            let order: Option<Vec<usize>> = nl.iter().map(|&k| pos(nids[k])).collect();
+            let order = order?;
+            let h = FaceHit {
+                t: exit.t,
+                face: next,
+                entering: true,
+                bary: [
+                    exit.bary[order[0]],
+                    exit.bary[order[1]],
+                    exit.bary[order[2]],
+                ],
+                proj: [
+                    exit.proj[order[0]],
+                    exit.proj[order[1]],
+                    exit.proj[order[2]],
+                ],
+                raw: {
+                    // raw[i] is the edge order[i] -> order[i+1] in our face.
+                    let edge = |a: usize, b: usize| -> f64 {
+                        if (a + 1) % 3 == b {
+                            exit.raw[a]
+                        } else {
+                            -exit.raw[b]
+                        }
+                    };
+                    [
+                        edge(order[0], order[1]),
+                        edge(order[1], order[2]),
+                        edge(order[2], order[0]),
+                    ]
+                },
+                // The sign of the first edge in the new order: σ along our cycle, −σ against it.
+                sign: if (order[0] + 1) % 3 == order[1] {
+                    exit.sign
+                } else {
+                    -exit.sign
+                },
+            };
+            let (flow, te, _) = self.walk(frame, &h, exit.t, sink, stats, steps_left);
+            t_end = te;
+            if flow == Flow::Stop {
+                sink.pass_end();
+                return Some(());
+            }
+        }
+        sink.pass_end();
+        // Re-entries beyond the end of this pass.
+        let mut q = EntryQuery {
+            t_lo: t_end - self.slack,
+            after: None,
+        };
+        loop {
+            let (hit, tested) =
+                mesh.boundary_bvh()
+                    .first_entry(frame, mesh.points(), mesh.tets(), &q);
+            stats.faces_tested += tested as u64;
+            let Some(h) = hit else { break };
+            stats.passes += 1;
+            let (flow, te, _) = self.walk(frame, &h, 0.0, sink, stats, steps_left);
+            sink.pass_end();
+            if flow == Flow::Stop {
+                break;
+            }
+            q = EntryQuery {
+                t_lo: te - self.slack,
+                after: Some((h.t, h.face)),
+            };
+        }
+        Some(())
     }
 
     /// Walk one pass from boundary entry `h`. Returns the flow, the distance where the pass
