@@ -38,6 +38,9 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Keep the file's storage order (default: Morton-reorder points and tets at setup).
+    #[arg(long)]
+    no_reorder: bool,
 }
 
 struct Count(u64);
@@ -91,6 +94,13 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let read_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let mesh = Mesh::from_raw(raw)?;
+    let t2 = Instant::now();
+    let mesh = if a.no_reorder {
+        mesh
+    } else {
+        mesh.reordered().0
+    };
+    let reorder_s = t2.elapsed().as_secs_f64();
     let build_s = t1.elapsed().as_secs_f64();
     let r = mesh.report().clone();
     let (assoc, values) = scene_scalars(&mesh, &scene)?;
@@ -153,9 +163,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let rss = peak_rss_bytes().unwrap_or(0);
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
-            rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, r.bvh_s, frame_s, a.frames,
+            rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, r.bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
             stats.degenerate_resolved, a.walk_only
         );
@@ -168,7 +178,10 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             mesh.adjacency().boundary.len()
         );
         outln!("read            {read_s:.3} s");
-        outln!("setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s)", r.validate_s, r.adjacency_s, r.bvh_s);
+        outln!(
+            "setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s, Morton reorder {reorder_s:.3} s)",
+            r.validate_s, r.adjacency_s, r.bvh_s
+        );
         outln!(
             "frame           {frame_s:.4} s median of {} ({}x{}, {threads} threads{})",
             a.frames,

@@ -11,6 +11,7 @@ pub mod field;
 pub mod geometry;
 pub mod gradient;
 pub mod quality;
+pub mod reorder;
 mod sanity;
 pub mod topology;
 
