@@ -70,12 +70,24 @@ pub fn render(mesh: &Mesh, scene: &Scene, opts: &RenderOptions) -> Result<Render
         Association::Point => Scalars::Point(&values),
         Association::Cell => Scalars::Cell(&values),
     };
-    let mut tracer = Tracer::new(mesh, scalars);
-    if let crate::camera::Projection::Perspective { .. } = scene.camera.projection {
-        // Every ray starts at the eye: locate it once, so rays start in its tet.
-        tracer = tracer.with_origin(scene.camera.eye);
-    }
+    let tracer = frame_tracer(mesh, scalars, &scene.camera);
     render_with(&tracer, scene, opts)
+}
+
+/// A tracer prepared for one frame of `camera`: the perspective eye located in its tet (rays
+/// start there when it is inside the mesh) and the boundary faces binned per image tile for
+/// the entry search. Both are per-frame work (O(n) and
+/// O(boundary faces)); the images are the same as with a plain [`Tracer::new`].
+pub fn frame_tracer<'a>(
+    mesh: &'a Mesh,
+    scalars: Scalars<'a>,
+    camera: &crate::camera::Camera,
+) -> Tracer<'a> {
+    let mut tracer = Tracer::new(mesh, scalars);
+    if let crate::camera::Projection::Perspective { .. } = camera.projection {
+        tracer = tracer.with_origin(camera.eye);
+    }
+    tracer.with_camera(camera)
 }
 
 struct Ctx<'a, Src: RaySource> {

@@ -61,3 +61,45 @@ fn reordered_mesh_renders_the_same_image() {
         assert!(a.image.pixels.iter().any(|p| p[3] > 0.1));
     }
 }
+
+#[test]
+fn tile_binned_entry_search_gives_identical_images() {
+    // A non-convex mesh: render() bins boundary faces per tile; tracing the same rays with a
+    // plain Tracer (BVH entry search) must give the same image bit for bit.
+    use tetcast::integrate::ExactDvr;
+    use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
+    let raw = tetcast::io::read_mesh("meshes/torus_8k.vtu".as_ref()).unwrap();
+    let mesh = Mesh::from_raw(raw).unwrap();
+    assert!(!mesh.is_convex());
+    let text = std::fs::read_to_string("meshes/torus_8k.scene.json").unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["image"] = serde_json::json!({"width": 64, "height": 48});
+    let scene = Scene::from_json_str(&json.to_string()).unwrap();
+    let a = render(&mesh, &scene, &RenderOptions::default()).unwrap();
+    let f = mesh.field("f").unwrap().values.clone();
+    let plain = Tracer::new(&mesh, Scalars::Point(&f));
+    let binned = Tracer::new(&mesh, Scalars::Point(&f)).with_camera(&scene.camera);
+    let (mut s1, mut s2) = (TraceStats::default(), TraceStats::default());
+    let mut sc = TraceScratch::default();
+    for r in 0..48 {
+        for c in 0..64 {
+            let ray = scene.camera.ray(r, c);
+            let mut x = ExactDvr::new(&scene.transfer_function, scene.early_termination);
+            let mut y = ExactDvr::new(&scene.transfer_function, scene.early_termination);
+            plain.trace(&ray, &mut x, &mut sc, &mut s1);
+            binned.trace(&ray, &mut y, &mut sc, &mut s2);
+            assert_eq!(x.acc.rgba(), y.acc.rgba(), "pixel ({r},{c})");
+            let p = a.image.get(r, c);
+            assert_eq!(p, y.acc.rgba().map(|v| v as f32));
+        }
+    }
+    assert_eq!(s1.crossings, s2.crossings);
+    // Even at this small size (faces of about a pixel) the tile lists test barely more faces
+    // than the BVH, with no tree to traverse.
+    assert!(
+        s2.faces_tested * 2 < s1.faces_tested * 3,
+        "binned {} vs BVH {} faces tested",
+        s2.faces_tested,
+        s1.faces_tested
+    );
+}

@@ -41,6 +41,10 @@ pub struct BenchArgs {
     /// Keep the file's storage order (default: Morton-reorder points and tets at setup).
     #[arg(long)]
     no_reorder: bool,
+    /// Plain per-ray entry search (no per-frame eye location or tile binning of boundary
+    /// faces), to measure what those save.
+    #[arg(long)]
+    plain: bool,
 }
 
 struct Count(u64);
@@ -120,6 +124,13 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         let mut s = scene.clone();
         s.camera = orbit(&scene.camera, dist, 0.5 * f as f64)?;
         let t = Instant::now();
+        // Per-frame preparation (eye location, tile binning) is part of the frame time.
+        let frame_tr = if a.plain {
+            tracer.clone()
+        } else {
+            tetcast::render::frame_tracer(&mesh, scalars, &s.camera)
+        };
+        let tracer = &frame_tr;
         let st = if a.walk_only {
             let (w, h) = (s.width(), s.height());
             (0..h)
@@ -138,7 +149,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     x
                 })
         } else {
-            render_with(&tracer, &s, &RenderOptions::default())?.stats
+            render_with(tracer, &s, &RenderOptions::default())?.stats
         };
         let dt = t.elapsed().as_secs_f64();
         if f > 0 {

@@ -16,6 +16,7 @@
 
 pub mod bvh;
 pub mod predicates;
+pub mod raster;
 pub mod ray;
 pub mod walk;
 

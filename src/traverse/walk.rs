@@ -67,7 +67,7 @@ pub struct TraceScratch {
 }
 
 /// Traces rays through a mesh with one choice of scalar.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Tracer<'a> {
     mesh: &'a Mesh,
     scalars: Scalars<'a>,
@@ -78,6 +78,8 @@ pub struct Tracer<'a> {
     slack: f64,
     /// A point known to lie strictly inside a tet (the perspective eye), and that tet.
     origin_tet: Option<(DVec3, u32, [f64; 4])>,
+    /// Boundary faces binned by image tile for the frame's camera.
+    raster: Option<std::sync::Arc<super::raster::EntryRaster>>,
 }
 
 impl<'a> Tracer<'a> {
@@ -92,6 +94,7 @@ impl<'a> Tracer<'a> {
             hi: hi + DVec3::splat(m),
             slack: 1e-9 * (hi - lo).length(),
             origin_tet: None,
+            raster: None,
         }
     }
 
@@ -115,6 +118,14 @@ impl<'a> Tracer<'a> {
             })
             .min_by_key(|(t, _)| *t)
             .map(|(t, l)| (origin, t, l));
+        self
+    }
+
+    /// Bin the boundary faces for `camera` (once per frame), so that its rays find their entry
+    /// faces in a short per-tile list instead of the BVH. Rays that are not this camera's
+    /// (or fall outside the image) still use the BVH; results are identical either way.
+    pub fn with_camera(mut self, camera: &crate::camera::Camera) -> Self {
+        self.raster = super::raster::EntryRaster::build(self.mesh, camera).map(std::sync::Arc::new);
         self
     }
 
@@ -158,6 +169,41 @@ impl<'a> Tracer<'a> {
         let step_bound = mesh.num_tets() as u64 + 8;
         let mut steps_left = step_bound;
         let mut any = false;
+        if let Some(cands) = if inside_box {
+            None
+        } else {
+            self.raster.as_ref().and_then(|r| r.candidates(ray))
+        } {
+            // Candidate faces from the frame's tile lists: test them all, then walk the
+            // entries in order (as below for the general case).
+            let hits = &mut scratch.hits;
+            hits.clear();
+            for &f in cands {
+                if let Some(h) = face_crossing(&frame, mesh.points(), mesh.tets(), f) {
+                    if h.entering && h.t >= 0.0 {
+                        hits.push(h);
+                    }
+                }
+            }
+            stats.faces_tested += cands.len() as u64;
+            hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.face.cmp(&b.face)));
+            let mut t_done = f64::NEG_INFINITY;
+            for &h in hits.iter() {
+                stats.passes += 1;
+                let (flow, t_end, hit) =
+                    self.walk(&frame, &h, t_done, sink, stats, &mut steps_left);
+                any |= hit;
+                sink.pass_end();
+                t_done = t_done.max(t_end);
+                if flow == Flow::Stop {
+                    break;
+                }
+            }
+            if any {
+                stats.rays_hit += 1;
+            }
+            return;
+        }
         if !inside_box && mesh.is_convex() {
             // A convex mesh is entered at most once. Neighbouring pixels usually enter through
             // the same face: try the previous ray's entry face first (the exact crossing test
