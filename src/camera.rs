@@ -45,6 +45,8 @@ pub struct Camera {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+    /// `tan(fov/2)` for perspective (1 for orthographic), computed once.
+    tan_half: f64,
 }
 
 impl Camera {
@@ -109,6 +111,10 @@ impl Camera {
                 }
             }
         }
+        let tan_half = match projection {
+            Projection::Perspective { fov_y_deg } => (fov_y_deg.to_radians() * 0.5).tan(),
+            Projection::Orthographic { .. } => 1.0,
+        };
         Ok(Camera {
             eye,
             forward,
@@ -117,6 +123,7 @@ impl Camera {
             projection,
             width,
             height,
+            tan_half,
         })
     }
 
@@ -125,8 +132,8 @@ impl Camera {
     pub fn ray_ndc(&self, x: f64, y: f64) -> Ray {
         let aspect = self.width as f64 / self.height as f64;
         match self.projection {
-            Projection::Perspective { fov_y_deg } => {
-                let th = (fov_y_deg.to_radians() * 0.5).tan();
+            Projection::Perspective { .. } => {
+                let th = self.tan_half;
                 let d = self.forward + self.right * (x * th * aspect) + self.up * (y * th);
                 Ray::new(self.eye, d)
             }

@@ -69,7 +69,7 @@ pub struct Lin {
 
 impl Lin {
     /// κ and rgb at `s` (not clamped to the piece).
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, s: f64) -> ([f64; 3], f64) {
         let x = s - self.origin;
         (

@@ -24,6 +24,7 @@ const GL_W: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
 
 /// Premultiplied colour and transmittance of one linear piece of length `h` with extinction
 /// `ka → kb` and colour `ca → cb`.
+#[inline(always)]
 pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> ([f64; 3], f64) {
     let a = ka * h;
     let b = 0.5 * (kb - ka) * h;
@@ -39,7 +40,7 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
 
 /// `exp(−x) − 1` for `x ≥ 0`: a Taylor polynomial below 0.125 (degree 10, truncation below
 /// 0.125¹¹/11! ≈ 3e-18, i.e. at rounding level), `f64::exp_m1` above.
-#[inline]
+#[inline(always)]
 pub fn expm1_neg(x: f64) -> f64 {
     if x < 0.125 {
         let y = -x;
@@ -64,6 +65,7 @@ pub fn expm1_neg(x: f64) -> f64 {
 pub const SERIES_TAU: f64 = 0.1;
 
 /// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`.
+#[inline(always)]
 fn pq(a: f64, b: f64, tau: f64, opacity: f64, m: f64) -> (f64, f64) {
     if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
         // P = ∫₀¹ (1 − e^{−E}) dx = Σ_{n≥1} (−1)^{n+1} m_n / n!,
@@ -222,7 +224,7 @@ pub fn for_each_piece(tf: &TransferFunction, seg: &Segment, f: impl FnMut(Piece)
 }
 
 /// [`for_each_piece`] with a piece-index hint carried from segment to segment.
-#[inline]
+#[inline(always)]
 pub fn for_each_piece_hint(
     tf: &TransferFunction,
     seg: &Segment,

@@ -42,7 +42,7 @@ impl Default for Accum {
 impl Accum {
     /// Composite a slab with premultiplied colour `c` and transmittance `t` behind what is
     /// already accumulated (front to back): `C += T·c`, `T *= t`.
-    #[inline]
+    #[inline(always)]
     pub fn add(&mut self, c: [f64; 3], t: f64) {
         for (acc, x) in self.color.iter_mut().zip(c) {
             *acc += self.transmittance * x;
