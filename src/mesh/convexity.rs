@@ -2,8 +2,9 @@
 //! after the first pass (and start from the previous pixel's entry face).
 //!
 //! A closed, connected polyhedral surface that is locally convex at every edge bounds a
-//! convex body. So the mesh is convex when it has one component, its boundary is a single
-//! closed surface in which every edge joins exactly two faces, and at every boundary edge the
+//! convex body. So the mesh is convex when its boundary is a single closed surface in which
+//! every edge joins exactly two faces (several components would have several surfaces), and
+//! at every boundary edge the
 //! far vertex of each face lies on the inner side of (or on) the other face's plane — decided
 //! with the exact orientation predicate, up to a tolerance of 1e-12 of the mesh size (mesher
 //! output puts Steiner points on flat facets with rounding, leaving dents of 1e-17): a
@@ -15,11 +16,13 @@ use glam::DVec3;
 
 use super::face_vertices;
 use super::geometry::orientation;
-use super::topology::{count_components, Adjacency};
+use super::topology::Adjacency;
 
 /// True when the mesh is (exactly) convex.
 pub fn is_convex(points: &[DVec3], tets: &[[u32; 4]], adj: &Adjacency) -> bool {
-    if adj.boundary.is_empty() || count_components(&adj.neighbors) != 1 {
+    // Several tet components have separate boundary surfaces (caught below, by the
+    // connectivity of the boundary surface), so the tets need not be traversed.
+    if adj.boundary.is_empty() {
         return false;
     }
     // Boundary edge -> the (up to two) faces using it, with their third vertex.
