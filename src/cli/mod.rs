@@ -54,9 +54,20 @@ pub fn run() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return code;
+            if !e.use_stderr() {
+                // --help, --version: clap's own output on stdout.
+                let _ = e.print();
+                return 0;
+            }
+            // Usage errors: one line, like every other error.
+            let text = e.to_string();
+            let first = text
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            errln!("tetcast: error: {first} (see tetcast --help)");
+            return 2;
         }
     };
     let res = match cli.command {

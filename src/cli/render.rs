@@ -147,7 +147,15 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     };
     let out = match (&grid, &mesh) {
         (Some(v), _) => tetcast::grid::render_volume(v, &scene, &opts, true)?,
-        (None, Some(m)) => render(m, &scene, &opts)?,
+        (None, Some(m)) => render(m, &scene, &opts).map_err(|e| match e {
+            // A field the mesh lacks (or of the wrong kind) is the scene's `field` key.
+            tetcast::Error::Field(msg) => tetcast::Error::Scene {
+                path: Some(a.scene.clone()),
+                location: tetcast::Location::JsonPath("field".into()),
+                message: format!("{}: {msg}", a.mesh.display()),
+            },
+            other => other,
+        })?,
         (None, None) => return Err(tetcast::Error::Unsupported("nothing to render".into())),
     };
     if let Ok(mut b) = bar.lock() {

@@ -15,7 +15,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::binary::read_file;
-use super::text::{check_utf8, one_line, Cursor};
+use super::text::{check_utf8, short, Cursor};
 use super::{RawField, RawMesh};
 use crate::{Error, Location, Result};
 
@@ -484,7 +484,7 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         v => {
             return Err(c.err(format!(
                 "MSH version {} is not supported; expected 2.x or 4.1",
-                one_line(v)
+                short(v)
             )))
         }
     };
@@ -556,7 +556,7 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             s if s.starts_with('$') => {
                 let end = format!("$End{}", s.get(1..).unwrap_or(""));
                 let at = find_word(m.c.rest(), end.as_bytes()).ok_or_else(|| {
-                    m.c.err(format!("section {} has no {}", one_line(s), one_line(&end)))
+                    m.c.err(format!("section {} has no {}", short(s), short(&end)))
                 })?;
                 m.c.take(at + end.len(), s)?;
             }

@@ -32,6 +32,16 @@ pub(crate) fn one_line(s: &str) -> String {
         .collect()
 }
 
+/// Like [`one_line`], and cut to at most 60 characters (marked with `…`), for quoting names
+/// and tokens of any length from the input in a message.
+pub(crate) fn short(s: &str) -> String {
+    const MAX: usize = 60;
+    match s.char_indices().nth(MAX) {
+        None => one_line(s),
+        Some((at, _)) => format!("{}…", one_line(s.get(..at).unwrap_or(s))),
+    }
+}
+
 /// See the module documentation.
 #[derive(Clone)]
 pub(crate) struct Cursor<'a> {
