@@ -26,7 +26,7 @@ use roxmltree::Node;
 
 use super::binary::{self, deflate, fmt_f64, write_atomic};
 use super::vtu::{find, VtuEncoding, VtuWriteOptions};
-use super::vtu_data::{array_type, read_f64, Appended, Ctx, Expect};
+use super::vtu_data::{array_type, read_f64, Ctx, Expect};
 use crate::grid::volume::{checked_points, GridArray, GridData, GridGeometry, Volume};
 use crate::{Error, Location, Result};
 
@@ -153,59 +153,7 @@ pub fn parse_vti(bytes: &[u8], path: &Path) -> Result<GridData> {
             )))
         }
     }
-    let big_endian = match root.attribute("byte_order") {
-        None | Some("LittleEndian") => false,
-        Some("BigEndian") => true,
-        Some(o) => {
-            return Err(vtk_err(format!(
-                "byte_order {o:?}; expected LittleEndian or BigEndian"
-            )))
-        }
-    };
-    let header_u64 = match root.attribute("header_type") {
-        None | Some("UInt32") => false,
-        Some("UInt64") => true,
-        Some(h) => {
-            return Err(vtk_err(format!(
-                "header_type {h:?}; expected UInt32 or UInt64"
-            )))
-        }
-    };
-    let zlib = match root.attribute("compressor") {
-        None | Some("") => false,
-        Some("vtkZLibDataCompressor") => true,
-        Some(c) => {
-            return Err(vtk_err(format!(
-                "compressor {c:?} is not supported; only vtkZLibDataCompressor (or none) is"
-            )))
-        }
-    };
-    let appended = match appended {
-        None => Appended::None,
-        Some(data) => {
-            let node = root.children().find(|n| n.has_tag_name("AppendedData"));
-            match node.and_then(|n| n.attribute("encoding")).unwrap_or("raw") {
-                "raw" => Appended::Raw(data),
-                "base64" => {
-                    Appended::Base64(&data[..find(data, b"</AppendedData>").unwrap_or(data.len())])
-                }
-                e => {
-                    return Err(Error::parse(
-                        path,
-                        el("AppendedData"),
-                        format!("encoding {e:?}; expected raw or base64"),
-                    ))
-                }
-            }
-        }
-    };
-    let ctx = Ctx {
-        path,
-        big_endian,
-        header_u64,
-        zlib,
-        appended,
-    };
+    let ctx = Ctx::from_root(path, root, appended)?;
     let img = root
         .children()
         .find(|n| n.has_tag_name("ImageData"))

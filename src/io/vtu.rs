@@ -16,7 +16,7 @@ use std::path::Path;
 use roxmltree::Node;
 
 use super::binary;
-use super::vtu_data::{array_type, read_f64, read_i64, Appended, Ctx, Expect};
+use super::vtu_data::{array_type, read_f64, read_i64, Ctx, Expect};
 use super::{check_vtk_types, mul, tets_from_ids, RawField, RawMesh};
 use crate::{Error, Location, Result};
 
@@ -83,60 +83,7 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             ))
         }
     }
-    let big_endian = match root.attribute("byte_order") {
-        None | Some("LittleEndian") => false,
-        Some("BigEndian") => true,
-        Some(o) => {
-            return Err(vtk_err(format!(
-                "byte_order {o:?}; expected LittleEndian or BigEndian"
-            )))
-        }
-    };
-    let header_u64 = match root.attribute("header_type") {
-        None | Some("UInt32") => false,
-        Some("UInt64") => true,
-        Some(h) => {
-            return Err(vtk_err(format!(
-                "header_type {h:?}; expected UInt32 or UInt64"
-            )))
-        }
-    };
-    let zlib = match root.attribute("compressor") {
-        None | Some("") => false,
-        Some("vtkZLibDataCompressor") => true,
-        Some(c) => {
-            return Err(vtk_err(format!(
-                "compressor {c:?} is not supported; only vtkZLibDataCompressor (or none) is"
-            )))
-        }
-    };
-    let appended = match appended {
-        None => Appended::None,
-        Some(data) => {
-            let node = root.children().find(|n| n.has_tag_name("AppendedData"));
-            match node.and_then(|n| n.attribute("encoding")).unwrap_or("raw") {
-                "raw" => Appended::Raw(data),
-                "base64" => {
-                    let end = find(data, b"</AppendedData>").unwrap_or(data.len());
-                    Appended::Base64(data.get(..end).unwrap_or(data))
-                }
-                e => {
-                    return Err(Error::parse(
-                        path,
-                        el("AppendedData"),
-                        format!("encoding {e:?}; expected raw or base64"),
-                    ))
-                }
-            }
-        }
-    };
-    let ctx = Ctx {
-        path,
-        big_endian,
-        header_u64,
-        zlib,
-        appended,
-    };
+    let ctx = Ctx::from_root(path, root, appended)?;
     let grid = child(root, "UnstructuredGrid")
         .ok_or_else(|| vtk_err("no <UnstructuredGrid> element".into()))?;
     let mut pieces = Vec::new();

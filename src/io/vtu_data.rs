@@ -29,6 +29,73 @@ pub(crate) struct Ctx<'a> {
     pub(crate) appended: Appended<'a>,
 }
 
+impl<'a> Ctx<'a> {
+    /// The decoding context a `<VTKFile>` root declares (byte order, header type, compressor,
+    /// appended data), shared by the `.vtu` and `.vti` readers. `appended` is the raw tail of
+    /// the file after `<AppendedData ...>_`, split off before XML parsing.
+    pub(crate) fn from_root(
+        path: &'a Path,
+        root: Node,
+        appended: Option<&'a [u8]>,
+    ) -> Result<Ctx<'a>> {
+        let vtk_err = |m: String| Error::parse(path, Location::Element("VTKFile".into()), m);
+        let big_endian = match root.attribute("byte_order") {
+            None | Some("LittleEndian") => false,
+            Some("BigEndian") => true,
+            Some(o) => {
+                return Err(vtk_err(format!(
+                    "byte_order {o:?}; expected LittleEndian or BigEndian"
+                )))
+            }
+        };
+        let header_u64 = match root.attribute("header_type") {
+            None | Some("UInt32") => false,
+            Some("UInt64") => true,
+            Some(h) => {
+                return Err(vtk_err(format!(
+                    "header_type {h:?}; expected UInt32 or UInt64"
+                )))
+            }
+        };
+        let zlib = match root.attribute("compressor") {
+            None | Some("") => false,
+            Some("vtkZLibDataCompressor") => true,
+            Some(c) => {
+                return Err(vtk_err(format!(
+                    "compressor {c:?} is not supported; only vtkZLibDataCompressor (or none) is"
+                )))
+            }
+        };
+        let appended = match appended {
+            None => Appended::None,
+            Some(data) => {
+                let node = root.children().find(|n| n.has_tag_name("AppendedData"));
+                match node.and_then(|n| n.attribute("encoding")).unwrap_or("raw") {
+                    "raw" => Appended::Raw(data),
+                    "base64" => {
+                        let end = super::vtu::find(data, b"</AppendedData>").unwrap_or(data.len());
+                        Appended::Base64(data.get(..end).unwrap_or(data))
+                    }
+                    e => {
+                        return Err(Error::parse(
+                            path,
+                            Location::Element("AppendedData".into()),
+                            format!("encoding {e:?}; expected raw or base64"),
+                        ))
+                    }
+                }
+            }
+        };
+        Ok(Ctx {
+            path,
+            big_endian,
+            header_u64,
+            zlib,
+            appended,
+        })
+    }
+}
+
 /// What an array must hold: one of `counts` values; `desc` explains it in messages.
 pub(crate) struct Expect<'s> {
     pub(crate) counts: &'s [usize],
