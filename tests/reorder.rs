@@ -103,3 +103,135 @@ fn tile_binned_entry_search_gives_identical_images() {
         s1.faces_tested
     );
 }
+
+#[test]
+fn from_raw_reordered_equals_from_raw_then_reordered() {
+    // A shuffled grid with a point field, a 3-component cell field and a few inverted tets.
+    let mut spec = GridSpec::with_tets(12_000);
+    spec.shuffle = true;
+    let mut raw = jittered_grid(&spec);
+    for t in raw.tets.iter_mut().step_by(7) {
+        t.swap(0, 1);
+    }
+    let n = raw.tets.len();
+    raw.cell_fields.push(tetcast::io::RawField {
+        name: "c3".into(),
+        components: 3,
+        values: (0..n * 3).map(|i| i as f64).collect(),
+    });
+    let a = Mesh::from_raw(raw.clone()).unwrap();
+    let (b, perm) = Mesh::from_raw_reordered(raw).unwrap();
+    b.sanity_check().unwrap();
+    assert_eq!(a.report().inverted_fixed, b.report().inverted_fixed);
+    assert_eq!(a.report().inverted_fixed, n.div_ceil(7));
+    assert_eq!(a.adjacency().boundary.len(), b.adjacency().boundary.len());
+    assert_eq!(a.is_convex(), b.is_convex());
+    // Same geometry per tet, fields follow their points and cells.
+    let (fa, fb) = (a.field("f").unwrap(), b.field("f").unwrap());
+    let (ca, cb) = (a.field("c3").unwrap(), b.field("c3").unwrap());
+    for (old, &new) in perm.tet_new_of_old.iter().enumerate() {
+        let mut pa = a.tet_points(old as u32);
+        let mut pb = b.tet_points(new);
+        let key = |p: &glam::DVec3| (p.x, p.y, p.z);
+        pa.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+        pb.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+        assert_eq!(pa, pb, "tet {old}");
+        let (o, w) = (old * 3, new as usize * 3);
+        assert_eq!(ca.values[o..o + 3], cb.values[w..w + 3]);
+    }
+    for (old, &new) in perm.point_new_of_old.iter().enumerate() {
+        assert_eq!(fa.values[old], fb.values[new as usize]);
+    }
+    // Neighbours are close in memory.
+    let mean_gap = |m: &Mesh| {
+        let nb = &m.adjacency().neighbors;
+        let (s, c) = nb
+            .iter()
+            .enumerate()
+            .flat_map(|(t, x)| x.iter().map(move |&v| (t, v)))
+            .filter(|&(_, v)| v != tetcast::mesh::BOUNDARY)
+            .fold((0.0, 0.0), |(s, c), (t, v)| {
+                (s + ((v >> 2) as f64 - t as f64).abs(), c + 1.0)
+            });
+        s / c
+    };
+    assert!(mean_gap(&b) * 10.0 < mean_gap(&a));
+    let scene = Scene::from_json_str(
+        r#"{"image":{"width":40,"height":32},"camera":{"projection":"perspective","eye":[3.6,-3.0,2.4],"target":[0,0,0],"up":[0,0,1],"fov_y_deg":30},"field":"f","transfer_function":{"points":[[0,0,0,1,0],[0.5,0,1,0,0.4],[1.1,1,0,0,0.9]],"unit_distance":0.3}}"#,
+    )
+    .unwrap();
+    let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
+    let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
+    assert_eq!(ia.stats.crossings, ib.stats.crossings);
+    assert_eq!(ib.stats.lost_rays, 0);
+    let max = ia
+        .image
+        .pixels
+        .iter()
+        .zip(&ib.image.pixels)
+        .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(max <= 1e-6, "{max}");
+}
+
+#[test]
+fn from_raw_reordered_errors_name_input_ids() {
+    use tetcast::io::{RawField, RawMesh};
+    // Three tets on one face, listed among valid tets far away so that reordering moves them.
+    let mut spec = GridSpec::with_tets(3_000);
+    spec.shuffle = true;
+    let mut raw = jittered_grid(&spec);
+    let base = raw.points.len() as u32;
+    raw.points.extend([
+        [10.0, 0.0, 0.0],
+        [11.0, 0.0, 0.0],
+        [10.0, 1.0, 0.0],
+        [10.0, 0.0, 1.0],
+        [10.0, 0.0, -1.0],
+        [10.2, 0.2, 2.0],
+    ]);
+    let b = base;
+    let bad = [
+        [b, b + 1, b + 2, b + 3],
+        [b, b + 2, b + 1, b + 4],
+        [b, b + 1, b + 2, b + 5],
+    ];
+    for (k, t) in bad.into_iter().enumerate() {
+        raw.tets.insert(17 + 100 * k, t);
+    }
+    let plain = Mesh::from_raw(raw.clone()).unwrap_err().to_string();
+    let re = Mesh::from_raw_reordered(raw.clone())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(plain, re);
+    // (The cell field now has 3 values too few: the mesh error comes first, as in from_raw.)
+    assert!(re.contains("tets [17, 117, 217]"), "{re}");
+    assert!(
+        re.contains(&format!("[{}, {}, {}]", b, b + 1, b + 2)),
+        "{re}"
+    );
+    // Input checks and field checks name input ids too.
+    let mut r2 = raw.clone();
+    r2.tets.truncate(16);
+    r2.tets.push([0, 1, 1, 2]);
+    let e = Mesh::from_raw_reordered(r2).unwrap_err().to_string();
+    assert!(e.contains("first tet 16"), "{e}");
+    let mut r3 = RawMesh {
+        tets: raw.tets[..16].to_vec(),
+        cell_fields: Vec::new(),
+        point_fields: Vec::new(),
+        ..raw.clone()
+    };
+    let mut vals = vec![0.0; r3.points.len()];
+    vals[5] = f64::NAN;
+    r3.point_fields.push(RawField {
+        name: "g".into(),
+        components: 1,
+        values: vals,
+    });
+    let e = Mesh::from_raw_reordered(r3.clone())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, Mesh::from_raw(r3).unwrap_err().to_string());
+    assert!(e.contains("point 5"), "{e}");
+}

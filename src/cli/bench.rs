@@ -97,16 +97,14 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     let read_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let mesh = Mesh::from_raw(raw)?;
-    let t2 = Instant::now();
     let mesh = if a.no_reorder {
-        mesh
+        Mesh::from_raw(raw)?
     } else {
-        mesh.reordered().0
+        Mesh::from_raw_reordered(raw)?.0
     };
-    let reorder_s = t2.elapsed().as_secs_f64();
     let build_s = t1.elapsed().as_secs_f64();
     let r = mesh.report().clone();
+    let reorder_s = r.reorder_s;
     let (assoc, values) = scene_scalars(&mesh, &scene)?;
     let scalars = match assoc {
         tetcast::mesh::Association::Point => Scalars::Point(&values),

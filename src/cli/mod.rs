@@ -98,6 +98,28 @@ pub(crate) fn load_mesh_with(
     weld: Option<f64>,
     quiet: bool,
 ) -> tetcast::Result<tetcast::Mesh> {
+    let raw = read_raw(path, weld, quiet)?;
+    tetcast::Mesh::from_raw(raw).map_err(|e| with_path(e, path))
+}
+
+/// [`load_mesh_with`] in Morton order (for rendering: the walk touches memory in order;
+/// images are the same, cell ids are permuted).
+pub(crate) fn load_mesh_reordered(
+    path: &std::path::Path,
+    weld: Option<f64>,
+    quiet: bool,
+) -> tetcast::Result<tetcast::Mesh> {
+    let raw = read_raw(path, weld, quiet)?;
+    Ok(tetcast::Mesh::from_raw_reordered(raw)
+        .map_err(|e| with_path(e, path))?
+        .0)
+}
+
+fn read_raw(
+    path: &std::path::Path,
+    weld: Option<f64>,
+    quiet: bool,
+) -> tetcast::Result<tetcast::io::RawMesh> {
     let mut raw = tetcast::io::read_mesh(path)?;
     if let Some(eps) = weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps);
@@ -110,7 +132,7 @@ pub(crate) fn load_mesh_with(
             );
         }
     }
-    tetcast::Mesh::from_raw(raw).map_err(|e| with_path(e, path))
+    Ok(raw)
 }
 
 /// Prefix mesh and field errors with the file they came from.

@@ -104,11 +104,7 @@ pub fn run(a: RenderArgs) -> tetcast::Result<()> {
     let mesh = match grid {
         Some(_) => None,
         // Morton order for the walk's memory locality (images are unchanged).
-        None => Some(
-            super::load_mesh_with(&a.mesh, a.weld, a.quiet)?
-                .reordered()
-                .0,
-        ),
+        None => Some(super::load_mesh_reordered(&a.mesh, a.weld, a.quiet)?),
     };
     let load_s = t0.elapsed().as_secs_f64();
     if !a.quiet {

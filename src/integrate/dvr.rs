@@ -294,8 +294,58 @@ pub fn for_each_piece_hint(
     }
 }
 
+impl ExactDvr<'_> {
+    /// The piece the whole segment lies in, when that is the hinted piece (the common case:
+    /// along a ray the scalar changes little from tet to tet). `None` when the segment is
+    /// empty, spans a knot, or the hint is wrong. For a non-constant segment both endpoints
+    /// may sit on the piece's ends (the open interval between them lies inside, and the
+    /// values at the ends are the limits from inside, which is what the general splitter
+    /// takes); a constant one must satisfy `lo <= s < hi`, as `lin_right` would.
+    #[inline(always)]
+    fn single_piece(&self, seg: &Segment) -> Option<Piece> {
+        let lin = self.tf.lins().get(self.hint)?;
+        let (lo, hi) = if seg.s0 <= seg.s1 {
+            (seg.s0, seg.s1)
+        } else {
+            (seg.s1, seg.s0)
+        };
+        let h = seg.t1 - seg.t0;
+        let inside = lin.lo <= lo && (hi < lin.hi || (lo < hi && hi <= lin.hi));
+        // `h > 0.0` is false for NaN too.
+        if !(inside && h > 0.0) {
+            return None;
+        }
+        let (ca, ka) = lin.at(seg.s0);
+        let (cb, kb) = lin.at(seg.s1);
+        Some(Piece {
+            t: seg.t0,
+            h,
+            ka,
+            kb,
+            ca,
+            cb,
+        })
+    }
+}
+
 impl SegmentSink for ExactDvr<'_> {
+    #[inline]
     fn segment(&mut self, seg: &Segment) -> Flow {
+        if let Some(p) = self.single_piece(seg) {
+            if p.ka == 0.0 && p.kb == 0.0 {
+                return Flow::Continue;
+            }
+            let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
+            if let Some(d) = self.depth.as_mut() {
+                d.piece(self.acc.transmittance, &p, t);
+            }
+            self.acc.add(c, t);
+            return if self.acc.saturated(self.early_termination) {
+                Flow::Stop
+            } else {
+                Flow::Continue
+            };
+        }
         let acc = &mut self.acc;
         let et = self.early_termination;
         let depth = &mut self.depth;

@@ -54,7 +54,7 @@ pub struct MeshReport {
     pub zero_volume: usize,
     /// Tets with `0 < |V| < NEAR_ZERO_REL * mean |V|` (slivers). Kept in the topology.
     pub near_zero_volume: usize,
-    /// First zero- or near-zero-volume tet, if any.
+    /// First zero- or near-zero-volume tet (smallest input id), if any.
     pub first_degenerate: Option<u32>,
     /// Interior faces whose two tets induce the same orientation on it (folded or
     /// overlapping cells); 0 on a valid mesh.
@@ -71,6 +71,9 @@ pub struct MeshReport {
     pub adjacency_s: f64,
     /// Seconds spent building the boundary-face BVH (and testing convexity).
     pub bvh_s: f64,
+    /// Seconds spent putting points and tets in Morton order
+    /// ([`Mesh::from_raw_reordered`]; 0 otherwise).
+    pub reorder_s: f64,
 }
 
 impl MeshReport {
@@ -140,8 +143,15 @@ impl Mesh {
         Ok(mesh)
     }
 
-    fn build(points: Vec<DVec3>, mut tets: Vec<[u32; 4]>) -> Result<Mesh> {
+    fn build(points: Vec<DVec3>, tets: Vec<[u32; 4]>) -> Result<Mesh> {
         let t0 = Instant::now();
+        Self::check_input(&points, &tets)?;
+        Self::build_checked(points, tets, t0, None)
+    }
+
+    /// The checks that need no topology, with input ids in the messages: counts, finite and
+    /// exactly representable coordinates, vertex ids in range and not repeated in a tet.
+    pub(crate) fn check_input(points: &[DVec3], tets: &[[u32; 4]]) -> Result<()> {
         if tets.is_empty() {
             return Err(Error::Mesh("the mesh has no tetrahedra".into()));
         }
@@ -210,11 +220,28 @@ impl Mesh {
                 tets[t]
             )));
         }
+        Ok(())
+    }
+
+    /// Orientation, volumes, adjacency and BVH of arrays that passed [`Self::check_input`].
+    /// `ids` maps tet and point ids back to input ids (`tet_old_of_new`, `point_old_of_new`)
+    /// when the arrays were permuted, so that messages and the report name input ids.
+    pub(crate) fn build_checked(
+        points: Vec<DVec3>,
+        mut tets: Vec<[u32; 4]>,
+        t0: Instant,
+        ids: Option<(&[u32], &[u32])>,
+    ) -> Result<Mesh> {
+        let tet_id = |t: usize| ids.map_or(t as u32, |(m, _)| m[t]);
+        let point_id = |p: u32| ids.map_or(p, |(_, m)| m[p as usize]);
         // Orientation, exactly.
-        let orient: Vec<i8> = tets
+        let (orient, vols): (Vec<i8>, Vec<f64>) = tets
             .par_iter()
-            .map(|t| geometry::orientation(t.map(|v| points[v as usize])))
-            .collect();
+            .map(|t| {
+                let p = t.map(|v| points[v as usize]);
+                (geometry::orientation(p), geometry::volume6(p).abs() / 6.0)
+            })
+            .unzip();
         let mut report = MeshReport::default();
         for (t, o) in tets.iter_mut().zip(&orient) {
             if *o < 0 {
@@ -222,10 +249,6 @@ impl Mesh {
                 report.inverted_fixed += 1;
             }
         }
-        let vols: Vec<f64> = tets
-            .par_iter()
-            .map(|t| geometry::volume6(t.map(|v| points[v as usize])).abs() / 6.0)
-            .collect();
         let total: f64 = vols.iter().sum();
         let mean = total / tets.len() as f64;
         report.total_volume = total;
@@ -243,8 +266,10 @@ impl Mesh {
             if near {
                 report.near_zero_volume += 1;
             }
-            if (zero || near) && report.first_degenerate.is_none() {
-                report.first_degenerate = Some(t as u32);
+            if zero || near {
+                // The smallest input id (the first in file order).
+                let id = tet_id(t);
+                report.first_degenerate = Some(report.first_degenerate.map_or(id, |f| f.min(id)));
             }
         }
         let mut used = vec![false; points.len()];
@@ -258,9 +283,13 @@ impl Mesh {
 
         let t1 = Instant::now();
         let mut adjacency = topology::build_adjacency(&tets).map_err(|nm| {
+            let mut face = nm.first_face.map(point_id);
+            face.sort_unstable();
+            let mut first: Vec<u32> = nm.first_tets.iter().map(|&t| tet_id(t as usize)).collect();
+            first.sort_unstable();
             Error::Mesh(format!(
                 "{} faces are shared by three or more tets, first face (vertices {:?}) shared by tets {:?}",
-                nm.faces, nm.first_face, nm.first_tets
+                nm.faces, face, first
             ))
         })?;
         if report.zero_volume > 0 {

@@ -6,9 +6,14 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::field::Association;
+use std::time::Instant;
+
+use super::field::{check_values, Association, Field};
+use super::geometry;
 use super::topology::{FaceRef, BOUNDARY};
 use super::Mesh;
+use crate::error::Result;
+use crate::io::RawMesh;
 use crate::traverse::bvh::BoundaryBvh;
 
 /// Spread the low 21 bits of `x` so that they occupy every third bit.
@@ -48,40 +53,9 @@ impl Mesh {
     /// renders are the same; it walks faster on meshes stored in a scattered order. Also
     /// returns the permutations (to map segment cell ids back to input tet ids).
     pub fn reordered(&self) -> (Mesh, Reordering) {
-        let (lo, hi) = self.bounds;
-        let ext = (hi - lo).max(DVec3::splat(1e-300));
-        let inv = DVec3::ONE / ext;
-        let pts = &self.points;
-        let mut porder: Vec<(u64, u32)> = pts
-            .par_iter()
-            .enumerate()
-            .map(|(i, p)| (morton(*p, lo, inv), i as u32))
-            .collect();
-        porder.par_sort_unstable();
-        let mut point_new_of_old = vec![0u32; pts.len()];
-        for (new, &(_, old)) in porder.iter().enumerate() {
-            point_new_of_old[old as usize] = new as u32;
-        }
-        let mut torder: Vec<(u64, u32)> = self
-            .tets
-            .par_iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let c = t.iter().map(|&v| pts[v as usize]).sum::<DVec3>() * 0.25;
-                (morton(c, lo, inv), i as u32)
-            })
-            .collect();
-        torder.par_sort_unstable();
-        let tet_old_of_new: Vec<u32> = torder.iter().map(|&(_, i)| i).collect();
-        let mut tet_new_of_old = vec![0u32; self.tets.len()];
-        for (new, &old) in tet_old_of_new.iter().enumerate() {
-            tet_new_of_old[old as usize] = new as u32;
-        }
-        let points: Vec<DVec3> = porder.iter().map(|&(_, old)| pts[old as usize]).collect();
-        let tets: Vec<[u32; 4]> = tet_old_of_new
-            .iter()
-            .map(|&old| self.tets[old as usize].map(|v| point_new_of_old[v as usize]))
-            .collect();
+        let (perm, point_old_of_new) = morton_orders(&self.points, &self.tets, self.bounds);
+        let (tet_new_of_old, tet_old_of_new) = (&perm.tet_new_of_old, &perm.tet_old_of_new);
+        let (points, tets) = permute(&self.points, &self.tets, &perm, &point_old_of_new);
         let remap = |nb: u32| {
             if nb == BOUNDARY {
                 BOUNDARY
@@ -91,7 +65,7 @@ impl Mesh {
             }
         };
         let neighbors: Vec<[u32; 4]> = tet_old_of_new
-            .iter()
+            .par_iter()
             .map(|&old| self.adjacency.neighbors[old as usize].map(remap))
             .collect();
         let mut boundary: Vec<FaceRef> = self
@@ -105,25 +79,16 @@ impl Mesh {
             .fields
             .iter()
             .map(|f| {
-                let mut g = f.clone();
-                let c = f.components;
-                match f.association {
-                    Association::Point => {
-                        for (new, &(_, old)) in porder.iter().enumerate() {
-                            g.values[new * c..(new + 1) * c].copy_from_slice(
-                                &f.values[old as usize * c..(old as usize + 1) * c],
-                            );
-                        }
-                    }
-                    Association::Cell => {
-                        for (new, &old) in tet_old_of_new.iter().enumerate() {
-                            g.values[new * c..(new + 1) * c].copy_from_slice(
-                                &f.values[old as usize * c..(old as usize + 1) * c],
-                            );
-                        }
-                    }
+                let order = match f.association {
+                    Association::Point => &point_old_of_new,
+                    Association::Cell => tet_old_of_new,
+                };
+                Field {
+                    name: f.name.clone(),
+                    association: f.association,
+                    components: f.components,
+                    values: gather(&f.values, f.components, order),
                 }
-                g
             })
             .collect();
         let bvh = BoundaryBvh::build(&points, &tets, &boundary);
@@ -140,15 +105,142 @@ impl Mesh {
             bounds: self.bounds,
             convex: self.convex,
         };
-        (
-            mesh,
-            Reordering {
-                point_new_of_old,
-                tet_new_of_old,
-                tet_old_of_new,
-            },
-        )
+        (mesh, perm)
     }
+
+    /// [`Mesh::from_raw`] followed by [`Mesh::reordered`], in one go and faster: the input
+    /// checks run first (messages name input ids), then points and tets are put in Morton
+    /// order and validation, orientation and adjacency run on the ordered arrays, where
+    /// they touch memory in order (see docs/performance.md for the times).
+    /// Messages and [`MeshReport::first_degenerate`](super::MeshReport) name input ids;
+    /// fields (given in input order) are permuted with their points or cells.
+    pub fn from_raw_reordered(raw: RawMesh) -> Result<(Mesh, Reordering)> {
+        let t0 = Instant::now();
+        let RawMesh {
+            points,
+            tets,
+            point_fields,
+            cell_fields,
+        } = raw;
+        let points: Vec<DVec3> = points.par_iter().map(|p| DVec3::from_array(*p)).collect();
+        Mesh::check_input(&points, &tets)?;
+        let check_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let bounds = geometry::bounds(&points);
+        let (perm, point_old_of_new) = morton_orders(&points, &tets, bounds);
+        let (new_points, new_tets) = permute(&points, &tets, &perm, &point_old_of_new);
+        drop((points, tets));
+        let reorder_s = t1.elapsed().as_secs_f64();
+        let mut mesh = Mesh::build_checked(
+            new_points,
+            new_tets,
+            Instant::now(),
+            Some((&perm.tet_old_of_new, &point_old_of_new)),
+        )?;
+        mesh.report.validate_s += check_s;
+        mesh.report.reorder_s = reorder_s;
+        // Fields are checked in input order (messages name input ids), after the mesh, as
+        // `from_raw` does.
+        for (fields, assoc, n) in [
+            (&point_fields, Association::Point, point_old_of_new.len()),
+            (&cell_fields, Association::Cell, perm.tet_old_of_new.len()),
+        ] {
+            for f in fields {
+                check_values(&f.name, assoc, n, f.components, &f.values)?;
+            }
+        }
+        for f in point_fields {
+            let v = gather(&f.values, f.components, &point_old_of_new);
+            mesh.add_point_field(&f.name, f.components, &v)?;
+        }
+        for f in cell_fields {
+            let v = gather(&f.values, f.components, &perm.tet_old_of_new);
+            mesh.add_cell_field(&f.name, f.components, &v)?;
+        }
+        Ok((mesh, perm))
+    }
+}
+
+/// Morton orders of points and tets (centroids) inside `bounds`: the permutations and the
+/// point order `point_old_of_new`.
+fn morton_orders(
+    pts: &[DVec3],
+    tets: &[[u32; 4]],
+    (lo, hi): (DVec3, DVec3),
+) -> (Reordering, Vec<u32>) {
+    let ext = (hi - lo).max(DVec3::splat(1e-300));
+    let inv = DVec3::ONE / ext;
+    let mut porder: Vec<(u64, u32)> = pts
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| (morton(*p, lo, inv), i as u32))
+        .collect();
+    porder.par_sort_unstable();
+    let point_old_of_new: Vec<u32> = porder.into_par_iter().map(|(_, i)| i).collect();
+    let point_new_of_old = inverse(&point_old_of_new);
+    // Tets in the order of their lowest-ranked vertex (ties in input order): the rank table
+    // is small and read in cache, where tet centroids would gather 4 scattered points per
+    // tet (10 M shuffled tets: 1.5 s for the centroids' codes alone).
+    let mut torder: Vec<u64> = tets
+        .par_iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let r = t
+                .iter()
+                .map(|&v| point_new_of_old[v as usize])
+                .min()
+                .unwrap_or(0);
+            (r as u64) << 32 | i as u64
+        })
+        .collect();
+    torder.par_sort_unstable();
+    let tet_old_of_new: Vec<u32> = torder.into_par_iter().map(|k| k as u32).collect();
+    let perm = Reordering {
+        point_new_of_old,
+        tet_new_of_old: inverse(&tet_old_of_new),
+        tet_old_of_new,
+    };
+    (perm, point_old_of_new)
+}
+
+/// The inverse permutation.
+fn inverse(old_of_new: &[u32]) -> Vec<u32> {
+    let mut new_of_old = vec![0u32; old_of_new.len()];
+    for (new, &old) in old_of_new.iter().enumerate() {
+        new_of_old[old as usize] = new as u32;
+    }
+    new_of_old
+}
+
+/// Points and tets in the new order, tets renumbered to the new point ids.
+fn permute(
+    pts: &[DVec3],
+    tets: &[[u32; 4]],
+    perm: &Reordering,
+    point_old_of_new: &[u32],
+) -> (Vec<DVec3>, Vec<[u32; 4]>) {
+    let points = point_old_of_new
+        .par_iter()
+        .map(|&old| pts[old as usize])
+        .collect();
+    let tets = perm
+        .tet_old_of_new
+        .par_iter()
+        .map(|&old| tets[old as usize].map(|v| perm.point_new_of_old[v as usize]))
+        .collect();
+    (points, tets)
+}
+
+/// Tuples of `components` values in the order `old_of_new`.
+fn gather(values: &[f64], components: usize, old_of_new: &[u32]) -> Vec<f64> {
+    let c = components;
+    let mut out = vec![0.0; old_of_new.len() * c];
+    out.par_chunks_mut(c.max(1))
+        .zip(old_of_new.par_iter())
+        .for_each(|(dst, &old)| {
+            dst.copy_from_slice(&values[old as usize * c..(old as usize + 1) * c])
+        });
+    out
 }
 
 #[cfg(test)]

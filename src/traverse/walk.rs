@@ -509,12 +509,17 @@ impl<'a> Tracer<'a> {
             Scalars::Cell(c) => c[tet as usize],
         };
         let mut any = false;
-        loop {
-            if *steps_left == 0 {
-                stats.lost_rays += 1;
-                return (Flow::Stop, t_in, any);
+        // Counters live in registers during the walk and are written back once.
+        let mut steps = *steps_left;
+        let mut degenerate_resolved = 0u64;
+        let mut crossings = 0u64;
+        let mut lost = 0u64;
+        let result = loop {
+            if steps == 0 {
+                lost += 1;
+                break (Flow::Stop, t_in, any);
             }
-            *steps_left -= 1;
+            steps -= 1;
             let ids = tets[tet as usize];
             let wid = ids[fin];
             let wp = frame.project(points[wid as usize]);
@@ -528,7 +533,7 @@ impl<'a> Tracer<'a> {
             let mut q = [0i8; 3];
             for k in 0..3 {
                 let (r, sg, degenerate) = orient_edge([wp[0], wp[1]], [v[k].p[0], v[k].p[1]]);
-                stats.degenerate_resolved += degenerate as u64;
+                degenerate_resolved += degenerate as u64;
                 rw[k] = r;
                 q[k] = sg * sigma;
             }
@@ -539,8 +544,8 @@ impl<'a> Tracer<'a> {
                 | (((q[0] < 0) & (q[2] > 0)) as u32) << 1
                 | (((q[1] < 0) & (q[0] > 0)) as u32) << 2;
             if code == 0 {
-                stats.lost_rays += 1;
-                return (Flow::Stop, t_in, any);
+                lost += 1;
+                break (Flow::Stop, t_in, any);
             }
             let k = code.trailing_zeros() as usize;
             const NEXT: [usize; 3] = [1, 2, 0];
@@ -561,7 +566,7 @@ impl<'a> Tracer<'a> {
                 Scalars::Point(_) => (s_in, wts[0] * v[i0].s + wts[1] * v[i1].s + wts[2] * v[i2].s),
                 Scalars::Cell(cv) => (cv[tet as usize], cv[tet as usize]),
             };
-            stats.crossings += 1;
+            crossings += 1;
             if t_out >= 0.0 {
                 let mut seg = Segment {
                     t0: t_in,
@@ -576,7 +581,7 @@ impl<'a> Tracer<'a> {
                 }
                 any = true;
                 if sink.segment(&seg) == Flow::Stop {
-                    return (Flow::Stop, t_out, any);
+                    break (Flow::Stop, t_out, any);
                 }
             }
             // Local index of the exit face = local index of the vertex opposite it (v[k]).
@@ -584,19 +589,24 @@ impl<'a> Tracer<'a> {
                 | ((ids[2] == vk_id) as usize) << 1
                 | ((ids[3] == vk_id) as usize * 3);
             if ids[f] != vk_id {
-                stats.lost_rays += 1;
-                return (Flow::Stop, t_out, any);
+                lost += 1;
+                break (Flow::Stop, t_out, any);
             }
             let nb = nbrs[tet as usize][f];
             if nb == BOUNDARY {
-                return (Flow::Continue, t_out, any);
+                break (Flow::Continue, t_out, any);
             }
             let next = FaceRef(nb);
             tet = next.tet();
             fin = next.face();
             t_in = t_out;
             s_in = s1;
-        }
+        };
+        *steps_left = steps;
+        stats.degenerate_resolved += degenerate_resolved;
+        stats.crossings += crossings;
+        stats.lost_rays += lost;
+        result
     }
 }
 
