@@ -21,11 +21,19 @@ Points that no tet uses are dropped.
 After building, the script checks every mesh found in the output folder (reading the files
 back), prints a summary, and rewrites <outdir>/manifest.json and <outdir>/README.md.
 
+The big benchmark meshes (sphere_100k, torus_100k, sphere_1m: the VTK peer's recipes for
+`tetcast bench` and tools/bench_vs_vtk.py) are not committed. They are built only when named
+or with --big, never by the default run or --all, and only into a folder outside meshes/
+(--outdir, e.g. target/big-meshes); that folder gets its own README.md and manifest.json.
+
 Usage (from anywhere; paths are relative to the repository root by default):
   python tools/make_meshes.py                    # all TetGen meshes + the copied peer meshes
   python tools/make_meshes.py --only cavity      # one mesh (repeatable / several names)
   python tools/make_meshes.py --only torus_ftw   # fTetWild: NOT reproducible, overwrites the shipped one
   python tools/make_meshes.py --check-only       # only check the files and rewrite README/manifest
+  python tools/make_meshes.py --big --outdir target/big-meshes          # the 3 big meshes (minutes)
+  python tools/make_meshes.py --only sphere_100k --outdir target/big-meshes
+  python tools/make_meshes.py --check-only --outdir target/big-meshes   # check that folder only
 """
 from __future__ import annotations
 
@@ -279,6 +287,33 @@ def gen_two_spheres():
         tetgen=p)
 
 
+# Big benchmark meshes: the VTK peer's recipes (SPHERE_TARGETS / TORUS_TETGEN_TARGETS in
+# shared/peer/make_meshes.py), same TetGen switches: -pq1.5a<maxvolume> plus a Steiner point cap
+# (-S) far above TetGen's default of 100000, which would stop sphere_1m at about 630k tets.
+BIG_STEINERLEFT = 100_000_000
+
+
+def gen_sphere_big(subdivisions: int, maxvolume: float):
+    v, f = icosphere(subdivisions)
+    nodes, elems, p = tetgen_mesh(v, f, maxvolume=maxvolume, steinerleft=BIG_STEINERLEFT)
+    return nodes, elems, dict(
+        surface=f"icosphere, {subdivisions} subdivisions, radius 1 ({len(f)} triangles)", tetgen=p)
+
+
+def gen_sphere_100k():
+    return gen_sphere_big(4, 7.5e-5)
+
+
+def gen_sphere_1m():
+    return gen_sphere_big(5, 7.5e-6)
+
+
+def gen_torus_100k():
+    v, f = torus_surface(96, 32)
+    nodes, elems, p = tetgen_mesh(v, f, maxvolume=6e-5, steinerleft=BIG_STEINERLEFT)
+    return nodes, elems, dict(surface=f"torus R=1 r=0.4, 96 x 32 grid ({len(f)} triangles)", tetgen=p)
+
+
 FTW_PARAMS = dict(edge_length_abs=0.065, optimize=False)
 
 
@@ -337,7 +372,18 @@ MESHES = {
     "sphere_10k": dict(copy="meshes/sphere_10k.vtu", shape="unit sphere", convex=True,
                        generator="TetGen (VTK peer's file, copied as is)", deterministic=True,
                        node_ele=False, peer_camera=True),
+    # big benchmark meshes: not committed, never in meshes/ (see BIG_MESHES); the peer's camera,
+    # as the bench and tools/bench_vs_vtk.py use
+    "sphere_100k": dict(gen=gen_sphere_100k, shape="unit sphere", convex=True, generator="TetGen",
+                        deterministic=True, node_ele=False, big=True, peer_camera=True),
+    "torus_100k": dict(gen=gen_torus_100k, shape="torus R=1, r=0.4 (genus 1)", convex=False,
+                       generator="TetGen", deterministic=True, node_ele=False, big=True,
+                       peer_camera=True),
+    "sphere_1m": dict(gen=gen_sphere_1m, shape="unit sphere", convex=True, generator="TetGen",
+                      deterministic=True, node_ele=False, big=True, peer_camera=True),
 }
+BIG_MESHES = [n for n, s in MESHES.items() if s.get("big")]
+BIG_OUTDIR_HINT = "target/big-meshes"
 
 
 # --------------------------------------------------------------------------------------------
@@ -597,10 +643,31 @@ def camera_fill(pts, eye):
 
 
 def human(n):
+    if n >= 1024 * 1024:
+        return f"{n / 1024 / 1024:.1f} MiB"
     return f"{n / 1024:.0f} KiB" if n >= 1024 else f"{n} B"
 
 
+def folder_label(outdir: Path) -> str:
+    """How the docs name the output folder: relative to the repository root when inside it."""
+    try:
+        return outdir.resolve().relative_to(REPO_ROOT).as_posix() + "/"
+    except ValueError:
+        return outdir.resolve().as_posix() + "/"
+
+
+def and_list(names) -> str:
+    names = [f"`{n}`" for n in names]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def write_docs(outdir: Path, stats: dict, metas: dict):
+    """Rewrite <outdir>/manifest.json and <outdir>/README.md, describing the meshes of `stats`
+    (those found in outdir). For meshes/ the text is the committed one; any other folder gets a
+    description of what it holds, and meshes/ is not touched."""
+    default = outdir.resolve() == DEFAULT_OUTDIR.resolve()
+    label = folder_label(outdir)
+    outarg = "" if default else f" --outdir {label.rstrip('/')}"
     manifest = {"gaussians": GAUSSIANS, "meshes": {}}
     old = {}
     if (outdir / "manifest.json").exists():
@@ -610,40 +677,59 @@ def write_docs(outdir: Path, stats: dict, metas: dict):
         entry = dict(shape=spec["shape"], generator=spec["generator"], convex=spec["convex"],
                      deterministic=spec["deterministic"])
         entry["parameters"] = metas.get(name) or old.get(name, {}).get("parameters", {})
-        entry["parameters"].pop("build_seconds", None)
+        if not spec.get("big"):  # the big meshes keep their build time (not committed anyway)
+            entry["parameters"].pop("build_seconds", None)
         entry.update(s)
         manifest["meshes"][name] = entry
     (outdir / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
 
+    big = [n for n in stats if MESHES[n].get("big")]
+    copied = [n for n in stats if "copy" in MESHES[n]]
     total = sum(sum(s["files"].values()) for s in stats.values())
     total += (outdir / "manifest.json").stat().st_size
     L = []
-    L.append("# Test meshes for tetcast\n")
+    if default:
+        L.append("# Test meshes for tetcast\n")
+    else:
+        L.append(f"# Meshes for tetcast in `{label}`\n")
     L.append("Generated by `tools/make_meshes.py` (see `tools/README.md`); this file and `manifest.json` "
              "(every number below, plus bounds and generator parameters, machine-readable) are rewritten "
              "by that script from the files themselves.\n")
+    if not default:
+        L.append(f"This folder is not committed: it was written by `tools/make_meshes.py{outarg}`, and this "
+                 "file describes only the meshes in it (the committed test meshes are described in "
+                 "`meshes/README.md`)."
+                 + (f" {and_list(big)} {'is a big benchmark mesh' if len(big) == 1 else 'are the big benchmark meshes'} "
+                    "(the VTK peer's recipes), for `tetcast bench` and "
+                    f"`tools/bench_vs_vtk.py --mesh-dir {label.rstrip('/')}`; "
+                    "`tools/make_meshes.py` never writes them into `meshes/`." if big else "") + "\n")
     L.append("Conventions: in the generated meshes every tet has `det[p1-p0, p2-p0, p3-p0] > 0` "
              "(VTK_TETRA orientation), decided with an exact rational determinant for slivers (a tet whose "
-             "exact determinant is 0 could not be oriented; the *flat* column counts them). The copied "
-             "`torus_tw.vtu` is kept byte for byte as the peer wrote it, and the peer oriented by the float "
-             "determinant: see the *negative* column. No unused points; "
+             "exact determinant is 0 could not be oriented; the *flat* column counts them). "
+             + ("The copied `torus_tw.vtu` is kept byte for byte as the peer wrote it, and the peer oriented "
+                "by the float determinant: see the *negative* column. " if "torus_tw" in stats else "")
+             + "No unused points; "
              "`.vtu` is VTK XML UnstructuredGrid, binary, zlib-compressed, `header_type=\"UInt32\"`, "
              "points Float64; `connectivity`, `offsets` and `types` all Int64 (meshio writes `types` as Int64, "
              "not UInt8); fields Float64; one `tetra` block. Each binary DataArray is the base64 of the "
              "zlib block header (UInt32 words: nblocks, block size, last block size, compressed sizes) "
              "followed by a separate base64 string of the compressed blocks (VTK's convention: the first "
              "8 characters give nblocks, and the header takes 4*ceil((12 + 4*nblocks)/3) characters). Everything is centred at the origin.\n")
-    L.append("Fields (the copied peer meshes `sphere_10k`, `torus_tw` have only `f`):\n")
+    only_f = sorted(n for n in copied if "lin" not in stats[n]["point_fields"])
+    L.append((f"Fields (the copied peer meshes {', '.join(f'`{n}`' for n in only_f)} have only `f`):\n"
+              if only_f else "Fields:\n"))
     L.append("- point `f` = sum_i w_i exp(-|x-c_i|^2 / (2 s_i^2)) with (c, w, s) = ((0.8,0,0), 1.0, 0.3), "
              "((0,0.8,0.1), 0.8, 0.25), ((-0.6,-0.5,-0.1), 0.9, 0.35), ((0,0,0), 0.5, 0.5); "
              "the same function as the VTK peer's, evaluated at the points.")
     L.append("- point `lin` = x + 2y + 3z (linear: any linear interpolation of it inside a tet is exact).")
     L.append("- cell `cellid_mod7` = (cell index mod 7) as Float64, cell index in the written order.\n")
-    L.append("`.node`/`.ele` (TetGen ASCII, 0-based, only for `cavity` and `two_spheres`): the first line "
-             "of `.node` is `# NAME: x y z f lin` (attribute names after x y z), then `<n> 3 2 0`, then "
-             "`i x y z f lin` with shortest round-trip floats (`repr`), bit-identical to the `.vtu`. "
-             "`.ele`: `# NAME: v0 v1 v2 v3 cellid_mod7 ...`, then `<m> 4 1`, then `i v0 v1 v2 v3 c` "
-             "(one integer tet attribute = cellid_mod7).\n")
+    with_node = [n for n, s in stats.items() if f"{n}.node" in s["files"]]
+    if with_node:
+        L.append(f"`.node`/`.ele` (TetGen ASCII, 0-based, only for {and_list(with_node)}): the first line "
+                 "of `.node` is `# NAME: x y z f lin` (attribute names after x y z), then `<n> 3 2 0`, then "
+                 "`i x y z f lin` with shortest round-trip floats (`repr`), bit-identical to the `.vtu`. "
+                 "`.ele`: `# NAME: v0 v1 v2 v3 cellid_mod7 ...`, then `<m> 4 1`, then `i v0 v1 v2 v3 c` "
+                 "(one integer tet attribute = cellid_mod7).\n")
     L.append("## Files\n")
     L.append("| name | shape | generator | tets | points | fields (point / cell) | convex | reproducible | files (size) |")
     L.append("|---|---|---|---:|---:|---|---|---|---|")
@@ -654,8 +740,8 @@ def write_docs(outdir: Path, stats: dict, metas: dict):
                  f"{', '.join(s['point_fields'])} / {', '.join(s['cell_fields']) or '-'} | "
                  f"{'yes' if spec['convex'] else 'no'} | "
                  f"{'yes (byte-identical rerun)' if spec['deterministic'] and 'copy' not in spec else ('no: shipped' if not spec['deterministic'] else 'copied')} | {files} |")
-    L.append(f"\nTotal size of `meshes/`: about {total / 1024 / 1024:.2f} MiB.\n")
-    L.append("## Checks (`python tools/make_meshes.py --check-only`)\n")
+    L.append(f"\nTotal size of `{label}`: about {total / 1024 / 1024:.2f} MiB.\n")
+    L.append(f"## Checks (`python tools/make_meshes.py --check-only{outarg}`)\n")
     L.append("Volumes from the float determinant / 6. *flat* = exact determinant 0 (rational arithmetic). "
              "*folded* = interior faces whose two opposite vertices lie strictly on the same side "
              "(tangled mesh). *χ* = Euler characteristic of the boundary surface (2 per sphere, 0 per torus).\n")
@@ -677,39 +763,69 @@ def write_docs(outdir: Path, stats: dict, metas: dict):
                                  for t in s["odd_tets"]) + ".")
     L.append("\n*camera fill*: the largest |x| or |y| of the mesh's projection in the scene's camera, as a "
              "fraction of the half image (1.0 = touches the border).\n")
-    L.append("Exact volumes for comparison: unit sphere 4.18879 (the inscribed icosphere polyhedron is "
-             "smaller), torus 2π²Rr² = 3.15827, cube with cavity 8 − 0.52360 = 7.47640, two spheres 1.04720.\n")
+    shapes = [MESHES[n]["shape"] for n in stats]
+    exact = []
+    if "unit sphere" in shapes:
+        exact.append("unit sphere 4.18879 (the inscribed icosphere polyhedron is smaller)")
+    if any(sh.startswith("torus") for sh in shapes):
+        exact.append("torus 2π²Rr² = 3.15827")
+    if "cavity" in stats:
+        exact.append("cube with cavity 8 − 0.52360 = 7.47640")
+    if "two_spheres" in stats:
+        exact.append("two spheres 1.04720")
+    if exact:
+        L.append("Exact volumes for comparison: " + ", ".join(exact) + ".\n")
     L.append("## Scenes\n")
+    peer = sorted(n for n in stats if MESHES[n].get("peer_camera"))
+    fitted = [n for n in stats if not MESHES[n].get("peer_camera")]
+    if fitted or not stats:
+        eye_text = ("eye on the ray through (3.6, -3.0, 2.4) (the VTK peer's `camera.json`) at the distance "
+                    "where the mesh fills about 90% of the half image"
+                    + (f"; {and_list(peer)} keep{'s' if len(peer) == 1 else ''} the peer's "
+                       "eye (3.6, -3.0, 2.4) exactly, for comparisons with VTK" if peer else "") + ".")
+    else:
+        eye_text = ("eye (3.6, -3.0, 2.4) exactly (the VTK peer's `camera.json`, the camera "
+                    "`tools/bench_vs_vtk.py` uses), for comparisons with VTK.")
     L.append("`<name>.scene.json` is a tetcast scene: 256 x 256, perspective, fov_y 30°, target the origin, "
-             "up +z, eye on the ray through (3.6, -3.0, 2.4) (the VTK peer's `camera.json`) at the distance "
-             "where the mesh fills about 90% of the half image; `sphere_10k` and `torus_tw` keep the peer's "
-             "eye (3.6, -3.0, 2.4) exactly, for comparisons with VTK. Transfer function: the peer's `tf.json` "
-             "on `f` with `\"opacity_model\": \"attenuation\"` (tau = opacity / unit_distance), except "
-             "`cavity`, whose opacity has a floor of 0.10 (0.10 at f=0, 0.14 at 0.3, 0.30 at 0.6, 0.60 at 1.2) "
-             "so that the whole cube glows with a brightness that follows the path length through material, "
-             "and the void shows as a darker disc.\n")
+             f"up +z, {eye_text} Transfer function: the peer's `tf.json` "
+             "on `f` with `\"opacity_model\": \"attenuation\"` (tau = opacity / unit_distance)"
+             + (", except `cavity`, whose opacity has a floor of 0.10 (0.10 at f=0, 0.14 at 0.3, 0.30 at 0.6, 0.60 at 1.2) "
+                "so that the whole cube glows with a brightness that follows the path length through material, "
+                "and the void shows as a darker disc" if "cavity" in stats else "") + ".\n")
     L.append("| name | eye |")
     L.append("|---|---|")
     for name in stats:
         sc = json.loads((outdir / f"{name}.scene.json").read_text())
         L.append(f"| `{name}` | {sc['camera']['eye']} |")
     L.append("\n## Regenerating\n")
-    L.append("```sh\npython3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt\n"
-             ".venv/bin/python tools/make_meshes.py                  # TetGen meshes + copies of the peer's files\n"
-             ".venv/bin/python tools/make_meshes.py --only torus_ftw # fTetWild: a different mesh each run\n"
-             "```\n")
-    L.append("TetGen meshes (`sphere_5k`, `torus_8k`, `cavity`, `two_spheres`) are deterministic: a rerun "
-             "with the pinned versions rewrites byte-identical files. fTetWild meshes (`torus_ftw`, "
-             "`torus_tw`) are not: the tet count changes from run to run, so they are shipped, and the "
-             "default run does not touch `torus_ftw`. `sphere_10k.vtu` and `torus_tw.vtu` are copied "
-             "byte for byte from the VTK peer (`shared/peer/meshes/`, `--peer-dir` to point elsewhere).\n")
+    if default:
+        L.append("```sh\npython3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt\n"
+                 ".venv/bin/python tools/make_meshes.py                  # TetGen meshes + copies of the peer's files\n"
+                 ".venv/bin/python tools/make_meshes.py --only torus_ftw # fTetWild: a different mesh each run\n"
+                 "```\n")
+        L.append("TetGen meshes (`sphere_5k`, `torus_8k`, `cavity`, `two_spheres`) are deterministic: a rerun "
+                 "with the pinned versions rewrites byte-identical files. fTetWild meshes (`torus_ftw`, "
+                 "`torus_tw`) are not: the tet count changes from run to run, so they are shipped, and the "
+                 "default run does not touch `torus_ftw`. `sphere_10k.vtu` and `torus_tw.vtu` are copied "
+                 "byte for byte from the VTK peer (`shared/peer/meshes/`, `--peer-dir` to point elsewhere).\n")
+    else:
+        cmd = (" --big" if big and set(BIG_MESHES) <= set(stats) and len(big) == len(stats)
+               else " --only " + " ".join(stats)) if stats else ""
+        L.append("```sh\npython3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt\n"
+                 f".venv/bin/python tools/make_meshes.py{cmd}{outarg}\n```\n")
+        det = [n for n in stats if MESHES[n]["deterministic"] and "copy" not in MESHES[n]]
+        if det:
+            L.append(f"TetGen meshes ({and_list(det)}) are deterministic: a rerun with the pinned versions "
+                     "rewrites byte-identical files.\n")
     L.append("Generator parameters (also in `manifest.json`):\n")
     for name in stats:
         p = manifest["meshes"][name]["parameters"]
         if "copy" in MESHES[name]:
             continue
         L.append(f"- `{name}`: {p.get('surface', '?')}; "
-                 + (f"TetGen {json.dumps(p['tetgen'])}" if "tetgen" in p else f"pytetwild {json.dumps(p.get('pytetwild'))}"))
+                 + (f"TetGen {json.dumps(p['tetgen'])}" if "tetgen" in p else f"pytetwild {json.dumps(p.get('pytetwild'))}")
+                 + (f"; built (mesher, orientation, writing) in {p['build_seconds']} s"
+                    if MESHES[name].get("big") and "build_seconds" in p else ""))
     (outdir / "README.md").write_text("\n".join(L) + "\n")
 
 
@@ -719,20 +835,38 @@ def main():
                     help="output folder (default: meshes/ at the repository root)")
     ap.add_argument("--only", nargs="+", action="extend", metavar="NAME", choices=list(MESHES),
                     help=f"build only these ({', '.join(MESHES)})")
-    ap.add_argument("--all", action="store_true", help="build everything, fTetWild included")
+    ap.add_argument("--all", action="store_true",
+                    help="build everything for meshes/, fTetWild included (not the big meshes)")
+    ap.add_argument("--big", action="store_true",
+                    help=f"build the big benchmark meshes ({', '.join(BIG_MESHES)}; minutes) "
+                         f"into --outdir, which must not be meshes/ (e.g. {BIG_OUTDIR_HINT})")
     ap.add_argument("--check-only", action="store_true", help="build nothing, check the files")
     ap.add_argument("--peer-dir", type=Path, default=DEFAULT_PEER_DIR,
                     help="the VTK peer's folder with meshes/torus_tw.vtu, meshes/sphere_10k.vtu "
                          "(default: ../shared/peer from the repository root)")
     a = ap.parse_args()
     outdir = a.outdir.resolve()
-    outdir.mkdir(parents=True, exist_ok=True)
     if a.check_only:
         names = []
-    elif a.only:
-        names = list(dict.fromkeys(a.only))
     else:
-        names = [n for n, s in MESHES.items() if a.all or not s.get("explicit")]
+        if a.only:
+            names = list(a.only)
+        elif a.big and not a.all:
+            names = []
+        else:
+            names = [n for n, s in MESHES.items()
+                     if not s.get("big") and (a.all or not s.get("explicit"))]
+        if a.big:
+            names += BIG_MESHES
+        names = list(dict.fromkeys(names))
+    big = [n for n in names if MESHES[n].get("big")]
+    default_dir = DEFAULT_OUTDIR.resolve()
+    if big and (outdir == default_dir or default_dir in outdir.parents):
+        print(f"make_meshes.py: refusing to write {', '.join(big)} into {outdir}: the big "
+              f"benchmark meshes are not committed and must not go into meshes/. Pass --outdir, "
+              f"e.g. --outdir {BIG_OUTDIR_HINT}", file=sys.stderr)
+        return 2
+    outdir.mkdir(parents=True, exist_ok=True)
     metas = {}
     for name in names:
         metas[name] = build(outdir, name, a.peer_dir)

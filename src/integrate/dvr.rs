@@ -329,45 +329,48 @@ impl ExactDvr<'_> {
 }
 
 impl SegmentSink for ExactDvr<'_> {
-    #[inline]
+    #[inline(always)]
     fn segment(&mut self, seg: &Segment) -> Flow {
-        if let Some(p) = self.single_piece(seg) {
-            if p.ka == 0.0 && p.kb == 0.0 {
-                return Flow::Continue;
-            }
-            let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
-            if let Some(d) = self.depth.as_mut() {
-                d.piece(self.acc.transmittance, &p, t);
-            }
-            self.acc.add(c, t);
-            return if self.acc.saturated(self.early_termination) {
-                Flow::Stop
-            } else {
-                Flow::Continue
-            };
+        match self.single_piece(seg) {
+            Some(p) => self.piece(&p),
+            None => self.split_segment(seg),
         }
-        let acc = &mut self.acc;
-        let et = self.early_termination;
-        let depth = &mut self.depth;
-        let mut stop = false;
-        for_each_piece_hint(self.tf, seg, &mut self.hint, |p| {
-            if p.ka == 0.0 && p.kb == 0.0 {
-                // Fully transparent piece: nothing is emitted or absorbed.
-                return true;
-            }
-            let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
-            if let Some(d) = depth.as_mut() {
-                d.piece(acc.transmittance, &p, t);
-            }
-            acc.add(c, t);
-            stop = acc.saturated(et);
-            !stop
-        });
-        if stop {
+    }
+}
+
+impl ExactDvr<'_> {
+    /// Composite one piece; `Stop` once saturated.
+    #[inline(always)]
+    fn piece(&mut self, p: &Piece) -> Flow {
+        if p.ka == 0.0 && p.kb == 0.0 {
+            // Fully transparent piece: nothing is emitted or absorbed.
+            return Flow::Continue;
+        }
+        let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
+        if let Some(d) = self.depth.as_mut() {
+            d.piece(self.acc.transmittance, p, t);
+        }
+        self.acc.add(c, t);
+        if self.acc.saturated(self.early_termination) {
             Flow::Stop
         } else {
             Flow::Continue
         }
+    }
+
+    /// The general case: split `seg` at transfer-function knots (kept out of line so that
+    /// the single-piece path inlines into the walk).
+    #[inline(never)]
+    fn split_segment(&mut self, seg: &Segment) -> Flow {
+        let mut flow = Flow::Continue;
+        let tf = self.tf;
+        let mut hint = self.hint;
+        for_each_piece_hint(tf, seg, &mut hint, |p| {
+            flow = self.piece(&p);
+            flow == Flow::Continue
+        });
+        self.hint = hint;
+        flow
     }
 }
 
