@@ -158,7 +158,7 @@ pub(crate) fn read_uint(b: &[u8], big: bool) -> u64 {
     }
 }
 
-fn b64_value(c: u8) -> Option<u8> {
+const fn b64_value(c: u8) -> Option<u8> {
     match c {
         b'A'..=b'Z' => Some(c - b'A'),
         b'a'..=b'z' => Some(c - b'a' + 26),
@@ -168,6 +168,17 @@ fn b64_value(c: u8) -> Option<u8> {
         _ => None,
     }
 }
+
+/// The characters of the base64 alphabet (no padding, no whitespace).
+const B64_PLAIN: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut c = 0;
+    while c < 256 {
+        t[c] = b64_value(c as u8).is_some();
+        c += 1;
+    }
+    t
+};
 
 /// A base64 decoder that hands out bytes on demand. Padding (`=`) ends a group, after which
 /// decoding goes on with a fresh group: this reads both one stream and a concatenation of
@@ -256,6 +267,37 @@ impl<'a> B64Reader<'a> {
         Ok(())
     }
 
+    /// Fast path: decodes the longest run of whole 4-character groups without whitespace or
+    /// padding (at most `want` bytes) straight into `out` with the `base64` crate. Returns
+    /// false when there is no such run or it does not decode (then the group-by-group path
+    /// runs and reports the position of the fault).
+    fn bulk(&mut self, want: usize, out: &mut Vec<u8>) -> bool {
+        use base64::Engine;
+        let rest = self.text.get(self.pos..).unwrap_or(&[]);
+        let lim = rest.len().min(want / 3 * 4);
+        let run = rest[..lim]
+            .iter()
+            .position(|&c| !B64_PLAIN[c as usize])
+            .unwrap_or(lim)
+            / 4
+            * 4;
+        if run == 0 {
+            return false;
+        }
+        let start = out.len();
+        out.resize(start + run / 4 * 3, 0);
+        match base64::engine::general_purpose::STANDARD.decode_slice(&rest[..run], &mut out[start..]) {
+            Ok(k) if k == run / 4 * 3 => {
+                self.pos += run;
+                true
+            }
+            _ => {
+                out.truncate(start);
+                false
+            }
+        }
+    }
+
     /// Decodes exactly `n` more bytes.
     pub(crate) fn take(&mut self, n: usize) -> std::result::Result<Vec<u8>, String> {
         if n > self.max_remaining() {
@@ -266,6 +308,9 @@ impl<'a> B64Reader<'a> {
         }
         let mut out = Vec::with_capacity(n);
         while out.len() < n {
+            if self.pend_start == self.pend_end && self.bulk(n - out.len(), &mut out) {
+                continue;
+            }
             if self.pend_start == self.pend_end {
                 self.next_group()?;
             }
