@@ -1,7 +1,8 @@
 //! Criterion benchmarks of each stage of the pipeline, so that performance regressions show up:
 //!
 //! - `setup/…`: face adjacency alone, the whole `Mesh::from_arrays` (validation, orientation,
-//!   adjacency, boundary BVH, convexity), the boundary BVH alone and the Morton reordering, on a
+//!   adjacency, boundary BVH, convexity), `Mesh::from_raw_reordered` (the renderer's setup),
+//!   the boundary BVH alone and the Morton reordering of a built mesh, on a
 //!   generated jittered, shuffled Kuhn grid of about 100k tets (throughput: tets);
 //! - `entry/…`: finding where camera rays enter the mesh, with the boundary BVH alone
 //!   (`BoundaryBvh::first_entry`) and through `Tracer::trace` with a sink that stops at the
@@ -157,6 +158,14 @@ fn setup(c: &mut Criterion) {
         b.iter_with_large_drop(|| {
             Mesh::from_arrays(black_box(&raw.points), black_box(&raw.tets)).expect("valid mesh")
         })
+    });
+    // What `tetcast render` does: checks, Morton order, then validation and adjacency.
+    g.bench_function(format!("from_raw_reordered/{name}"), |b| {
+        b.iter_batched(
+            || raw.clone(),
+            |r| Mesh::from_raw_reordered(r).expect("valid mesh"),
+            criterion::BatchSize::LargeInput,
+        )
     });
     let mesh = Mesh::from_raw(raw.clone()).expect("valid mesh");
     let boundary = &mesh.adjacency().boundary;

@@ -142,6 +142,11 @@ fn from_raw_reordered_equals_from_raw_then_reordered() {
     for (old, &new) in perm.point_new_of_old.iter().enumerate() {
         assert_eq!(fa.values[old], fb.values[new as usize]);
     }
+    // A solver's input-order values, converted for the reordered mesh.
+    assert_eq!(perm.point_values(&fa.values, 1), fb.values);
+    assert_eq!(perm.cell_values(&ca.values, 3), cb.values);
+    let short = perm.cell_values(&ca.values[1..], 3);
+    assert_eq!(short, ca.values[1..]);
     // Neighbours are close in memory.
     let mean_gap = |m: &Mesh| {
         let nb = &m.adjacency().neighbors;

@@ -561,8 +561,9 @@ def report(data, out_path, paths):
       "the focal point, which is the mesh centre here).")
     A("")
     # ---- load
-    busy = [r for r in rows if r.get("kind") in ("tetcast", "vtk") and
-            (r.get("others_cores", 0) > 0.25 or (r.get("loadavg_before") or [0])[0] > 1.0)]
+    # Busy = other processes took CPU during the measurement. The 1-min load average is not used:
+    # it lags by minutes and counts the previous measurement's own process.
+    busy = [r for r in rows if r.get("kind") in ("tetcast", "vtk") and r.get("others_cores", 0) > 0.25]
     allm = [r for r in rows if r.get("kind") in ("tetcast", "vtk")]
     mx = max((r.get("others_cores", 0) for r in allm), default=0)
     A("### Machine load")
@@ -578,12 +579,13 @@ def report(data, out_path, paths):
          "measurements started busy after the full wait." if meta.get("wait_idle", [0])[0] else ""))
     A("")
     if busy:
-        A(f"**The machine was busy** during {len(busy)} of {len(allm)} measurements (others > 0.25 cores or "
-          f"1-min load > 1.0; the worst: {mx:.2f} of {mi.get('nproc')} cores used by other processes). Other "
+        A(f"**The machine was busy** during {len(busy)} of {len(allm)} measurements (others > 0.25 cores; "
+          f"the worst: {mx:.2f} of {mi.get('nproc')} cores used by other processes). Other "
           "engineers' builds, tests and fuzzers share these cores, so those timings are pessimistic for "
           "whichever program was measured; compare rows with similar `others` values.")
     else:
-        A(f"The machine was quiet: other processes used at most {mx:.2f} cores during any measurement.")
+        A(f"The machine was quiet: other processes used at most {mx:.2f} cores during any measurement "
+          "(the `load` column lags by minutes and includes the previous measurement's own process).")
     A("")
     A("## Commands")
     A("")

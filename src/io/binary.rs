@@ -286,7 +286,9 @@ impl<'a> B64Reader<'a> {
         }
         let start = out.len();
         out.resize(start + run / 4 * 3, 0);
-        match base64::engine::general_purpose::STANDARD.decode_slice(&rest[..run], &mut out[start..]) {
+        match base64::engine::general_purpose::STANDARD
+            .decode_slice(&rest[..run], &mut out[start..])
+        {
             Ok(k) if k == run / 4 * 3 => {
                 self.pos += run;
                 true

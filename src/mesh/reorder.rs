@@ -47,6 +47,38 @@ pub struct Reordering {
     pub tet_old_of_new: Vec<u32>,
 }
 
+impl Reordering {
+    /// Point values given in input order (tuples of `components`) in the reordered mesh's
+    /// order: what [`Mesh::add_point_field`] and [`Mesh::replace_field_values`] need on a
+    /// reordered mesh (a solver keeps its own numbering and converts each time step). A
+    /// length that does not fit is returned unpermuted, so the field call reports it.
+    pub fn point_values<R: super::Real>(&self, values: &[R], components: usize) -> Vec<f64> {
+        scatter(values, components, &self.point_new_of_old)
+    }
+    /// Cell values given in input tet order, in the reordered mesh's order (see
+    /// [`Reordering::point_values`]).
+    pub fn cell_values<R: super::Real>(&self, values: &[R], components: usize) -> Vec<f64> {
+        scatter(values, components, &self.tet_new_of_old)
+    }
+}
+
+/// `out[new] = values[old]` for tuples of `c` values; unpermuted when the length is wrong.
+fn scatter<R: super::Real>(values: &[R], c: usize, new_of_old: &[u32]) -> Vec<f64> {
+    let mut out: Vec<f64> = values.iter().map(|v| v.to_f64()).collect();
+    if c == 0 || new_of_old.len().checked_mul(c) != Some(values.len()) {
+        return out;
+    }
+    for (old, &new) in new_of_old.iter().enumerate() {
+        let (o, n) = (old * c, new as usize * c);
+        for k in 0..c {
+            if let (Some(x), Some(v)) = (out.get_mut(n + k), values.get(o + k)) {
+                *x = v.to_f64();
+            }
+        }
+    }
+    out
+}
+
 impl Mesh {
     /// A copy with points and tets in Morton order of their positions (tet centroids), the
     /// adjacency and fields permuted accordingly, and the boundary BVH rebuilt. The images it
@@ -113,7 +145,9 @@ impl Mesh {
     /// order and validation, orientation and adjacency run on the ordered arrays, where
     /// they touch memory in order (see docs/performance.md for the times).
     /// Messages and [`MeshReport::first_degenerate`](super::MeshReport) name input ids;
-    /// fields (given in input order) are permuted with their points or cells.
+    /// the raw mesh's fields (in input order) are permuted with their points or cells.
+    /// Segment cell ids and fields added later are in the new order: convert input-order
+    /// values with [`Reordering::point_values`] / [`Reordering::cell_values`].
     pub fn from_raw_reordered(raw: RawMesh) -> Result<(Mesh, Reordering)> {
         let t0 = Instant::now();
         let RawMesh {
