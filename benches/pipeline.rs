@@ -28,7 +28,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
 use tetcast::camera::Camera;
 use tetcast::generate::{jittered_grid, GridSpec};
-use tetcast::integrate::{ExactDvr, Flow, Recorder, Segment, SegmentSink};
+use tetcast::integrate::{Counter, ExactDvr, Flow, Recorder, Segment, SegmentSink};
 use tetcast::mesh::topology::build_adjacency;
 use tetcast::mesh::Association;
 use tetcast::render::{frame_tracer, render, scene_scalars, RenderOptions};
@@ -115,15 +115,6 @@ impl Fixture {
     }
 }
 
-/// Counts segments and never stops (the walk alone).
-struct Count(u64);
-impl SegmentSink for Count {
-    fn segment(&mut self, _: &Segment) -> Flow {
-        self.0 += 1;
-        Flow::Continue
-    }
-}
-
 /// Stops at the first segment (entry location plus one step).
 struct First;
 impl SegmentSink for First {
@@ -132,14 +123,14 @@ impl SegmentSink for First {
     }
 }
 
-/// Trace every ray with a fresh `Count` sink and one scratch, as one render thread does.
+/// Trace every ray with a fresh `Counter` sink and one scratch, as one render thread does.
 fn walk_all(tracer: &Tracer, rays: &[Ray]) -> TraceStats {
     let mut scratch = TraceScratch::default();
     let mut stats = TraceStats::default();
     for ray in rays {
-        let mut sink = Count(0);
+        let mut sink = Counter::default();
         tracer.trace(ray, &mut sink, &mut scratch, &mut stats);
-        black_box(sink.0);
+        black_box(sink.segments);
     }
     stats
 }

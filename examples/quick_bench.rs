@@ -2,18 +2,10 @@
 //! instruction counts under callgrind. `cargo run --release --example quick_bench -- TETS SIZE walk|dvr`
 
 use tetcast::generate::{jittered_grid, GridSpec};
-use tetcast::integrate::{ExactDvr, Flow, Segment, SegmentSink};
+use tetcast::integrate::{Counter, ExactDvr};
 use tetcast::scene::Scene;
 use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
 use tetcast::Mesh;
-
-struct Count(u64);
-impl SegmentSink for Count {
-    fn segment(&mut self, s: &Segment) -> Flow {
-        self.0 += (s.t1 > s.t0) as u64;
-        Flow::Continue
-    }
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -38,9 +30,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for c in 0..size {
             let ray = scene.camera.ray(r, c);
             if mode == "walk" {
-                let mut k = Count(0);
+                let mut k = Counter::default();
                 tr.trace(&ray, &mut k, &mut sc, &mut st);
-                sum += k.0 as f64;
+                sum += k.segments as f64;
             } else {
                 let mut k = ExactDvr::new(&scene.transfer_function, scene.early_termination);
                 tr.trace(&ray, &mut k, &mut sc, &mut st);

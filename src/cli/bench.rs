@@ -10,7 +10,7 @@ use clap::Args;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 use tetcast::camera::Camera;
-use tetcast::integrate::{Flow, Segment, SegmentSink};
+use tetcast::integrate::Counter;
 use tetcast::render::{render_with, scene_scalars, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
@@ -45,14 +45,6 @@ pub struct BenchArgs {
     /// faces), to measure what those save.
     #[arg(long)]
     plain: bool,
-}
-
-struct Count(u64);
-impl SegmentSink for Count {
-    fn segment(&mut self, s: &Segment) -> Flow {
-        self.0 += (s.t1 >= s.t0) as u64;
-        Flow::Continue
-    }
 }
 
 fn peak_rss_bytes() -> Option<u64> {
@@ -137,7 +129,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     let mut st = TraceStats::default();
                     let mut sc = TraceScratch::default();
                     for c in 0..w {
-                        let mut k = Count(0);
+                        let mut k = Counter::default();
                         tracer.trace(&s.camera.ray(row, c), &mut k, &mut sc, &mut st);
                     }
                     st

@@ -18,7 +18,7 @@ pub mod shading;
 
 pub use dvr::ExactDvr;
 pub use riemann::RiemannDvr;
-pub use segment::{Flow, Recorder, Segment, SegmentSink};
+pub use segment::{Counter, Flow, Recorder, Segment, SegmentSink};
 
 /// Front-to-back accumulation state shared by the DVR integrators: premultiplied colour and
 /// the transmittance of everything in front.

@@ -55,6 +55,22 @@ pub trait SegmentSink {
     fn pass_end(&mut self) {}
 }
 
+/// A sink that only counts the segments it receives (the walk alone: `tetcast bench
+/// --walk-only`, benchmarks).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counter {
+    /// Segments received.
+    pub segments: u64,
+}
+
+impl SegmentSink for Counter {
+    #[inline]
+    fn segment(&mut self, _: &Segment) -> Flow {
+        self.segments += 1;
+        Flow::Continue
+    }
+}
+
 /// A sink that records every segment (tests, debugging, `tetcast` tools).
 #[derive(Debug, Clone, Default)]
 pub struct Recorder {
