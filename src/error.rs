@@ -61,6 +61,10 @@ pub enum Error {
         location: Location,
         message: String,
     },
+    /// A regular grid given in memory is invalid (dimensions, spacing, box, values). Grid
+    /// files get [`Error::Parse`] with their place instead.
+    #[error("invalid grid: {0}")]
+    Grid(String),
     /// A named field does not exist or does not fit the request.
     #[error("{0}")]
     Field(String),

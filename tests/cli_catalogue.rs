@@ -717,7 +717,11 @@ fn msh_errors() {
             "index-out-of-range",
             "range.msh",
             edit(b, "1 4 2 0 1 1 2 3 4", "1 4 2 0 1 1 2 3 5"),
-            &["tetrahedron 0", "node tag 5, which is not in $Nodes"],
+            &[
+                "line ",
+                "tetrahedron 0",
+                "node tag 5, which is not in $Nodes",
+            ],
         ),
         case(
             "negative-index",

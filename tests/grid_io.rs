@@ -516,3 +516,37 @@ fn check_values_named(g: &GridData, name: &str) {
         &VALUES.map(|x| x as f32)
     );
 }
+
+#[test]
+fn in_memory_grid_errors_are_grid_errors() {
+    use glam::{DMat3, DVec3};
+    use tetcast::grid::resample::grid_for_box;
+    use tetcast::grid::{GridGeometry, Resolution};
+    let cases = [
+        GridGeometry::new([1, 4, 4], DVec3::ZERO, DVec3::ONE, DMat3::IDENTITY).map(|_| ()),
+        GridGeometry::new(
+            [4, 4, 4],
+            DVec3::ZERO,
+            DVec3::new(1.0, -1.0, 1.0),
+            DMat3::IDENTITY,
+        )
+        .map(|_| ()),
+        grid_for_box(
+            DVec3::ZERO,
+            DVec3::new(1.0, 0.0, 1.0),
+            Resolution::Longest(8),
+        )
+        .map(|_| ()),
+        grid_for_box(DVec3::ZERO, DVec3::ONE, Resolution::Longest(1)).map(|_| ()),
+        grid_for_box(DVec3::ZERO, DVec3::ONE, Resolution::Spacing(f64::NAN)).map(|_| ()),
+    ];
+    for r in cases {
+        let e = r.unwrap_err();
+        assert!(matches!(e, tetcast::Error::Grid(_)), "{e:?}");
+        let m = e.to_string();
+        assert!(
+            m.starts_with("invalid grid: ") && !m.contains("unsupported"),
+            "{m}"
+        );
+    }
+}

@@ -1675,7 +1675,7 @@ fn gmsh_catalogue_of_broken_files() {
             &["element 6 has Gmsh type 5 (hexahedron); only 4-node tetrahedra (type 4) are supported (2 other 3-D elements, first element 6)"]),
         (c("4\n1 15", "5\n6 11 2 1 1 10 20 30 40 7 10 20 30 40 7\n1 15"), Location::Line(18), &["10-node tetrahedron"]),
         (c("4\n1 15", "5\n6 99 2 1 1 10\n1 15"), Location::Line(18), &["unknown Gmsh element type 99"]),
-        (c("1 1 10 20 30 40", "1 1 10 20 30 41"), Location::None, &["uses node tag 41, which is not in $Nodes"]),
+        (c("1 1 10 20 30 40", "1 1 10 20 30 41"), Location::Line(20), &["tetrahedron 0 uses node tag 41, which is not in $Nodes"]),
         (c("7 1 1 1", "10 1 1 1"), Location::Line(14), &["node tag 10 appears twice"]),
         (c("1\n5\n10 1.0", "1\n4\n10 1.0").replacen("7 5.0\n", "", 1), Location::Line(23), &["$NodeData \"temperature\" gives values for 4 of the 5 nodes"]),
         (c("5 0.25\n", "6 0.25\n"), Location::Line(49), &["$ElementData: no element with tag 6"]),

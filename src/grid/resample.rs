@@ -75,8 +75,8 @@ pub struct ResampleReport {
 pub fn grid_for_box(lo: DVec3, hi: DVec3, res: Resolution) -> Result<GridGeometry> {
     let len = hi - lo;
     if !(len.is_finite() && len.min_element() > 0.0) {
-        return Err(Error::Unsupported(format!(
-            "invalid grid: box {lo} .. {hi} must have positive, finite size along every axis"
+        return Err(Error::Grid(format!(
+            "box {lo} .. {hi} must have positive, finite size along every axis"
         )));
     }
     let count = |h: f64| -> [usize; 3] {
@@ -86,18 +86,18 @@ pub fn grid_for_box(lo: DVec3, hi: DVec3, res: Resolution) -> Result<GridGeometr
         Resolution::Dims(d) => d,
         Resolution::Longest(n) if n >= 2 => count(len.max_element() / (n - 1) as f64),
         Resolution::Longest(n) => {
-            return Err(Error::Unsupported(format!(
-                "invalid grid: {n} points along the longest axis (at least 2)"
+            return Err(Error::Grid(format!(
+                "{n} points along the longest axis (at least 2)"
             )))
         }
         Resolution::Spacing(h) if h > 0.0 && h.is_finite() => count(h),
         Resolution::Spacing(h) => {
-            return Err(Error::Unsupported(format!(
-                "invalid grid: spacing {h} must be a positive number"
+            return Err(Error::Grid(format!(
+                "spacing {h} must be a positive number"
             )))
         }
     };
-    checked_points(dims).map_err(|m| Error::Unsupported(format!("invalid grid: {m}")))?;
+    checked_points(dims).map_err(Error::Grid)?;
     let spacing = DVec3::new(
         len.x / (dims[0] - 1) as f64,
         len.y / (dims[1] - 1) as f64,

@@ -213,7 +213,7 @@ fn check_dims(dims: [usize; 3]) -> std::result::Result<(), String> {
 }
 
 fn invalid(m: impl Into<String>) -> Error {
-    Error::Unsupported(format!("invalid grid: {}", m.into()))
+    Error::Grid(m.into())
 }
 
 /// `dims` checked to be a supported volume size; returns the number of points.

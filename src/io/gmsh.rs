@@ -74,6 +74,10 @@ struct Msh<'a> {
     node_index: HashMap<i64, u32>,
     /// Node tags of the tets.
     tets: Vec<[i64; 4]>,
+    /// Where each tet was read (line, or byte offset in binary files: `tet_places_bytes`),
+    /// for messages about node tags that only the end of the file can check.
+    tet_places: Vec<u64>,
+    tet_places_bytes: bool,
     tet_index: HashMap<i64, u32>,
     /// Tags of skipped (lower-dimensional) elements.
     skipped: std::collections::HashSet<i64>,
@@ -264,6 +268,13 @@ impl<'a> Msh<'a> {
                         ));
                     }
                     m.tets.push(t);
+                    let (place, bytes) = match loc {
+                        Location::Byte(b) => (b, true),
+                        Location::Line(l) => (l as u64, false),
+                        _ => (0, false),
+                    };
+                    m.tet_places.push(place);
+                    m.tet_places_bytes = bytes;
                 } else if dim == 3 {
                     match &mut bad {
                         Some(b) => b.0 += 1,
@@ -524,6 +535,8 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         points: Vec::new(),
         node_index: HashMap::new(),
         tets: Vec::new(),
+        tet_places: Vec::new(),
+        tet_places_bytes: false,
         tet_index: HashMap::new(),
         skipped: Default::default(),
         elements_seen: false,
@@ -575,9 +588,14 @@ pub fn parse_msh(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         let mut q = [0u32; 4];
         for (slot, tag) in q.iter_mut().zip(t) {
             *slot = *m.node_index.get(tag).ok_or_else(|| {
+                let loc = match m.tet_places.get(i) {
+                    Some(&b) if m.tet_places_bytes => Location::Byte(b),
+                    Some(&l) => Location::Line(l as usize),
+                    None => Location::None,
+                };
                 Error::parse(
                     path,
-                    Location::None,
+                    loc,
                     format!("tetrahedron {i} uses node tag {tag}, which is not in $Nodes"),
                 )
             })?;
