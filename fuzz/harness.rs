@@ -68,12 +68,46 @@ fn check_parse_error(e: &Error, paths: &[&str], input: &[u8]) {
     );
 }
 
-/// Builds a mesh from a reader's output; checks the error or the accepted mesh.
+/// Builds a mesh from a reader's output, plainly and in Morton order (what `tetcast render`
+/// does); checks the error or the accepted mesh, and that both builds agree: the same error
+/// message, or the same counts.
 fn build(raw: RawMesh, input: &[u8]) {
-    match Mesh::from_raw(raw) {
-        Ok(mesh) => check_mesh(&mesh),
-        Err(e) => {
-            check_message(&e, input);
+    let reordered = Mesh::from_raw_reordered(raw.clone());
+    match (Mesh::from_raw(raw), reordered) {
+        (Ok(mesh), Ok((re, _))) => {
+            check_mesh(&mesh);
+            check_mesh(&re);
+            let (a, b) = (mesh.report(), re.report());
+            let counts = |m: &Mesh, r: &tetcast::mesh::MeshReport| {
+                (
+                    m.num_tets(),
+                    m.points().len(),
+                    m.adjacency().boundary.len(),
+                    m.is_convex(),
+                    r.inverted_fixed,
+                    r.zero_volume,
+                    r.unused_points,
+                )
+            };
+            assert_eq!(
+                counts(&mesh, a),
+                counts(&re, b),
+                "from_raw and from_raw_reordered disagree"
+            );
+        }
+        (Err(e), Err(f)) => {
+            let m = check_message(&e, input);
+            assert_eq!(
+                m,
+                f.to_string(),
+                "from_raw and from_raw_reordered give different errors"
+            );
+        }
+        (Ok(_), Err(f)) => {
+            panic!("from_raw accepted the mesh, from_raw_reordered rejected it: {f}")
+        }
+        (Err(e), Ok(_)) => {
+            panic!("from_raw rejected the mesh ({e}), from_raw_reordered accepted it")
         }
     }
 }
@@ -414,6 +448,26 @@ fn rays(r: &mut Bytes, points: &[DVec3], tets: &[[u32; 4]], lo: DVec3, hi: DVec3
 pub fn mesh_build(data: &[u8]) {
     let mut r = Bytes(data);
     let a = arrays(&mut r);
+    // The same arrays through the reader path, plain and reordered (differential check).
+    let field = vec![tetcast::io::RawField {
+        name: "f".into(),
+        components: 1,
+        values: a.values.clone(),
+    }];
+    let (point_fields, cell_fields) = if a.cell_field {
+        (Vec::new(), field)
+    } else {
+        (field, Vec::new())
+    };
+    build(
+        RawMesh {
+            points: a.points.clone(),
+            tets: a.tets.clone(),
+            point_fields,
+            cell_fields,
+        },
+        data,
+    );
     let built = if a.f32_coords {
         let p32: Vec<[f32; 3]> = a.points.iter().map(|p| p.map(|x| x as f32)).collect();
         Mesh::from_arrays(&p32, &a.tets)

@@ -240,3 +240,51 @@ fn from_raw_reordered_errors_name_input_ids() {
     assert_eq!(e, Mesh::from_raw(r3).unwrap_err().to_string());
     assert!(e.contains("point 5"), "{e}");
 }
+
+#[test]
+fn several_non_manifold_faces_report_the_same_first_face() {
+    // Two triples of tets on one face each. Set B has the smaller input ids but lies where
+    // Morton order puts it last, so the reordered build meets set A first and must still
+    // report B's face, as the plain build does.
+    let mut spec = GridSpec::with_tets(2_000);
+    spec.shuffle = true;
+    let mut raw = jittered_grid(&spec);
+    raw.point_fields.clear();
+    raw.cell_fields.clear();
+    let fan = |x: f64| {
+        [
+            [x, 0.0, 0.0],
+            [x + 1.0, 0.0, 0.0],
+            [x, 1.0, 0.0],
+            [x, 0.0, 1.0],
+            [x, 0.0, -1.0],
+            [x + 0.2, 0.2, 2.0],
+        ]
+    };
+    let b = raw.points.len() as u32;
+    raw.points.extend(fan(20.0)); // set B: ids b .. b+5
+    raw.points.extend(fan(-20.0)); // set A: ids b+6 .. b+11
+    for base in [b + 6, b] {
+        raw.tets.extend([
+            [base, base + 1, base + 2, base + 3],
+            [base, base + 2, base + 1, base + 4],
+            [base, base + 1, base + 2, base + 5],
+        ]);
+    }
+    let n = raw.tets.len() as u32;
+    let plain = Mesh::from_raw(raw.clone()).unwrap_err().to_string();
+    let re = Mesh::from_raw_reordered(raw).unwrap_err().to_string();
+    assert_eq!(plain, re);
+    assert!(
+        re.contains("2 faces are shared by three or more tets"),
+        "{re}"
+    );
+    assert!(
+        re.contains(&format!("[{}, {}, {}]", b, b + 1, b + 2)),
+        "{re}"
+    );
+    assert!(
+        re.contains(&format!("tets [{}, {}, {}]", n - 3, n - 2, n - 1)),
+        "{re}"
+    );
+}

@@ -283,10 +283,20 @@ impl Mesh {
 
         let t1 = Instant::now();
         let mut adjacency = topology::build_adjacency(&tets).map_err(|nm| {
-            let mut face = nm.first_face.map(point_id);
-            face.sort_unstable();
-            let mut first: Vec<u32> = nm.first_tets.iter().map(|&t| tet_id(t as usize)).collect();
-            first.sort_unstable();
+            // In input ids, the smallest face (what the unpermuted build reports first).
+            let (face, first) = nm
+                .all
+                .iter()
+                .map(|(f, around)| {
+                    let mut face = f.map(point_id);
+                    face.sort_unstable();
+                    let mut t: Vec<u32> = around.iter().map(|&t| tet_id(t as usize)).collect();
+                    t.sort_unstable();
+                    t.truncate(8);
+                    (face, t)
+                })
+                .min()
+                .unwrap_or((nm.first_face, nm.first_tets.clone()));
             Error::Mesh(format!(
                 "{} faces are shared by three or more tets, first face (vertices {:?}) shared by tets {:?}",
                 nm.faces, face, first

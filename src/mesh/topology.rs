@@ -54,6 +54,9 @@ pub struct NonManifold {
     pub first_tets: Vec<u32>,
     /// The first face's sorted vertex ids.
     pub first_face: [u32; 3],
+    /// Every such face (sorted vertex ids) with all the tets around it (ascending), in
+    /// ascending order of the face; `first_*` is its first entry.
+    pub all: Vec<([u32; 3], Vec<u32>)>,
 }
 
 /// The sorted vertex ids of face `f` of `tet`.
@@ -66,12 +69,7 @@ pub fn face_key(tet: &[u32; 4], f: usize) -> [u32; 3] {
 }
 
 /// Per chunk of buckets: paired faces, boundary faces, non-manifold count and the first one.
-type BucketResult = (
-    Vec<(u32, u32)>,
-    Vec<FaceRef>,
-    usize,
-    Option<([u32; 3], Vec<u32>)>,
-);
+type BucketResult = (Vec<(u32, u32)>, Vec<FaceRef>, Vec<([u32; 3], Vec<u32>)>);
 
 /// Build the face adjacency of `tets` (vertex ids must be valid and distinct in each tet).
 ///
@@ -117,8 +115,7 @@ pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
         .map(|&(b0, b1)| {
             let mut pairs = Vec::new();
             let mut boundary = Vec::new();
-            let mut bad = 0usize;
-            let mut first_bad = None;
+            let mut bad = Vec::new();
             let mut local: Vec<(u64, u32)> = Vec::new();
             for b in b0..b1 {
                 let (lo, hi) = (start[b] as usize, start[b + 1] as usize);
@@ -139,41 +136,30 @@ pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
                         1 => boundary.push(FaceRef(local[i].1)),
                         2 => pairs.push((local[i].1, local[i + 1].1)),
                         _ => {
-                            bad += 1;
-                            if first_bad.is_none() {
-                                let key = [b as u32, (local[i].0 >> 32) as u32, local[i].0 as u32];
-                                first_bad = Some((
-                                    key,
-                                    local[i..j]
-                                        .iter()
-                                        .take(8)
-                                        .map(|x| FaceRef(x.1).tet())
-                                        .collect(),
-                                ));
-                            }
+                            let key = [b as u32, (local[i].0 >> 32) as u32, local[i].0 as u32];
+                            let around = local[i..j].iter().map(|x| FaceRef(x.1).tet()).collect();
+                            bad.push((key, around));
                         }
                     }
                     i = j;
                 }
             }
-            (pairs, boundary, bad, first_bad)
+            (pairs, boundary, bad)
         })
         .collect();
-    let bad: usize = results.iter().map(|r| r.2).sum();
-    if bad > 0 {
-        let (first_face, first_tets) = results
-            .iter()
-            .find_map(|r| r.3.clone())
-            .unwrap_or(([0; 3], Vec::new()));
+    let all: Vec<([u32; 3], Vec<u32>)> = results.iter().flat_map(|r| r.2.iter().cloned()).collect();
+    if let Some((first_face, mut first_tets)) = all.first().cloned() {
+        first_tets.truncate(8);
         return Err(NonManifold {
-            faces: bad,
+            faces: all.len(),
             first_tets,
             first_face,
+            all,
         });
     }
     let mut neighbors = vec![[BOUNDARY; 4]; tets.len()];
     let mut boundary = Vec::new();
-    for (pairs, bnd, _, _) in results {
+    for (pairs, bnd, _) in results {
         for (a, b) in pairs {
             let (a, b) = (FaceRef(a), FaceRef(b));
             neighbors[a.tet() as usize][a.face()] = b.0;
