@@ -311,7 +311,14 @@ impl Mesh {
         let bounds = geometry::bounds(&points);
         let t2 = Instant::now();
         let bvh = BoundaryBvh::build(&points, &tets, &adjacency.boundary);
-        let convex = convexity::is_convex(&points, &tets, &adjacency);
+        // Exactly flat tets have no geometric orientation: the one given to them (from their
+        // neighbours, in an order that depends on the storage order) decides which way their
+        // boundary faces point, so the convexity test would depend on it. Such meshes, and
+        // folded ones, take the general entry search (found by the fuzzer comparing plain and
+        // Morton-ordered builds).
+        let convex = report.zero_volume == 0
+            && report.inconsistent_faces == 0
+            && convexity::is_convex(&points, &tets, &adjacency);
         report.bvh_s = t2.elapsed().as_secs_f64();
         Ok(Mesh {
             points,
@@ -358,7 +365,8 @@ impl Mesh {
     pub fn num_tets(&self) -> usize {
         self.tets.len()
     }
-    /// True when the mesh is exactly convex (one component, one locally convex closed
+    /// True when the mesh is exactly convex (no exactly flat or folded tets, one component,
+    /// one locally convex closed
     /// boundary surface): rays enter it at most once.
     pub fn is_convex(&self) -> bool {
         self.convex
