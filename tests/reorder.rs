@@ -288,3 +288,118 @@ fn several_non_manifold_faces_report_the_same_first_face() {
         "{re}"
     );
 }
+
+#[test]
+fn flat_tets_render_the_same_in_morton_order() {
+    // A square ABCD between apexes E (above) and F (below), split along AC above and BD
+    // below: the exactly flat tet ABCD joins the two triangulations of the square. Its
+    // orientation comes from its neighbours, in an order that depends on storage; the image
+    // must not. 27 copies (with other diagonals too), stored in a scrambled order.
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    let mut tets: Vec<[u32; 4]> = Vec::new();
+    for k in 0..27u32 {
+        let o = [
+            (k % 3) as f64 * 2.5,
+            ((k / 3) % 3) as f64 * 2.5,
+            (k / 9) as f64 * 2.5,
+        ];
+        let b = points.len() as u32;
+        for p in [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.4, 0.6, 1.0],
+            [0.6, 0.3, -1.0],
+        ] {
+            points.push([o[0] + p[0], o[1] + p[1], o[2] + p[2]]);
+        }
+        let (a, bb, c, d, e, f) = (b, b + 1, b + 2, b + 3, b + 4, b + 5);
+        let mut t = vec![
+            [a, bb, c, e],
+            [a, c, d, e],
+            [a, bb, d, f],
+            [bb, c, d, f],
+            [a, bb, c, d],
+        ];
+        if k % 2 == 1 {
+            t[4] = [bb, a, d, c]; // the flat tet listed with the other vertex order
+        }
+        t.rotate_left((k % 5) as usize);
+        tets.extend(t);
+    }
+    let n = tets.len();
+    let perm: Vec<usize> = (0..n).map(|i| (i * 37) % n).collect();
+    let tets: Vec<[u32; 4]> = perm.iter().map(|&i| tets[i]).collect();
+    let values: Vec<f64> = points
+        .iter()
+        .map(|p| 0.1 * (p[0] + 2.0 * p[1] + 3.0 * p[2]) + 0.5)
+        .collect();
+    let raw = tetcast::io::RawMesh {
+        points,
+        tets,
+        point_fields: vec![tetcast::io::RawField {
+            name: "f".into(),
+            components: 1,
+            values,
+        }],
+        cell_fields: Vec::new(),
+    };
+    let a = Mesh::from_raw(raw.clone()).unwrap();
+    let (b, _) = Mesh::from_raw_reordered(raw).unwrap();
+    assert_eq!(a.report().zero_volume, 27);
+    assert_eq!(b.report().zero_volume, 27);
+    assert!(!a.is_convex() && !b.is_convex());
+    for cam in [
+        r#"{"projection":"perspective","eye":[12,-9,7],"target":[3,3,2.5],"up":[0,0,1],"fov_y_deg":40}"#,
+        // Rays inside the squares' planes z = 0, 2.5, 5.
+        r#"{"projection":"orthographic","eye":[3,-10,2.5],"target":[3,3,2.5],"up":[0,0,1],"height":8}"#,
+    ] {
+        let scene = Scene::from_json_str(&format!(
+            r#"{{"image":{{"width":64,"height":48}},"camera":{cam},"field":"f","transfer_function":{{"points":[[0,0,0,1,0.2],[0.8,0,1,0,0.4],[1.6,1,0,0,0.9]],"unit_distance":1.0}}}}"#
+        ))
+        .unwrap();
+        let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
+        let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
+        assert_eq!((ia.stats.lost_rays, ib.stats.lost_rays), (0, 0));
+        assert_eq!(ia.stats.crossings, ib.stats.crossings);
+        let max = ia
+            .image
+            .pixels
+            .iter()
+            .zip(&ib.image.pixels)
+            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(max <= 1e-6, "{max}");
+        assert!(ia.image.pixels.iter().any(|p| p[3] > 0.05));
+    }
+}
+
+#[test]
+fn sliver_meshes_render_the_same_in_morton_order() {
+    // fTetWild meshes with hundreds of near-zero-volume slivers (and 3 inverted tets).
+    for name in ["torus_tw", "torus_ftw"] {
+        let raw = tetcast::io::read_mesh(format!("meshes/{name}.vtu").as_ref()).unwrap();
+        let a = Mesh::from_raw(raw.clone()).unwrap();
+        let (b, _) = Mesh::from_raw_reordered(raw).unwrap();
+        assert!(a.report().near_zero_volume > 200, "{name}");
+        assert_eq!(a.report().near_zero_volume, b.report().near_zero_volume);
+        assert_eq!(a.report().inconsistent_faces, 0);
+        assert_eq!(b.report().inconsistent_faces, 0);
+        let text = std::fs::read_to_string(format!("meshes/{name}.scene.json")).unwrap();
+        let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        json["image"] = serde_json::json!({"width": 96, "height": 72});
+        let scene = Scene::from_json_str(&json.to_string()).unwrap();
+        let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
+        let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
+        assert_eq!((ia.stats.lost_rays, ib.stats.lost_rays), (0, 0), "{name}");
+        let max = ia
+            .image
+            .pixels
+            .iter()
+            .zip(&ib.image.pixels)
+            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(max <= 1e-6, "{name}: {max}");
+    }
+}
