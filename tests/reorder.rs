@@ -5,6 +5,25 @@ use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
 
+/// Renders `scene` on both meshes and asserts the same image (1e-6 per channel), the same
+/// number of crossings and no lost rays; returns the largest pixel alpha (to check that the
+/// scene shows something).
+fn assert_same_image(a: &Mesh, b: &Mesh, scene: &Scene, what: &str) -> f32 {
+    let ia = render(a, scene, &RenderOptions::default()).unwrap();
+    let ib = render(b, scene, &RenderOptions::default()).unwrap();
+    assert_eq!((ia.stats.lost_rays, ib.stats.lost_rays), (0, 0), "{what}");
+    assert_eq!(ia.stats.crossings, ib.stats.crossings, "{what}");
+    let max = ia
+        .image
+        .pixels
+        .iter()
+        .zip(&ib.image.pixels)
+        .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(max <= 1e-6, "{what}: reordering changed the image by {max}");
+    ia.image.pixels.iter().map(|p| p[3]).fold(0.0, f32::max)
+}
+
 #[test]
 fn reordered_mesh_renders_the_same_image() {
     let mut spec = GridSpec::with_tets(20_000);
@@ -46,19 +65,7 @@ fn reordered_mesh_renders_the_same_image() {
             r#"{{"image":{{"width":40,"height":32}},"camera":{cam},"field":"f","transfer_function":{{"points":[[0,0,0,1,0],[0.5,0,1,0,0.4],[1.1,1,0,0,0.9]],"unit_distance":0.3}}}}"#
         ))
         .unwrap();
-        let a = render(&mesh, &scene, &RenderOptions::default()).unwrap();
-        let b = render(&re, &scene, &RenderOptions::default()).unwrap();
-        assert_eq!(b.stats.lost_rays, 0);
-        assert_eq!(a.stats.crossings, b.stats.crossings);
-        let max = a
-            .image
-            .pixels
-            .iter()
-            .zip(&b.image.pixels)
-            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
-            .fold(0.0f32, f32::max);
-        assert!(max <= 1e-6, "reordering changed the image by {max}");
-        assert!(a.image.pixels.iter().any(|p| p[3] > 0.1));
+        assert!(assert_same_image(&mesh, &re, &scene, cam) > 0.1);
     }
 }
 
@@ -165,18 +172,7 @@ fn from_raw_reordered_equals_from_raw_then_reordered() {
         r#"{"image":{"width":40,"height":32},"camera":{"projection":"perspective","eye":[3.6,-3.0,2.4],"target":[0,0,0],"up":[0,0,1],"fov_y_deg":30},"field":"f","transfer_function":{"points":[[0,0,0,1,0],[0.5,0,1,0,0.4],[1.1,1,0,0,0.9]],"unit_distance":0.3}}"#,
     )
     .unwrap();
-    let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
-    let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
-    assert_eq!(ia.stats.crossings, ib.stats.crossings);
-    assert_eq!(ib.stats.lost_rays, 0);
-    let max = ia
-        .image
-        .pixels
-        .iter()
-        .zip(&ib.image.pixels)
-        .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
-        .fold(0.0f32, f32::max);
-    assert!(max <= 1e-6, "{max}");
+    assert!(assert_same_image(&a, &b, &scene, "grid") > 0.1);
 }
 
 #[test]
@@ -359,19 +355,7 @@ fn flat_tets_render_the_same_in_morton_order() {
             r#"{{"image":{{"width":64,"height":48}},"camera":{cam},"field":"f","transfer_function":{{"points":[[0,0,0,1,0.2],[0.8,0,1,0,0.4],[1.6,1,0,0,0.9]],"unit_distance":1.0}}}}"#
         ))
         .unwrap();
-        let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
-        let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
-        assert_eq!((ia.stats.lost_rays, ib.stats.lost_rays), (0, 0));
-        assert_eq!(ia.stats.crossings, ib.stats.crossings);
-        let max = ia
-            .image
-            .pixels
-            .iter()
-            .zip(&ib.image.pixels)
-            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
-            .fold(0.0f32, f32::max);
-        assert!(max <= 1e-6, "{max}");
-        assert!(ia.image.pixels.iter().any(|p| p[3] > 0.05));
+        assert!(assert_same_image(&a, &b, &scene, cam) > 0.05);
     }
 }
 
@@ -390,16 +374,6 @@ fn sliver_meshes_render_the_same_in_morton_order() {
         let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
         json["image"] = serde_json::json!({"width": 96, "height": 72});
         let scene = Scene::from_json_str(&json.to_string()).unwrap();
-        let ia = render(&a, &scene, &RenderOptions::default()).unwrap();
-        let ib = render(&b, &scene, &RenderOptions::default()).unwrap();
-        assert_eq!((ia.stats.lost_rays, ib.stats.lost_rays), (0, 0), "{name}");
-        let max = ia
-            .image
-            .pixels
-            .iter()
-            .zip(&ib.image.pixels)
-            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
-            .fold(0.0f32, f32::max);
-        assert!(max <= 1e-6, "{name}: {max}");
+        assert!(assert_same_image(&a, &b, &scene, name) > 0.05);
     }
 }
