@@ -207,38 +207,13 @@ fn parse_node(text: &str, path: &Path, mesh: &mut RawMesh) -> Result<i64> {
         .unwrap_or_else(|| (0..nattr).map(|i| format!("attr{i}")).collect());
     let mut attrs: Vec<Vec<f64>> = (0..nattr).map(|_| Vec::with_capacity(n)).collect();
     mesh.points.reserve(n);
-    let mut base = 0;
-    for i in 0..n {
-        let Some((l, t)) = lines.next() else {
-            return Err(err(
-                lines.last,
-                format!("expected {n} points, the file ends after {i}"),
-            ));
-        };
-        if t.len() != width {
-            return Err(err(l, format!(
-                "point line has {} values, expected {width} (index, x, y, z, {nattr} attributes, {nmark} boundary markers)",
-                t.len()
-            )));
-        }
-        let idx: i64 = num(t.first(), "a point index", path, l)?;
-        if i == 0 {
-            if idx != 0 && idx != 1 {
-                return Err(err(
-                    l,
-                    format!("the first point index is {idx}; expected 0 or 1"),
-                ));
-            }
-            base = idx;
-        } else if idx != base + i as i64 {
-            return Err(err(
-                l,
-                format!(
-                    "point index {idx}, expected {} (indices must be consecutive from {base})",
-                    base + i as i64
-                ),
-            ));
-        }
+    let layout = format!("index, x, y, z, {nattr} attributes, {nmark} boundary markers");
+    let kind = Kind {
+        one: "point",
+        many: "points",
+        layout: &layout,
+    };
+    let base = records(&mut lines, n, width, &kind, path, |l, t| {
         let mut p = [0.0; 3];
         for (k, c) in p.iter_mut().enumerate() {
             *c = num(t.get(1 + k), "a coordinate", path, l)?;
@@ -247,13 +222,8 @@ fn parse_node(text: &str, path: &Path, mesh: &mut RawMesh) -> Result<i64> {
         for (k, a) in attrs.iter_mut().enumerate() {
             a.push(num(t.get(4 + k), "an attribute value", path, l)?);
         }
-    }
-    if let Some((l, _)) = lines.next() {
-        return Err(err(
-            l,
-            format!("unexpected data after the {n} points declared in the header"),
-        ));
-    }
+        Ok(())
+    })?;
     mesh.point_fields = names
         .into_iter()
         .zip(attrs)
@@ -263,6 +233,74 @@ fn parse_node(text: &str, path: &Path, mesh: &mut RawMesh) -> Result<i64> {
             values,
         })
         .collect();
+    Ok(base)
+}
+
+/// What the records of a `.node` or `.ele` file are, for messages.
+struct Kind<'a> {
+    one: &'a str,
+    many: &'a str,
+    /// The columns of a record line.
+    layout: &'a str,
+}
+
+/// Reads the `n` record lines after a header: each must hold `width` values, the first an
+/// index counting up from 0 or 1; calls `f(line number, values)` for each, then checks that
+/// nothing follows. Returns the index base (0 or 1).
+fn records<'a>(
+    lines: &mut Lines<'a>,
+    n: usize,
+    width: usize,
+    kind: &Kind,
+    path: &Path,
+    mut f: impl FnMut(usize, &[&'a str]) -> Result<()>,
+) -> Result<i64> {
+    let err = |line: usize, m: String| Error::parse(path, Location::Line(line), m);
+    let (one, many) = (kind.one, kind.many);
+    let mut base = 0;
+    for i in 0..n {
+        let Some((l, t)) = lines.next() else {
+            return Err(err(
+                lines.last,
+                format!("expected {n} {many}, the file ends after {i}"),
+            ));
+        };
+        if t.len() != width {
+            return Err(err(
+                l,
+                format!(
+                    "{one} line has {} values, expected {width} ({})",
+                    t.len(),
+                    kind.layout
+                ),
+            ));
+        }
+        let idx: i64 = num(t.first(), &format!("a {one} index"), path, l)?;
+        if i == 0 {
+            if idx != 0 && idx != 1 {
+                return Err(err(
+                    l,
+                    format!("the first {one} index is {idx}; expected 0 or 1"),
+                ));
+            }
+            base = idx;
+        } else if idx != base + i as i64 {
+            return Err(err(
+                l,
+                format!(
+                    "{one} index {idx}, expected {} (indices must be consecutive from {base})",
+                    base + i as i64
+                ),
+            ));
+        }
+        f(l, &t)?;
+    }
+    if let Some((l, _)) = lines.next() {
+        return Err(err(
+            l,
+            format!("unexpected data after the {n} {many} declared in the header"),
+        ));
+    }
     Ok(base)
 }
 
@@ -311,38 +349,14 @@ fn parse_ele(text: &str, path: &Path, base: i64, mesh: &mut RawMesh) -> Result<(
     let n_points = mesh.points.len() as i64;
     let mut regs: Vec<Vec<f64>> = (0..nreg).map(|_| Vec::with_capacity(n)).collect();
     mesh.tets.reserve(n);
-    let mut ebase = 0;
-    for i in 0..n {
-        let Some((l, t)) = lines.next() else {
-            return Err(err(
-                lines.last,
-                format!("expected {n} tetrahedra, the file ends after {i}"),
-            ));
-        };
-        if t.len() != width {
-            return Err(err(l, format!(
-                "tetrahedron line has {} values, expected {width} (index, 4 node ids, {nreg} region attributes)",
-                t.len()
-            )));
-        }
+    let layout = format!("index, 4 node ids, {nreg} region attributes");
+    let kind = Kind {
+        one: "tetrahedron",
+        many: "tetrahedra",
+        layout: &layout,
+    };
+    records(&mut lines, n, width, &kind, path, |l, t| {
         let idx: i64 = num(t.first(), "a tetrahedron index", path, l)?;
-        if i == 0 {
-            if idx != 0 && idx != 1 {
-                return Err(err(
-                    l,
-                    format!("the first tetrahedron index is {idx}; expected 0 or 1"),
-                ));
-            }
-            ebase = idx;
-        } else if idx != ebase + i as i64 {
-            return Err(err(
-                l,
-                format!(
-                "tetrahedron index {idx}, expected {} (indices must be consecutive from {ebase})",
-                ebase + i as i64
-            ),
-            ));
-        }
         let mut tet = [0u32; 4];
         for (k, v) in tet.iter_mut().enumerate() {
             let id: i64 = num(t.get(1 + k), "a node id", path, l)?;
@@ -365,13 +379,8 @@ fn parse_ele(text: &str, path: &Path, base: i64, mesh: &mut RawMesh) -> Result<(
         for (k, r) in regs.iter_mut().enumerate() {
             r.push(num(t.get(5 + k), "a region attribute", path, l)?);
         }
-    }
-    if let Some((l, _)) = lines.next() {
-        return Err(err(
-            l,
-            format!("unexpected data after the {n} tetrahedra declared in the header"),
-        ));
-    }
+        Ok(())
+    })?;
     mesh.cell_fields = regs
         .into_iter()
         .enumerate()
