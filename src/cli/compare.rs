@@ -163,7 +163,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
             ))
         }
     };
-    let mesh = super::load_mesh(&a.mesh)?;
+    let mesh = super::load_mesh_reordered(&a.mesh, None, true)?;
     if let Some(r) = res {
         let (lo, hi) = mesh.bounds();
         tetcast::grid::resample::grid_for_box(lo, hi, r)?;

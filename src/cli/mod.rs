@@ -86,24 +86,10 @@ pub fn run() -> i32 {
     }
 }
 
-/// Load a mesh file through the library's readers.
-pub(crate) fn load_mesh(path: &std::path::Path) -> tetcast::Result<tetcast::Mesh> {
-    load_mesh_with(path, None, true)
-}
-
-/// Load a mesh file, optionally welding vertices closer than `weld` (a warning line reports
-/// what was merged unless `quiet`).
-pub(crate) fn load_mesh_with(
-    path: &std::path::Path,
-    weld: Option<f64>,
-    quiet: bool,
-) -> tetcast::Result<tetcast::Mesh> {
-    let raw = read_raw(path, weld, quiet)?;
-    tetcast::Mesh::from_raw(raw).map_err(|e| with_path(e, path))
-}
-
-/// [`load_mesh_with`] in Morton order (for rendering: the walk touches memory in order;
-/// images are the same, cell ids are permuted).
+/// Load a mesh file through the library's readers, optionally welding vertices closer than
+/// `weld` (a warning line reports what was merged unless `quiet`), in Morton order (for
+/// rendering: the walk touches memory in order; images are the same, cell ids are permuted;
+/// errors name input ids).
 pub(crate) fn load_mesh_reordered(
     path: &std::path::Path,
     weld: Option<f64>,
