@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::bvh::{barycentric, face_crossing, EntryQuery, FaceHit};
+use super::bvh::{face_crossing, EntryQuery, FaceHit};
 use super::predicates::orient_edge;
 use super::ray::{Ray, RayFrame};
 use crate::integrate::{Flow, Segment, SegmentSink};
@@ -483,14 +483,36 @@ impl<'a> Tracer<'a> {
         stats: &mut TraceStats,
         steps_left: &mut u64,
     ) -> (Flow, f64, bool) {
+        // One loop per kind of field, so that the step does not test it.
+        match self.scalars {
+            Scalars::Point(s) => {
+                self.walk_with::<S, false>(frame, h, t_floor, sink, stats, steps_left, s)
+            }
+            Scalars::Cell(c) => {
+                self.walk_with::<S, true>(frame, h, t_floor, sink, stats, steps_left, c)
+            }
+        }
+    }
+
+    /// [`Self::walk`] for point scalars (`CELL == false`, `values` per point) or cell
+    /// scalars (`values` per tet).
+    #[allow(clippy::too_many_arguments)]
+    fn walk_with<S: SegmentSink, const CELL: bool>(
+        &self,
+        frame: &RayFrame,
+        h: &FaceHit,
+        t_floor: f64,
+        sink: &mut S,
+        stats: &mut TraceStats,
+        steps_left: &mut u64,
+        values: &[f64],
+    ) -> (Flow, f64, bool) {
         let mesh = self.mesh;
         let points = mesh.points();
         let tets = mesh.tets();
         let nbrs = &mesh.adjacency().neighbors;
-        let point_s: &[f64] = match self.scalars {
-            Scalars::Point(s) => s,
-            Scalars::Cell(_) => &[],
-        };
+        let point_s: &[f64] = if CELL { &[] } else { values };
+        let cell_s = |t: u32| values.get(t as usize).copied().unwrap_or(0.0);
         let sval = |id: u32| point_s.get(id as usize).copied().unwrap_or(0.0);
         let mut tet = h.face.tet();
         let mut fin = h.face.face();
@@ -504,9 +526,10 @@ impl<'a> Tracer<'a> {
         let mut raw = h.raw;
         let sigma = h.sign;
         let mut t_in = h.t.max(t_floor);
-        let mut s_in = match self.scalars {
-            Scalars::Point(_) => h.bary[0] * v[0].s + h.bary[1] * v[1].s + h.bary[2] * v[2].s,
-            Scalars::Cell(c) => c[tet as usize],
+        let mut s_in = if CELL {
+            cell_s(tet)
+        } else {
+            h.bary[0] * v[0].s + h.bary[1] * v[1].s + h.bary[2] * v[2].s
         };
         let mut any = false;
         // Counters live in registers during the walk and are written back once.
@@ -557,14 +580,33 @@ impl<'a> Tracer<'a> {
             v[k] = w;
             raw[k] = rw[k1];
             raw[k2] = -rw[k2];
-            // Barycentric weight of vertex i is the raw orientation of the opposite edge.
-            let wts = barycentric(sigma, raw[k1], raw[k2], raw[k]);
+            // Barycentric weight of vertex i is the raw orientation of the opposite edge
+            // (unnormalised here: one division for the distance and the scalar together).
+            let sg = sigma as f64;
             let (i0, i1, i2) = (k, k1, k2);
-            let t_face = wts[0] * v[i0].p[2] + wts[1] * v[i1].p[2] + wts[2] * v[i2].p[2];
+            let w = [
+                (sg * raw[k1]).max(0.0),
+                (sg * raw[k2]).max(0.0),
+                (sg * raw[k]).max(0.0),
+            ];
+            let sum = w[0] + w[1] + w[2];
+            let (t_face, s_face) = if sum > 0.0 && sum.is_finite() {
+                let inv = 1.0 / sum;
+                (
+                    (w[0] * v[i0].p[2] + w[1] * v[i1].p[2] + w[2] * v[i2].p[2]) * inv,
+                    (w[0] * v[i0].s + w[1] * v[i1].s + w[2] * v[i2].s) * inv,
+                )
+            } else {
+                (
+                    (v[i0].p[2] + v[i1].p[2] + v[i2].p[2]) / 3.0,
+                    (v[i0].s + v[i1].s + v[i2].s) / 3.0,
+                )
+            };
             let t_out = t_face.max(t_in);
-            let (s0, s1) = match self.scalars {
-                Scalars::Point(_) => (s_in, wts[0] * v[i0].s + wts[1] * v[i1].s + wts[2] * v[i2].s),
-                Scalars::Cell(cv) => (cv[tet as usize], cv[tet as usize]),
+            let (s0, s1) = if CELL {
+                (cell_s(tet), cell_s(tet))
+            } else {
+                (s_in, s_face)
             };
             crossings += 1;
             if t_out >= 0.0 {
