@@ -252,10 +252,12 @@ pub fn for_each_piece_hint(
     }
     let up = s1 > s0;
     // Right limits going up, left limits going down, so steps are crossed, not entered.
+    // The hint (the previous segment's last piece) is usually right; the next piece is
+    // usually the neighbour. The `_hint` lookups check and fall back to a search.
     let mut j = if up {
-        tf.lin_right(s0)
+        tf.lin_right_hint(s0, *hint)
     } else {
-        tf.lin_left(s0)
+        tf.lin_left_hint(s0, *hint)
     };
     let ds = s1 - s0;
     let mut s = s0;
@@ -290,7 +292,11 @@ pub fn for_each_piece_hint(
         }
         s = end;
         t = t_end;
-        j = if up { tf.lin_right(s) } else { tf.lin_left(s) };
+        j = if up {
+            tf.lin_right_hint(s, j + 1)
+        } else {
+            tf.lin_left_hint(s, j.wrapping_sub(1))
+        };
     }
 }
 
