@@ -13,8 +13,11 @@ pub struct GridSpec {
     pub origin: [f64; 3],
     /// Box size (world units).
     pub size: [f64; 3],
-    /// Interior vertices move by up to this fraction of the cell size per axis (< 0.5 keeps
-    /// every tet positive).
+    /// Interior vertices move by up to this fraction of the cell size per axis. Below 1/6
+    /// every tet stays positive: the signed volume is affine in each coordinate, so its
+    /// minimum over the jitter box is at a corner, and there it is `(1 − 6·jitter)` times the
+    /// unjittered volume (checked over all 4096 corners of each of the 6 Kuhn tets). Above,
+    /// some tets can invert and the grid fold (0.25 folds 15 tets of a million).
     pub jitter: f64,
     /// Shuffle the storage order of vertices and tets, and rotate vertex order in tets.
     pub shuffle: bool,
@@ -30,7 +33,7 @@ impl GridSpec {
             cells: [n; 3],
             origin: [-1.0; 3],
             size: [2.0; 3],
-            jitter: 0.25,
+            jitter: 0.15,
             shuffle: true,
             seed: 1,
         }

@@ -15,8 +15,9 @@ pub struct GenerateArgs {
     /// Output .vtu (binary, zlib-compressed).
     #[arg(short, long)]
     output: PathBuf,
-    /// Interior vertex jitter as a fraction of the cell size (< 0.5).
-    #[arg(long, default_value_t = 0.25)]
+    /// Interior vertex jitter as a fraction of the cell size, per axis (< 0.5; below 1/6 no
+    /// tet can invert, above some may and the grid folds).
+    #[arg(long, default_value_t = 0.15)]
     jitter: f64,
     /// Keep the structured storage order (default: shuffled, like solver output).
     #[arg(long)]
