@@ -1,6 +1,6 @@
-//! Space-filling-curve reordering: a copy of the mesh with points and tets sorted along a
-//! Morton (Z-order) curve, so that tets close in space are close in memory and a walk touches
-//! few cache lines. Vertex order inside each tet is kept, so the face adjacency is remapped,
+//! Space-filling-curve reordering: points sorted along a Morton (Z-order) curve, tets by
+//! their lowest-ranked vertex (so in the same order), so that tets close in space are close
+//! in memory and a walk touches few cache lines. Vertex order inside each tet is kept, so the face adjacency is remapped,
 //! not rebuilt. Fields are permuted with their points or cells.
 
 use glam::DVec3;
@@ -80,7 +80,7 @@ fn scatter<R: super::Real>(values: &[R], c: usize, new_of_old: &[u32]) -> Vec<f6
 }
 
 impl Mesh {
-    /// A copy with points and tets in Morton order of their positions (tet centroids), the
+    /// A copy with points in Morton order and tets ordered by their lowest-ranked vertex, the
     /// adjacency and fields permuted accordingly, and the boundary BVH rebuilt. The images it
     /// renders are the same; it walks faster on meshes stored in a scattered order. Also
     /// returns the permutations (to map segment cell ids back to input tet ids).
