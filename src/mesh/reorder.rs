@@ -1,7 +1,9 @@
 //! Space-filling-curve reordering: points sorted along a Morton (Z-order) curve, tets by
 //! their lowest-ranked vertex (so in the same order), so that tets close in space are close
-//! in memory and a walk touches few cache lines. Vertex order inside each tet is kept, so the face adjacency is remapped,
-//! not rebuilt. Fields are permuted with their points or cells.
+//! in memory and a walk touches few cache lines. Vertex order inside each tet is kept, so the
+//! face adjacency is remapped, not rebuilt (by [`Mesh::reordered`]) or built once on the
+//! ordered arrays (by [`Mesh::from_raw_reordered`]). Fields are permuted with their points or
+//! cells.
 
 use glam::DVec3;
 use rayon::prelude::*;
