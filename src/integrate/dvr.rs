@@ -332,19 +332,7 @@ impl ExactDvr<'_> {
             cb,
         })
     }
-}
 
-impl SegmentSink for ExactDvr<'_> {
-    #[inline(always)]
-    fn segment(&mut self, seg: &Segment) -> Flow {
-        match self.single_piece(seg) {
-            Some(p) => self.piece(&p),
-            None => self.split_segment(seg),
-        }
-    }
-}
-
-impl ExactDvr<'_> {
     /// Composite one piece; `Stop` once saturated.
     #[inline(always)]
     fn piece(&mut self, p: &Piece) -> Flow {
@@ -377,6 +365,16 @@ impl ExactDvr<'_> {
         });
         self.hint = hint;
         flow
+    }
+}
+
+impl SegmentSink for ExactDvr<'_> {
+    #[inline(always)]
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        match self.single_piece(seg) {
+            Some(p) => self.piece(&p),
+            None => self.split_segment(seg),
+        }
     }
 }
 
