@@ -123,8 +123,36 @@ fn vtu_errors() {
             edit(b, "type=\"UnstructuredGrid\"", "type=\"ImageData\""),
             &["VTKFile", "UnstructuredGrid"],
         ),
+        case(
+            "lz4-corrupt",
+            "lz4.vtu",
+            corrupt_appended("mixed_lz4.vtu"),
+            &["DataArray \"lin\"", "LZ4 block 0"],
+        ),
+        case(
+            "lzma-corrupt",
+            "lzma.vtu",
+            corrupt_appended("mixed_lzma.vtu"),
+            &["DataArray \"lin\"", "LZMA block 0"],
+        ),
     ];
     assert_no_failures(run_mesh_cases("vtu", cases));
+}
+
+/// A file of `tests/data/vtu/` (written by VTK, appended raw data, 256-byte blocks) with bytes
+/// 24..60 of its appended data flipped: inside the first compressed block of the first array
+/// (`lin`, 288 bytes in 2 blocks, so a 20-byte header).
+fn corrupt_appended(name: &str) -> Vec<u8> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/vtu")
+        .join(name);
+    let mut b = std::fs::read(path).unwrap();
+    let start = b.windows(15).position(|w| w == b"<AppendedData e").unwrap();
+    let us = start + b[start..].iter().position(|&c| c == b'_').unwrap() + 1;
+    for x in &mut b[us + 24..us + 60] {
+        *x ^= 0xa5;
+    }
+    b
 }
 
 /// A `.vtu` claiming 10^12 points fails at once (no allocation of the claimed size), in

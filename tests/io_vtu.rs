@@ -281,16 +281,12 @@ fn vtu_catalogue_of_broken_files() {
         (
             hand(
                 "byte_order=\"LittleEndian\"",
-                "compressor=\"vtkLZ4DataCompressor\"",
+                "compressor=\"vtkBZip2DataCompressor\"",
             ),
-            &["vtkLZ4DataCompressor", "not supported"],
-        ),
-        (
-            hand(
-                "byte_order=\"LittleEndian\"",
-                "compressor=\"vtkLZMADataCompressor\"",
-            ),
-            &["vtkLZMADataCompressor"],
+            &[
+                "compressor \"vtkBZip2DataCompressor\" is not supported",
+                "expected vtkZLibDataCompressor, vtkLZ4DataCompressor or vtkLZMADataCompressor",
+            ],
         ),
         (
             hand("byte_order=\"LittleEndian\"", "byte_order=\"Middle\""),

@@ -410,6 +410,50 @@ pub(crate) fn inflate_exact(data: &[u8], expected: usize) -> std::result::Result
     Ok(out)
 }
 
+/// Decodes one raw LZ4 block (the block format, no frame: what `LZ4_compress_default` writes,
+/// one per block of `vtkLZ4DataCompressor`) that must decode to exactly `expected` bytes.
+/// The output buffer is allocated at `expected` bytes and the decoder never writes past it.
+pub(crate) fn lz4_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
+    let mut out = vec![0u8; expected];
+    let n = lz4_flex::block::decompress_into(data, &mut out)
+        .map_err(|e| format!("corrupt LZ4 data ({e})"))?;
+    if n != expected {
+        return Err(format!(
+            "LZ4 data decodes to {n} bytes, the header says {expected}"
+        ));
+    }
+    Ok(out)
+}
+
+/// Most memory, in KiB, the `.xz` decoder may take for one block's LZMA2 dictionary: 256 MiB,
+/// four times what `xz -9` (64 MiB dictionary) needs.
+const XZ_MEM_LIMIT_KIB: u32 = 256 * 1024;
+
+/// Decodes one `.xz` stream (one block of `vtkLZMADataCompressor`, or of meshio's
+/// `compression="lzma"`) that must decode to exactly `expected` bytes. Reading stops at
+/// `expected + 1` bytes, so a stream that decodes to more is refused without decoding the rest;
+/// a dictionary larger than 256 MiB is refused before it is allocated.
+pub(crate) fn xz_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(expected);
+    let dec = lzma_rust2::XzReader::new_mem_limit(data, false, XZ_MEM_LIMIT_KIB);
+    dec.take(expected as u64 + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| {
+            format!(
+                "corrupt LZMA (.xz) data ({})",
+                crate::base::text::one_line(&e.to_string())
+            )
+        })?;
+    if out.len() != expected {
+        return Err(format!(
+            "LZMA data decodes to {}{} bytes, the header says {expected}",
+            out.len(),
+            if out.len() > expected { " or more" } else { "" }
+        ));
+    }
+    Ok(out)
+}
+
 /// Compresses `data` as one zlib stream.
 pub(crate) fn deflate(data: &[u8]) -> Vec<u8> {
     let mut enc = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());

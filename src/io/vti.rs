@@ -2,7 +2,7 @@
 //! are read by [`crate::grid::legacy`].)
 //!
 //! Reads `VTKFile type="ImageData"` of any `version`, `byte_order` LittleEndian or BigEndian,
-//! `header_type` UInt32 or UInt64, no compressor or `vtkZLibDataCompressor`, DataArrays in
+//! `header_type` UInt32 or UInt64, no compressor or any of VTK's three (zlib, LZ4, LZMA), DataArrays in
 //! `ascii`, `binary` (inline base64) and `appended` (raw or base64) format, decoded by the
 //! `.vtu` reader's DataArray code. `ImageData` attributes: `WholeExtent="x0 x1 y0 y1 z0 z1"`
 //! (required), `Origin` (default 0 0 0), `Spacing` (default 1 1 1) and `Direction` (9 numbers,

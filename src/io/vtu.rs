@@ -2,13 +2,16 @@
 //!
 //! Reads what ParaView, VTK and meshio write: `VTKFile type="UnstructuredGrid"` of any
 //! `version`, `byte_order` LittleEndian or BigEndian, `header_type` UInt32 (default) or UInt64,
-//! no compressor or `vtkZLibDataCompressor` (LZ4 and LZMA give an error), one or more `Piece`s
-//! (concatenated, vertex ids offset), DataArrays in `ascii`, `binary` (base64; header and data
-//! encoded as one stream or as two) and `appended` format (raw or base64 `AppendedData`).
-//! Only tetrahedra (VTK type 10) are accepted. `PointData` and `CellData` arrays of any numeric
-//! type become fields (`f64`); arrays of other types (String, Bit) are skipped. Unnamed arrays
-//! are named `unnamed<k>`. With several pieces, only fields present in every piece with the
-//! same number of components are kept.
+//! no compressor or any of VTK's three (`vtkZLibDataCompressor`, `vtkLZ4DataCompressor`,
+//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (concatenated,
+//! vertex ids offset), DataArrays in `ascii`, `binary` (base64; header and data encoded as one
+//! stream or as two) and `appended` format (raw or base64 `AppendedData`). Every VTK cell type
+//! is read into the general cell list (`types`, `offsets`, `connectivity`; polyhedra with
+//! `faces`/`faceoffsets`); 3-D cells are split into tetrahedra when the mesh is built, 0-, 1-
+//! and 2-D cells are skipped and counted. `PointData` and `CellData` arrays of any numeric type
+//! become fields (`f64`); arrays of other types (String, Bit) are skipped. Unnamed arrays are
+//! named `unnamed<k>`. With several pieces, only fields present in every piece with the same
+//! number of components are kept.
 
 use std::path::Path;
 

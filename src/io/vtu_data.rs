@@ -1,5 +1,9 @@
 //! Decoding of VTK XML `DataArray` elements: `format="ascii"`, `"binary"` (base64, inline) and
-//! `"appended"` (raw or base64 `AppendedData`), uncompressed or zlib-compressed.
+//! `"appended"` (raw or base64 `AppendedData`), uncompressed or compressed in blocks by one of
+//! VTK's three compressors: `vtkZLibDataCompressor` (zlib streams), `vtkLZ4DataCompressor` (LZ4
+//! blocks without a frame, as `LZ4_compress_default` writes them) and `vtkLZMADataCompressor`
+//! (one `.xz` stream per block, as `lzma_easy_encoder` writes them; meshio writes the same).
+//! Every block is decoded into a buffer of exactly the size its header states, never more.
 
 use std::borrow::Cow;
 use std::path::Path;
@@ -20,18 +24,58 @@ pub(crate) enum Appended<'a> {
     Base64(&'a [u8]),
 }
 
+/// The `compressor` attribute of a `<VTKFile>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Compressor {
+    /// No attribute (or an empty one): arrays are one header word and the bytes.
+    None,
+    /// `vtkZLibDataCompressor`: every block is a zlib stream.
+    Zlib,
+    /// `vtkLZ4DataCompressor`: every block is a raw LZ4 block (no frame header).
+    Lz4,
+    /// `vtkLZMADataCompressor`: every block is a complete `.xz` stream.
+    Lzma,
+}
+
+impl Compressor {
+    /// VTK's name of the compressor.
+    fn name(self) -> &'static str {
+        match self {
+            Compressor::None => "none",
+            Compressor::Zlib => "zlib",
+            Compressor::Lz4 => "LZ4",
+            Compressor::Lzma => "LZMA",
+        }
+    }
+
+    /// The largest number of bytes one compressed byte can decode to, plus a constant: what
+    /// the format can produce at best (deflate: 1032; LZ4: 255 per length byte; `.xz`: no hard
+    /// limit, since a repeated 273-byte match costs a small fraction of a bit once the range
+    /// coder has adapted; `xz -9` turns 1 GiB of zeros into about 150 KiB, 7000:1, so 32768
+    /// leaves room). A header claiming more than this is refused before anything is decoded;
+    /// what is then allocated is what the header claims, charged to the memory budget.
+    fn max_ratio(self) -> u128 {
+        match self {
+            Compressor::None => 1,
+            Compressor::Zlib => 1032,
+            Compressor::Lz4 => 256,
+            Compressor::Lzma => 32768,
+        }
+    }
+}
+
 /// File-wide settings needed to decode arrays, and the file-wide decoding budget.
 ///
-/// Every binary array is charged before it is decoded: its decoded bytes against
-/// 1032 × the file's size (deflate's largest expansion; uncompressed data cannot exceed the
-/// file), and the `f64` values it becomes against the memory budget, summed over the whole
-/// file. Two arrays may not start at the same appended offset. So a small file whose arrays
+/// Every binary array is charged before it is decoded: its decoded bytes against the file's
+/// size times the compressor's largest expansion ([`Compressor::max_ratio`]; uncompressed data
+/// cannot exceed the file), and the `f64` values it becomes against the memory budget, summed
+/// over the whole file. Two arrays may not start at the same appended offset. So a small file whose arrays
 /// all point at one zlib bomb fails at once instead of inflating it again and again.
 pub(crate) struct Ctx<'a> {
     pub(crate) path: &'a Path,
     pub(crate) big_endian: bool,
     pub(crate) header_u64: bool,
-    pub(crate) zlib: bool,
+    pub(crate) compressor: Compressor,
     pub(crate) appended: Appended<'a>,
     /// Most decoded bytes the whole file may yield.
     decode_limit: u128,
@@ -51,7 +95,7 @@ impl Ctx<'_> {
             return Err(format!(
                 "the arrays of this file decode to more than {} bytes, more than its {} bytes can hold",
                 self.decode_limit,
-                (self.decode_limit - 65536) / 1032
+                (self.decode_limit - 65536) / self.compressor.max_ratio()
             ));
         }
         crate::base::budget::check(|| "the arrays of this file as 64-bit values".into(), w)
@@ -92,12 +136,14 @@ impl<'a> Ctx<'a> {
                 )))
             }
         };
-        let zlib = match root.attribute("compressor") {
-            None | Some("") => false,
-            Some("vtkZLibDataCompressor") => true,
+        let compressor = match root.attribute("compressor") {
+            None | Some("") => Compressor::None,
+            Some("vtkZLibDataCompressor") => Compressor::Zlib,
+            Some("vtkLZ4DataCompressor") => Compressor::Lz4,
+            Some("vtkLZMADataCompressor") => Compressor::Lzma,
             Some(c) => {
                 return Err(vtk_err(format!(
-                    "compressor {} is not supported; only vtkZLibDataCompressor (or none) is",
+                    "compressor {} is not supported; expected vtkZLibDataCompressor, vtkLZ4DataCompressor or vtkLZMADataCompressor (or none)",
                     crate::base::text::q(c)
                 )))
             }
@@ -129,9 +175,9 @@ impl<'a> Ctx<'a> {
             path,
             big_endian,
             header_u64,
-            zlib,
+            compressor,
             appended,
-            decode_limit: file_len as u128 * 1032 + 65536,
+            decode_limit: file_len as u128 * compressor.max_ratio() + 65536,
             charged: std::cell::Cell::new((0, 0)),
             offsets: std::cell::RefCell::new(Vec::new()),
         })
@@ -381,7 +427,9 @@ fn decode_blocks(
         }
         exp.check(nbytes / ty.size())
     };
-    if !ctx.zlib {
+    let comp = ctx.compressor;
+    let name = comp.name();
+    if comp == Compressor::None {
         let n = header(src, "byte count")?;
         check_bytes(n)?;
         if n > src.max_remaining() {
@@ -398,7 +446,7 @@ fn decode_blocks(
     let last = header(src, "last block size")?;
     if nblocks.saturating_mul(hs) > src.max_remaining() {
         return Err(format!(
-            "the header claims {nblocks} zlib blocks, more than the data can hold"
+            "the header claims {nblocks} {name} blocks, more than the data can hold"
         ));
     }
     let mut csizes = Vec::with_capacity(nblocks);
@@ -420,22 +468,26 @@ fn decode_blocks(
         .ok_or("the compressed sizes in the header are too large")?;
     if total_c > src.max_remaining() {
         return Err(format!(
-            "the zlib blocks need {total_c} bytes but at most {} are present",
+            "the {name} blocks need {total_c} bytes but at most {} are present",
             src.max_remaining()
         ));
     }
-    if total_u > total_c.saturating_mul(1100).saturating_add(64) {
+    if total_u as u128 > total_c as u128 * comp.max_ratio() + 64 * nblocks as u128 {
         return Err(format!(
-            "the header claims {total_u} uncompressed bytes from {total_c} compressed bytes, more than zlib can produce"
+            "the header claims {total_u} uncompressed bytes from {total_c} compressed bytes, more than {name} can produce"
         ));
     }
     ctx.charge(total_u, ty)?;
     let mut out = Vec::with_capacity(total_u);
     for (i, &cs) in csizes.iter().enumerate() {
-        let cdata = src.take(cs).map_err(|e| format!("zlib block {i}: {e}"))?;
+        let cdata = src.take(cs).map_err(|e| format!("{name} block {i}: {e}"))?;
         let usize_i = if i + 1 == nblocks { last_size } else { block };
-        let b =
-            binary::inflate_exact(&cdata, usize_i).map_err(|e| format!("zlib block {i}: {e}"))?;
+        let b = match comp {
+            Compressor::Lz4 => binary::lz4_exact(&cdata, usize_i),
+            Compressor::Lzma => binary::xz_exact(&cdata, usize_i),
+            Compressor::Zlib | Compressor::None => binary::inflate_exact(&cdata, usize_i),
+        }
+        .map_err(|e| format!("{name} block {i}: {e}"))?;
         out.extend_from_slice(&b);
     }
     Ok(out)
