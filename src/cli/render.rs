@@ -60,7 +60,7 @@ pub struct RenderArgs {
     field: Option<String>,
     /// The default scene's view: iso (three-quarter, the default), +x, -x, +y, -y, +z, -z
     /// (the direction the camera looks in).
-    #[arg(long, value_parser = View::parse, conflicts_with = "scene")]
+    #[arg(long, value_parser = View::parse, conflicts_with = "scene", allow_hyphen_values = true)]
     view: Option<View>,
     /// Colour map: a preset name ("Viridis (matplotlib)", "Cool to Warm", …) or a ParaView
     /// colour-map .json; replaces the scene's colours (its opacities are kept).
@@ -198,7 +198,14 @@ pub(crate) fn auto_scene(
         view: view.unwrap_or_default(),
         colormap: colormap.map(ColormapChoice::parse),
     };
-    let json = tetcast::scene::auto::default_scene_json(data, &opts)?;
+    // Errors about the colour map name the option.
+    let flag = |e: Error| match e {
+        Error::Unsupported(m) if colormap.is_some() && m.contains("colour map") => {
+            Error::Unsupported(format!("--colormap: {m}"))
+        }
+        other => other,
+    };
+    let json = tetcast::scene::auto::default_scene_json(data, &opts).map_err(flag)?;
     Scene::from_json_str(&json)
 }
 
@@ -540,6 +547,18 @@ pub fn run(a: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// The scene of every frame of a series, from its step 0: the camera frames that step's
+/// bounds and a colour map without a `range` is fitted to that step's field range, so colours
+/// mean the same in every frame.
+fn series_scene(a: &RenderArgs, file_scene: &Option<Scene>, step0: &Mesh) -> Result<Scene> {
+    let s = frame_scene(a, file_scene, &mesh_summary(step0))?;
+    let range = step0
+        .field(&s.field)
+        .ok()
+        .and_then(|f| f.range(s.component));
+    Ok(s.fitted(range)?.into_owned())
+}
+
 /// Render the selected steps of a series, one frame each.
 fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf>) -> Result<()> {
     let series = Series::open(&a.mesh)?;
@@ -606,7 +625,13 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
         }
         super::build_mesh(raw, &input, quiet)
     });
+    // Step 0 of the series fixes the scene whichever steps are selected, so that a frame is
+    // the same in every selection (a re-render of some frames matches the others).
     let mut scene: Option<Scene> = None;
+    if sel.first().is_some_and(|&i| i != 0) {
+        let (mesh, _) = meshes.next(series.read(0)?)?;
+        scene = Some(series_scene(a, &file_scene, mesh)?);
+    }
     let (mut read_s, mut setup_s, mut render_s) = (0.0, 0.0, 0.0);
     let (mut built, mut swapped) = (0usize, 0usize);
     for (k, (&i, paths)) in sel.iter().zip(&frames).enumerate() {
@@ -627,11 +652,7 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
         let sc = match &scene {
             Some(s) => s.clone(),
             None => {
-                // The first frame fixes the scene (a colour map without a range is fitted
-                // to the first step's data, so colours mean the same in every frame).
-                let s = frame_scene(a, &file_scene, &mesh_summary(mesh))?;
-                let range = mesh.field(&s.field).ok().and_then(|f| f.range(s.component));
-                let s = s.fitted(range)?.into_owned();
+                let s = series_scene(a, &file_scene, mesh)?;
                 scene = Some(s.clone());
                 s
             }

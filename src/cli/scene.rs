@@ -17,7 +17,7 @@ pub struct SceneArgs {
     #[arg(long, value_parser = super::render::parse_size)]
     size: Option<(u32, u32)>,
     /// iso (three-quarter, the default), +x, -x, +y, -y, +z, -z.
-    #[arg(long, value_parser = View::parse)]
+    #[arg(long, value_parser = View::parse, allow_hyphen_values = true)]
     view: Option<View>,
     /// Colour map: a preset name or a ParaView colour-map .json.
     #[arg(long)]

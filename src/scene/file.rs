@@ -153,7 +153,9 @@ struct ImageFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CameraFile {
-    projection: ProjectionName,
+    /// Default: perspective.
+    #[serde(default)]
+    projection: Option<ProjectionName>,
     eye: [f64; 3],
     target: [f64; 3],
     up: [f64; 3],
@@ -309,7 +311,7 @@ fn camera(image: &ImageFile, c: &CameraFile) -> Result<Camera> {
             format!("image size {w}x{h}: at most {MAX_IMAGE_SIDE} pixels per side"),
         ));
     }
-    let projection = match c.projection {
+    let projection = match c.projection.unwrap_or(ProjectionName::Perspective) {
         ProjectionName::Perspective => {
             if c.height.is_some() {
                 return Err(Error::scene(
