@@ -236,11 +236,11 @@ fn scene_files_take_presets_paraview_files_ranges_and_ramps() {
 /// A three-step `.pvd` next to its pieces: steps 0 and 1 share points and cells (different
 /// fields), step 2 is another mesh.
 fn write_series(dir: &Path) {
-    let base = read_mesh(&repo(MESH).as_ref()).unwrap();
+    let base = read_mesh(repo(MESH).as_ref()).unwrap();
     let mut files = Vec::new();
     for k in 0..3 {
         let mut m = if k == 2 {
-            read_mesh(&repo("meshes/torus_8k.vtu").as_ref()).unwrap()
+            read_mesh(repo("meshes/torus_8k.vtu").as_ref()).unwrap()
         } else {
             base.clone()
         };
