@@ -46,6 +46,27 @@ pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    let outside = || {
+        perr(format!(
+            "{} lies outside the directory of {}; referenced files must be in it or below it",
+            q(name),
+            crate::base::text::show_path(path)
+        ))
+    };
+    // An absolute name, or one whose `..` climb above the directory, is outside whether or
+    // not it exists (symbolic links are caught below, on the canonical paths).
+    let mut depth = 0i64;
+    for c in Path::new(name).components() {
+        match c {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::ParentDir => depth -= 1,
+            std::path::Component::CurDir => {}
+            std::path::Component::RootDir | std::path::Component::Prefix(_) => depth = -1,
+        }
+        if depth < 0 {
+            return Err(outside());
+        }
+    }
     let p = dir.join(name);
     let (real, real_dir) = match (p.canonicalize(), dir.canonicalize()) {
         (Ok(r), Ok(d)) => (r, d),
@@ -59,11 +80,7 @@ pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result
         }
     };
     if !real.starts_with(&real_dir) {
-        return Err(perr(format!(
-            "{} lies outside the directory of {}; referenced files must be in it or below it",
-            q(name),
-            crate::base::text::show_path(path)
-        )));
+        return Err(outside());
     }
     match std::fs::metadata(&real) {
         Ok(m) if m.is_file() => Ok(p),
