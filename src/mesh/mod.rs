@@ -208,45 +208,77 @@ impl Mesh {
         point_fields: Vec<raw::RawField>,
         cell_fields: Vec<raw::RawField>,
     ) -> Result<()> {
-        let mut reports = [Vec::new(), Vec::new()];
         let mut pf = Vec::with_capacity(point_fields.len());
-        for mut f in point_fields {
-            reports[0].push(field::check_values(
-                &f.name,
-                Association::Point,
-                self.input.n_points,
-                f.components,
-                &f.values,
-            )?);
-            if let Some(a) = &self.input.added {
-                a.extend_values(&mut f.values, f.components);
-            }
-            if let Some(r) = &self.reordering {
-                f.values = reorder::gather(&f.values, f.components, &r.point_old_of_new);
-            }
+        let mut point_reports = Vec::with_capacity(point_fields.len());
+        for f in point_fields {
+            let (f, r) = self.from_input_order(f, Association::Point)?;
             pf.push(f);
+            point_reports.push(r);
         }
         let mut cf = Vec::with_capacity(cell_fields.len());
-        for mut f in cell_fields {
-            reports[1].push(field::check_values(
-                &f.name,
-                Association::Cell,
-                self.input.n_cells,
-                f.components,
-                &f.values,
-            )?);
-            if let Some(map) = &self.cell_of_tet {
-                f.values = reorder::gather(&f.values, f.components, map);
-            }
-            if let Some(r) = &self.reordering {
-                f.values = reorder::gather(&f.values, f.components, &r.tet_old_of_new);
-            }
+        let mut cell_reports = Vec::with_capacity(cell_fields.len());
+        for f in cell_fields {
+            let (f, r) = self.from_input_order(f, Association::Cell)?;
             cf.push(f);
+            cell_reports.push(r);
         }
-        let [point_reports, cell_reports] = reports;
         self.fields.clear();
         self.add_fields(pf, Association::Point, Some(point_reports))?;
         self.add_fields(cf, Association::Cell, Some(cell_reports))
+    }
+
+    /// Add or replace one field given on the input's points or cells (`values.len()` = input
+    /// points or cells × `components`, in the input's order, as the caller built the mesh),
+    /// mapped like [`Mesh::set_input_fields`] maps them; the other fields are kept. This is
+    /// the call for bindings and solvers that keep their own numbering: it is right whether
+    /// or not the mesh was reordered or split. Topology and derived structures are kept.
+    pub fn set_input_field<R: Real>(
+        &mut self,
+        name: &str,
+        association: Association,
+        components: usize,
+        values: &[R],
+    ) -> Result<()> {
+        let f = raw::RawField {
+            name: name.to_string(),
+            components,
+            values: values.iter().map(|v| v.to_f64()).collect(),
+        };
+        let (f, report) = self.from_input_order(f, association)?;
+        self.add_fields(vec![f], association, Some(vec![report]))
+    }
+
+    /// A field in input order → mesh order (added points' means, cells to their tets, the
+    /// reordering), with its non-finite report in input ids.
+    fn from_input_order(
+        &self,
+        mut f: raw::RawField,
+        assoc: Association,
+    ) -> Result<(raw::RawField, Option<NonFinite>)> {
+        let count = match assoc {
+            Association::Point => self.input.n_points,
+            Association::Cell => self.input.n_cells,
+        };
+        let report = field::check_values(&f.name, assoc, count, f.components, &f.values)?;
+        match assoc {
+            Association::Point => {
+                if let Some(a) = &self.input.added {
+                    a.extend_values(&mut f.values, f.components);
+                }
+                if let Some(r) = &self.reordering {
+                    f.values = reorder::gather(&f.values, f.components, &r.point_old_of_new);
+                }
+            }
+            Association::Cell => {
+                if let Some(map) = &self.cell_of_tet {
+                    f.values = reorder::gather(&f.values, f.components, map);
+                }
+                if let Some(r) = &self.reordering {
+                    f.values = reorder::gather(&f.values, f.components, &r.tet_old_of_new);
+                }
+            }
+        }
+        Ok((f, report))
     }
 
     /// The number of points and cells of the input this mesh was built from (what
