@@ -43,64 +43,12 @@ fn field<'a>(m: &'a RawMesh, name: &str) -> &'a [f64] {
         .values
 }
 
-/// For each VTK quadratic kind, (corner a, corner b) of each mid-edge node after the corners.
-fn vtk_edges(t: u8) -> (usize, &'static [(usize, usize)]) {
-    match t {
-        vtk::QUADRATIC_HEXAHEDRON | vtk::TRIQUADRATIC_HEXAHEDRON => (
-            8,
-            &[
-                (0, 1),
-                (1, 2),
-                (2, 3),
-                (3, 0),
-                (4, 5),
-                (5, 6),
-                (6, 7),
-                (7, 4),
-                (0, 4),
-                (1, 5),
-                (2, 6),
-                (3, 7),
-            ],
-        ),
-        vtk::QUADRATIC_WEDGE | vtk::BIQUADRATIC_QUADRATIC_WEDGE => (
-            6,
-            &[
-                (0, 1),
-                (1, 2),
-                (2, 0),
-                (3, 4),
-                (4, 5),
-                (5, 3),
-                (0, 3),
-                (1, 4),
-                (2, 5),
-            ],
-        ),
-        vtk::QUADRATIC_PYRAMID => (
-            5,
-            &[
-                (0, 1),
-                (1, 2),
-                (2, 3),
-                (3, 0),
-                (0, 4),
-                (1, 4),
-                (2, 4),
-                (3, 4),
-            ],
-        ),
-        vtk::QUADRATIC_TETRA => (4, &[(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)]),
-        _ => (0, &[]),
-    }
-}
-
 /// Every mid-edge node sits at the midpoint of its VTK edge; face centres of the
 /// triquadratic hexahedron at their face's centre.
 fn check_node_order(m: &RawMesh, what: &str) -> usize {
     let mut checked = 0;
     for (kind, ids) in m.cells.iter() {
-        let (nc, edges) = vtk_edges(kind.vtk_type());
+        let (nc, edges) = common::vtk_nodes::mid_edges(kind.vtk_type());
         for (k, &(a, b)) in edges.iter().enumerate() {
             let pa = m.points[ids[a] as usize];
             let pb = m.points[ids[b] as usize];

@@ -354,58 +354,19 @@ fn exodus_means(elem_type: &str) -> (usize, Vec<(usize, Vec<usize>)>) {
 
 /// The same relations in VTK's numbering (0-based), from the VTK cell documentation.
 fn vtk_means(t: u8) -> Vec<(usize, Vec<usize>)> {
-    let edges = |e: &[(usize, usize)], first: usize| -> Vec<(usize, Vec<usize>)> {
-        e.iter()
-            .enumerate()
-            .map(|(i, &(a, b))| (first + i, vec![a, b]))
-            .collect()
-    };
-    let hex = [
-        (0, 1),
-        (1, 2),
-        (2, 3),
-        (3, 0),
-        (4, 5),
-        (5, 6),
-        (6, 7),
-        (7, 4),
-        (0, 4),
-        (1, 5),
-        (2, 6),
-        (3, 7),
-    ];
+    let (nc, e) = common::vtk_nodes::mid_edges(t);
+    let edges: Vec<(usize, Vec<usize>)> = e
+        .iter()
+        .enumerate()
+        .map(|(i, &(a, b))| (nc + i, vec![a, b]))
+        .collect();
     match t {
-        vtk::QUADRATIC_TETRA => edges(&[(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)], 4),
-        vtk::QUADRATIC_PYRAMID => edges(
-            &[
-                (0, 1),
-                (1, 2),
-                (2, 3),
-                (3, 0),
-                (0, 4),
-                (1, 4),
-                (2, 4),
-                (3, 4),
-            ],
-            5,
-        ),
-        vtk::QUADRATIC_WEDGE => edges(
-            &[
-                (0, 1),
-                (1, 2),
-                (2, 0),
-                (3, 4),
-                (4, 5),
-                (5, 3),
-                (0, 3),
-                (1, 4),
-                (2, 5),
-            ],
-            6,
-        ),
-        vtk::QUADRATIC_HEXAHEDRON => edges(&hex, 8),
+        vtk::QUADRATIC_TETRA
+        | vtk::QUADRATIC_PYRAMID
+        | vtk::QUADRATIC_WEDGE
+        | vtk::QUADRATIC_HEXAHEDRON => edges,
         vtk::TRIQUADRATIC_HEXAHEDRON => {
-            let mut m = edges(&hex, 8);
+            let mut m = edges;
             for (i, f) in [
                 [0, 3, 7, 4],
                 [1, 2, 6, 5],

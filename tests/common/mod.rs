@@ -16,6 +16,7 @@ pub mod catalogue;
 pub mod exodus;
 pub mod images;
 pub mod readers;
+pub mod vtk_nodes;
 
 use glam::DVec3;
 use tetcast::traverse::Ray;
