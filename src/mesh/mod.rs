@@ -211,14 +211,14 @@ impl Mesh {
         let mut pf = Vec::with_capacity(point_fields.len());
         let mut point_reports = Vec::with_capacity(point_fields.len());
         for f in point_fields {
-            let (f, r) = self.from_input_order(f, Association::Point)?;
+            let (f, r) = self.to_mesh_order(f, Association::Point)?;
             pf.push(f);
             point_reports.push(r);
         }
         let mut cf = Vec::with_capacity(cell_fields.len());
         let mut cell_reports = Vec::with_capacity(cell_fields.len());
         for f in cell_fields {
-            let (f, r) = self.from_input_order(f, Association::Cell)?;
+            let (f, r) = self.to_mesh_order(f, Association::Cell)?;
             cf.push(f);
             cell_reports.push(r);
         }
@@ -244,13 +244,13 @@ impl Mesh {
             components,
             values: values.iter().map(|v| v.to_f64()).collect(),
         };
-        let (f, report) = self.from_input_order(f, association)?;
+        let (f, report) = self.to_mesh_order(f, association)?;
         self.add_fields(vec![f], association, Some(vec![report]))
     }
 
     /// A field in input order → mesh order (added points' means, cells to their tets, the
     /// reordering), with its non-finite report in input ids.
-    fn from_input_order(
+    fn to_mesh_order(
         &self,
         mut f: raw::RawField,
         assoc: Association,
