@@ -88,7 +88,7 @@ fn lengths_and_non_finite_values_speak_of_the_input() {
     let mut v = vec![1.0; counts.cells];
     v[counts.cells - 1] = f64::NAN;
     m.set_input_field("c", Association::Cell, 1, &v).unwrap();
-    let nf = m.field("c").unwrap().non_finite.clone().unwrap();
+    let nf = m.field("c").unwrap().non_finite.unwrap();
     assert_eq!(nf.count, 1);
     assert_eq!(nf.first_tuple, counts.cells - 1, "{nf:?}");
 }
