@@ -82,10 +82,7 @@ fn collection_errors() {
         many(
             "pvtu-undeclared",
             vec![
-                (
-                    "m.pvtu",
-                    pvtu(&["a.vtu"]).iter().copied().collect::<Vec<u8>>(),
-                ),
+                ("m.pvtu", pvtu(&["a.vtu"])),
                 ("a.vtu", edit(TET_VTU, "Name=\"f\"", "Name=\"g\"")),
             ],
             "m.pvtu",
