@@ -94,7 +94,7 @@ fn msh_errors() {
             "empty-mesh",
             "empty.msh",
             edit(b, "1 4 2 0 1 1 2 3 4", "1 2 2 0 1 1 2 3"),
-            &["no tetrahedra"],
+            &["no volume cells", "skipped 1 surface cell"],
         ),
         case(
             "huge-claim",

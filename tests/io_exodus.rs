@@ -560,7 +560,7 @@ fn a_file_of_surface_blocks_only_has_no_cells() {
     assert_eq!(raw.skipped.surfaces, 1);
     assert_eq!(raw.cell_fields[0].values, Vec::<f64>::new());
     let e = tetcast::Mesh::from_raw(raw).unwrap_err().to_string();
-    assert_contains(&e, &["no tetrahedra"]);
+    assert_contains(&e, &["no volume cells", "skipped 1 surface cell"]);
 }
 
 // ------------------------------------------------------------------ rendering

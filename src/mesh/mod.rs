@@ -185,9 +185,10 @@ impl Mesh {
             cells,
             point_fields,
             cell_fields,
+            skipped,
             ..
         } = raw;
-        let mut split = split::split_cells(cells, &mut points)?;
+        let mut split = split::split_cells(cells, &mut points, &skipped)?;
         let pts = points.iter().map(|p| DVec3::from_array(*p)).collect();
         let mut mesh = Self::build(pts, std::mem::take(&mut split.tets))?;
         split.correct(&mut mesh.report);

@@ -182,9 +182,10 @@ impl Mesh {
             cells,
             point_fields,
             cell_fields,
+            skipped,
             ..
         } = raw;
-        let mut split = super::split::split_cells(cells, &mut points)?;
+        let mut split = super::split::split_cells(cells, &mut points, &skipped)?;
         let tets = std::mem::take(&mut split.tets);
         let points: Vec<DVec3> = points.par_iter().map(|p| DVec3::from_array(*p)).collect();
         Mesh::check_input(&points, &tets)?;

@@ -100,9 +100,19 @@ impl SplitCells {
 
 /// Split cells into tets ([`cells::tetrahedralize`]): the points added inside cells are
 /// appended to `points`; the tets of non-tet cells are oriented positively (so that the
-/// mesh's re-orientation count is about the input's own tets).
-pub(crate) fn split_cells(cells: Cells, points: &mut Vec<[f64; 3]>) -> Result<SplitCells> {
+/// mesh's re-orientation count is about the input's own tets). `skipped` (the lower-
+/// dimensional cells the reader left out) explains a mesh without volume cells.
+pub(crate) fn split_cells(
+    cells: Cells,
+    points: &mut Vec<[f64; 3]>,
+    skipped: &super::raw::Skipped,
+) -> Result<SplitCells> {
     let n_cells = cells.len();
+    if n_cells == 0 {
+        if let Some(what) = skipped.describe() {
+            return Err(Error::Mesh(format!("the mesh has no volume cells: {what}")));
+        }
+    }
     let n_points = points.len();
     // Vertex ids must be in range before they index anything.
     if let Some((i, (_, ids))) = cells.iter().enumerate().find(|(_, (k, ids))| {
@@ -127,6 +137,11 @@ pub(crate) fn split_cells(cells: Cells, points: &mut Vec<[f64; 3]>) -> Result<Sp
         }
     }
     let mut t = cells::tetrahedralize(cells, points)?;
+    if t.tets.is_empty() && n_cells > 0 {
+        return Err(Error::Mesh(format!(
+            "none of the {n_cells} cells gives a tetrahedron: every one is degenerate (its nodes collapse onto fewer than 4 distinct points)"
+        )));
+    }
     let mut added = None;
     if !t.new_points.is_empty() {
         crate::base::budget::check_items(
