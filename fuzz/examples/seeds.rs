@@ -29,18 +29,19 @@ fn cube() -> RawMesh {
         .collect();
     RawMesh {
         points,
-        tets: vec![
+        cells: tetcast::io::Cells::from_tets(vec![
             [0, 1, 2, 4],
             [1, 3, 2, 7],
             [1, 4, 5, 7],
             [2, 4, 6, 7],
             [1, 2, 4, 7],
-        ],
+        ]),
         point_fields: vec![
             field("f", 1, (0..8).map(|i| f64::from(i) / 7.0).collect()),
             field("v", 3, (0..24).map(|i| f64::from(i) * 0.25 - 2.0).collect()),
         ],
         cell_fields: vec![field("region", 1, vec![1.0, 2.0, 3.0, 4.0, 5.0])],
+        ..Default::default()
     }
 }
 
