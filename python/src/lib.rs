@@ -1,0 +1,703 @@
+//! `tetcast._native`: the Rust side of the Python module `tetcast`.
+//!
+//! The pure-Python package (`python/tetcast/__init__.py`) checks shapes and dtypes and hands
+//! this module flat, contiguous arrays (`float64` coordinates and values, or `float32`
+//! values; `uint32` tet ids; `uint8` VTK cell types; `int64` offsets and connectivity).
+//! Everything else is checked here or by the library, which gives the one-line messages of
+//! the command line: library errors become `OSError` (the operating system refused a file,
+//! or an output path was refused) or `ValueError` (everything else), a cancelled render
+//! `KeyboardInterrupt`. A panic (a bug) is caught and raised as `RuntimeError`.
+//!
+//! Fields are given and returned in the caller's order (the order of the points and cells the
+//! mesh was built from), whatever the library's storage order: meshes are stored in Morton
+//! order, as the command line stores them, and cells other than tets are split into tets.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex};
+use std::time::Duration;
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+use tetcast::io::RawMesh;
+use tetcast::mesh::raw::{CellKind, Cells, RawField};
+use tetcast::mesh::{Association, Component};
+use tetcast::render::{RenderOptions, RenderOutput};
+use tetcast::scene::auto::{
+    AutoOptions, ColormapChoice, DataSummary, FieldSummary, View, CONSTANT_FIELD,
+};
+use tetcast::scene::Scene;
+use tetcast::{Error, Mesh};
+
+/// A library error as a Python exception with the library's one-line message.
+fn py_err(e: Error) -> PyErr {
+    match e {
+        Error::Io { .. } | Error::Output { .. } => PyOSError::new_err(e.to_string()),
+        Error::Cancelled => PyKeyboardInterrupt::new_err("cancelled"),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// A `ValueError` with `msg`.
+fn value_err(msg: impl Into<String>) -> PyErr {
+    PyValueError::new_err(msg.into())
+}
+
+/// Runs `f`, turning a panic (a bug in the library) into a `RuntimeError`.
+fn guarded<T>(f: impl FnOnce() -> Result<T, Error>) -> PyResult<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r.map_err(py_err),
+        Err(p) => Err(panic_err(p)),
+    }
+}
+
+fn panic_err(p: Box<dyn std::any::Any + Send>) -> PyErr {
+    let what = p
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown".into());
+    PyRuntimeError::new_err(format!(
+        "internal error in tetcast (please report it): {}",
+        tetcast::base::text::one_line(&what)
+    ))
+}
+
+/// Mesh and field errors of a file, prefixed with the file (as the command line does).
+fn with_path(e: Error, path: &std::path::Path) -> Error {
+    let p = tetcast::base::text::show_path(path);
+    match e {
+        Error::Mesh(m) => Error::Mesh(format!("{p}: {m}")),
+        Error::Field(m) => Error::Field(format!("{p}: {m}")),
+        other => other,
+    }
+}
+
+/// Flat values handed over by the Python side: `float64` or `float32`.
+#[derive(FromPyObject)]
+enum Values<'py> {
+    F64(PyReadonlyArray1<'py, f64>),
+    F32(PyReadonlyArray1<'py, f32>),
+}
+
+fn slice<'a, T: numpy::Element>(a: &'a PyReadonlyArray1<'_, T>) -> PyResult<&'a [T]> {
+    a.as_slice()
+        .map_err(|_| value_err("internal: the array is not contiguous"))
+}
+
+fn assoc_of(s: &str) -> PyResult<Association> {
+    match s {
+        "point" => Ok(Association::Point),
+        "cell" => Ok(Association::Cell),
+        _ => Err(value_err(format!(
+            "association {}: expected \"point\" or \"cell\"",
+            tetcast::base::text::q(s)
+        ))),
+    }
+}
+
+/// A validated tetrahedral mesh (Morton-ordered storage; fields in the caller's order).
+#[pyclass(module = "tetcast._native", name = "NativeMesh")]
+struct NativeMesh {
+    mesh: Mesh,
+    /// What the reader or cell list skipped (lower-dimensional cells), in words.
+    skipped: Option<String>,
+    /// The time step a file's fields are from: (index, number of steps, time).
+    time_step: Option<(usize, usize, f64)>,
+}
+
+impl NativeMesh {
+    fn build(raw: RawMesh) -> Result<NativeMesh, Error> {
+        let skipped = raw.skipped.describe();
+        let time_step = raw.time_step.as_ref().map(|s| {
+            (
+                s.index,
+                s.times.len(),
+                s.times.get(s.index).copied().unwrap_or(f64::NAN),
+            )
+        });
+        let (mesh, _) = Mesh::from_raw_reordered(raw)?;
+        Ok(NativeMesh {
+            mesh,
+            skipped,
+            time_step,
+        })
+    }
+
+    fn summary(&self) -> DataSummary {
+        DataSummary {
+            bounds: self.mesh.bounds(),
+            fields: self
+                .mesh
+                .fields()
+                .iter()
+                .map(|f| FieldSummary {
+                    name: f.name.clone(),
+                    on_points: f.association == Association::Point,
+                    components: f.components,
+                    range: f.range(Component::Magnitude),
+                })
+                .collect(),
+        }
+    }
+
+    /// The scene of `json` (the default scene when `None`).
+    fn scene(&self, json: Option<&str>) -> Result<Scene, Error> {
+        match json {
+            Some(j) => Scene::from_json_str(j),
+            None => {
+                let j = tetcast::scene::auto::default_scene_json(
+                    &self.summary(),
+                    &AutoOptions::default(),
+                )?;
+                Scene::from_json_str(&j)
+            }
+        }
+    }
+
+    /// Render `scene` with the GIL released; Ctrl-C (a pending `KeyboardInterrupt`, or any
+    /// other signal handler's exception) cancels the render and is raised.
+    fn render_scene(&self, py: Python<'_>, scene: &Scene, depth: bool) -> PyResult<RenderOutput> {
+        // A mesh without fields renders its shape through the constant field, as the
+        // command line does.
+        let with_constant;
+        let mesh = if scene.field == CONSTANT_FIELD && self.mesh.field(CONSTANT_FIELD).is_err() {
+            let mut m = self.mesh.clone();
+            let ones = vec![1.0f64; m.points().len()];
+            m.add_point_field(CONSTANT_FIELD, 1, &ones)
+                .map_err(py_err)?;
+            with_constant = m;
+            &with_constant
+        } else {
+            &self.mesh
+        };
+        let cancel = AtomicBool::new(false);
+        let done = (Mutex::new(false), Condvar::new());
+        let opts = RenderOptions {
+            progress: None,
+            cancel: Some(&cancel),
+            depth,
+        };
+        std::thread::scope(|s| {
+            let worker = s.spawn(|| {
+                let r = catch_unwind(AssertUnwindSafe(|| {
+                    tetcast::render::render(mesh, scene, &opts)
+                }));
+                let (lock, cv) = &done;
+                *lock.lock().unwrap_or_else(|p| p.into_inner()) = true;
+                cv.notify_all();
+                r
+            });
+            loop {
+                let finished = py.detach(|| {
+                    let (lock, cv) = &done;
+                    let g = lock.lock().unwrap_or_else(|p| p.into_inner());
+                    let (g, _) = cv
+                        .wait_timeout_while(g, Duration::from_millis(50), |d| !*d)
+                        .unwrap_or_else(|p| p.into_inner());
+                    *g
+                });
+                if finished {
+                    break;
+                }
+                if let Err(e) = py.check_signals() {
+                    cancel.store(true, Ordering::Relaxed);
+                    let _ = py.detach(|| worker.join());
+                    return Err(e);
+                }
+            }
+            match py.detach(|| worker.join()) {
+                Ok(Ok(r)) => r.map_err(py_err),
+                Ok(Err(p)) | Err(p) => Err(panic_err(p)),
+            }
+        })
+    }
+}
+
+fn f32_array<'py>(py: Python<'py>, v: Vec<f32>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
+}
+
+fn image_of(rgba: &[f32], height: usize, width: usize) -> PyResult<tetcast::image::Image> {
+    if height == 0 || width == 0 || height.checked_mul(width).and_then(|n| n.checked_mul(4)) != Some(rgba.len()) {
+        return Err(value_err(format!(
+            "rgba: expected {height} x {width} x 4 values, got {}",
+            rgba.len()
+        )));
+    }
+    let (w, h) = (
+        u32::try_from(width).map_err(|_| value_err("rgba: image too wide"))?,
+        u32::try_from(height).map_err(|_| value_err("rgba: image too tall"))?,
+    );
+    Ok(tetcast::image::Image {
+        width: w,
+        height: h,
+        pixels: rgba
+            .chunks_exact(4)
+            .map(|p| [p[0], p[1], p[2], p[3]])
+            .collect(),
+    })
+}
+
+fn check_background(bg: [f64; 4]) -> PyResult<[f64; 4]> {
+    if bg.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
+        Ok(bg)
+    } else {
+        Err(value_err(format!(
+            "background {bg:?}: expected 4 values from 0 to 1 (straight RGBA)"
+        )))
+    }
+}
+
+#[pymethods]
+impl NativeMesh {
+    /// A mesh of linear tets: `points` flat float64 (3 per point), `tets` flat uint32 (4 per
+    /// tet, 0-based).
+    #[staticmethod]
+    fn from_tets(
+        py: Python<'_>,
+        points: PyReadonlyArray1<'_, f64>,
+        tets: PyReadonlyArray1<'_, u32>,
+    ) -> PyResult<NativeMesh> {
+        let p = slice(&points)?;
+        let t = slice(&tets)?;
+        if p.len() % 3 != 0 || t.len() % 4 != 0 {
+            return Err(value_err("internal: flat points or tets of a wrong length"));
+        }
+        let pts: Vec<[f64; 3]> = p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let tts: Vec<[u32; 4]> = t
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        py.detach(|| guarded(|| NativeMesh::build(RawMesh::from_tets(pts, tts))))
+    }
+
+    /// A mesh of VTK cells (VTK 9 layout: `offsets` has one entry more than `celltypes`),
+    /// with fields: lists of `(name, flat float64 values, components)`.
+    #[staticmethod]
+    fn from_cells(
+        py: Python<'_>,
+        points: PyReadonlyArray1<'_, f64>,
+        celltypes: PyReadonlyArray1<'_, u8>,
+        offsets: PyReadonlyArray1<'_, i64>,
+        connectivity: PyReadonlyArray1<'_, i64>,
+        point_fields: Vec<(String, PyReadonlyArray1<'_, f64>, usize)>,
+        cell_fields: Vec<(String, PyReadonlyArray1<'_, f64>, usize)>,
+    ) -> PyResult<NativeMesh> {
+        let p = slice(&points)?;
+        let types = slice(&celltypes)?;
+        let offs = slice(&offsets)?;
+        let conn = slice(&connectivity)?;
+        if p.len() % 3 != 0 {
+            return Err(value_err("internal: flat points of a wrong length"));
+        }
+        let n_points = p.len() / 3;
+        let mut raw = RawMesh {
+            points: p.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            ..RawMesh::default()
+        };
+        let kept = vtk_cells(types, offs, conn, n_points, &mut raw)?;
+        for (name, v, k) in &point_fields {
+            raw.point_fields.push(RawField {
+                name: name.clone(),
+                components: *k,
+                values: slice(v)?.to_vec(),
+            });
+        }
+        for (name, v, k) in &cell_fields {
+            let vals = slice(v)?;
+            let k1 = (*k).max(1);
+            if vals.len() != types.len() * k1 {
+                return Err(py_err(Error::Field(format!(
+                    "cell field '{}': {} values given, expected {} cells x {k} components = {}",
+                    tetcast::base::text::one_line(name),
+                    vals.len(),
+                    types.len(),
+                    types.len() * k1
+                ))));
+            }
+            let values = match &kept {
+                None => vals.to_vec(),
+                Some(kept) => kept
+                    .iter()
+                    .flat_map(|&c| vals[c * k1..(c + 1) * k1].iter().copied())
+                    .collect(),
+            };
+            raw.cell_fields.push(RawField {
+                name: name.clone(),
+                components: *k,
+                values,
+            });
+        }
+        py.detach(|| guarded(|| NativeMesh::build(raw)))
+    }
+
+    /// Add or replace a field given in the caller's order (`values` flat, `components` per
+    /// tuple).
+    fn set_input_field(
+        &mut self,
+        name: &str,
+        association: &str,
+        components: usize,
+        values: Values<'_>,
+    ) -> PyResult<()> {
+        let assoc = assoc_of(association)?;
+        let mesh = &mut self.mesh;
+        match &values {
+            Values::F64(a) => {
+                let v = slice(a)?;
+                guarded(|| mesh.set_input_field(name, assoc, components, v))
+            }
+            Values::F32(a) => {
+                let v = slice(a)?;
+                guarded(|| mesh.set_input_field(name, assoc, components, v))
+            }
+        }
+    }
+
+    /// `(association, components)` of the field `name` (a point field first), or the
+    /// library's error listing the fields present.
+    fn field_info(&self, name: &str) -> PyResult<(String, usize)> {
+        let f = self.mesh.field(name).map_err(py_err)?;
+        Ok((f.association.to_string(), f.components))
+    }
+
+    /// The values of field `name` of `association` in the caller's order, flat float64
+    /// (NaN for a cell that became no tet).
+    fn field_values<'py>(
+        &self,
+        py: Python<'py>,
+        name: &str,
+        association: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let assoc = assoc_of(association)?;
+        let f = self
+            .mesh
+            .fields()
+            .iter()
+            .find(|f| f.name == name && f.association == assoc)
+            .ok_or_else(|| py_err(self.mesh.field(name).err().unwrap_or(Error::Field(format!(
+                "no {assoc} field named '{}'",
+                tetcast::base::text::one_line(name)
+            )))))?;
+        let counts = self.mesh.input_counts();
+        let k = f.components.max(1);
+        let (n, stored) = match assoc {
+            Association::Point => (counts.points, self.mesh.points().len()),
+            Association::Cell => (counts.cells, self.mesh.num_tets()),
+        };
+        let mut out = vec![f64::NAN; n * k];
+        for s in 0..stored {
+            let i = match assoc {
+                Association::Point => self.mesh.input_point(s as u32),
+                Association::Cell => self.mesh.input_cell(s as u32),
+            } as usize;
+            if i < n {
+                out[i * k..(i + 1) * k].copy_from_slice(&f.values[s * k..(s + 1) * k]);
+            }
+        }
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// The fields: `(name, association, components, range or None)` (range of the
+    /// magnitude for vectors, finite values only).
+    fn fields(&self) -> Vec<(String, String, usize, Option<(f64, f64)>)> {
+        self.mesh
+            .fields()
+            .iter()
+            .map(|f| {
+                (
+                    f.name.clone(),
+                    f.association.to_string(),
+                    f.components,
+                    f.range(Component::Magnitude),
+                )
+            })
+            .collect()
+    }
+
+    /// Points and cells of the caller's input, points the split added, and tets.
+    fn counts(&self) -> (usize, usize, usize, usize) {
+        let c = self.mesh.input_counts();
+        (c.points, c.cells, c.added_points, self.mesh.num_tets())
+    }
+
+    /// Axis-aligned bounds `((xmin, ymin, zmin), (xmax, ymax, zmax))`.
+    fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let (lo, hi) = self.mesh.bounds();
+        (lo.to_array(), hi.to_array())
+    }
+
+    /// What validation found, as a dict.
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.mesh.report();
+        let d = PyDict::new(py);
+        d.set_item("inverted_fixed", r.inverted_fixed)?;
+        d.set_item("zero_volume", r.zero_volume)?;
+        d.set_item("near_zero_volume", r.near_zero_volume)?;
+        d.set_item("first_degenerate", r.first_degenerate)?;
+        d.set_item("inconsistent_faces", r.inconsistent_faces)?;
+        d.set_item("unused_points", r.unused_points)?;
+        d.set_item("unused_cell_nodes", r.unused_cell_nodes)?;
+        d.set_item("volume_range", r.volume_range)?;
+        d.set_item("total_volume", r.total_volume)?;
+        d.set_item("convex", self.mesh.is_convex())?;
+        d.set_item("skipped", self.skipped.clone())?;
+        d.set_item("warnings", r.warnings())?;
+        d.set_item(
+            "setup_seconds",
+            r.validate_s + r.adjacency_s + r.convexity_s + r.reorder_s,
+        )?;
+        Ok(d)
+    }
+
+    /// `(index, number of steps, time)` of the time step a file's fields are from.
+    fn time_step(&self) -> Option<(usize, usize, f64)> {
+        self.time_step
+    }
+
+    /// The default scene as scene-file JSON.
+    #[pyo3(signature = (field=None, size=None, view=None, colormap=None))]
+    fn default_scene(
+        &self,
+        field: Option<String>,
+        size: Option<(u32, u32)>,
+        view: Option<&str>,
+        colormap: Option<&str>,
+    ) -> PyResult<String> {
+        let view = match view {
+            Some(v) => View::parse(v).map_err(value_err)?,
+            None => View::default(),
+        };
+        if let Some((w, h)) = size {
+            let max = tetcast::scene::MAX_IMAGE_SIDE;
+            if w == 0 || h == 0 || w > max || h > max {
+                return Err(value_err(format!(
+                    "size {w}x{h}: give 1 to {max} pixels per side"
+                )));
+            }
+        }
+        let opts = AutoOptions {
+            field,
+            size,
+            view,
+            colormap: colormap.map(ColormapChoice::parse),
+        };
+        guarded(|| tetcast::scene::auto::default_scene_json(&self.summary(), &opts))
+    }
+
+    /// Render: a dict with `rgba` (flat float32, H×W×4), `values` and `depth` (flat
+    /// float32, H×W) when asked for, `height`, `width`, `background`, `seconds`.
+    #[pyo3(signature = (scene_json=None, values=false, depth=false))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        scene_json: Option<&str>,
+        values: bool,
+        depth: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let scene = guarded(|| self.scene(scene_json))?;
+        if values && scene.mode == tetcast::scene::Mode::Dvr {
+            return Err(value_err(
+                "scene at mode: the \"values\" output needs mode mip, average, xray or iso (for DVR use \"depth\")",
+            ));
+        }
+        let out = self.render_scene(py, &scene, depth)?;
+        let (h, w) = (out.image.height as usize, out.image.width as usize);
+        let d = PyDict::new(py);
+        let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
+        d.set_item("rgba", f32_array(py, flat, &[h, w, 4])?)?;
+        if values {
+            if let Some(v) = out.values {
+                d.set_item("values", f32_array(py, v, &[h, w])?)?;
+            }
+        }
+        if depth {
+            if let Some(v) = out.depth {
+                d.set_item("depth", f32_array(py, v, &[h, w])?)?;
+            }
+        }
+        d.set_item("background", scene.background)?;
+        d.set_item("seconds", out.seconds)?;
+        Ok(d)
+    }
+
+    /// PNG bytes of a render of the scene (default scene when `None`), composited over the
+    /// scene's background.
+    #[pyo3(signature = (scene_json=None))]
+    fn png<'py>(&self, py: Python<'py>, scene_json: Option<&str>) -> PyResult<Bound<'py, PyBytes>> {
+        let scene = guarded(|| self.scene(scene_json))?;
+        let out = self.render_scene(py, &scene, false)?;
+        let bytes = guarded(|| {
+            out.image
+                .encode(tetcast::image::ImageFormat::Png, scene.background)
+        })?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+}
+
+/// Build the cells of a VTK 9 cell list into `raw`: volume cells kept, 0-, 1- and 2-D cells
+/// skipped and counted, polyhedra and unknown types refused, ids checked against the
+/// points. Returns the kept cells' indices when some were skipped.
+fn vtk_cells(
+    types: &[u8],
+    offsets: &[i64],
+    conn: &[i64],
+    n_points: usize,
+    raw: &mut RawMesh,
+) -> PyResult<Option<Vec<usize>>> {
+    use tetcast::mesh::cells::{vtk, vtk_dimension, vtk_vertex_count};
+    if offsets.len() != types.len() + 1 {
+        return Err(value_err(format!(
+            "cells: {} offsets for {} cell types; expected {} (VTK 9 layout, starting with 0)",
+            offsets.len(),
+            types.len(),
+            types.len() + 1
+        )));
+    }
+    if offsets.first() != Some(&0) || offsets.last().copied() != Some(conn.len() as i64) {
+        return Err(value_err(format!(
+            "cells: offsets must start at 0 and end at the connectivity's length {} (they run from {} to {})",
+            conn.len(),
+            offsets.first().copied().unwrap_or(0),
+            offsets.last().copied().unwrap_or(0)
+        )));
+    }
+    let mut cells = Cells::default();
+    let mut kept = Vec::with_capacity(types.len());
+    let mut ids: Vec<u32> = Vec::new();
+    for (c, &t) in types.iter().enumerate() {
+        let (a, b) = (offsets[c], offsets[c + 1]);
+        if a > b {
+            return Err(value_err(format!(
+                "cell {c}: offsets decrease ({a} then {b})"
+            )));
+        }
+        let Some(dim) = vtk_dimension(t) else {
+            return Err(value_err(format!("cell {c} has unknown VTK type {t}")));
+        };
+        if dim < 3 {
+            raw.skipped.add(dim);
+            continue;
+        }
+        if t == vtk::POLYHEDRON {
+            return Err(value_err(format!(
+                "cell {c} is a polyhedron (VTK type 42): polyhedra are not supported from arrays; write the grid to a .vtu file and use tetcast.read"
+            )));
+        }
+        let seg = &conn[a as usize..b as usize];
+        if let Some(n) = vtk_vertex_count(t) {
+            if seg.len() != n {
+                return Err(value_err(format!(
+                    "cell {c} ({}) has {} vertex ids, expected {n}",
+                    CellKind::from_vtk(t).name().unwrap_or("cell"),
+                    seg.len()
+                )));
+            }
+        }
+        ids.clear();
+        for (k, &v) in seg.iter().enumerate() {
+            match usize::try_from(v).ok().filter(|&i| i < n_points) {
+                Some(i) => ids.push(i as u32),
+                None => {
+                    return Err(value_err(format!(
+                        "cell {c} vertex {k} has id {v}, outside 0..{n_points} (the number of points)"
+                    )))
+                }
+            }
+        }
+        cells.push(CellKind::from_vtk(t), &ids);
+        kept.push(c);
+    }
+    raw.cells = cells;
+    Ok((kept.len() != types.len()).then_some(kept))
+}
+
+/// Read a mesh file (every format the command line reads).
+#[pyfunction]
+#[pyo3(signature = (path, time_step=None))]
+fn read(py: Python<'_>, path: std::path::PathBuf, time_step: Option<usize>) -> PyResult<NativeMesh> {
+    py.detach(|| {
+        guarded(|| {
+            let opts = tetcast::io::ReadOptions { time_step };
+            let raw = tetcast::io::read_mesh_with(&path, &opts)?;
+            if time_step.is_some_and(|i| i > 0) && raw.time_step.is_none() {
+                return Err(Error::Unsupported(format!(
+                    "time_step {}: {} has no time steps",
+                    time_step.unwrap_or(0),
+                    tetcast::base::text::show_path(&path)
+                )));
+            }
+            NativeMesh::build(raw).map_err(|e| with_path(e, &path))
+        })
+    })
+}
+
+/// Write an image file (format from the extension: .png, .jpg, .tif, .exr) of `rgba`
+/// (flat float32 premultiplied, `height` × `width` × 4), composited over `background`.
+#[pyfunction]
+fn write_image(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    rgba: PyReadonlyArray1<'_, f32>,
+    height: usize,
+    width: usize,
+    background: [f64; 4],
+) -> PyResult<()> {
+    let bg = check_background(background)?;
+    let img = image_of(slice(&rgba)?, height, width)?;
+    py.detach(|| {
+        guarded(|| {
+            let format = tetcast::image::ImageFormat::from_path(&path)?;
+            let bytes = img.encode(format, bg)?;
+            tetcast::io::output::write_file(&path, &bytes)
+        })
+    })
+}
+
+/// PNG bytes of `rgba` (as [`write_image`]).
+#[pyfunction]
+fn encode_png<'py>(
+    py: Python<'py>,
+    rgba: PyReadonlyArray1<'_, f32>,
+    height: usize,
+    width: usize,
+    background: [f64; 4],
+) -> PyResult<Bound<'py, PyBytes>> {
+    let bg = check_background(background)?;
+    let img = image_of(slice(&rgba)?, height, width)?;
+    let bytes = guarded(|| img.encode(tetcast::image::ImageFormat::Png, bg))?;
+    Ok(PyBytes::new(py, &bytes))
+}
+
+/// Check a scene (JSON text) without rendering; the library's message when it is invalid.
+#[pyfunction]
+fn check_scene(json: &str) -> PyResult<()> {
+    guarded(|| Scene::from_json_str(json)).map(|_| ())
+}
+
+/// The colour-map presets.
+#[pyfunction]
+fn colormaps() -> Vec<String> {
+    tetcast::base::colormap::PRESETS
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
+/// The Rust side of `tetcast`.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<NativeMesh>()?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(write_image, m)?)?;
+    m.add_function(wrap_pyfunction!(encode_png, m)?)?;
+    m.add_function(wrap_pyfunction!(check_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(colormaps, m)?)?;
+    m.add("MAX_IMAGE_SIDE", tetcast::scene::MAX_IMAGE_SIDE)?;
+    m.add("CONSTANT_FIELD", CONSTANT_FIELD)?;
+    Ok(())
+}

@@ -1,0 +1,451 @@
+"""tetcast: direct volume rendering of tetrahedral meshes by ray casting.
+
+A thin layer over the Rust library (``tetcast._native``): build a :class:`Mesh` from
+NumPy arrays (or read one with :func:`read`, or convert a PyVista grid with
+:func:`from_pyvista`), give it fields in your own point and cell order, and render it
+with a scene (a dict or JSON text in the format of tetcast's scene files; the default
+scene when none is given). Images are ``(H, W, 4)`` float32 arrays of premultiplied
+linear RGBA, row 0 at the top; :func:`to_png` composites one over a background and
+writes it.
+
+Errors carry the command line's one-line messages: ``OSError`` when a file cannot be
+read or written, ``ValueError`` for bad data, shapes, scenes and fields.
+"""
+
+from __future__ import annotations
+
+import json as _json
+import os as _os
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as _np
+
+from . import _native
+
+__all__ = [
+    "Mesh",
+    "read",
+    "from_pyvista",
+    "to_png",
+    "encode_png",
+    "show",
+    "colormaps",
+    "MAX_IMAGE_SIDE",
+    "CONSTANT_FIELD",
+]
+
+#: The largest image side a scene may ask for (pixels).
+MAX_IMAGE_SIDE: int = _native.MAX_IMAGE_SIDE
+#: The field the default scene renders when a mesh has none (1 everywhere: the shape).
+CONSTANT_FIELD: str = _native.CONSTANT_FIELD
+
+_OUTPUTS = ("rgba", "values", "depth")
+_U32_MAX = 2**32 - 1
+
+
+def _points_array(points: Any) -> _np.ndarray:
+    """``points`` as a contiguous float64 ``(N, 3)`` array (any strides and real dtype)."""
+    a = _np.asarray(points)
+    if a.dtype == object or not (
+        _np.issubdtype(a.dtype, _np.floating) or _np.issubdtype(a.dtype, _np.integer)
+    ):
+        raise ValueError(f"points: expected a real (float) array, got dtype {a.dtype}")
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"points: expected an (N, 3) array, got shape {a.shape}")
+    if a.shape[0] > _U32_MAX - 1:
+        raise ValueError(f"invalid mesh: {a.shape[0]} points: at most {_U32_MAX - 1} are supported")
+    return _np.ascontiguousarray(a, dtype=_np.float64)
+
+
+def _check_ids(ids: _np.ndarray, n_points: int, what: str) -> None:
+    """Refuse ids that do not fit 0..n_points-1 when they do not fit uint32 either (the
+    library checks the rest, with the same message)."""
+    if ids.size == 0:
+        return
+    lo, hi = int(ids.min()), int(ids.max())
+    if lo >= 0 and hi <= _U32_MAX:
+        return
+    rows = ids.reshape(ids.shape[0], -1)
+    bad = _np.flatnonzero(((rows < 0) | (rows >= n_points)).any(axis=1))
+    first = int(bad[0])
+    ids_s = "[" + ", ".join(str(int(v)) for v in rows[first]) + "]"
+    raise ValueError(
+        f"invalid mesh: {bad.size} {what} have vertex ids out of range (mesh has {n_points} "
+        f"points, valid ids 0..{max(n_points - 1, 0)}), first {what[:-1]} {first} = {ids_s}"
+    )
+
+
+def _tets_array(tets: Any, n_points: int) -> _np.ndarray:
+    """``tets`` as a contiguous uint32 ``(M, 4)`` array; ids of any integer dtype."""
+    a = _np.asarray(tets)
+    if not _np.issubdtype(a.dtype, _np.integer):
+        raise ValueError(f"tets: expected an integer array of vertex ids, got dtype {a.dtype}")
+    if a.ndim != 2 or a.shape[1] != 4:
+        raise ValueError(f"tets: expected an (M, 4) array, got shape {a.shape}")
+    _check_ids(a, n_points, "tets")
+    return _np.ascontiguousarray(a, dtype=_np.uint32)
+
+
+def _values_array(name: str, values: Any) -> Tuple[_np.ndarray, int]:
+    """Field ``values`` ((N,) or (N, k)) as flat contiguous float32/float64 and k."""
+    if not isinstance(name, str):
+        raise TypeError(f"field name: expected str, got {type(name).__name__}")
+    a = _np.asarray(values)
+    if a.dtype == object or not (
+        _np.issubdtype(a.dtype, _np.floating)
+        or _np.issubdtype(a.dtype, _np.integer)
+        or a.dtype == _np.bool_
+    ):
+        raise ValueError(f"field '{name}': expected real values, got dtype {a.dtype}")
+    if a.ndim == 1:
+        k = 1
+    elif a.ndim == 2:
+        k = a.shape[1]
+    else:
+        raise ValueError(f"field '{name}': expected an (N,) or (N, k) array, got shape {a.shape}")
+    if a.dtype not in (_np.float32, _np.float64):
+        a = a.astype(_np.float64)
+    return _np.ascontiguousarray(a).reshape(-1), k
+
+
+def _scene_json(scene: Union[None, str, Mapping[str, Any]]) -> Optional[str]:
+    if scene is None or isinstance(scene, str):
+        return scene
+    if isinstance(scene, Mapping):
+        return _json.dumps(scene)
+    raise TypeError(f"scene: expected a dict, JSON text or None, got {type(scene).__name__}")
+
+
+class Mesh:
+    """A validated tetrahedral mesh with fields, ready to render.
+
+    ``Mesh(points, tets)``: ``points`` an ``(N, 3)`` float array (float32 or float64, any
+    strides), ``tets`` an ``(M, 4)`` integer array of 0-based vertex ids (any integer
+    dtype). Validated as the command line validates files: ids out of range, repeated ids
+    in a tet, NaN or infinite coordinates and faces shared by three or more tets raise
+    ``ValueError``; inverted tets are re-oriented and counted in :attr:`report`.
+
+    Fields are given and returned in *your* order of points and cells, whatever order the
+    mesh is stored in (Morton order, for speed) and however non-tet cells were split.
+    """
+
+    __slots__ = ("_m",)
+
+    def __init__(self, points: Any, tets: Any) -> None:
+        p = _points_array(points)
+        t = _tets_array(tets, p.shape[0])
+        self._m = _native.NativeMesh.from_tets(p.reshape(-1), t.reshape(-1))
+
+    @classmethod
+    def _wrap(cls, native: Any) -> "Mesh":
+        m = cls.__new__(cls)
+        m._m = native
+        return m
+
+    # Fields -----------------------------------------------------------------------------
+
+    def add_point_field(self, name: str, values: Any) -> None:
+        """Add (or replace) a point field: ``values`` of shape ``(num_points,)`` or
+        ``(num_points, k)``, in the order of the points the mesh was built from."""
+        v, k = _values_array(name, values)
+        self._m.set_input_field(name, "point", k, v)
+
+    def add_cell_field(self, name: str, values: Any) -> None:
+        """Add (or replace) a cell field: ``values`` of shape ``(num_cells,)`` or
+        ``(num_cells, k)``, in the order of the cells the mesh was built from (for a mesh
+        of tets, the tets)."""
+        v, k = _values_array(name, values)
+        self._m.set_input_field(name, "cell", k, v)
+
+    def set_field(self, name: str, values: Any) -> None:
+        """Replace the values of the existing field ``name`` (a point field when there are
+        both): same association and number of components. The topology and acceleration
+        structures are kept, so this is the call for each step of a simulation."""
+        v, k = _values_array(name, values)
+        assoc, comps = self._m.field_info(name)
+        if k != comps:
+            raise ValueError(
+                f"{assoc} field '{name}' has {comps} component{'s' if comps != 1 else ''}, "
+                f"the new values have {k}"
+            )
+        self._m.set_input_field(name, assoc, comps, v)
+
+    def field(self, name: str, association: Optional[str] = None) -> _np.ndarray:
+        """The values of field ``name`` in your order: shape ``(n,)`` or ``(n, k)``,
+        float64. ``association`` ("point" or "cell") picks one when both exist (default:
+        the point field). Cells that became no tet read NaN."""
+        if association is None:
+            association, k = self._m.field_info(name)
+        else:
+            k = next(
+                (f[2] for f in self._m.fields() if f[0] == name and f[1] == association), 1
+            )
+        v = self._m.field_values(name, association)
+        return v if k == 1 else v.reshape(-1, k)
+
+    @property
+    def fields(self) -> List[Dict[str, Any]]:
+        """The fields: dicts with ``name``, ``association`` ("point" or "cell"),
+        ``components`` and ``range`` ((min, max) of the finite values, of the magnitude
+        for vectors; None when there is none)."""
+        return [
+            {"name": n, "association": a, "components": k, "range": r}
+            for (n, a, k, r) in self._m.fields()
+        ]
+
+    # Sizes and validation ---------------------------------------------------------------
+
+    @property
+    def num_points(self) -> int:
+        """Points the mesh was built from (point fields have this many tuples)."""
+        return self._m.counts()[0]
+
+    @property
+    def num_cells(self) -> int:
+        """Cells the mesh was built from (cell fields have this many tuples); the tets for
+        a mesh of tets."""
+        return self._m.counts()[1]
+
+    @property
+    def num_tets(self) -> int:
+        """Tets after splitting the cells (equal to :attr:`num_cells` for a mesh of tets)."""
+        return self._m.counts()[3]
+
+    @property
+    def bounds(self) -> Tuple[Tuple[float, float, float], Tuple[float, float, float]]:
+        """Axis-aligned bounds ``((xmin, ymin, zmin), (xmax, ymax, zmax))``."""
+        lo, hi = self._m.bounds()
+        return tuple(lo), tuple(hi)
+
+    @property
+    def report(self) -> Dict[str, Any]:
+        """What validation found: ``inverted_fixed``, ``zero_volume``,
+        ``near_zero_volume``, ``first_degenerate``, ``inconsistent_faces``,
+        ``unused_points``, ``unused_cell_nodes``, ``volume_range``, ``total_volume``,
+        ``convex``, ``skipped`` (lower-dimensional cells left out, in words, or None),
+        ``warnings`` (the command line's warning lines) and ``setup_seconds``."""
+        return self._m.report()
+
+    @property
+    def time_step(self) -> Optional[Tuple[int, int, float]]:
+        """For a file with time steps: ``(index, number of steps, time)`` of the step the
+        fields are from; None otherwise."""
+        return self._m.time_step()
+
+    # Scenes and rendering ---------------------------------------------------------------
+
+    def default_scene(
+        self,
+        field: Optional[str] = None,
+        size: Optional[Tuple[int, int]] = None,
+        view: Optional[str] = None,
+        colormap: Optional[str] = None,
+    ) -> Dict[str, Any]:
+        """The scene ``tetcast scene`` would write for this mesh, as a dict: a perspective
+        view framing the bounds (``view``: "iso", "+x", "-x", "+y", "-y", "+z", "-z"), the
+        first point field (or ``field``), a colour map over its range (``colormap``: a
+        preset name, see :func:`colormaps`, or a ParaView .json file) with an opacity
+        ramp, ``size`` = (width, height), default 512 x 512."""
+        if size is not None:
+            size = (int(size[0]), int(size[1]))
+        return _json.loads(self._m.default_scene(field, size, view, colormap))
+
+    def render(
+        self,
+        scene: Union[None, str, Mapping[str, Any]] = None,
+        outputs: Optional[Iterable[str]] = None,
+    ) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
+        """Render the mesh.
+
+        ``scene``: a dict or JSON text in the scene-file format, or None for
+        :meth:`default_scene`. Returns the ``(H, W, 4)`` float32 image (premultiplied
+        linear RGBA before the scene's background, row 0 at the top). With ``outputs``,
+        a sequence of "rgba", "values" (the mode's quantity for mip, average, xray and
+        iso: ``(H, W)`` float32, NaN where the ray misses) and "depth" (``(H, W)`` float32
+        ray distance where opacity first passes the scene's ``depth_threshold``, NaN
+        where it never does), returns a dict of those arrays.
+
+        The GIL is released while rendering; Ctrl-C stops the render and raises
+        ``KeyboardInterrupt``.
+        """
+        want = ("rgba",) if outputs is None else tuple(outputs)
+        if isinstance(outputs, str):
+            want = (outputs,)
+        for o in want:
+            if o not in _OUTPUTS:
+                raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
+        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want)
+        if outputs is None:
+            return r["rgba"]
+        return {o: r[o] for o in want}
+
+    def _repr_png_(self) -> bytes:
+        """PNG bytes of the default scene, over its background (Jupyter's display hook)."""
+        return self._m.png(None)
+
+    def png(self, scene: Union[None, str, Mapping[str, Any]] = None) -> bytes:
+        """PNG bytes of a render of ``scene`` (default scene when None), composited over
+        the scene's background."""
+        return self._m.png(_scene_json(scene))
+
+    def __repr__(self) -> str:
+        names = ", ".join(f["name"] for f in self.fields) or "no fields"
+        return f"<tetcast.Mesh {self.num_points} points, {self.num_tets} tets, fields: {names}>"
+
+
+def read(path: Union[str, "_os.PathLike[str]"], time_step: Optional[int] = None) -> Mesh:
+    """Read a mesh file, any format the command line reads (.vtu, .pvtu, .pvd, .vtk,
+    TetGen .node/.ele, Gmsh .msh, Medit .mesh/.meshb, Exodus .e/.exo, ...). ``time_step``:
+    for files with several, the 0-based step (default the last). Stored in Morton order,
+    as the command line stores it; fields keep the file's order of points and cells."""
+    if time_step is not None:
+        time_step = int(time_step)
+        if time_step < 0:
+            raise ValueError(f"time_step {time_step}: expected 0 or more")
+    return Mesh._wrap(_native.read(_os.fspath(path), time_step))
+
+
+def _rgba_array(rgba: Any) -> _np.ndarray:
+    a = _np.asarray(rgba)
+    if a.ndim != 3 or a.shape[2] != 4:
+        raise ValueError(f"rgba: expected an (H, W, 4) array, got shape {a.shape}")
+    if not _np.issubdtype(a.dtype, _np.floating):
+        raise ValueError(f"rgba: expected float values (premultiplied, 0 to 1), got dtype {a.dtype}")
+    return _np.ascontiguousarray(a, dtype=_np.float32)
+
+
+def _background(bg: Sequence[float]) -> Tuple[float, float, float, float]:
+    b = tuple(float(x) for x in bg)
+    if len(b) == 3:
+        b = b + (1.0,)
+    if len(b) != 4:
+        raise ValueError(f"background: expected 3 or 4 values (straight RGB(A)), got {len(b)}")
+    return b  # type: ignore[return-value]
+
+
+def to_png(
+    path: Union[str, "_os.PathLike[str]"],
+    rgba: Any,
+    background: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+) -> None:
+    """Composite ``rgba`` (``(H, W, 4)`` premultiplied, as :meth:`Mesh.render` returns)
+    over ``background`` (straight RGB or RGBA, 0 to 1) and write it. The format follows
+    the extension (.png; also .jpg, .tif, .exr). The file is replaced atomically (a
+    temporary file beside it, renamed); directories and read-only files are refused."""
+    a = _rgba_array(rgba)
+    h, w = a.shape[:2]
+    _native.write_image(_os.fspath(path), a.reshape(-1), h, w, _background(background))
+
+
+def encode_png(rgba: Any, background: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> bytes:
+    """The PNG bytes :func:`to_png` would write."""
+    a = _rgba_array(rgba)
+    h, w = a.shape[:2]
+    return _native.encode_png(a.reshape(-1), h, w, _background(background))
+
+
+def show(rgba: Any, background: Sequence[float] = (0.32, 0.34, 0.43, 1.0)) -> None:
+    """Show an image: inline in Jupyter/IPython, else in a matplotlib window."""
+    data = encode_png(rgba, background)
+    try:
+        from IPython import get_ipython  # type: ignore
+        from IPython.display import Image, display  # type: ignore
+
+        if get_ipython() is not None:
+            display(Image(data=data))
+            return
+    except ImportError:
+        pass
+    try:
+        import io
+
+        import matplotlib.image as mpimg  # type: ignore
+        import matplotlib.pyplot as plt  # type: ignore
+    except ImportError as e:
+        raise RuntimeError("tetcast.show needs IPython or matplotlib") from e
+    plt.imshow(mpimg.imread(io.BytesIO(data), format="png"))
+    plt.axis("off")
+    plt.show()
+
+
+def colormaps() -> List[str]:
+    """The colour-map preset names (``transfer_function.preset`` of a scene)."""
+    return list(_native.colormaps())
+
+
+def _pv_arrays(data: Any, n: int, kind: str) -> List[Tuple[str, _np.ndarray, int]]:
+    out = []
+    for name in data.keys():
+        a = _np.asarray(data[name])
+        if a.dtype.kind not in "fiub" or a.ndim not in (1, 2) or a.shape[0] != n:
+            continue  # strings, or not one tuple per point/cell (VTK field data)
+        k = 1 if a.ndim == 1 else a.shape[1]
+        out.append((str(name), _np.ascontiguousarray(a, dtype=_np.float64).reshape(-1), k))
+    return out
+
+
+def from_pyvista(grid: Any) -> Mesh:
+    """A mesh of a ``pyvista.UnstructuredGrid`` (or a VTK ``vtkUnstructuredGrid``, wrapped
+    with ``pyvista.wrap``), with its ``point_data`` and ``cell_data`` arrays as fields.
+    Every linear, quadratic and higher-order volume cell VTK knows is split into tets as
+    :func:`read` splits them; points, lines and surface cells are skipped (counted in
+    ``report["skipped"]``); polyhedra are refused. Arrays that are not numeric, one tuple
+    per point/cell, are left out."""
+    try:
+        import pyvista as pv  # type: ignore
+    except ImportError as e:  # pragma: no cover
+        raise ImportError("tetcast.from_pyvista needs pyvista (pip install pyvista)") from e
+    if not isinstance(grid, pv.DataSet):
+        grid = pv.wrap(grid)
+    if not isinstance(grid, pv.UnstructuredGrid):
+        try:
+            grid = grid.cast_to_unstructured_grid()
+        except AttributeError as e:
+            raise ValueError(
+                f"from_pyvista: expected an UnstructuredGrid, got {type(grid).__name__}"
+            ) from e
+    points = _points_array(grid.points)
+    n_points = points.shape[0]
+    types = _np.ascontiguousarray(grid.celltypes, dtype=_np.uint8)
+    offsets = _np.ascontiguousarray(grid.offset, dtype=_np.int64)
+    conn = _np.ascontiguousarray(grid.cell_connectivity, dtype=_np.int64)
+    pf = _pv_arrays(grid.point_data, n_points, "point")
+    cf = _pv_arrays(grid.cell_data, types.shape[0], "cell")
+    native = _native.NativeMesh.from_cells(points.reshape(-1), types, offsets, conn, pf, cf)
+    return Mesh._wrap(native)
+
+
+def _from_arrays(
+    points: Any,
+    celltypes: Any,
+    offsets: Any,
+    connectivity: Any,
+    point_fields: Optional[Mapping[str, Any]] = None,
+    cell_fields: Optional[Mapping[str, Any]] = None,
+) -> Mesh:
+    """A mesh of a VTK 9 cell list (``offsets`` one longer than ``celltypes``, starting at
+    0) with fields given as dicts of (N,) or (N, k) arrays."""
+    p = _points_array(points)
+    types = _np.asarray(celltypes)
+    if types.ndim != 1 or not _np.issubdtype(types.dtype, _np.integer):
+        raise ValueError("celltypes: expected a 1-D integer array")
+    if types.size and (int(types.min()) < 0 or int(types.max()) > 255):
+        bad = int(_np.flatnonzero((types < 0) | (types > 255))[0])
+        raise ValueError(f"cell {bad} has unknown VTK type {int(types[bad])}")
+
+    def fields(d: Optional[Mapping[str, Any]]) -> List[Tuple[str, _np.ndarray, int]]:
+        out = []
+        for name, values in (d or {}).items():
+            v, k = _values_array(name, values)
+            out.append((name, _np.ascontiguousarray(v, dtype=_np.float64), k))
+        return out
+
+    native = _native.NativeMesh.from_cells(
+        p.reshape(-1),
+        _np.ascontiguousarray(types, dtype=_np.uint8),
+        _np.ascontiguousarray(offsets, dtype=_np.int64).reshape(-1),
+        _np.ascontiguousarray(connectivity, dtype=_np.int64).reshape(-1),
+        fields(point_fields),
+        fields(cell_fields),
+    )
+    return Mesh._wrap(native)
