@@ -99,6 +99,10 @@ fn assoc_of(s: &str) -> PyResult<Association> {
     }
 }
 
+/// One field for Python: `(name, "point" or "cell", components, range of the finite values
+/// or of their magnitude)`; the Python side makes a dict of it.
+type FieldRow = (String, String, usize, Option<(f64, f64)>);
+
 /// A validated tetrahedral mesh (Morton-ordered storage; fields in the caller's order).
 #[pyclass(module = "tetcast._native", name = "NativeMesh")]
 struct NativeMesh {
@@ -222,7 +226,10 @@ fn f32_array<'py>(py: Python<'py>, v: Vec<f32>, shape: &[usize]) -> PyResult<Bou
 }
 
 fn image_of(rgba: &[f32], height: usize, width: usize) -> PyResult<tetcast::image::Image> {
-    if height == 0 || width == 0 || height.checked_mul(width).and_then(|n| n.checked_mul(4)) != Some(rgba.len()) {
+    if height == 0
+        || width == 0
+        || height.checked_mul(width).and_then(|n| n.checked_mul(4)) != Some(rgba.len())
+    {
         return Err(value_err(format!(
             "rgba: expected {height} x {width} x 4 values, got {}",
             rgba.len()
@@ -379,10 +386,12 @@ impl NativeMesh {
             .fields()
             .iter()
             .find(|f| f.name == name && f.association == assoc)
-            .ok_or_else(|| py_err(self.mesh.field(name).err().unwrap_or(Error::Field(format!(
-                "no {assoc} field named '{}'",
-                tetcast::base::text::one_line(name)
-            )))))?;
+            .ok_or_else(|| {
+                py_err(self.mesh.field(name).err().unwrap_or(Error::Field(format!(
+                    "no {assoc} field named '{}'",
+                    tetcast::base::text::one_line(name)
+                ))))
+            })?;
         let counts = self.mesh.input_counts();
         let k = f.components.max(1);
         let (n, stored) = match assoc {
@@ -404,7 +413,7 @@ impl NativeMesh {
 
     /// The fields: `(name, association, components, range or None)` (range of the
     /// magnitude for vectors, finite values only).
-    fn fields(&self) -> Vec<(String, String, usize, Option<(f64, f64)>)> {
+    fn fields(&self) -> Vec<FieldRow> {
         self.mesh
             .fields()
             .iter()
@@ -604,8 +613,8 @@ fn vtk_cells(
                 Some(i) => ids.push(i as u32),
                 None => {
                     return Err(value_err(format!(
-                        "cell {c} vertex {k} has id {v}, outside 0..{n_points} (the number of points)"
-                    )))
+                    "cell {c} vertex {k} has id {v}, outside 0..{n_points} (the number of points)"
+                )))
                 }
             }
         }
@@ -619,7 +628,11 @@ fn vtk_cells(
 /// Read a mesh file (every format the command line reads).
 #[pyfunction]
 #[pyo3(signature = (path, time_step=None))]
-fn read(py: Python<'_>, path: std::path::PathBuf, time_step: Option<usize>) -> PyResult<NativeMesh> {
+fn read(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    time_step: Option<usize>,
+) -> PyResult<NativeMesh> {
     py.detach(|| {
         guarded(|| {
             let opts = tetcast::io::ReadOptions { time_step };
@@ -649,9 +662,11 @@ fn write_image(
 ) -> PyResult<()> {
     let bg = check_background(background)?;
     let img = image_of(slice(&rgba)?, height, width)?;
+    // An unknown extension is a bad argument (ValueError), not a refused file.
+    let format =
+        tetcast::image::ImageFormat::from_path(&path).map_err(|e| value_err(e.to_string()))?;
     py.detach(|| {
         guarded(|| {
-            let format = tetcast::image::ImageFormat::from_path(&path)?;
             let bytes = img.encode(format, bg)?;
             tetcast::io::output::write_file(&path, &bytes)
         })

@@ -407,7 +407,9 @@ def from_pyvista(grid: Any) -> Mesh:
     points = _points_array(grid.points)
     n_points = points.shape[0]
     types = _np.ascontiguousarray(grid.celltypes, dtype=_np.uint8)
-    offsets = _np.ascontiguousarray(grid.offset, dtype=_np.int64)
+    # PyVista >= 0.45 names the VTK 9 offsets cell_offsets (offset before).
+    offs = grid.cell_offsets if hasattr(type(grid), "cell_offsets") else grid.offset
+    offsets = _np.ascontiguousarray(offs, dtype=_np.int64)
     conn = _np.ascontiguousarray(grid.cell_connectivity, dtype=_np.int64)
     pf = _pv_arrays(grid.point_data, n_points, "point")
     cf = _pv_arrays(grid.cell_data, types.shape[0], "cell")
