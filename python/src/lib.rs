@@ -580,9 +580,10 @@ fn vtk_cells(
     let mut ids: Vec<u32> = Vec::new();
     for (c, &t) in types.iter().enumerate() {
         let (a, b) = (offsets[c], offsets[c + 1]);
-        if a > b {
+        if a > b || b > conn.len() as i64 {
             return Err(value_err(format!(
-                "cell {c}: offsets decrease ({a} then {b})"
+                "cell {c}: offsets {a} to {b} do not fit the connectivity of {} ids (offsets must not decrease)",
+                conn.len()
             )));
         }
         let Some(dim) = vtk_dimension(t) else {

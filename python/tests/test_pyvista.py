@@ -112,6 +112,14 @@ def test_from_arrays_errors():
     with pytest.raises(ValueError) as e:
         tetcast._from_arrays(pts, [10, 10], [0, 4], [0, 1, 2, 3])
     assert str(e.value).startswith("cells: 2 offsets for 2 cell types")
+    with pytest.raises(ValueError) as e:
+        tetcast._from_arrays(pts, [10, 10], [0, 9, 4], [0, 1, 2, 3])
+    assert str(e.value) == (
+        "cell 0: offsets 0 to 9 do not fit the connectivity of 4 ids (offsets must not decrease)"
+    )
+    with pytest.raises(ValueError) as e:
+        tetcast._from_arrays(pts, [5, 10], [0, -3, 4], [0, 1, 2, 3])
+    assert str(e.value).startswith("cell 0: offsets 0 to -3 do not fit")
     p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
     with pytest.raises(ValueError) as e:
         tetcast._from_arrays(p, [10], [0, 4], [0, 1, 2, 3], cell_fields={"c": [1, 2]})

@@ -248,6 +248,10 @@ class Mesh:
         ramp, ``size`` = (width, height), default 512 x 512."""
         if size is not None:
             size = (int(size[0]), int(size[1]))
+            if min(size) < 1 or max(size) > MAX_IMAGE_SIDE:
+                raise ValueError(
+                    f"size {size[0]}x{size[1]}: give 1 to {MAX_IMAGE_SIDE} pixels per side"
+                )
         return _json.loads(self._m.default_scene(field, size, view, colormap))
 
     def render(
