@@ -94,3 +94,18 @@ def test_default_scene_equals_cli(tetcast_bin, tmp_path):
     cli_scene = tmp_path / "s.json"
     run_cli(tetcast_bin, "scene", mesh, "-o", cli_scene)
     assert m.default_scene() == load_json(cli_scene)
+
+
+def test_read_time_steps():
+    path = DATA / "gmsh" / "mixed_41.msh"
+    first = tetcast.read(path, time_step=0)
+    last = tetcast.read(path)
+    assert first.time_step == (0, 2, 0.5) and last.time_step == (1, 2, 1.5)
+    assert first.fields[0]["range"] == (0.0, 7.0) and last.fields[0]["range"] == (0.0, 14.0)
+    # Step 0's values set on the last step's mesh: the same as reading step 0.
+    last.set_field("f", first.field("f"))
+    s = first.default_scene(size=(32, 32))
+    assert np.array_equal(last.render(s), first.render(s))
+    with pytest.raises(ValueError) as e:
+        tetcast.read(path, time_step=5)
+    assert str(e.value) == f"{path}: time step 5 asked for, but the file has 2 (0..1)"
