@@ -2,9 +2,11 @@
 # The Python module's CI step: bash python/ci.sh, from the repository root.
 #
 # A venv under target/pyvenv (kept between runs) with pinned maturin, pytest, numpy and
-# pyvista from PyPI; the module built by pip (maturin) into target/python (incremental);
-# the CLI built with cargo (incremental) for the tests that compare with it (TETCAST_BIN);
-# then pytest. Needs python3 >= 3.9 (python3-venv is installed with apt-get when
+# pyvista from PyPI; the CLI for the tests that compare with it (TETCAST_BIN: taken as
+# given when the caller sets it, e.g. to the binary `cargo test --release` built; else
+# built with cargo, incremental); the module built by pip (maturin) in the same target
+# directory (same release profile and dependency versions: the compiled dependencies are
+# reused); then pytest. Needs python3 >= 3.9 (python3-venv is installed with apt-get when
 # `python3 -m venv` does not work) and a Rust toolchain.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,12 +37,17 @@ lap "venv and test dependencies"
 
 # The CLI (tests compare with its output), in the root build's target directory.
 CLI_TARGET=${CARGO_TARGET_DIR:-$ROOT/target}
-CARGO_TARGET_DIR=$CLI_TARGET nice cargo build --release --quiet --bin tetcast
-export TETCAST_BIN=$CLI_TARGET/release/tetcast
-lap "cargo build --release (CLI)"
+if [ -n "${TETCAST_BIN:-}" ] && [ -x "$TETCAST_BIN" ]; then
+    echo "python/ci.sh: CLI: TETCAST_BIN=$TETCAST_BIN"
+else
+    CARGO_TARGET_DIR=$CLI_TARGET nice cargo build --release --quiet --bin tetcast
+    export TETCAST_BIN=$CLI_TARGET/release/tetcast
+    lap "cargo build --release (CLI)"
+fi
 
-# The module: pip install ./python (maturin), incremental in target/python.
-CARGO_TARGET_DIR=$ROOT/target/python nice python -m pip install -q --no-build-isolation \
+# The module: pip install ./python (maturin), in the same target directory: the same
+# release profile and dependency versions, so the CLI's compiled dependencies are reused.
+CARGO_TARGET_DIR=$CLI_TARGET nice python -m pip install -q --no-build-isolation \
     --force-reinstall --no-deps ./python
 lap "pip install ./python"
 
