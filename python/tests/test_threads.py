@@ -14,7 +14,10 @@ from conftest import MESHES, load_json
 def test_gil_released_during_render():
     m = tetcast.read(MESHES / "sphere_5k.vtu")
     scene = load_json(MESHES / "sphere_5k.scene.json")
-    scene["image"] = {"width": 768, "height": 768}
+    # Enough work to take a while on a many-core machine too: a Riemann sum.
+    scene["image"] = {"width": 384, "height": 384}
+    scene["integrator"] = "riemann"
+    scene["step"] = 5e-3
     m.render(dict(scene, image={"width": 8, "height": 8}))  # build the BVH first
     ticks = [0]
     stop = threading.Event()
@@ -37,6 +40,7 @@ def test_gil_released_during_render():
     # Holding the GIL, the counting thread would not run at all during the render.
     assert seconds > 0.05, f"render too fast to tell ({seconds:.3f} s)"
     assert during >= 10, f"{during} ticks in a {seconds:.3f} s render"
+    print(f"{during} ticks in a {seconds:.3f} s render")
 
 
 CHILD = r"""
@@ -44,7 +48,11 @@ import json, sys, time
 import tetcast
 m = tetcast.read(sys.argv[1])
 scene = json.load(open(sys.argv[2]))
-scene["image"] = {"width": 4096, "height": 4096}
+# Minutes of work on any machine (a Riemann sum with 10^4 samples per ray), cancelled
+# within a tile's time (each tile checks the flag).
+scene["image"] = {"width": 2048, "height": 2048}
+scene["integrator"] = "riemann"
+scene["step"] = 2e-4
 print("started", flush=True)
 t0 = time.perf_counter()
 try:
