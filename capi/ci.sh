@@ -53,6 +53,9 @@ cc -std=c99 -Wall -Wextra -Werror "${cflags[@]}" capi/examples/solver.c -L"$lib"
     -Wl,-rpath,"$lib" "${libs[@]}" -o "$work/solver_c"
 c++ -std=c++11 -Wall -Wextra -Werror "${cflags[@]}" capi/examples/solver.cpp "$lib/libtetcast_c.a" \
     "${libs[@]}" -o "$work/solver_cpp"
+# The per-step benchmark (capi/README.md): compiled here, run by hand.
+cc -std=c99 -Wall -Wextra -Werror "${cflags[@]}" capi/examples/bench.c "$lib/libtetcast_c.a" "${libs[@]}" \
+    -o "$work/bench"
 lap "C and C++ examples compiled"
 
 have_fortran=1
