@@ -24,14 +24,6 @@ pub struct tetcast_mesh {
     mesh: Mesh,
 }
 
-impl tetcast_mesh {
-    /// The library's mesh (for tests comparing with the Rust API).
-    #[doc(hidden)]
-    pub fn inner(&self) -> &Mesh {
-        &self.mesh
-    }
-}
-
 /// Bytes needed at the peak while a mesh of `points` and `tets` is built from arrays: the
 /// library's own estimate (about 120 B per tet, 64 per point) plus the copies made here.
 fn check_mesh_budget(points: usize, tets: usize) -> Outcome {

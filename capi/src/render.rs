@@ -14,10 +14,15 @@ unsafe fn scene_of(json: *const c_char) -> Result<Scene, Failure> {
     Ok(Scene::from_json_str(text)?)
 }
 
-/// The floats of a `width × height` RGBA image, checked against the memory budget.
-fn rgba_floats(width: u32, height: u32) -> Result<usize, Failure> {
+/// The floats of a `width × height` RGBA image, when `bytes_per_pixel` for each of its
+/// pixels fit the memory budget.
+fn rgba_floats(width: u32, height: u32, bytes_per_pixel: u128) -> Result<usize, Failure> {
     let pixels = width as u128 * height as u128;
-    tetcast::budget::check_items(|| format!("image {width}x{height}"), pixels, 16)?;
+    tetcast::budget::check_items(
+        || format!("an image of {width}x{height} pixels"),
+        pixels,
+        bytes_per_pixel,
+    )?;
     checked_len::<f32>(pixels as usize, 4, "image")
 }
 
@@ -52,7 +57,8 @@ pub unsafe extern "C" fn tetcast_render(
         let scene = unsafe { scene_of(scene_json)? };
         check_ptr(rgba, "rgba")?;
         let (w, h) = (scene.width(), scene.height());
-        let need = rgba_floats(w, h)?;
+        // The render's own peak (the caller's buffer is not allocated here).
+        let need = rgba_floats(w, h, tetcast::render::BYTES_PER_PIXEL)?;
         if rgba_len < need {
             return Err(Failure::new(
                 TETCAST_ERR_TOO_SMALL,
@@ -117,7 +123,8 @@ pub unsafe extern "C" fn tetcast_write_png(
                 "image {width}x{height}: width and height must be at least 1"
             )));
         }
-        let n = rgba_floats(width, height)?;
+        // The float copy, the 8-bit copy and the encoded file.
+        let n = rgba_floats(width, height, 16 + 4 + 4)?;
         let px = unsafe { slice_of(rgba, n, "rgba")? };
         let bg = if background.is_null() {
             [0.0, 0.0, 0.0, 1.0]

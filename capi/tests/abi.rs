@@ -436,6 +436,9 @@ fn null_pointers_are_errors() {
 
 #[test]
 fn lying_counts_fail_before_reading_or_allocating() {
+    // A budget smaller than the huge image below whatever the machine (the other tests of
+    // this binary need far less).
+    tetcast::budget::set_max_memory(Some(1 << 30));
     let g = grid(1);
     let mut m = null_mut();
     unsafe {
@@ -523,6 +526,8 @@ fn lying_counts_fail_before_reading_or_allocating() {
         let out = c("/nonexistent-dir-tetcast/x.png");
         let rc = tetcast_write_png(out.as_ptr(), buf.as_ptr(), 1 << 31, 1 << 31, null());
         assert_eq!(failed(rc).0, TETCAST_ERR_TOO_LARGE);
+        let rc = tetcast_write_png(out.as_ptr(), buf.as_ptr(), 20000, 20000, null());
+        assert_contains(&failed(rc).1, "an image of 20000x20000 pixels needs");
         tetcast_mesh_free(mm);
     }
 }
