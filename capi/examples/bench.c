@@ -31,6 +31,14 @@ static double now(void) {
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+/* CPU seconds of the whole process (all threads): on a shared machine a steadier measure
+ * of the work than wall time. */
+static double cpu(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 static int cmp(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
@@ -65,15 +73,12 @@ static char *scene_field(const char *scene) {
     return name;
 }
 
-/* Values of step s on points with coordinates p (or, without coordinates, by id). */
+/* Values of step s on points with coordinates p: a smooth wave moving with s. */
 static void values(double *v, size_t n, const double *p, int s) {
-    for (size_t i = 0; i < n; i++) {
-        double x = p ? p[3 * i] : (double)i / n, y = p ? p[3 * i + 1] : 0.0;
-        v[i] = 0.5 + 0.5 * sin(3.0 * x + 2.0 * y + 0.3 * s);
-    }
+    for (size_t i = 0; i < n; i++) v[i] = 0.5 + 0.5 * sin(3.0 * p[3 * i] + 2.0 * p[3 * i + 1] + 0.3 * s);
 }
 
-struct times { double render, set, set_render, rebuild, rebuild_render; };
+struct times { double render, set, set_render, rebuild, rebuild_render, cpu_render, cpu_set_render, cpu_rebuild_render; };
 
 static struct times run(tetcast_mesh **mesh, const char *path, const double *pts, size_t np,
                         const uint32_t *tets, size_t nt, const char *scene, const char *field,
@@ -83,30 +88,34 @@ static struct times run(tetcast_mesh **mesh, const char *path, const double *pts
     size_t len = (size_t)w * h * 4;
     float *rgba = malloc(len * sizeof(float));
     double *v = malloc(np * sizeof(double)), *t = malloc((size_t)reps * sizeof(double));
-    double *u = malloc((size_t)reps * sizeof(double));
+    double *u = malloc((size_t)reps * sizeof(double)), *q = malloc((size_t)reps * sizeof(double));
     struct times r;
     values(v, np, pts, 0);
     check(tetcast_mesh_add_point_field(*mesh, field, v, np), "add_point_field");
     check(tetcast_render(*mesh, scene, rgba, len), "render (warm-up)");
     for (int i = 0; i < reps; i++) {
-        double t0 = now();
+        double t0 = now(), c0 = cpu();
         check(tetcast_render(*mesh, scene, rgba, len), "render");
         t[i] = now() - t0;
+        q[i] = cpu() - c0;
     }
     r.render = median(t, reps);
+    r.cpu_render = median(q, reps);
     for (int i = 0; i < reps; i++) {
         values(v, np, pts, i + 1); /* the solver's step: not timed */
-        double t0 = now();
+        double t0 = now(), c0 = cpu();
         check(tetcast_mesh_set_field(*mesh, field, v, np), "set_field");
         u[i] = now() - t0;
         check(tetcast_render(*mesh, scene, rgba, len), "render");
         t[i] = now() - t0;
+        q[i] = cpu() - c0;
     }
+    r.cpu_set_render = median(q, reps);
     r.set = median(u, reps);
     r.set_render = median(t, reps);
     for (int i = 0; i < reps; i++) {
         values(v, np, pts, i + 1);
-        double t0 = now();
+        double t0 = now(), c0 = cpu();
         tetcast_mesh_free(*mesh);
         *mesh = NULL;
         if (path)
@@ -117,18 +126,22 @@ static struct times run(tetcast_mesh **mesh, const char *path, const double *pts
         u[i] = now() - t0;
         check(tetcast_render(*mesh, scene, rgba, len), "render");
         t[i] = now() - t0;
+        q[i] = cpu() - c0;
     }
+    r.cpu_rebuild_render = median(q, reps);
     r.rebuild = median(u, reps);
     r.rebuild_render = median(t, reps);
-    free(rgba); free(v); free(t); free(u);
+    free(rgba); free(v); free(t); free(u); free(q);
     return r;
 }
 
 static void report(const char *what, size_t np, size_t nt, struct times r, const char *rebuild) {
-    printf("%s: %zu points, %zu tets\n", what, np, nt);
-    printf("  render alone                    %8.1f ms\n", 1e3 * r.render);
-    printf("  set_field + render              %8.1f ms  (set_field %.1f ms)\n", 1e3 * r.set_render, 1e3 * r.set);
-    printf("  %-31s %8.1f ms  (rebuild %.1f ms)\n", rebuild, 1e3 * r.rebuild_render, 1e3 * r.rebuild);
+    printf("%s: %zu points, %zu tets          wall       cpu\n", what, np, nt);
+    printf("  render alone                    %8.1f ms %8.1f ms\n", 1e3 * r.render, 1e3 * r.cpu_render);
+    printf("  set_field + render              %8.1f ms %8.1f ms  (set_field alone: %.1f ms wall)\n",
+           1e3 * r.set_render, 1e3 * r.cpu_set_render, 1e3 * r.set);
+    printf("  %-31s %8.1f ms %8.1f ms  (rebuild alone: %.1f ms wall)\n", rebuild, 1e3 * r.rebuild_render,
+           1e3 * r.cpu_rebuild_render, 1e3 * r.rebuild);
 }
 
 int main(int argc, char **argv) {
@@ -150,7 +163,10 @@ int main(int argc, char **argv) {
     size_t np, nt;
     check(tetcast_mesh_num_points(mesh, &np), "num_points");
     check(tetcast_mesh_num_tets(mesh, &nt), "num_tets");
-    struct times f = run(&mesh, argv[1], NULL, np, NULL, nt, scene, field, reps);
+    double *fp = malloc(3 * np * sizeof(double)); /* the file's points, for the values */
+    check(tetcast_mesh_points(mesh, fp, 3 * np), "tetcast_mesh_points");
+    struct times f = run(&mesh, argv[1], fp, np, NULL, nt, scene, field, reps);
+    free(fp);
     report(argv[1], np, nt, f, "read the file again + render");
     printf("  (first read: %.1f ms)\n", 1e3 * read_s);
     tetcast_mesh_free(mesh);

@@ -191,6 +191,18 @@ int tetcast_mesh_num_cells(const tetcast_mesh *m, size_t *out);
 int tetcast_mesh_num_tets(const tetcast_mesh *m, size_t *out);
 
 /**
+ * Copy the mesh's point coordinates, in the caller's numbering (the order given to
+ * `tetcast_mesh_new`, or the file's), to `xyz`: x, y, z of point 0, then point 1, …
+ * (3 × `tetcast_mesh_num_points` doubles; fewer is `TETCAST_ERR_TOO_SMALL` and nothing is
+ * written). For computing fields on a mesh read from a file. Points that splitting cells
+ * added inside them are not included.
+ *
+ * # Safety
+ * `m` must be a live mesh, `xyz` must point to `len` writable doubles.
+ */
+int tetcast_mesh_points(const tetcast_mesh *m, double *xyz, size_t len);
+
+/**
  * Add a scalar point field named `name`, or replace the point field of that name:
  * `n_values` must equal the mesh's points (`tetcast_mesh_num_points`), values in the
  * caller's point order. The values are copied. NaN or infinite values are stored (rendering

@@ -216,6 +216,44 @@ pub unsafe extern "C" fn tetcast_mesh_num_tets(m: *const tetcast_mesh, out: *mut
     guard(|| unsafe { write_count(out, mesh_ref(m)?.num_tets()) })
 }
 
+/// Copy the mesh's point coordinates, in the caller's numbering (the order given to
+/// `tetcast_mesh_new`, or the file's), to `xyz`: x, y, z of point 0, then point 1, …
+/// (3 × `tetcast_mesh_num_points` doubles; fewer is `TETCAST_ERR_TOO_SMALL` and nothing is
+/// written). For computing fields on a mesh read from a file. Points that splitting cells
+/// added inside them are not included.
+///
+/// # Safety
+/// `m` must be a live mesh, `xyz` must point to `len` writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_mesh_points(
+    m: *const tetcast_mesh,
+    xyz: *mut f64,
+    len: usize,
+) -> c_int {
+    guard(|| {
+        let mesh = unsafe { mesh_ref(m)? };
+        check_ptr(xyz, "xyz")?;
+        let n = mesh.input_counts().points;
+        let need = checked_len::<f64>(n, 3, "points")?;
+        if len < need {
+            return Err(Failure::new(
+                crate::TETCAST_ERR_TOO_SMALL,
+                format!(
+                    "the buffer holds {len} doubles; the mesh's {n} points need {need} ({n} x 3)"
+                ),
+            ));
+        }
+        let out = unsafe { std::slice::from_raw_parts_mut(xyz, need) };
+        for (p, x) in mesh.points().iter().enumerate() {
+            let id = mesh.input_point(p as u32) as usize;
+            if id < n {
+                out[3 * id..3 * id + 3].copy_from_slice(&x.to_array());
+            }
+        }
+        Ok(())
+    })
+}
+
 /// The tuples a field of `association` has on `mesh` (input points or cells).
 fn tuples(mesh: &Mesh, association: Association) -> usize {
     let c = mesh.input_counts();

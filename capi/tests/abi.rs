@@ -194,6 +194,32 @@ fn set_field_renders_as_a_fresh_mesh_with_those_values() {
 }
 
 #[test]
+fn points_come_back_in_the_callers_order() {
+    let g = grid(3);
+    let m = new_mesh(&g);
+    let mut xyz = vec![f64::NAN; g.points.len() + 1];
+    assert_eq!(
+        unsafe { tetcast_mesh_points(m, xyz.as_mut_ptr(), xyz.len()) },
+        0,
+        "{}",
+        last()
+    );
+    assert_eq!(&xyz[..g.points.len()], &g.points[..]);
+    assert!(xyz[g.points.len()].is_nan(), "wrote past the points");
+    let (rc, msg) = failed(unsafe { tetcast_mesh_points(m, xyz.as_mut_ptr(), 5) });
+    assert_eq!(rc, TETCAST_ERR_TOO_SMALL);
+    assert_eq!(
+        msg,
+        "the buffer holds 5 doubles; the mesh's 64 points need 192 (64 x 3)"
+    );
+    assert_eq!(
+        failed(unsafe { tetcast_mesh_points(m, null_mut(), 192) }).0,
+        TETCAST_ERR_NULL
+    );
+    unsafe { tetcast_mesh_free(m) };
+}
+
+#[test]
 fn f32_points_give_the_same_mesh() {
     let g = grid(3);
     let p32: Vec<f32> = g.points.iter().map(|&x| x as f32).collect();
@@ -242,6 +268,13 @@ fn read_renders_as_the_library_and_cli_do() {
         assert_eq!(tetcast_mesh_num_tets(m, &mut nt), 0);
     }
     assert_eq!((np, nc, nt), (1179, 5109, 5109));
+    let mut xyz = vec![f64::NAN; 3 * np];
+    assert_eq!(
+        unsafe { tetcast_mesh_points(m, xyz.as_mut_ptr(), xyz.len()) },
+        0,
+        "{}",
+        last()
+    );
     let img = c_render(m, &scene);
     let raw = tetcast::io::read_mesh(std::path::Path::new(&path)).unwrap();
     let (mesh, _) = tetcast::Mesh::from_raw_reordered(raw).unwrap();
@@ -253,6 +286,10 @@ fn read_renders_as_the_library_and_cli_do() {
     .unwrap();
     let want: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
     assert_eq!(bits(&img), bits(&want));
+    // The points come back in the file's order.
+    let raw = tetcast::io::read_mesh(std::path::Path::new(&path)).unwrap();
+    let file: Vec<f64> = raw.points.iter().flatten().copied().collect();
+    assert_eq!(xyz, file);
     // The file's field replaced in the file's point order: a shifted copy of "lin".
     let lin = mesh.field("lin").unwrap();
     assert_eq!(lin.values.len(), 1179);
@@ -296,6 +333,14 @@ fn cells_of_a_file_are_split_but_fields_stay_per_cell() {
     }
     assert_eq!(nc, 1);
     assert!(nt >= 5, "{nt} tets");
+    let mut xyz = [0f64; 24];
+    assert_eq!(
+        unsafe { tetcast_mesh_points(m, xyz.as_mut_ptr(), 24) },
+        0,
+        "{}",
+        last()
+    );
+    assert_eq!(&xyz[18..], &[1.0, 1.0, 1.0, 0.0, 1.0, 1.0]);
     let v = [2.5];
     assert_eq!(
         unsafe { tetcast_mesh_add_cell_field(m, c("k").as_ptr(), v.as_ptr(), 1) },
