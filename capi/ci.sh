@@ -103,4 +103,4 @@ for d in c cpp f90; do
     [ "$n" = $((steps + 1)) ] || { echo "capi/ci.sh: FAILED: $d wrote $n PNG frames, not $((steps + 1))" >&2; exit 1; }
 done
 t_last=$t_all
-lap "capi/ci.sh: all passed, total"
+lap "all passed, total"
