@@ -935,3 +935,33 @@ fn last_error_is_never_null() {
     let p: *const c_char = tetcast_last_error();
     assert!(!p.is_null());
 }
+
+/// A mesh pointer shared by threads that only read it (what the header allows).
+#[derive(Clone, Copy)]
+struct Shared(*const tetcast_mesh);
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+#[test]
+fn threads_render_one_mesh_at_once() {
+    let g = grid(4);
+    let m = new_mesh(&g);
+    assert_eq!(add_point(m, "T", &field_of(&g, 0.1)), 0);
+    let want = bits(&c_render(m, SCENE));
+    let shared = Shared(m);
+    let images: Vec<Vec<u32>> = (0..4)
+        .map(|_| {
+            std::thread::spawn(move || {
+                let s = shared;
+                (0..3).map(|_| bits(&c_render(s.0, SCENE))).last().unwrap()
+            })
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|h| h.join().unwrap())
+        .collect();
+    for img in images {
+        assert_eq!(img, want);
+    }
+    unsafe { tetcast_mesh_free(m) };
+}
