@@ -953,7 +953,11 @@ fn threads_render_one_mesh_at_once() {
         .map(|_| {
             std::thread::spawn(move || {
                 let s = shared;
-                (0..3).map(|_| bits(&c_render(s.0, SCENE))).last().unwrap()
+                let first = bits(&c_render(s.0, SCENE));
+                for _ in 0..2 {
+                    assert_eq!(bits(&c_render(s.0, SCENE)), first);
+                }
+                first
             })
         })
         .collect::<Vec<_>>()
