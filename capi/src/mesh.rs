@@ -154,15 +154,14 @@ pub unsafe extern "C" fn tetcast_mesh_read(
 /// and no other call may be using it.
 #[no_mangle]
 pub unsafe extern "C" fn tetcast_mesh_free(m: *mut tetcast_mesh) {
-    if m.is_null() {
-        return;
-    }
-    // Dropping a mesh does not panic; a panic here would still not cross the boundary.
-    let _ = catch(|| drop(unsafe { Box::from_raw(m) }));
-}
-
-fn catch(f: impl FnOnce()) -> std::thread::Result<()> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+    // Like every other call it clears the thread's message; a panic while dropping (none is
+    // known) would be recorded there instead of crossing the boundary.
+    let _ = guard(|| {
+        if !m.is_null() {
+            drop(unsafe { Box::from_raw(m) });
+        }
+        Ok(())
+    });
 }
 
 /// The mesh behind a `const tetcast_mesh *`.
