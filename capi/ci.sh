@@ -30,8 +30,13 @@ lap() {
     t_last=$now
 }
 
-cargo build --release --quiet --bin tetcast
-lap "tetcast CLI built"
+# The CLI (the comparisons render with it): TETCAST_BIN when the caller gives one (.ci/run
+# passes the binary `cargo test --release` built), else built here.
+if [ -z "${TETCAST_BIN:-}" ] || [ ! -x "$TETCAST_BIN" ]; then
+    cargo build --release --quiet --bin tetcast
+    TETCAST_BIN=$CARGO_TARGET_DIR/release/tetcast
+fi
+lap "tetcast CLI ($TETCAST_BIN)"
 (cd capi && cargo build --release --quiet)
 lap "libtetcast_c built (static and shared)"
 if ! (cd capi && cargo test --release --quiet) >"$work/test.log" 2>&1; then
@@ -84,7 +89,7 @@ mkdir -p "$work/c" "$work/cpp" "$work/f90"
 lap "C solver ($steps steps, $((steps + 1)) frames)"
 # The CLI renders the mesh and field the C example wrote at its first and last steps.
 for tag in first last; do
-    "$CARGO_TARGET_DIR/release/tetcast" render "$work/c/heat_$tag.vtk" --scene "$scene" \
+    "$TETCAST_BIN" render "$work/c/heat_$tag.vtk" --scene "$scene" \
         -o "$work/cli_$tag.png" --raw "$work/cli_$tag.npy" --quiet
     "$work/compare" "$work/cli_$tag.npy" "$work/c/frame_$tag.raw" 1e-6
 done
