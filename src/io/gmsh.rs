@@ -35,7 +35,7 @@
 //! the elements give there. Data for skipped elements is ignored. In binary files, data
 //! records are an `int` tag followed by `double` values.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::path::Path;
 
 use super::binary::read_file;
@@ -232,6 +232,78 @@ struct Section {
     place: Place,
 }
 
+/// Node or element tags to indices: a dense table for the tags `0..len` (Gmsh numbers
+/// its entities 1, 2, … as a rule) and a hash map for the rest (negative, sparse or huge
+/// tags). The table grows only while it stays within twice the entries plus 4096 slots,
+/// so its memory is bounded by what the file holds, whatever tags it claims.
+#[derive(Default)]
+struct TagMap {
+    dense: Vec<u32>,
+    sparse: HashMap<i64, u32>,
+    len: usize,
+}
+
+impl TagMap {
+    /// No entry in `dense`.
+    const ABSENT: u32 = u32::MAX;
+
+    fn get(&self, tag: i64) -> Option<u32> {
+        if let Some(&i) = usize::try_from(tag).ok().and_then(|t| self.dense.get(t)) {
+            if i != Self::ABSENT {
+                return Some(i);
+            }
+        }
+        if self.sparse.is_empty() {
+            None
+        } else {
+            self.sparse.get(&tag).copied()
+        }
+    }
+
+    fn contains(&self, tag: i64) -> bool {
+        self.get(tag).is_some()
+    }
+
+    /// Inserts `tag → v` unless `tag` is present; whether it was absent.
+    fn insert(&mut self, tag: i64, v: u32) -> bool {
+        if self.contains(tag) {
+            return false;
+        }
+        self.len += 1;
+        let limit = self.len.saturating_mul(2).saturating_add(4096);
+        match usize::try_from(tag).ok().filter(|_| v != Self::ABSENT) {
+            Some(t) if t < self.dense.len() => self.dense[t] = v,
+            Some(t) if t < limit => {
+                let grown = t
+                    .saturating_add(1)
+                    .max(self.dense.len().saturating_mul(2))
+                    .min(limit);
+                self.dense.resize(grown, Self::ABSENT);
+                self.dense[t] = v;
+            }
+            _ => {
+                self.sparse.insert(tag, v);
+            }
+        }
+        true
+    }
+}
+
+/// A set of tags (a [`TagMap`] without values).
+#[derive(Default)]
+struct TagSet(TagMap);
+
+impl TagSet {
+    /// Adds `tag`; whether it was absent.
+    fn insert(&mut self, tag: i64) -> bool {
+        self.0.insert(tag, 0)
+    }
+
+    fn contains(&self, tag: i64) -> bool {
+        self.0.contains(tag)
+    }
+}
+
 struct Msh<'a> {
     c: Cursor<'a>,
     /// 0 for MSH 2, 40 for 4.0, 41 for 4.1.
@@ -240,12 +312,12 @@ struct Msh<'a> {
     big: bool,
     size_t: usize,
     points: Vec<[f64; 3]>,
-    node_index: HashMap<i64, u32>,
+    node_index: TagMap,
     vols: Vec<Volume>,
     vol_nodes: Vec<i64>,
-    vol_index: HashMap<i64, u32>,
+    vol_index: TagMap,
     /// Tags of skipped (lower-dimensional) elements.
-    low_tags: HashSet<i64>,
+    low_tags: TagSet,
     skipped: Skipped,
     /// First physical tag of each volume entity (4.x `$Entities`).
     volume_physical: HashMap<i64, i64>,
@@ -367,11 +439,11 @@ impl<'a> Msh<'a> {
 
     /// Adds a node; `fresh` holds the tags of this section (a repeat there is an error, a
     /// repeat of an earlier section must have the same coordinates).
-    fn add_node(&mut self, tag: i64, p: [f64; 3], fresh: &mut HashSet<i64>) -> Result<()> {
+    fn add_node(&mut self, tag: i64, p: [f64; 3], fresh: &mut TagSet) -> Result<()> {
         if !fresh.insert(tag) {
             return Err(self.c.err(format!("node tag {tag} appears twice")));
         }
-        if let Some(&i) = self.node_index.get(&tag) {
+        if let Some(i) = self.node_index.get(tag) {
             let old = self.points[i as usize];
             if old != p {
                 return Err(self.c.err(format!(
@@ -389,7 +461,7 @@ impl<'a> Msh<'a> {
 
     fn nodes(&mut self) -> Result<()> {
         let min = if self.binary { 28 } else { 8 };
-        let mut fresh = HashSet::new();
+        let mut fresh = TagSet::default();
         if !self.v4() {
             let v = self.header_count("the number of nodes")?;
             let n = self.count(v, "the number of nodes", min)?;
@@ -478,7 +550,7 @@ impl<'a> Msh<'a> {
         physical: Option<i64>,
         entity: Option<i64>,
         loc: Location,
-        fresh: &mut HashSet<i64>,
+        fresh: &mut TagSet,
     ) -> Result<()> {
         if !fresh.insert(tag) {
             return Err(Error::parse(
@@ -493,7 +565,7 @@ impl<'a> Msh<'a> {
             }
             return Ok(());
         }
-        if let Some(&i) = self.vol_index.get(&tag) {
+        if let Some(i) = self.vol_index.get(tag) {
             let v = &self.vols[i as usize];
             let same =
                 v.ty == ty_num && self.vol_nodes.get(v.first..v.first + nodes.len()) == Some(nodes);
@@ -531,7 +603,7 @@ impl<'a> Msh<'a> {
     }
 
     fn elements(&mut self) -> Result<()> {
-        let mut fresh = HashSet::new();
+        let mut fresh = TagSet::default();
         let mut nodes = Vec::new();
         if !self.v4() {
             let v = self.header_count("the number of elements")?;
@@ -748,7 +820,7 @@ impl<'a> Msh<'a> {
         out.clear();
         for &k in order {
             let tag = nodes.get(k).copied().unwrap_or(-1);
-            let i = self.node_index.get(&tag).ok_or_else(|| {
+            let i = self.node_index.get(tag).ok_or_else(|| {
                 Error::parse(
                     self.c.path,
                     v.place.loc(),
@@ -758,7 +830,7 @@ impl<'a> Msh<'a> {
                     ),
                 )
             })?;
-            out.push(*i);
+            out.push(i);
         }
         Ok(())
     }
@@ -779,9 +851,9 @@ impl<'a> Msh<'a> {
             On::Nodes => {
                 let mut v = vec![f64::NAN; self.points.len() * nc];
                 for (r, &tag) in s.tags.iter().enumerate() {
-                    let i = *self
+                    let i = self
                         .node_index
-                        .get(&tag)
+                        .get(tag)
                         .ok_or_else(|| unknown("node", tag))? as usize;
                     v[i * nc..(i + 1) * nc].copy_from_slice(&s.values[r * nc..(r + 1) * nc]);
                 }
@@ -790,13 +862,13 @@ impl<'a> Msh<'a> {
             On::Elements => {
                 let mut v = vec![f64::NAN; self.vols.len() * nc];
                 for (r, &tag) in s.tags.iter().enumerate() {
-                    match self.vol_index.get(&tag) {
-                        Some(&i) => {
+                    match self.vol_index.get(tag) {
+                        Some(i) => {
                             let i = i as usize;
                             v[i * nc..(i + 1) * nc]
                                 .copy_from_slice(&s.values[r * nc..(r + 1) * nc]);
                         }
-                        None if self.low_tags.contains(&tag) => {}
+                        None if self.low_tags.contains(tag) => {}
                         None => return Err(unknown("element", tag)),
                     }
                 }
@@ -809,8 +881,8 @@ impl<'a> Msh<'a> {
                 for (&tag, &k) in s.tags.iter().zip(&s.counts) {
                     let vals = &s.values[at..at + k * nc];
                     at += k * nc;
-                    let Some(&i) = self.vol_index.get(&tag) else {
-                        if self.low_tags.contains(&tag) {
+                    let Some(i) = self.vol_index.get(tag) else {
+                        if self.low_tags.contains(tag) {
                             continue;
                         }
                         return Err(unknown("element", tag));
@@ -825,7 +897,7 @@ impl<'a> Msh<'a> {
                         )));
                     }
                     for (j, &node) in self.vol_nodes[v.first..v.first + k].iter().enumerate() {
-                        if let Some(&p) = self.node_index.get(&node) {
+                        if let Some(p) = self.node_index.get(node) {
                             let p = p as usize;
                             hits[p] += 1;
                             for c in 0..nc {
@@ -915,11 +987,11 @@ pub fn parse_msh_with(bytes: &[u8], path: &Path, opts: &ReadOptions) -> Result<R
         big: f.big,
         size_t: f.size_t,
         points: Vec::new(),
-        node_index: HashMap::new(),
+        node_index: TagMap::default(),
         vols: Vec::new(),
         vol_nodes: Vec::new(),
-        vol_index: HashMap::new(),
-        low_tags: HashSet::new(),
+        vol_index: TagMap::default(),
+        low_tags: TagSet::default(),
         skipped: Skipped::default(),
         volume_physical: HashMap::new(),
         any_physical: false,
@@ -1160,4 +1232,40 @@ fn find_word(hay: &[u8], word: &[u8]) -> Option<usize> {
         from = at + 1;
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{TagMap, TagSet};
+
+    #[test]
+    fn tag_maps_keep_dense_sparse_negative_and_huge_tags() {
+        let mut m = TagMap::default();
+        // A huge tag first (sparse), then dense ones whose table grows over 5000.
+        assert!(m.insert(1 << 40, 7));
+        assert!(m.insert(-3, 8));
+        assert!(m.insert(5000, 9));
+        for t in 1..=6000i64 {
+            if t != 5000 {
+                assert!(m.insert(t, t as u32 + 100));
+            }
+        }
+        assert!(!m.insert(5000, 1), "a repeat is refused");
+        assert!(!m.insert(1 << 40, 1));
+        assert_eq!(m.get(1 << 40), Some(7));
+        assert_eq!(m.get(-3), Some(8));
+        assert_eq!(m.get(5000), Some(9));
+        assert_eq!(m.get(1), Some(101));
+        assert_eq!(m.get(6000), Some(6100));
+        assert_eq!(m.get(0), None);
+        assert_eq!(m.get(6001), None);
+        assert_eq!(m.get(i64::MIN), None);
+        assert!(m.dense.len() <= 2 * m.len + 4096);
+        // u32::MAX cannot be a dense entry: it goes to the map.
+        assert!(m.insert(7000, u32::MAX));
+        assert_eq!(m.get(7000), Some(u32::MAX));
+        let mut s = TagSet::default();
+        assert!(s.insert(2) && s.insert(-2) && !s.insert(2));
+        assert!(s.contains(-2) && !s.contains(3));
+    }
 }
