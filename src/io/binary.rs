@@ -143,62 +143,105 @@ pub(crate) fn value_f64(b: &[u8], ty: Scalar, big: bool) -> f64 {
     }
 }
 
-/// Decodes one integer value; `None` for float types and for `UInt64` values above `i64::MAX`.
-pub(crate) fn value_i64(b: &[u8], ty: Scalar, big: bool) -> Option<i64> {
-    macro_rules! conv {
-        ($t:ty, $n:literal) => {{
-            let a = arr::<$n>(b);
-            i64::try_from(if big {
-                <$t>::from_be_bytes(a)
-            } else {
-                <$t>::from_le_bytes(a)
-            })
-            .ok()
-        }};
+/// Arrays of at least this many bytes are decoded in parallel.
+const PARALLEL_BYTES: usize = 1 << 20;
+
+/// `f` applied to every `N`-byte value of `bytes` (a trailing partial value is ignored), in
+/// parallel for large buffers; one loop per element type and byte order, so the conversion
+/// is not matched per value.
+fn map_values<const N: usize, T: Send>(bytes: &[u8], f: impl Fn([u8; N]) -> T + Sync) -> Vec<T> {
+    use rayon::prelude::*;
+    if bytes.len() >= PARALLEL_BYTES {
+        bytes
+            .par_chunks_exact(N)
+            .with_min_len(1 << 14)
+            .map(|c| f(arr::<N>(c)))
+            .collect()
+    } else {
+        bytes.chunks_exact(N).map(|c| f(arr::<N>(c))).collect()
     }
-    match ty {
-        Scalar::I8 => conv!(i8, 1),
-        Scalar::U8 => conv!(u8, 1),
-        Scalar::I16 => conv!(i16, 2),
-        Scalar::U16 => conv!(u16, 2),
-        Scalar::I32 => conv!(i32, 4),
-        Scalar::U32 => conv!(u32, 4),
-        Scalar::I64 => conv!(i64, 8),
-        Scalar::U64 => conv!(u64, 8),
-        Scalar::F32 | Scalar::F64 => None,
-    }
+}
+
+/// Every value of `bytes` (of type `ty`, byte order `big`) converted by `$conv` from the
+/// native value (`$v` bound to it).
+macro_rules! decode_all {
+    ($bytes:expr, $ty:expr, $big:expr, |$v:ident| $conv:expr) => {{
+        macro_rules! one {
+            ($t:ty, $n:literal) => {
+                if $big {
+                    map_values::<$n, _>($bytes, |a| {
+                        let $v = <$t>::from_be_bytes(a);
+                        $conv
+                    })
+                } else {
+                    map_values::<$n, _>($bytes, |a| {
+                        let $v = <$t>::from_le_bytes(a);
+                        $conv
+                    })
+                }
+            };
+        }
+        match $ty {
+            Scalar::I8 => one!(i8, 1),
+            Scalar::U8 => one!(u8, 1),
+            Scalar::I16 => one!(i16, 2),
+            Scalar::U16 => one!(u16, 2),
+            Scalar::I32 => one!(i32, 4),
+            Scalar::U32 => one!(u32, 4),
+            Scalar::I64 => one!(i64, 8),
+            Scalar::U64 => one!(u64, 8),
+            Scalar::F32 => one!(f32, 4),
+            Scalar::F64 => one!(f64, 8),
+        }
+    }};
 }
 
 /// Decodes a whole buffer of values as `f64` (a trailing partial value is ignored; callers
 /// check the length first).
 pub(crate) fn decode_f64(bytes: &[u8], ty: Scalar, big: bool) -> Vec<f64> {
-    bytes
-        .chunks_exact(ty.size())
-        .map(|c| value_f64(c, ty, big))
-        .collect()
+    decode_all!(bytes, ty, big, |v| v as f64)
 }
 
 /// Decodes a whole buffer of values as `f32` (each value decoded to `f64` exactly, then
 /// rounded once).
 pub(crate) fn decode_f32(bytes: &[u8], ty: Scalar, big: bool) -> Vec<f32> {
-    bytes
-        .chunks_exact(ty.size())
-        .map(|c| value_f64(c, ty, big) as f32)
-        .collect()
+    decode_all!(bytes, ty, big, |v| v as f64 as f32)
 }
 
 /// Decodes a whole buffer of integer values. `Err(i)` gives the index of the first value that
-/// is not an integer representable as `i64`.
+/// is not an integer representable as `i64` (a float type: value 0).
 pub(crate) fn decode_i64(
     bytes: &[u8],
     ty: Scalar,
     big: bool,
 ) -> std::result::Result<Vec<i64>, usize> {
-    bytes
-        .chunks_exact(ty.size())
-        .enumerate()
-        .map(|(i, c)| value_i64(c, ty, big).ok_or(i))
-        .collect()
+    match ty {
+        Scalar::F32 | Scalar::F64 => {
+            if bytes.len() >= ty.size() {
+                Err(0)
+            } else {
+                Ok(Vec::new())
+            }
+        }
+        Scalar::U64 => {
+            // The one type with values that do not fit: -1 marks them, then the first is
+            // found (a real -1 cannot come from an unsigned value).
+            let v: Vec<i64> = if big {
+                map_values::<8, _>(bytes, |a| {
+                    i64::try_from(u64::from_be_bytes(a)).unwrap_or(-1)
+                })
+            } else {
+                map_values::<8, _>(bytes, |a| {
+                    i64::try_from(u64::from_le_bytes(a)).unwrap_or(-1)
+                })
+            };
+            match v.iter().position(|&x| x < 0) {
+                Some(i) => Err(i),
+                None => Ok(v),
+            }
+        }
+        _ => Ok(decode_all!(bytes, ty, big, |x| x as i64)),
+    }
 }
 
 /// Reads an unsigned header integer of 4 or 8 bytes.
@@ -392,37 +435,60 @@ impl<'a> B64Reader<'a> {
     }
 }
 
-/// Inflates one zlib stream that must produce exactly `expected` bytes. The caller bounds
-/// `expected` by what the compressed data can provide.
-pub(crate) fn inflate_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(expected);
-    let dec = flate2::read::ZlibDecoder::new(data);
-    dec.take(expected as u64 + 1)
-        .read_to_end(&mut out)
-        .map_err(|e| format!("corrupt zlib data ({e})"))?;
-    if out.len() != expected {
-        return Err(format!(
-            "zlib data inflates to {}{} bytes, the header says {expected}",
-            out.len(),
-            if out.len() > expected { " or more" } else { "" }
-        ));
+/// Fills `out` from `r`; the number of bytes read (less than `out.len()` at the end of the
+/// stream), then whether the stream had more.
+fn read_exactly(mut r: impl Read, out: &mut [u8]) -> std::io::Result<(usize, bool)> {
+    let mut n = 0;
+    while n < out.len() {
+        match r.read(&mut out[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
     }
-    Ok(out)
+    let mut one = [0u8; 1];
+    let more = loop {
+        match r.read(&mut one) {
+            Ok(k) => break k > 0,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    };
+    Ok((n, more))
+}
+
+/// The message for a block that decoded to `n` bytes (`more`: and had more) where the header
+/// says `out_len`.
+fn size_mismatch(what: &str, n: usize, more: bool, out_len: usize) -> Option<String> {
+    if n < out_len {
+        Some(format!(
+            "{what} data decodes to {n} bytes, the header says {out_len}"
+        ))
+    } else if more {
+        Some(format!(
+            "{what} data decodes to more than {out_len} bytes, the header says {out_len}"
+        ))
+    } else {
+        None
+    }
+}
+
+/// Decodes one zlib stream that must fill `out` exactly (one block of
+/// `vtkZLibDataCompressor`); the decoder never writes past `out` and stops one byte after it.
+pub(crate) fn inflate_into(data: &[u8], out: &mut [u8]) -> std::result::Result<(), String> {
+    let (n, more) = read_exactly(flate2::read::ZlibDecoder::new(data), out)
+        .map_err(|e| format!("corrupt zlib data ({e})"))?;
+    size_mismatch("zlib", n, more, out.len()).map_or(Ok(()), Err)
 }
 
 /// Decodes one raw LZ4 block (the block format, no frame: what `LZ4_compress_default` writes,
-/// one per block of `vtkLZ4DataCompressor`) that must decode to exactly `expected` bytes.
-/// The output buffer is allocated at `expected` bytes and the decoder never writes past it.
-pub(crate) fn lz4_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
-    let mut out = vec![0u8; expected];
-    let n = lz4_flex::block::decompress_into(data, &mut out)
+/// one per block of `vtkLZ4DataCompressor`) that must fill `out` exactly; the decoder never
+/// writes past `out`.
+pub(crate) fn lz4_into(data: &[u8], out: &mut [u8]) -> std::result::Result<(), String> {
+    let n = lz4_flex::block::decompress_into(data, out)
         .map_err(|e| format!("corrupt LZ4 data ({e})"))?;
-    if n != expected {
-        return Err(format!(
-            "LZ4 data decodes to {n} bytes, the header says {expected}"
-        ));
-    }
-    Ok(out)
+    size_mismatch("LZ4", n, false, out.len()).map_or(Ok(()), Err)
 }
 
 /// Most memory, in KiB, the `.xz` decoder may take for one block's LZMA2 dictionary: 256 MiB,
@@ -430,28 +496,18 @@ pub(crate) fn lz4_exact(data: &[u8], expected: usize) -> std::result::Result<Vec
 const XZ_MEM_LIMIT_KIB: u32 = 256 * 1024;
 
 /// Decodes one `.xz` stream (one block of `vtkLZMADataCompressor`, or of meshio's
-/// `compression="lzma"`) that must decode to exactly `expected` bytes. Reading stops at
-/// `expected + 1` bytes, so a stream that decodes to more is refused without decoding the rest;
-/// a dictionary larger than 256 MiB is refused before it is allocated.
-pub(crate) fn xz_exact(data: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(expected);
+/// `compression="lzma"`) that must fill `out` exactly. Reading stops one byte after `out`,
+/// so a stream that decodes to more is refused without decoding the rest; a dictionary
+/// larger than 256 MiB is refused before it is allocated.
+pub(crate) fn xz_into(data: &[u8], out: &mut [u8]) -> std::result::Result<(), String> {
     let dec = lzma_rust2::XzReader::new_mem_limit(data, false, XZ_MEM_LIMIT_KIB);
-    dec.take(expected as u64 + 1)
-        .read_to_end(&mut out)
-        .map_err(|e| {
-            format!(
-                "corrupt LZMA (.xz) data ({})",
-                crate::base::text::one_line(&e.to_string())
-            )
-        })?;
-    if out.len() != expected {
-        return Err(format!(
-            "LZMA data decodes to {}{} bytes, the header says {expected}",
-            out.len(),
-            if out.len() > expected { " or more" } else { "" }
-        ));
-    }
-    Ok(out)
+    let (n, more) = read_exactly(dec, out).map_err(|e| {
+        format!(
+            "corrupt LZMA (.xz) data ({})",
+            crate::base::text::one_line(&e.to_string())
+        )
+    })?;
+    size_mismatch("LZMA", n, more, out.len()).map_or(Ok(()), Err)
 }
 
 /// Compresses `data` as one zlib stream.

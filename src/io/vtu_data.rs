@@ -343,18 +343,19 @@ impl<'a> Source<'a> {
 }
 
 /// The decoded bytes of a `binary` or `appended` array, checked against `exp`.
-fn payload(
-    ctx: &Ctx,
+/// Raw appended data comes back borrowed from the file; everything decoded, owned.
+fn payload<'c>(
+    ctx: &Ctx<'c>,
     node: Node,
     ty: Scalar,
     exp: &Expect,
-) -> std::result::Result<Vec<u8>, String> {
+) -> std::result::Result<Cow<'c, [u8]>, String> {
     let format = node.attribute("format").unwrap_or("ascii");
-    let text;
     let mut src = match format {
         "binary" => {
-            text = text_of(node);
-            Source::B64(B64Reader::new(text.as_bytes()))
+            let text = text_of(node);
+            let mut src = Source::B64(B64Reader::new(text.as_bytes()));
+            return decode_blocks(&mut src, ctx, ty, exp).map(|c| Cow::Owned(c.into_owned()));
         }
         "appended" => {
             let off = node
@@ -404,12 +405,12 @@ fn payload(
     decode_blocks(&mut src, ctx, ty, exp)
 }
 
-fn decode_blocks(
-    src: &mut Source,
+fn decode_blocks<'a>(
+    src: &mut Source<'a>,
     ctx: &Ctx,
     ty: Scalar,
     exp: &Expect,
-) -> std::result::Result<Vec<u8>, String> {
+) -> std::result::Result<Cow<'a, [u8]>, String> {
     let hs = if ctx.header_u64 { 8 } else { 4 };
     let header = |src: &mut Source, what: &str| -> std::result::Result<usize, String> {
         let b = src
@@ -439,7 +440,8 @@ fn decode_blocks(
             ));
         }
         ctx.charge(n, ty)?;
-        return src.take(n).map(Cow::into_owned);
+        // Raw appended data is borrowed from the file, not copied.
+        return src.take(n);
     }
     let nblocks = header(src, "number of blocks")?;
     let block = header(src, "block size")?;
@@ -478,17 +480,39 @@ fn decode_blocks(
         ));
     }
     ctx.charge(total_u, ty)?;
-    let mut out = Vec::with_capacity(total_u);
+    // The blocks are independent: their compressed bytes are gathered in order, then
+    // decoded in parallel, each into its own part of the output (exactly the size the header
+    // gives it). The first failing block in file order is the one reported.
+    let mut cdata = Vec::with_capacity(nblocks);
     for (i, &cs) in csizes.iter().enumerate() {
-        let cdata = src.take(cs).map_err(|e| format!("{name} block {i}: {e}"))?;
-        let usize_i = if i + 1 == nblocks { last_size } else { block };
-        let b = match comp {
-            Compressor::Lz4 => binary::lz4_exact(&cdata, usize_i),
-            Compressor::Lzma => binary::xz_exact(&cdata, usize_i),
-            Compressor::Zlib | Compressor::None => binary::inflate_exact(&cdata, usize_i),
-        }
-        .map_err(|e| format!("{name} block {i}: {e}"))?;
-        out.extend_from_slice(&b);
+        cdata.push(src.take(cs).map_err(|e| format!("{name} block {i}: {e}"))?);
     }
-    Ok(out)
+    let mut out = vec![0u8; total_u];
+    let mut parts: Vec<&mut [u8]> = Vec::with_capacity(nblocks);
+    let mut rest: &mut [u8] = &mut out;
+    for i in 0..nblocks {
+        let n = if i + 1 == nblocks { last_size } else { block };
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(n);
+        parts.push(head);
+        rest = tail;
+    }
+    let decode = |c: &[u8], o: &mut [u8]| match comp {
+        Compressor::Lz4 => binary::lz4_into(c, o),
+        Compressor::Lzma => binary::xz_into(c, o),
+        Compressor::Zlib | Compressor::None => binary::inflate_into(c, o),
+    };
+    use rayon::prelude::*;
+    let results: Vec<std::result::Result<(), String>> = parts
+        .into_par_iter()
+        .zip(cdata.par_iter())
+        .map(|(o, c)| decode(c, o))
+        .collect();
+    if let Some((i, e)) = results
+        .into_iter()
+        .enumerate()
+        .find_map(|(i, r)| r.err().map(|e| (i, e)))
+    {
+        return Err(format!("{name} block {i}: {e}"));
+    }
+    Ok(Cow::Owned(out))
 }
