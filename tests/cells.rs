@@ -358,23 +358,10 @@ fn twenty_node_hexahedra_add_a_point_per_cell() {
     let mut mids = std::collections::HashMap::new();
     let hexes: Vec<Vec<u32>> = raw.cells.iter().map(|(_, ids)| ids.to_vec()).collect();
     let mut cells = Cells::default();
-    let edges = [
-        (0, 1),
-        (1, 2),
-        (2, 3),
-        (3, 0),
-        (4, 5),
-        (5, 6),
-        (6, 7),
-        (7, 4),
-        (0, 4),
-        (1, 5),
-        (2, 6),
-        (3, 7),
-    ];
+    let (_, edges) = common::vtk_nodes::mid_edges(tetcast::mesh::cells::vtk::QUADRATIC_HEXAHEDRON);
     for h in &hexes {
         let mut ids = h.clone();
-        for (a, b) in edges {
+        for &(a, b) in edges {
             let key = (h[a].min(h[b]), h[a].max(h[b]));
             let p = &mut raw.points;
             let id = *mids.entry(key).or_insert_with(|| {
