@@ -14,7 +14,6 @@ use tetcast::io::{CellKind, Cells, RawField, RawMesh};
 use tetcast::mesh::cells::vtk;
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
-use tetcast::traverse::Ray;
 use tetcast::Mesh;
 
 /// An affine map of the unit box: faces stay planar, so any split of a hexahedron is the
@@ -228,17 +227,7 @@ fn check_against_oracle(style: &str) {
         let scene = Scene::from_json_str(&scene_json(14, 11, &cam, "f", &tf, "")).unwrap();
         let out = render(&mesh, &scene, &RenderOptions::default()).unwrap();
         assert_eq!(out.stats.lost_rays, 0, "{style}");
-        let mut worst: f64 = 0.0;
-        for r in 0..scene.height() {
-            for c in 0..scene.width() {
-                let ray: Ray = scene.camera.ray(r, c);
-                let want = oracle_pixel(&kp, &kt, Some(&ks), None, &ray, &tf, 2e-4);
-                let got = out.image.get(r, c);
-                for k in 0..4 {
-                    worst = worst.max((got[k] as f64 - want[k]).abs());
-                }
-            }
-        }
+        let worst = common::max_oracle_diff(&out.image, &scene, &kp, &kt, &ks, &tf);
         assert!(worst < 1e-3, "{style} {cam}: max difference {worst}");
     }
     // The general cell list survives a .vtu round trip (every encoding of the cells).

@@ -13,7 +13,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{kuhn_grid_at, oracle_pixel, scene_json, test_tf};
+use common::{kuhn_grid_at, scene_json, test_tf};
 use tetcast::io::{read_mesh, read_mesh_with, RawMesh, ReadOptions, StepInfo};
 use tetcast::mesh::cells::vtk;
 use tetcast::render::{render, RenderOptions};
@@ -127,17 +127,7 @@ fn check_render(mesh: &Mesh, field: &str, sx: f64, lin: fn(&[f64; 3]) -> f64, wh
         let scene = Scene::from_json_str(&scene_json(16, 12, cam, field, &tf, "")).unwrap();
         let out = render(mesh, &scene, &RenderOptions::default()).unwrap();
         assert_eq!(out.stats.lost_rays, 0, "{what}");
-        let mut worst: f64 = 0.0;
-        for r in 0..scene.height() {
-            for c in 0..scene.width() {
-                let ray = scene.camera.ray(r, c);
-                let want = oracle_pixel(&kp, &kt, Some(&ks), None, &ray, &tf, 2e-4);
-                let got = out.image.get(r, c);
-                for k in 0..4 {
-                    worst = worst.max((got[k] as f64 - want[k]).abs());
-                }
-            }
-        }
+        let worst = common::max_oracle_diff(&out.image, &scene, &kp, &kt, &ks, &tf);
         assert!(worst < 1e-3, "{what} {cam}: max difference {worst}");
     }
 }

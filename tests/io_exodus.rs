@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use common::bin::Scratch;
 use common::exodus::*;
 use common::readers::*;
-use common::{kuhn_grid_at, oracle_pixel, scene_json, test_tf};
+use common::{kuhn_grid_at, scene_json, test_tf};
 use glam::{DMat3, DVec3};
 use tetcast::io::exodus::{parse_exodus, read_exodus, BLOCK_FIELD};
 use tetcast::io::{read_mesh, read_mesh_with, CellKind, RawMesh, ReadOptions, StepInfo};
@@ -703,17 +703,7 @@ fn a_hex20_grid_renders_like_its_volume() {
             tetcast::render::render(&mesh, &scene, &tetcast::render::RenderOptions::default())
                 .unwrap();
         assert_eq!(out.stats.lost_rays, 0);
-        let mut worst: f64 = 0.0;
-        for r in 0..scene.height() {
-            for c in 0..scene.width() {
-                let ray = scene.camera.ray(r, c);
-                let want = oracle_pixel(&kp, &kt, Some(&ks), None, &ray, &tf, 2e-4);
-                let got = out.image.get(r, c);
-                for k in 0..4 {
-                    worst = worst.max((got[k] as f64 - want[k]).abs());
-                }
-            }
-        }
+        let worst = common::max_oracle_diff(&out.image, &scene, &kp, &kt, &ks, &tf);
         assert!(worst < 1e-3, "{cam}: max difference {worst}");
     }
 }

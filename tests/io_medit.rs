@@ -12,7 +12,7 @@ use std::path::Path;
 
 use common::bin::Scratch;
 use common::readers::*;
-use common::{kuhn_grid_at, oracle_pixel, scene_json, test_tf};
+use common::{kuhn_grid_at, scene_json, test_tf};
 use glam::{DMat3, DVec3};
 use tetcast::io::medit::{self, SolInput};
 use tetcast::io::{read_mesh, CellKind, Cells, RawField, RawMesh};
@@ -1134,17 +1134,7 @@ fn hexahedra_and_pyramids_read_from_a_mesh_file_render_like_their_volume() {
         let scene = Scene::from_json_str(&scene_json(14, 11, cam, "sol0", &tf, "")).unwrap();
         let out = render(&mesh, &scene, &RenderOptions::default()).unwrap();
         assert_eq!(out.stats.lost_rays, 0);
-        let mut worst: f64 = 0.0;
-        for row in 0..scene.height() {
-            for col in 0..scene.width() {
-                let ray = scene.camera.ray(row, col);
-                let want = oracle_pixel(&kp, &kt, Some(&ks), None, &ray, &tf, 2e-4);
-                let got = out.image.get(row, col);
-                for c in 0..4 {
-                    worst = worst.max((got[c] as f64 - want[c]).abs());
-                }
-            }
-        }
+        let worst = common::max_oracle_diff(&out.image, &scene, &kp, &kt, &ks, &tf);
         assert!(worst < 1e-3, "{cam}: max difference {worst}");
     }
 }

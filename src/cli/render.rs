@@ -198,28 +198,30 @@ pub(crate) fn auto_scene(
         view: view.unwrap_or_default(),
         colormap: colormap.map(ColormapChoice::parse),
     };
-    // Errors about the colour map name the option.
-    let flag = |e: Error| match e {
-        Error::Unsupported(m) if colormap.is_some() && m.contains("colour map") => {
-            Error::Unsupported(format!("--colormap: {m}"))
-        }
-        other => other,
-    };
-    let json = tetcast::scene::auto::default_scene_json(data, &opts).map_err(flag)?;
+    // An unknown preset is the option's error (a file is checked when the scene is read).
+    if let Some(ColormapChoice::Preset(p)) = &opts.colormap {
+        colormap_preset(p)?;
+    }
+    let json = tetcast::scene::auto::default_scene_json(data, &opts)?;
     Scene::from_json_str(&json)
+}
+
+/// The preset `--colormap` names; an unknown name lists the known ones.
+fn colormap_preset(p: &str) -> Result<tetcast::base::colormap::ColorMap> {
+    tetcast::base::colormap::preset(p).ok_or_else(|| {
+        Error::Unsupported(format!(
+            "--colormap: unknown colour map {}; known: {}",
+            tetcast::base::text::q(p),
+            tetcast::base::colormap::PRESETS.join(", ")
+        ))
+    })
 }
 
 /// `--colormap` on a scene file's scene: the map's colours over the range of the scene's
 /// transfer function; its extinction and opacities are kept.
 pub(crate) fn recolor(scene: &mut Scene, colormap: &str) -> Result<()> {
     let map = match ColormapChoice::parse(colormap) {
-        ColormapChoice::Preset(p) => tetcast::base::colormap::preset(&p).ok_or_else(|| {
-            Error::Unsupported(format!(
-                "--colormap: unknown colour map {}; known: {}",
-                tetcast::base::text::q(&p),
-                tetcast::base::colormap::PRESETS.join(", ")
-            ))
-        })?,
+        ColormapChoice::Preset(p) => colormap_preset(&p)?,
         ColormapChoice::File(f) => tetcast::scene::file::load_colormap_file(Path::new(&f))
             .map_err(|m| Error::Unsupported(format!("--colormap: {m}")))?,
     };

@@ -333,6 +333,37 @@ pub fn integrate(iv: &[Interval], tf: &OracleTf, h: f64) -> [f64; 4] {
 }
 
 /// The oracle's pixel: clip, merge, integrate.
+/// Largest per-channel difference between a rendered image and the oracle (point scalars
+/// `s` on `points`/`tets`, midpoint step 2e-4) over every pixel of `scene`.
+pub fn max_oracle_diff(
+    image: &tetcast::base::image::Image,
+    scene: &tetcast::scene::Scene,
+    points: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    s: &[f64],
+    tf: &OracleTf,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for r in 0..scene.height() {
+        for c in 0..scene.width() {
+            let want = oracle_pixel(
+                points,
+                tets,
+                Some(s),
+                None,
+                &scene.camera.ray(r, c),
+                tf,
+                2e-4,
+            );
+            let got = image.get(r, c);
+            for k in 0..4 {
+                worst = worst.max((f64::from(got[k]) - want[k]).abs());
+            }
+        }
+    }
+    worst
+}
+
 pub fn oracle_pixel(
     points: &[[f64; 3]],
     tets: &[[u32; 4]],
