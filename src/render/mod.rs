@@ -10,6 +10,7 @@
 pub mod checks;
 pub mod diagnose;
 mod gradients;
+pub mod occlusion;
 pub mod shade;
 pub mod tiles;
 pub mod volume;
@@ -18,7 +19,8 @@ use std::sync::atomic::AtomicBool;
 
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
-pub use shade::shade_ray;
+pub use occlusion::{Occluders, Occlusion};
+pub use shade::{shade_pixel, shade_ray, RayProbe};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
 
@@ -202,5 +204,13 @@ pub fn render_source<Src: RaySource>(
         max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
     };
-    render_tiles(src, &scene.camera, &setup, compositing.has_values(), opts)
+    let occluders = Occluders::none();
+    render_tiles(
+        src,
+        &scene.camera,
+        &setup,
+        &occluders,
+        compositing.has_values(),
+        opts,
+    )
 }

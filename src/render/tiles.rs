@@ -1,5 +1,5 @@
 //! The tile driver: every pixel centre of the camera's image, in parallel over
-//! [`TILE`]×[`TILE`] tiles with rayon, each pixel shaded by [`super::shade_ray`]. Output is
+//! [`TILE`]×[`TILE`] tiles with rayon, each pixel shaded by [`super::shade_pixel`]. Output is
 //! deterministic (each pixel is computed on its own, in any order).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::occlusion::Occluders;
 use super::{RenderOptions, RenderOutput};
 use crate::base::camera::Camera;
 use crate::base::error::{Error, Result};
@@ -33,6 +34,7 @@ pub fn render_tiles<Src: RaySource>(
     src: &Src,
     camera: &Camera,
     setup: &PixelSetup,
+    occluders: &Occluders,
     values: bool,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
@@ -56,7 +58,9 @@ pub fn render_tiles<Src: RaySource>(
             }
             for r in y0..y1 {
                 for c in x0..x1 {
-                    let p = super::shade_ray(src, &camera.ray(r, c), setup, scratch, &mut stats);
+                    let p = super::shade_pixel(
+                        src, camera, setup, occluders, r, c, scratch, &mut stats, None,
+                    );
                     px.push(PixelOut {
                         rgba: p.rgba.map(|x| x as f32),
                         value: p.value as f32,
