@@ -44,6 +44,10 @@ pub struct BenchArgs {
     /// faces), to measure what those save.
     #[arg(long)]
     plain: bool,
+    /// Adaptive image sampling with tolerance TOL (default 0.01; replaces the scene's
+    /// "sampling"); `rays` then counts the rays traced, `pixels` the image's pixels.
+    #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = super::render::parse_tolerance)]
+    adaptive: Option<f64>,
 }
 
 fn peak_rss_bytes() -> Option<u64> {
@@ -64,7 +68,8 @@ fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
 pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     super::use_threads(a.threads);
     let threads = rayon::current_num_threads();
-    let scene = super::render::load_scene(&a.scene, a.size, None)?;
+    let mut scene = super::render::load_scene(&a.scene, a.size, None)?;
+    super::render::sampling_override(&mut scene, a.adaptive, false);
     let t0 = Instant::now();
     let raw = match a.mesh.strip_prefix("gen:") {
         Some(n) => {
@@ -146,7 +151,12 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         times[times.len() / 2]
     };
     let frames = a.frames.max(1) as f64;
-    let rays = (scene.width() as u64 * scene.height() as u64) as f64;
+    let pixels = scene.width() as u64 * scene.height() as u64;
+    let rays = if a.walk_only {
+        pixels as f64
+    } else {
+        stats.rays as f64 / frames
+    };
     let crossings = stats.crossings as f64 / frames;
     let ns_per_crossing = frame_s * threads as f64 * 1e9 / crossings.max(1.0);
     let n = mesh.num_tets() as f64;
@@ -156,9 +166,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let rss = peak_rss_bytes().unwrap_or(0);
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
-            rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
+            pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
             stats.degenerate_resolved, a.walk_only
         );
@@ -182,6 +192,13 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             scene.height(),
             if a.walk_only { ", walk only" } else { "" }
         );
+        if rays as u64 != pixels {
+            outln!(
+                "rays            {:.0} per frame for {pixels} pixels ({:.1} %)",
+                rays,
+                100.0 * rays / pixels as f64
+            );
+        }
         outln!("rays/s          {:.3} M", rays / frame_s / 1e6);
         outln!(
             "crossings       {crossings:.0} per frame ({:.1} per ray)",

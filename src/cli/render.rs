@@ -91,6 +91,56 @@ pub struct RenderArgs {
     /// Replace outputs even when they are read-only files.
     #[arg(long)]
     force: bool,
+    /// Adaptive image sampling with tolerance TOL (0 to 1, default 0.01; replaces the
+    /// scene's "sampling"): fewer rays, the pixels between them interpolated where
+    /// neighbouring rays agree within TOL; 0 traces every pixel.
+    #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = parse_tolerance)]
+    adaptive: Option<f64>,
+    /// Write the image after every refinement round, coarse first, replacing it in place (a
+    /// viewer watching the file refreshes). With full sampling, every pixel is still traced.
+    #[arg(long)]
+    progressive: bool,
+}
+
+pub(crate) fn parse_tolerance(s: &str) -> std::result::Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| {
+        format!(
+            "'{}' is not a tolerance (a number from 0 to 1)",
+            tetcast::base::text::short(s)
+        )
+    })?;
+    if !(0.0..=1.0).contains(&v) {
+        return Err(format!(
+            "tolerance {}: give 0 to 1 (a difference of premultiplied colour)",
+            tetcast::base::text::num(v)
+        ));
+    }
+    Ok(v)
+}
+
+/// The scene's sampling with the command's `--adaptive` and `--progressive` applied.
+pub(crate) fn sampling_override(
+    scene: &mut Scene,
+    adaptive: Option<f64>,
+    progressive: bool,
+) {
+    use tetcast::scene::{AdaptiveSampling, Sampling};
+    if let Some(t) = adaptive {
+        let spacing = match scene.sampling {
+            Sampling::Adaptive(a) => a.initial_spacing,
+            Sampling::Full => AdaptiveSampling::default().initial_spacing,
+        };
+        scene.sampling = Sampling::Adaptive(AdaptiveSampling {
+            tolerance: t,
+            initial_spacing: spacing,
+        });
+    }
+    if progressive && scene.sampling == Sampling::Full {
+        scene.sampling = Sampling::Adaptive(AdaptiveSampling {
+            tolerance: 0.0,
+            ..AdaptiveSampling::default()
+        });
+    }
 }
 
 pub(crate) fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -351,10 +401,36 @@ fn render_frame(
     let values_id = paths.values.as_deref().map(|p| outs.add(p)).transpose()?;
     let depth_id = paths.depth.as_deref().map(|p| outs.add(p)).transpose()?;
     tetcast::render::check_image_memory(scene.width(), scene.height())?;
+    // --progressive: each round's image is written on its own (the same checks as every
+    // output), before the final set of outputs.
+    let round_error: std::sync::Mutex<Option<Error>> = std::sync::Mutex::new(None);
+    let write_round = |r: &tetcast::render::Refinement| {
+        if r.last {
+            return;
+        }
+        let put = || -> Result<()> {
+            let mut o = Outputs::new(a.force);
+            for p in inputs {
+                o.input(p);
+            }
+            let id = o.add(&paths.image)?;
+            o.write(id, &r.image.encode(format, scene.background)?)?;
+            o.commit()
+        };
+        let mut e = round_error.lock().unwrap_or_else(|p| p.into_inner());
+        if e.is_none() {
+            if let Err(err) = put() {
+                *e = Some(err);
+            }
+        }
+    };
     let opts = RenderOptions {
         progress,
         cancel: None,
         depth: paths.depth.is_some(),
+        refined: a
+            .progressive
+            .then_some(&write_round as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
     };
     let (out, bounds, field_range) = match data {
         Data::Grid(v) => (
@@ -378,6 +454,9 @@ fn render_frame(
                 .and_then(|f| f.range(scene.component)),
         ),
     };
+    if let Some(e) = round_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
     if !a.quiet {
         if let Some(w) = tetcast::render::empty_image_diagnosis(&out, scene, bounds, field_range) {
             super::note(format!("tetcast: warning: {w}"));
@@ -426,14 +505,15 @@ fn frame_scene(a: &RenderArgs, file_scene: &Option<Scene>, data: &DataSummary) -
             recolor(&mut scene, c)?;
         }
     }
+    sampling_override(&mut scene, a.adaptive, a.progressive);
     Ok(scene)
 }
 
 fn print_stats(load_s: f64, out: &RenderOutput) {
     let s = &out.stats;
     outln!(
-        "load {:.3} s, render {:.3} s, {} rays ({} hit), {} crossings, {} passes ({} re-entries), {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
-        load_s, out.seconds, s.rays, s.rays_hit, s.crossings, s.passes, s.reentries, s.faces_tested, s.degenerate_resolved, s.lost_rays
+        "load {:.3} s, render {:.3} s, {} pixels, {} rays ({} hit), {} crossings, {} passes ({} re-entries), {} boundary faces tested, {} degenerate cases resolved, {} lost rays",
+        load_s, out.seconds, s.pixels, s.rays, s.rays_hit, s.crossings, s.passes, s.reentries, s.faces_tested, s.degenerate_resolved, s.lost_rays
     );
 }
 

@@ -187,28 +187,42 @@ pub fn build_adjacency(tets: &[[u32; 4]]) -> Result<Adjacency, NonManifold> {
 
 /// Number of connected components (tets connected through shared faces).
 pub fn count_components(neighbors: &[[u32; 4]]) -> usize {
+    component_labels(neighbors).count as usize
+}
+
+/// Each tet's connected component (tets connected through shared faces).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ComponentLabels {
+    /// The component of each tet, numbered from 0 in order of their smallest tet id.
+    pub labels: Vec<u32>,
+    /// Number of components.
+    pub count: u32,
+}
+
+/// Label the connected components of a face adjacency (depth-first, O(tets)).
+pub fn component_labels(neighbors: &[[u32; 4]]) -> ComponentLabels {
     let n = neighbors.len();
-    let mut seen = vec![false; n];
+    let mut labels = vec![u32::MAX; n];
     let mut stack = Vec::new();
-    let mut comps = 0;
+    let mut count = 0u32;
     for start in 0..n {
-        if seen[start] {
+        if labels[start] != u32::MAX {
             continue;
         }
-        comps += 1;
-        seen[start] = true;
+        labels[start] = count;
         stack.push(start);
         while let Some(t) = stack.pop() {
             for &nb in &neighbors[t] {
                 if nb != BOUNDARY {
                     let u = FaceRef(nb).tet() as usize;
-                    if !seen[u] {
-                        seen[u] = true;
+                    if labels[u] == u32::MAX {
+                        labels[u] = count;
                         stack.push(u);
                     }
                 }
             }
         }
+        count += 1;
     }
-    comps
+    ComponentLabels { labels, count }
 }

@@ -7,8 +7,10 @@
 //!   whole frame, with the checks it needs first ([`checks`]);
 //! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing.
 
+pub mod adaptive;
 pub mod checks;
 pub mod diagnose;
+pub mod frame;
 mod gradients;
 pub mod occlusion;
 pub mod shade;
@@ -19,6 +21,8 @@ use std::sync::atomic::AtomicBool;
 
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
+pub use adaptive::{render_adaptive, Refinement};
+pub use frame::Frame;
 pub use occlusion::{Occluders, Occlusion};
 pub use shade::{shade_pixel, shade_ray, RayProbe};
 pub use tiles::{render_tiles, TILE};
@@ -30,11 +34,16 @@ use crate::integrate::composite::GradientField;
 use crate::integrate::compositing::{Compositing, PixelSetup};
 use crate::mesh::gradient::{Gradients, MeshGradients};
 use crate::mesh::{Association, Mesh};
-use crate::scene::{Integrator, Scene};
+use crate::scene::{Integrator, Sampling, Scene};
 use crate::traverse::{RaySource, Scalars, TraceStats, Tracer};
 
-/// Progress callback: `(tiles done, tiles total)`, called from worker threads.
+/// Progress callback: `(done, total)` — tiles for the tile driver, rays traced and pixels
+/// for adaptive sampling — called from worker threads.
 pub type ProgressFn<'a> = &'a (dyn Fn(u64, u64) + Sync);
+
+/// Refinement callback: the image so far after each round of adaptive sampling (a coarse
+/// image first), and the finished image; called on the thread that called the render.
+pub type RefinedFn<'a> = &'a (dyn Fn(&Refinement) + Sync);
 
 /// Options that are not part of the scene.
 #[derive(Clone, Copy, Default)]
@@ -46,6 +55,10 @@ pub struct RenderOptions<'a> {
     /// Also produce the depth image (ray distance where opacity passes the scene's
     /// `depth_threshold`).
     pub depth: bool,
+    /// Called with the image so far after each refinement round, and with the finished
+    /// image (once, for a full render). Together with `"sampling"` adaptive (τ = 0 for the
+    /// exact full image) this is a progressive render.
+    pub refined: Option<RefinedFn<'a>>,
 }
 
 /// A rendered image and what it took.
@@ -172,9 +185,16 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
         }
     };
     let bound = grads.as_ref().map(|g| MeshGradients::new(tracer.mesh(), g));
+    let regions = match scene.sampling {
+        Sampling::Adaptive(_) => Some(tracer.mesh().derived(|m| {
+            crate::mesh::topology::component_labels(&m.adjacency().neighbors)
+        })),
+        Sampling::Full => None,
+    };
     render_source(
         tracer,
         bound.as_ref().map(|b| b as &dyn GradientField),
+        regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
         &compositing,
         opts,
@@ -182,11 +202,13 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
 }
 
 /// Render any [`RaySource`] (tet walker or grid marcher) with `compositing` over the
-/// scene's camera, through the tile driver. `grads` is needed when the scheme shades or has
-/// surfaces.
+/// scene's camera, through the scene's image driver (the tile driver, or adaptive
+/// sampling). `grads` is needed when the scheme shades or has surfaces; `regions` gives
+/// each cell's region for adaptive sampling (`None`: one region).
 pub fn render_source<Src: RaySource>(
     src: &Src,
     grads: Option<&dyn GradientField>,
+    regions: Option<&[u32]>,
     scene: &Scene,
     compositing: &Compositing,
     opts: &RenderOptions,
@@ -205,12 +227,16 @@ pub fn render_source<Src: RaySource>(
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
     };
     let occluders = Occluders::none();
-    render_tiles(
+    let frame = Frame {
         src,
-        &scene.camera,
-        &setup,
-        &occluders,
-        compositing.has_values(),
-        opts,
-    )
+        camera: &scene.camera,
+        setup: &setup,
+        occluders: &occluders,
+        regions,
+        values: compositing.has_values(),
+    };
+    match &scene.sampling {
+        Sampling::Full => render_tiles(&frame, opts),
+        Sampling::Adaptive(a) => render_adaptive(&frame, a, opts),
+    }
 }

@@ -7,38 +7,32 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::occlusion::Occluders;
+use super::frame::{Frame, PixelOut};
 use super::{RenderOptions, RenderOutput};
-use crate::base::camera::Camera;
 use crate::base::error::{Error, Result};
 use crate::base::image::Image;
-use crate::integrate::compositing::PixelSetup;
 use crate::traverse::{RaySource, TraceStats};
 
 /// Tile side in pixels.
 pub const TILE: u32 = 16;
 
-/// One pixel's results, as stored in the outputs: premultiplied RGBA, the mode's value,
-/// the depth.
-#[derive(Debug, Clone, Copy)]
-struct PixelOut {
-    rgba: [f32; 4],
-    value: f32,
-    depth: f32,
-}
-
-/// Shade every pixel of `camera`'s image (row 0 at the top, pixel centres) with `setup`.
-/// `values` asks for the value image; `opts` gives progress, cancellation and the depth
-/// image (`setup.depth_threshold` set).
+/// Shade every pixel of the frame's image (row 0 at the top, pixel centres). `opts` gives
+/// progress (tiles done, tiles total), cancellation and the depth image
+/// (`frame.setup.depth_threshold` set); a refinement callback is called once, with the
+/// finished image.
 pub fn render_tiles<Src: RaySource>(
-    src: &Src,
-    camera: &Camera,
-    setup: &PixelSetup,
-    occluders: &Occluders,
-    values: bool,
+    frame: &Frame<Src>,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
     let start = Instant::now();
+    let Frame {
+        src,
+        camera,
+        setup,
+        occluders,
+        values,
+        ..
+    } = *frame;
     let (w, h) = (camera.width, camera.height);
     let tx = w.div_ceil(TILE);
     let ty = h.div_ceil(TILE);
@@ -61,11 +55,7 @@ pub fn render_tiles<Src: RaySource>(
                     let p = super::shade_pixel(
                         src, camera, setup, occluders, r, c, scratch, &mut stats, None,
                     );
-                    px.push(PixelOut {
-                        rgba: p.rgba.map(|x| x as f32),
-                        value: p.value as f32,
-                        depth: p.depth as f32,
-                    });
+                    px.push(PixelOut::from(p));
                 }
             }
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -102,6 +92,15 @@ pub fn render_tiles<Src: RaySource>(
                 i += 1;
             }
         }
+    }
+    stats.pixels = n as u64;
+    if let Some(cb) = opts.refined {
+        cb(&super::Refinement {
+            round: 0,
+            rays: stats.rays,
+            image: &image,
+            last: true,
+        });
     }
     Ok(RenderOutput {
         image,

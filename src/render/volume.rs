@@ -47,6 +47,7 @@ pub fn render_volume(
     render_source(
         &marcher,
         grads.as_ref().map(|g| g as &dyn GradientField),
+        None,
         &sc,
         &compositing,
         opts,

@@ -9,7 +9,10 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use super::fit::{self, FitOpacity, TfFit};
-use super::{Integrator, Interpolation, Mode, Order, Scene, MAX_IMAGE_SIDE, MAX_LIGHTS};
+use super::{
+    AdaptiveSampling, Integrator, Interpolation, Mode, Order, Sampling, Scene, MAX_IMAGE_SIDE,
+    MAX_LIGHTS,
+};
 use crate::base::camera::{Camera, Projection};
 use crate::base::colormap;
 use crate::base::error::{Error, Location, Result};
@@ -51,6 +54,50 @@ struct SceneFile {
     depth_threshold: Option<f64>,
     #[serde(default)]
     interpolation: Option<InterpolationName>,
+    #[serde(default)]
+    sampling: Option<SamplingFile>,
+}
+
+/// `"sampling": {"mode": "adaptive", "tolerance": τ, "initial_spacing": n}`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SamplingFile {
+    mode: SamplingModeName,
+    #[serde(default)]
+    tolerance: Option<f64>,
+    #[serde(default)]
+    initial_spacing: Option<u32>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum SamplingModeName {
+    Full,
+    Adaptive,
+}
+
+fn sampling(f: &Option<SamplingFile>) -> Result<Sampling> {
+    let Some(f) = f else {
+        return Ok(Sampling::Full);
+    };
+    match f.mode {
+        SamplingModeName::Full => {
+            if f.tolerance.is_some() || f.initial_spacing.is_some() {
+                return Err(Error::scene(
+                    "sampling",
+                    "'tolerance' and 'initial_spacing' apply to \"mode\": \"adaptive\"",
+                ));
+            }
+            Ok(Sampling::Full)
+        }
+        SamplingModeName::Adaptive => {
+            let d = AdaptiveSampling::default();
+            Ok(Sampling::Adaptive(AdaptiveSampling {
+                tolerance: f.tolerance.unwrap_or(d.tolerance),
+                initial_spacing: f.initial_spacing.unwrap_or(d.initial_spacing),
+            }))
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -734,7 +781,8 @@ impl SceneFile {
             .interpolation(match self.interpolation {
                 None | Some(InterpolationName::Trilinear) => Interpolation::Trilinear,
                 Some(InterpolationName::Nearest) => Interpolation::Nearest,
-            });
+            })
+            .sampling(sampling(&self.sampling)?);
         if let Some(e) = self.early_termination {
             b = b.early_termination(e);
         }

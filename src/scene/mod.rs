@@ -77,6 +77,42 @@ pub enum Integrator {
     },
 }
 
+/// How the image plane is sampled.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Sampling {
+    /// One ray through every pixel centre (default).
+    #[default]
+    Full,
+    /// Adaptive refinement (Levoy 1990): a coarse lattice of rays, refined where neighbouring
+    /// samples differ, the rest interpolated (see `render::adaptive`).
+    Adaptive(AdaptiveSampling),
+}
+
+/// The parameters of adaptive image sampling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveSampling {
+    /// τ: largest difference, in any premultiplied RGBA channel (0–1), between the corners
+    /// of a triangle of samples that is filled by interpolation (default 0.01). 0 traces
+    /// every pixel (in rounds, coarse first: a progressive full render).
+    pub tolerance: f64,
+    /// Spacing of the first lattice of rays in pixels (default 8, at most
+    /// [`MAX_INITIAL_SPACING`]); features smaller than this that fall between the first
+    /// rays can be missed.
+    pub initial_spacing: u32,
+}
+
+impl Default for AdaptiveSampling {
+    fn default() -> Self {
+        AdaptiveSampling {
+            tolerance: 0.01,
+            initial_spacing: 8,
+        }
+    }
+}
+
+/// Largest `sampling.initial_spacing`, in pixels.
+pub const MAX_INITIAL_SPACING: u32 = 64;
+
 /// A validated scene.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -110,6 +146,8 @@ pub struct Scene {
     pub step: Option<f64>,
     /// Reconstruction of regular grids (trilinear by default).
     pub interpolation: Interpolation,
+    /// How the image plane is sampled (every pixel by default).
+    pub sampling: Sampling,
     /// A transfer function still to be fitted to the rendered field's range (a colour map
     /// without a range): [`Scene::fitted`] makes it; until then `transfer_function` is the
     /// map over [0, 1].
@@ -140,6 +178,7 @@ impl Scene {
                 depth_threshold: 0.5,
                 step: None,
                 interpolation: Interpolation::Trilinear,
+                sampling: Sampling::Full,
                 fit: None,
             },
         }
@@ -281,6 +320,12 @@ impl SceneBuilder {
         self
     }
 
+    /// How the image plane is sampled (default: every pixel).
+    pub fn sampling(mut self, s: Sampling) -> Self {
+        self.scene.sampling = s;
+        self
+    }
+
     /// Check the scene (every rule of the scene file that is not about its syntax; errors
     /// name the JSON path the value has in a scene file) and return it.
     pub fn build(self) -> Result<Scene> {
@@ -365,6 +410,23 @@ fn check_options(s: &Scene) -> Result<()> {
     }
     if let Some(sh) = &s.shading {
         file::check_shading(sh)?;
+    }
+    if let Sampling::Adaptive(a) = s.sampling {
+        if !(0.0..=1.0).contains(&a.tolerance) {
+            return Err(Error::scene(
+                "sampling.tolerance",
+                format!("{} is outside [0, 1]", num(a.tolerance)),
+            ));
+        }
+        if !(1..=MAX_INITIAL_SPACING).contains(&a.initial_spacing) {
+            return Err(Error::scene(
+                "sampling.initial_spacing",
+                format!(
+                    "{} must be 1 to {MAX_INITIAL_SPACING} pixels",
+                    a.initial_spacing
+                ),
+            ));
+        }
     }
     Ok(())
 }

@@ -60,6 +60,9 @@ pub struct TraceStats {
     pub reentries: u64,
     /// Rays that started in the tet containing their origin (camera inside the mesh).
     pub origin_starts: u64,
+    /// Pixels of the image the rays were traced for (set by the image driver: equal to
+    /// `rays` when every pixel is traced, more with adaptive sampling).
+    pub pixels: u64,
 }
 
 impl TraceStats {
@@ -74,6 +77,7 @@ impl TraceStats {
         self.lost_rays += o.lost_rays;
         self.reentries += o.reentries;
         self.origin_starts += o.origin_starts;
+        self.pixels += o.pixels;
     }
 }
 
