@@ -23,6 +23,7 @@ const RO: RenderOptions = RenderOptions {
     progress: None,
     cancel: None,
     depth: false,
+    refined: None,
 };
 
 /// Kuhn cubes of side 1/n over [0,1]³ (vertex coordinates `i / n`), keeping the cubes
@@ -213,10 +214,12 @@ fn skipping_is_exact_for_any_brick_and_degenerate_rays() {
                 let off = Marcher::new(&vol, o, Some(&sc.transfer_function)).unwrap();
                 o.skipping = true;
                 let on = Marcher::new(&vol, o, Some(&sc.transfer_function)).unwrap();
-                let a = tetcast::render::render_source(&off, None, &sc, &sc.compositing(), &RO)
-                    .unwrap();
+                let a =
+                    tetcast::render::render_source(&off, None, None, &sc, &sc.compositing(), &RO)
+                        .unwrap();
                 let b =
-                    tetcast::render::render_source(&on, None, &sc, &sc.compositing(), &RO).unwrap();
+                    tetcast::render::render_source(&on, None, None, &sc, &sc.compositing(), &RO)
+                        .unwrap();
                 assert!(
                     a.image.pixels == b.image.pixels,
                     "brick {brick}, step {step}, camera {cam}"

@@ -163,8 +163,17 @@ impl NativeMesh {
     }
 
     /// Render `scene` with the GIL released; Ctrl-C (a pending `KeyboardInterrupt`, or any
-    /// other signal handler's exception) cancels the render and is raised.
-    fn render_scene(&self, py: Python<'_>, scene: &Scene, depth: bool) -> PyResult<RenderOutput> {
+    /// other signal handler's exception) cancels the render and is raised. `progress`, when
+    /// given, is called on this thread with `(image (H, W, 4) float32, round, last)` after
+    /// each refinement round of adaptive sampling (and once with the finished image); an
+    /// exception it raises cancels the render and is raised.
+    fn render_scene(
+        &self,
+        py: Python<'_>,
+        scene: &Scene,
+        depth: bool,
+        progress: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<RenderOutput> {
         // A mesh without fields renders its shape through the constant field, as the
         // command line does.
         let with_constant;
@@ -179,35 +188,62 @@ impl NativeMesh {
             &self.mesh
         };
         let cancel = AtomicBool::new(false);
-        let done = (Mutex::new(false), Condvar::new());
+        let shared = (Mutex::new(Shared::default()), Condvar::new());
+        let refined = |r: &tetcast::render::Refinement| {
+            let (lock, cv) = &shared;
+            let mut g = lock.lock().unwrap_or_else(|p| p.into_inner());
+            g.rounds.push(RoundImage {
+                round: r.round,
+                last: r.last,
+                height: r.image.height as usize,
+                width: r.image.width as usize,
+                rgba: r.image.pixels.iter().flatten().copied().collect(),
+            });
+            cv.notify_all();
+        };
         let opts = RenderOptions {
             progress: None,
             cancel: Some(&cancel),
             depth,
+            refined: progress
+                .is_some()
+                .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
         };
         std::thread::scope(|s| {
             let worker = s.spawn(|| {
                 let r = catch_unwind(AssertUnwindSafe(|| {
                     tetcast::render::render(mesh, scene, &opts)
                 }));
-                let (lock, cv) = &done;
-                *lock.lock().unwrap_or_else(|p| p.into_inner()) = true;
+                let (lock, cv) = &shared;
+                lock.lock().unwrap_or_else(|p| p.into_inner()).done = true;
                 cv.notify_all();
                 r
             });
             loop {
-                let finished = py.detach(|| {
-                    let (lock, cv) = &done;
+                let (finished, rounds) = py.detach(|| {
+                    let (lock, cv) = &shared;
                     let g = lock.lock().unwrap_or_else(|p| p.into_inner());
-                    let (g, _) = cv
-                        .wait_timeout_while(g, Duration::from_millis(50), |d| !*d)
+                    let (mut g, _) = cv
+                        .wait_timeout_while(g, Duration::from_millis(50), |d| {
+                            !d.done && d.rounds.is_empty()
+                        })
                         .unwrap_or_else(|p| p.into_inner());
-                    *g
+                    (g.done, std::mem::take(&mut g.rounds))
                 });
-                if finished {
+                let mut failed = None;
+                if let Some(cb) = progress {
+                    for r in rounds {
+                        let img = f32_array(py, r.rgba, &[r.height, r.width, 4])?;
+                        if let Err(e) = cb.call1((img, r.round, r.last)) {
+                            failed = Some(e);
+                            break;
+                        }
+                    }
+                }
+                if failed.is_none() && finished {
                     break;
                 }
-                if let Err(e) = py.check_signals() {
+                if let Some(e) = failed.or_else(|| py.check_signals().err()) {
                     cancel.store(true, Ordering::Relaxed);
                     let _ = py.detach(|| worker.join());
                     return Err(e);
@@ -219,6 +255,23 @@ impl NativeMesh {
             }
         })
     }
+}
+
+/// What the render thread hands the Python thread: whether it finished, and the images of
+/// the refinement rounds not yet given to the callback.
+#[derive(Default)]
+struct Shared {
+    done: bool,
+    rounds: Vec<RoundImage>,
+}
+
+/// One refinement round's image.
+struct RoundImage {
+    round: u32,
+    last: bool,
+    height: usize,
+    width: usize,
+    rgba: Vec<f32>,
 }
 
 fn f32_array<'py>(py: Python<'py>, v: Vec<f32>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
@@ -499,14 +552,17 @@ impl NativeMesh {
     }
 
     /// Render: a dict with `rgba` (flat float32, H×W×4), `values` and `depth` (flat
-    /// float32, H×W) when asked for, `height`, `width`, `background`, `seconds`.
-    #[pyo3(signature = (scene_json=None, values=false, depth=false))]
+    /// float32, H×W) when asked for, `height`, `width`, `background`, `seconds`, `rays`
+    /// (traced) and `pixels`. `progress(image, round, last)` is called after each
+    /// refinement round (see `render_scene`).
+    #[pyo3(signature = (scene_json=None, values=false, depth=false, progress=None))]
     fn render<'py>(
         &self,
         py: Python<'py>,
         scene_json: Option<&str>,
         values: bool,
         depth: bool,
+        progress: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scene = guarded(|| self.scene(scene_json))?;
         if values && scene.mode == tetcast::scene::Mode::Dvr {
@@ -514,7 +570,7 @@ impl NativeMesh {
                 "scene at mode: the \"values\" output needs mode mip, average, xray or iso (for DVR use \"depth\")",
             ));
         }
-        let out = self.render_scene(py, &scene, depth)?;
+        let out = self.render_scene(py, &scene, depth, progress)?;
         let (h, w) = (out.image.height as usize, out.image.width as usize);
         let d = PyDict::new(py);
         let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
@@ -531,6 +587,8 @@ impl NativeMesh {
         }
         d.set_item("background", scene.background)?;
         d.set_item("seconds", out.seconds)?;
+        d.set_item("rays", out.stats.rays)?;
+        d.set_item("pixels", out.stats.pixels)?;
         Ok(d)
     }
 
@@ -539,7 +597,7 @@ impl NativeMesh {
     #[pyo3(signature = (scene_json=None))]
     fn png<'py>(&self, py: Python<'py>, scene_json: Option<&str>) -> PyResult<Bound<'py, PyBytes>> {
         let scene = guarded(|| self.scene(scene_json))?;
-        let out = self.render_scene(py, &scene, false)?;
+        let out = self.render_scene(py, &scene, false, None)?;
         let bytes = guarded(|| {
             out.image
                 .encode(tetcast::image::ImageFormat::Png, scene.background)

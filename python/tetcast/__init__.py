@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json as _json
 import os as _os
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as _np
 
@@ -258,6 +258,7 @@ class Mesh:
         self,
         scene: Union[None, str, Mapping[str, Any]] = None,
         outputs: Optional[Iterable[str]] = None,
+        progress: Optional[Callable[[_np.ndarray, int, bool], Any]] = None,
     ) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
         """Render the mesh.
 
@@ -269,6 +270,16 @@ class Mesh:
         ray distance where opacity first passes the scene's ``depth_threshold``, NaN
         where it never does), returns a dict of those arrays.
 
+        ``progress``: called as ``progress(image, round, last)`` on this thread with the
+        ``(H, W, 4)`` image so far after each refinement round of adaptive sampling
+        (``"sampling": {"mode": "adaptive", ...}`` in the scene; tolerance 0 traces every
+        pixel, coarse first), and once with the finished image (``last`` true). An exception
+        it raises stops the render and is raised. In Jupyter::
+
+            from IPython.display import Image, display
+            h = display(None, display_id=True)
+            mesh.render(scene, progress=lambda img, r, last: h.update(Image(tetcast.encode_png(img))))
+
         The GIL is released while rendering; Ctrl-C stops the render and raises
         ``KeyboardInterrupt``.
         """
@@ -278,7 +289,9 @@ class Mesh:
         for o in want:
             if o not in _OUTPUTS:
                 raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
-        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want)
+        if progress is not None and not callable(progress):
+            raise TypeError("progress: expected a callable progress(image, round, last)")
+        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want, progress)
         if outputs is None:
             return r["rgba"]
         return {o: r[o] for o in want}

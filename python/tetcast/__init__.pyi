@@ -1,13 +1,15 @@
 """Type stubs of tetcast (direct volume rendering of tetrahedral meshes by ray casting)."""
 
 import os
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
 
 _Path = Union[str, "os.PathLike[str]"]
 _Scene = Union[None, str, Mapping[str, Any]]
+#: progress(image (H, W, 4) float32, round, last)
+_Progress = Callable[[npt.NDArray[np.float32], int, bool], Any]
 _Vec3 = Tuple[float, float, float]
 
 #: The largest image side a scene may ask for (pixels).
@@ -58,14 +60,16 @@ class Mesh:
     ) -> Dict[str, Any]:
         """The default scene (what `tetcast scene` writes) as a dict."""
     @overload
-    def render(self, scene: _Scene = None, outputs: None = None) -> npt.NDArray[np.float32]: ...
+    def render(
+        self, scene: _Scene = None, outputs: None = None, progress: Optional[_Progress] = None
+    ) -> npt.NDArray[np.float32]: ...
     @overload
     def render(
-        self, scene: _Scene, outputs: Iterable[str]
+        self, scene: _Scene, outputs: Iterable[str], progress: Optional[_Progress] = None
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     @overload
     def render(
-        self, scene: _Scene = None, *, outputs: Iterable[str]
+        self, scene: _Scene = None, *, outputs: Iterable[str], progress: Optional[_Progress] = None
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     def png(self, scene: _Scene = None) -> bytes:
         """PNG bytes of a render over the scene's background."""

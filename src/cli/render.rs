@@ -119,11 +119,7 @@ pub(crate) fn parse_tolerance(s: &str) -> std::result::Result<f64, String> {
 }
 
 /// The scene's sampling with the command's `--adaptive` and `--progressive` applied.
-pub(crate) fn sampling_override(
-    scene: &mut Scene,
-    adaptive: Option<f64>,
-    progressive: bool,
-) {
+pub(crate) fn sampling_override(scene: &mut Scene, adaptive: Option<f64>, progressive: bool) {
     use tetcast::scene::{AdaptiveSampling, Sampling};
     if let Some(t) = adaptive {
         let spacing = match scene.sampling {

@@ -1,13 +1,17 @@
 //! Adaptive image sampling (Levoy 1990, "Volume rendering by adaptive refinement", The
 //! Visual Computer 6(1)): trace a coarse lattice of rays, triangulate the samples (Delaunay,
-//! with `spade`), refine the triangles whose corners differ, and fill the remaining pixels by
-//! barycentric interpolation of premultiplied colour.
+//! with `spade`, in tiles of [`TILE_SIDE`] pixels triangulated in parallel), refine the
+//! triangles whose corners differ, and fill the remaining pixels by barycentric
+//! interpolation of premultiplied colour (values and depth too; where a corner has none, a
+//! NaN value or depth, the nearest corner's).
 //!
 //! **Refinement.** A triangle of samples is refined while its corners differ by more than τ
-//! in any premultiplied RGBA channel, or differ in what the rays met ([`RayProbe`]): volume
-//! hit or miss, the number of passes through the mesh (holes), the region (connected
-//! component) of the first cell, the occluder that ended the ray, or the distance of the
-//! first segment by more than [`DEPTH_JUMP`] relative. Refining samples the pixel at the
+//! in any premultiplied RGBA channel, or differ in what the rays met ([`RayProbe`]): the
+//! number of passes through the mesh (0 is a miss: silhouettes; more than one: holes and
+//! components behind each other), the occluder that ended the ray (a surface's outline),
+//! whether the integrator received any segment (the edge of what a transfer function with
+//! transparent ranges shows), the region (connected component) of the first cell it
+//! received, or that segment's distance by more than [`DEPTH_JUMP`] relative. Refining samples the pixel at the
 //! midpoint of each edge spanning two pixels or more; where none is new, the pixel nearest
 //! the centroid, and where that is not new either, every pixel left inside the triangle.
 //! Samples are pixel centres, so every traced pixel is exactly the full render's, and
@@ -102,92 +106,184 @@ pub struct Refinement<'a> {
 #[inline]
 fn differ(a: &Sample, b: &Sample, tolerance: f32) -> bool {
     let (pa, pb) = (&a.probe, &b.probe);
-    if pa.first_cell == u32::MAX || pb.first_cell == u32::MAX {
-        if (pa.first_cell == u32::MAX) != (pb.first_cell == u32::MAX) {
-            return true;
-        }
-    } else if a.region != b.region
-        || (pa.first_t - pb.first_t).abs() > DEPTH_JUMP * pa.first_t.max(pb.first_t)
-    {
-        return true;
-    }
     if pa.passes != pb.passes || pa.occluder != pb.occluder {
+        return true; // a silhouette, a hole, a surface's edge
+    }
+    let (va, vb) = (pa.first_cell != u32::MAX, pb.first_cell != u32::MAX);
+    if va != vb {
+        return true; // the edge of what the integrator sees
+    }
+    if va
+        && (a.region != b.region
+            || (pa.first_t - pb.first_t).abs() > DEPTH_JUMP * pa.first_t.max(pb.first_t))
+    {
         return true;
     }
     (0..4).any(|k| (a.out.rgba[k] - b.out.rgba[k]).abs() > tolerance)
 }
 
-/// The sampler's state between rounds.
-struct State {
+/// Side of a triangulation tile in pixels (rounded up to a multiple of the first lattice's
+/// spacing, so tile borders are lattice lines).
+pub const TILE_SIDE: u32 = 64;
+
+/// The samples so far: per pixel the sample index ([`NONE`], [`QUEUED`]), and the samples.
+struct Samples {
     w: u32,
     h: u32,
-    /// Per pixel: the sample index, [`NONE`] or [`QUEUED`].
     index: Vec<u32>,
-    samples: Vec<Sample>,
-    /// Faces already refined this round (by face index), to look at each once.
-    seen: Vec<u32>,
-    /// Pixels queued for the next round.
-    queue: Vec<Pixel>,
+    list: Vec<Sample>,
 }
 
-impl State {
+impl Samples {
     #[inline]
     fn at(&self, p: Pixel) -> u32 {
         self.index[p.row as usize * self.w as usize + p.col as usize]
     }
-    /// Queue `p` if it is neither traced nor queued; whether it was queued now.
     #[inline]
-    fn enqueue(&mut self, p: Pixel) -> bool {
+    fn pixel(&self, i: u32) -> Pixel {
+        let s = &self.list[i as usize];
+        Pixel {
+            row: s.row,
+            col: s.col,
+        }
+    }
+    /// Queue `p` if it is neither traced nor queued.
+    #[inline]
+    fn enqueue(&mut self, p: Pixel, queue: &mut Vec<Pixel>) {
         let k = p.row as usize * self.w as usize + p.col as usize;
         if self.index[k] == NONE {
             self.index[k] = QUEUED;
-            self.queue.push(p);
-            true
-        } else {
-            false
+            queue.push(p);
         }
+    }
+}
+
+/// A rectangle of the image with its own triangulation of the samples in it (its closed
+/// rectangle: samples on a border belong to both tiles). The tile's corners are samples,
+/// so its triangulation covers it, and a border's samples are the same in both tiles, so
+/// the interpolation along a border (linear between consecutive samples) is the same on
+/// both sides.
+struct Tile {
+    /// First and last column and row (inclusive).
+    x0: u32,
+    x1: u32,
+    y0: u32,
+    y1: u32,
+    tri: DelaunayTriangulation<Vertex>,
+    /// Samples to insert next.
+    incoming: Vec<u32>,
+    /// The stamp of the last [`Tile::insert`] that looked at each face.
+    seen: Vec<u32>,
+    stamp: u32,
+}
+
+impl Tile {
+    /// Insert the incoming samples; the corner samples of the faces around them.
+    fn insert(&mut self, samples: &Samples, first: bool) -> Result<Vec<[u32; 3]>> {
+        let vertex = |i: u32| {
+            let p = samples.pixel(i);
+            Vertex {
+                pos: Point2::new(p.col as f64, p.row as f64),
+                sample: i,
+            }
+        };
+        let incoming = std::mem::take(&mut self.incoming);
+        let corners =
+            |f: spade::handles::FaceHandle<'_, spade::handles::InnerTag, Vertex, (), (), ()>| {
+                f.vertices().map(|v| v.data().sample)
+            };
+        if first {
+            self.tri =
+                DelaunayTriangulation::bulk_load(incoming.iter().map(|&i| vertex(i)).collect())
+                    .map_err(|e| Error::Unsupported(format!("adaptive sampling: {e}")))?;
+            return Ok(self.tri.inner_faces().map(corners).collect());
+        }
+        let mut handles: Vec<FixedVertexHandle> = Vec::with_capacity(incoming.len());
+        for i in incoming {
+            handles.push(
+                self.tri
+                    .insert(vertex(i))
+                    .map_err(|e| Error::Unsupported(format!("adaptive sampling: {e}")))?,
+            );
+        }
+        // A stamp per call: faces around several new vertices are listed once.
+        self.stamp += 1;
+        self.seen.resize(self.tri.num_all_faces(), 0);
+        let mut faces = Vec::new();
+        for hv in handles {
+            for e in self.tri.vertex(hv).out_edges() {
+                if let Some(f) = e.face().as_inner() {
+                    let k = f.fix().index();
+                    if self.seen[k] != self.stamp {
+                        self.seen[k] = self.stamp;
+                        faces.push(corners(f));
+                    }
+                }
+            }
+        }
+        Ok(faces)
     }
 
-    /// Queue the refinement of the triangle with corner samples `c`.
-    fn refine(&mut self, c: [u32; 3]) {
-        let px: [Pixel; 3] = c.map(|i| Pixel {
-            row: self.samples[i as usize].row,
-            col: self.samples[i as usize].col,
-        });
-        let span = |a: Pixel, b: Pixel| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
-        if span(px[0], px[1]) <= 1 && span(px[1], px[2]) <= 1 && span(px[2], px[0]) <= 1 {
-            return; // no pixel inside but the corners
-        }
-        let mut added = false;
-        for (a, b) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])] {
-            let span = span(a, b);
-            if span >= 2 {
-                let m = Pixel {
-                    row: ((a.row as u64 + b.row as u64) / 2) as u32,
-                    col: ((a.col as u64 + b.col as u64) / 2) as u32,
-                };
-                added |= self.enqueue(m);
-            }
-        }
-        if added {
-            return;
-        }
-        let pos = px.map(|p| [p.col as f64, p.row as f64]);
-        let centroid = Pixel {
-            row: ((pos[0][1] + pos[1][1] + pos[2][1]) / 3.0).round() as u32,
-            col: ((pos[0][0] + pos[1][0] + pos[2][0]) / 3.0).round() as u32,
-        };
-        if barycentric(&pos, centroid.col as f64, centroid.row as f64).is_some()
-            && self.enqueue(centroid)
+    /// Every face's corner samples.
+    fn all_faces(&self) -> Vec<[u32; 3]> {
+        self.tri
+            .inner_faces()
+            .map(|f| f.vertices().map(|v| v.data().sample))
+            .collect()
+    }
+}
+
+/// The pixels to trace for the faces (corner samples) whose corners differ.
+fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pixel> {
+    let mut out = Vec::new();
+    for c in faces {
+        let s = |k: usize| &samples.list[c[k] as usize];
+        if differ(s(0), s(1), tolerance)
+            || differ(s(1), s(2), tolerance)
+            || differ(s(2), s(0), tolerance)
         {
-            return;
+            refine(samples, c.map(|i| samples.pixel(i)), &mut out);
         }
-        for p in pixels_inside(&pos, self.w, self.h) {
-            if self.at(p) == NONE {
-                self.enqueue(p);
+    }
+    out
+}
+
+/// The pixels that refine the triangle with corners `px`: the midpoint of each edge spanning
+/// two pixels or more; if none is new, the pixel nearest the centroid; if that is not new
+/// (or not inside), every untraced pixel inside.
+fn refine(samples: &Samples, px: [Pixel; 3], out: &mut Vec<Pixel>) {
+    let span = |a: Pixel, b: Pixel| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
+    if span(px[0], px[1]) <= 1 && span(px[1], px[2]) <= 1 && span(px[2], px[0]) <= 1 {
+        return; // no pixel inside but the corners
+    }
+    let mut added = false;
+    for (a, b) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])] {
+        if span(a, b) >= 2 {
+            let m = Pixel {
+                row: ((a.row as u64 + b.row as u64) / 2) as u32,
+                col: ((a.col as u64 + b.col as u64) / 2) as u32,
+            };
+            if samples.at(m) == NONE {
+                out.push(m);
+                added = true;
             }
         }
     }
+    if added {
+        return;
+    }
+    let pos = px.map(|p| [p.col as f64, p.row as f64]);
+    let centroid = Pixel {
+        row: ((pos[0][1] + pos[1][1] + pos[2][1]) / 3.0).round() as u32,
+        col: ((pos[0][0] + pos[1][0] + pos[2][0]) / 3.0).round() as u32,
+    };
+    if barycentric(&pos, centroid.col as f64, centroid.row as f64).is_some()
+        && samples.at(centroid) == NONE
+    {
+        out.push(centroid);
+        return;
+    }
+    out.extend(pixels_inside(&pos, samples.w, samples.h).filter(|&p| samples.at(p) == NONE));
 }
 
 /// Barycentric weights of `(x, y)` in the triangle `pos`, if it is inside (boundary
@@ -208,9 +304,17 @@ fn barycentric(pos: &[[f64; 2]; 3], x: f64, y: f64) -> Option<[f64; 3]> {
 
 /// The pixels of the image whose centres are inside the triangle `pos` (pixel units).
 fn pixels_inside(pos: &[[f64; 2]; 3], w: u32, h: u32) -> impl Iterator<Item = Pixel> + '_ {
-    let lo_x = pos.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min).max(0.0) as u32;
+    let lo_x = pos
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0) as u32;
     let hi_x = (pos.iter().map(|p| p[0]).fold(0.0, f64::max) as u32).min(w - 1);
-    let lo_y = pos.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min).max(0.0) as u32;
+    let lo_y = pos
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0) as u32;
     let hi_y = (pos.iter().map(|p| p[1]).fold(0.0, f64::max) as u32).min(h - 1);
     (lo_y..=hi_y).flat_map(move |row| {
         (lo_x..=hi_x).filter_map(move |col| {
@@ -251,122 +355,132 @@ pub fn render_adaptive<Src: RaySource>(
 ) -> Result<RenderOutput> {
     let start = Instant::now();
     let (w, h) = (frame.camera.width, frame.camera.height);
+    if w < 2 || h < 2 {
+        return super::render_tiles(frame, opts); // a line of pixels: nothing to interpolate
+    }
     let n = w as usize * h as usize;
     crate::base::budget::check_items(
         || format!("adaptive sampling of an image of {w}x{h} pixels"),
         n as u128,
         ADAPTIVE_BYTES_PER_PIXEL,
     )?;
+    let spacing = params.initial_spacing.max(1);
+    let traced = AtomicU64::new(0);
+    let cancelled = AtomicBool::new(false);
+    let mut tracing = Tracing {
+        opts,
+        probe: true,
+        traced: &traced,
+        cancelled: &cancelled,
+        total: n as u64,
+    };
+    if params.tolerance == 0.0 {
+        tracing.probe = false;
+        return progressive_full(frame, spacing, &tracing, start);
+    }
     let tolerance = params.tolerance as f32;
-    let refine_all = params.tolerance == 0.0;
-    let mut st = State {
+    let mut samples = Samples {
         w,
         h,
         index: vec![NONE; n],
-        samples: Vec::new(),
-        seen: Vec::new(),
-        queue: lattice(w, h, params.initial_spacing.max(1)),
+        list: Vec::new(),
     };
-    for p in std::mem::take(&mut st.queue) {
-        st.enqueue(p);
+    let side = TILE_SIDE.div_ceil(spacing) * spacing;
+    let (tiles_x, tiles_y) = ((w - 1).div_ceil(side), (h - 1).div_ceil(side));
+    let mut tiles = Vec::with_capacity((tiles_x * tiles_y) as usize);
+    for ty in 0..tiles_y {
+        for tx in 0..tiles_x {
+            let (x0, y0) = (tx * side, ty * side);
+            tiles.push(Tile {
+                x0,
+                x1: (x0 + side).min(w - 1),
+                y0,
+                y1: (y0 + side).min(h - 1),
+                tri: DelaunayTriangulation::new(),
+                incoming: Vec::new(),
+                seen: Vec::new(),
+                stamp: 0,
+            });
+        }
+    }
+    let mut queue = Vec::new();
+    for p in lattice(w, h, spacing) {
+        samples.enqueue(p, &mut queue);
     }
     let mut stats = TraceStats::default();
-    let traced = AtomicU64::new(0);
-    let cancelled = AtomicBool::new(false);
-    let mut tri: DelaunayTriangulation<Vertex> = DelaunayTriangulation::new();
     let mut round = 0u32;
-    // After a round queues nothing, every face is checked once more: a refined face that
-    // its new samples did not replace (a rounded midpoint outside its circumcircle) is found
-    // there.
+    let mut checked_all = false;
     loop {
-        if st.queue.is_empty() {
-            let faces: Vec<[u32; 3]> = tri
-                .inner_faces()
-                .map(|f| f.vertices().map(|v| v.data().sample))
-                .collect();
-            refine_faces(&mut st, &faces, refine_all, tolerance);
-            if st.queue.is_empty() {
+        let candidates: Vec<Vec<Pixel>> = if queue.is_empty() {
+            // Nothing new: every face is looked at once more (a refined face that its new
+            // samples did not replace, a rounded midpoint outside its circumcircle, is found
+            // here); done when that finds nothing either.
+            if checked_all {
                 break;
             }
-        }
-        let mut queue = std::mem::take(&mut st.queue);
-        sort_coherent(&mut queue);
-        let t0 = Instant::now();
-        let new = trace(frame, &queue, opts, &traced, &cancelled, n as u64)?;
-        let t1 = Instant::now();
-        let first = st.samples.len() as u32;
-        for (s, sst) in new {
-            stats.merge(&sst);
-            for x in s {
-                let i = st.samples.len() as u32;
-                st.index[x.row as usize * w as usize + x.col as usize] = i;
-                st.samples.push(x);
-            }
-        }
-        let vertex = |i: u32, s: &Sample| Vertex {
-            pos: Point2::new(s.col as f64, s.row as f64),
-            sample: i,
-        };
-        let mut faces: Vec<[u32; 3]> = Vec::new();
-        if round == 0 {
-            let verts: Vec<Vertex> = st
-                .samples
-                .iter()
-                .enumerate()
-                .map(|(i, s)| vertex(i as u32, s))
-                .collect();
-            tri = DelaunayTriangulation::bulk_load(verts)
-                .map_err(|e| Error::Unsupported(format!("adaptive sampling: {e}")))?;
-            faces.extend(
-                tri.inner_faces()
-                    .map(|f| f.vertices().map(|v| v.data().sample)),
-            );
+            checked_all = true;
+            tiles
+                .par_iter()
+                .map(|t| refine_faces(&samples, &t.all_faces(), tolerance))
+                .collect()
         } else {
-            let mut handles: Vec<FixedVertexHandle> = Vec::new();
-            for i in first..st.samples.len() as u32 {
-                let v = vertex(i, &st.samples[i as usize]);
-                handles.push(
-                    tri.insert(v)
-                        .map_err(|e| Error::Unsupported(format!("adaptive sampling: {e}")))?,
-                );
+            checked_all = false;
+            sort_coherent(&mut queue);
+            let first = samples.list.len() as u32;
+            for (chunk, st) in trace(frame, &queue, &tracing)? {
+                stats.merge(&st);
+                for x in chunk {
+                    let i = samples.list.len() as u32;
+                    samples.index[x.row as usize * w as usize + x.col as usize] = i;
+                    samples.list.push(x);
+                }
             }
-            st.seen.resize(tri.num_all_faces(), u32::MAX);
-            for hv in handles {
-                for e in tri.vertex(hv).out_edges() {
-                    if let Some(f) = e.face().as_inner() {
-                        let k = f.fix().index();
-                        if st.seen[k] != round {
-                            st.seen[k] = round;
-                            faces.push(f.vertices().map(|v| v.data().sample));
-                        }
+            queue.clear();
+            // Each new sample goes to every tile whose closed rectangle holds it.
+            for i in first..samples.list.len() as u32 {
+                let p = samples.pixel(i);
+                let (tx, ty) = (
+                    (p.col / side).min(tiles_x - 1),
+                    (p.row / side).min(tiles_y - 1),
+                );
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    if tx < dx || ty < dy {
+                        continue;
+                    }
+                    let t = &mut tiles[((ty - dy) * tiles_x + tx - dx) as usize];
+                    if (t.x0..=t.x1).contains(&p.col) && (t.y0..=t.y1).contains(&p.row) {
+                        t.incoming.push(i);
                     }
                 }
             }
-        }
-        let t2 = Instant::now();
-        refine_faces(&mut st, &faces, refine_all, tolerance);
-        if std::env::var_os("TC_T").is_some() {
-            eprintln!("round {round}: {} rays trace {:.3} tri {:.3} refine {:.3}", queue.len(), (t1-t0).as_secs_f64(), (t2-t1).as_secs_f64(), t2.elapsed().as_secs_f64());
+            let first_round = round == 0;
+            tiles
+                .par_iter_mut()
+                .filter(|t| !t.incoming.is_empty())
+                .map(|t| {
+                    t.insert(&samples, first_round)
+                        .map(|faces| refine_faces(&samples, &faces, tolerance))
+                })
+                .collect::<Result<_>>()?
+        };
+        for c in candidates.into_iter().flatten() {
+            samples.enqueue(c, &mut queue);
         }
         if let Some(cb) = opts.refined {
-            if !st.queue.is_empty() {
-                let filled = fill(&st, &tri, frame.values, false);
+            if !queue.is_empty() && !checked_all {
+                let f = fill(&samples, &tiles, frame.values, false);
                 cb(&Refinement {
                     round,
                     rays: stats.rays,
-                    image: &filled.image,
+                    image: &f.image,
                     last: false,
                 });
             }
         }
         round += 1;
     }
-    let t3 = Instant::now();
-    let mut filled = fill(&st, &tri, frame.values, opts.depth);
-    if std::env::var_os("TC_T").is_some() {
-        eprintln!("fill {:.3}", t3.elapsed().as_secs_f64());
-    }
-    // Pixels no triangle covered (none are expected: the samples' hull is the image) are
+    let mut filled = fill(&samples, &tiles, frame.values, opts.depth);
+    // Pixels no triangle covered (none are expected: the tiles' corners are samples) are
     // traced rather than left empty.
     let left: Vec<Pixel> = (0..n)
         .filter(|&k| !filled.covered[k])
@@ -375,12 +489,10 @@ pub fn render_adaptive<Src: RaySource>(
             col: (k % w as usize) as u32,
         })
         .collect();
-    if !left.is_empty() {
-        for (s, sst) in trace(frame, &left, opts, &traced, &cancelled, n as u64)? {
-            stats.merge(&sst);
-            for x in s {
-                filled.put(x.row as usize * w as usize + x.col as usize, &x.out);
-            }
+    for (chunk, st) in trace(frame, &left, &tracing)? {
+        stats.merge(&st);
+        for x in chunk {
+            filled.put(x.row as usize * w as usize + x.col as usize, &x.out);
         }
     }
     stats.pixels = n as u64;
@@ -401,36 +513,103 @@ pub fn render_adaptive<Src: RaySource>(
     })
 }
 
-/// Queue the refinement of every face (corner samples) whose corners differ.
-fn refine_faces(st: &mut State, faces: &[[u32; 3]], refine_all: bool, tolerance: f32) {
-    for c in faces {
-        let s = |k: usize| &st.samples[c[k] as usize];
-        if refine_all
-            || differ(s(0), s(1), tolerance)
-            || differ(s(1), s(2), tolerance)
-            || differ(s(2), s(0), tolerance)
-        {
-            st.refine(*c);
+/// τ = 0: every pixel traced, in rounds of lattices of halving spacing (coarse first); the
+/// images between rounds repeat each traced pixel over the block it stands for.
+fn progressive_full<Src: RaySource>(
+    frame: &Frame<Src>,
+    spacing: u32,
+    tracing: &Tracing,
+    start: Instant,
+) -> Result<RenderOutput> {
+    let (w, h) = (frame.camera.width, frame.camera.height);
+    let n = w as usize * h as usize;
+    let mut f = Filled::new(w, h, frame.values, tracing.opts.depth);
+    let mut stats = TraceStats::default();
+    let mut s = spacing.next_power_of_two();
+    let mut round = 0u32;
+    loop {
+        let coarse = s * 2;
+        let pixels: Vec<Pixel> = (0..h)
+            .step_by(s as usize)
+            .flat_map(|row| {
+                (0..w)
+                    .step_by(s as usize)
+                    .map(move |col| Pixel { row, col })
+            })
+            .filter(|p| round == 0 || p.row % coarse != 0 || p.col % coarse != 0)
+            .collect();
+        for (chunk, st) in trace(frame, &pixels, tracing)? {
+            stats.merge(&st);
+            for x in chunk {
+                f.put(x.row as usize * w as usize + x.col as usize, &x.out);
+            }
         }
+        if s == 1 {
+            break;
+        }
+        if let Some(cb) = tracing.opts.refined {
+            let mut img = f.image.clone();
+            for k in 0..n {
+                let (row, col) = ((k / w as usize) as u32, (k % w as usize) as u32);
+                let src = (row - row % s) as usize * w as usize + (col - col % s) as usize;
+                img.pixels[k] = f.image.pixels[src];
+            }
+            cb(&Refinement {
+                round,
+                rays: stats.rays,
+                image: &img,
+                last: false,
+            });
+        }
+        s /= 2;
+        round += 1;
     }
+    stats.pixels = n as u64;
+    if let Some(cb) = tracing.opts.refined {
+        cb(&Refinement {
+            round,
+            rays: stats.rays,
+            image: &f.image,
+            last: true,
+        });
+    }
+    Ok(RenderOutput {
+        image: f.image,
+        values: f.values,
+        depth: f.depth,
+        stats,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// What [`trace`] reports to and checks: options, rays traced so far, cancellation.
+struct Tracing<'a> {
+    opts: &'a RenderOptions<'a>,
+    /// Fill each sample's [`RayProbe`] (refinement needs it; the full progressive render
+    /// does not).
+    probe: bool,
+    traced: &'a AtomicU64,
+    cancelled: &'a AtomicBool,
+    total: u64,
 }
 
 /// Trace `pixels` in parallel chunks; each chunk's samples and counters.
 fn trace<Src: RaySource>(
     frame: &Frame<Src>,
     pixels: &[Pixel],
-    opts: &RenderOptions,
-    traced: &AtomicU64,
-    cancelled: &AtomicBool,
-    total: u64,
+    tracing: &Tracing,
 ) -> Result<Vec<(Vec<Sample>, TraceStats)>> {
     let out: Vec<(Vec<Sample>, TraceStats)> = pixels
         .par_chunks(CHUNK)
         .map_init(Src::Scratch::default, |scratch, chunk| {
             let mut stats = TraceStats::default();
             let mut v = Vec::with_capacity(chunk.len());
-            if opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                cancelled.store(true, Ordering::Relaxed);
+            if tracing
+                .opts
+                .cancel
+                .is_some_and(|c| c.load(Ordering::Relaxed))
+            {
+                tracing.cancelled.store(true, Ordering::Relaxed);
                 return (v, stats);
             }
             for p in chunk {
@@ -444,12 +623,13 @@ fn trace<Src: RaySource>(
                     p.col,
                     scratch,
                     &mut stats,
-                    Some(&mut probe),
+                    tracing.probe.then_some(&mut probe),
                 );
                 let region = match frame.regions {
-                    Some(r) if probe.first_cell != u32::MAX => {
-                        r.get(probe.first_cell as usize).copied().unwrap_or(u32::MAX)
-                    }
+                    Some(r) if probe.first_cell != u32::MAX => r
+                        .get(probe.first_cell as usize)
+                        .copied()
+                        .unwrap_or(u32::MAX),
                     _ => u32::MAX,
                 };
                 v.push(Sample {
@@ -460,20 +640,23 @@ fn trace<Src: RaySource>(
                     region,
                 });
             }
-            let d = traced.fetch_add(chunk.len() as u64, Ordering::Relaxed) + chunk.len() as u64;
-            if let Some(cb) = opts.progress {
-                cb(d.min(total), total);
+            let d = tracing
+                .traced
+                .fetch_add(chunk.len() as u64, Ordering::Relaxed)
+                + chunk.len() as u64;
+            if let Some(cb) = tracing.opts.progress {
+                cb(d.min(tracing.total), tracing.total);
             }
             (v, stats)
         })
         .collect();
-    if cancelled.load(Ordering::Relaxed) {
+    if tracing.cancelled.load(Ordering::Relaxed) {
         return Err(Error::Cancelled);
     }
     Ok(out)
 }
 
-/// The image filled from the samples and the triangulation.
+/// The image filled from the samples and the tiles' triangulations.
 struct Filled {
     image: Image,
     values: Option<Vec<f32>>,
@@ -482,6 +665,15 @@ struct Filled {
 }
 
 impl Filled {
+    fn new(w: u32, h: u32, values: bool, depth: bool) -> Filled {
+        let n = w as usize * h as usize;
+        Filled {
+            image: Image::new(w, h),
+            values: values.then(|| vec![f32::NAN; n]),
+            depth: depth.then(|| vec![f32::NAN; n]),
+            covered: vec![false; n],
+        }
+    }
     #[inline]
     fn put(&mut self, k: usize, o: &PixelOut) {
         self.image.pixels[k] = o.rgba;
@@ -513,48 +705,90 @@ fn interpolate(x: [f32; 3], l: [f64; 3]) -> f32 {
     }
 }
 
-/// Every traced pixel as traced; every other pixel inside a triangle by barycentric
-/// interpolation of its corners (premultiplied RGBA, values, depth).
-fn fill(st: &State, tri: &DelaunayTriangulation<Vertex>, values: bool, depth: bool) -> Filled {
-    let (w, h) = (st.w, st.h);
-    let n = w as usize * h as usize;
-    let mut f = Filled {
-        image: Image::new(w, h),
-        values: values.then(|| vec![f32::NAN; n]),
-        depth: depth.then(|| vec![f32::NAN; n]),
-        covered: vec![false; n],
-    };
-    for s in &st.samples {
+/// The pixels a tile fills: its rectangle without its right and bottom borders (the next
+/// tile's), except at the image's edge.
+struct Owned {
+    x0: u32,
+    y0: u32,
+    w: u32,
+    h: u32,
+    px: Vec<Option<PixelOut>>,
+}
+
+/// Every traced pixel as traced; every other pixel by barycentric interpolation of the
+/// corners of the triangle it is in (premultiplied RGBA, values, depth), tile by tile in
+/// parallel.
+fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled {
+    let (w, h) = (samples.w, samples.h);
+    let owned: Vec<Owned> = tiles
+        .par_iter()
+        .map(|t| {
+            let ow = if t.x1 == w - 1 {
+                t.x1 + 1 - t.x0
+            } else {
+                t.x1 - t.x0
+            };
+            let oh = if t.y1 == h - 1 {
+                t.y1 + 1 - t.y0
+            } else {
+                t.y1 - t.y0
+            };
+            let mut o = Owned {
+                x0: t.x0,
+                y0: t.y0,
+                w: ow,
+                h: oh,
+                px: vec![None; ow as usize * oh as usize],
+            };
+            for face in t.tri.inner_faces() {
+                let c = face
+                    .vertices()
+                    .map(|v| &samples.list[v.data().sample as usize]);
+                let span =
+                    |a: &Sample, b: &Sample| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
+                if span(c[0], c[1]) <= 1 && span(c[1], c[2]) <= 1 && span(c[2], c[0]) <= 1 {
+                    continue; // corners only
+                }
+                let pos = c.map(|s| [s.col as f64, s.row as f64]);
+                for p in pixels_inside(&pos, w, h) {
+                    if p.col < o.x0 || p.row < o.y0 || p.col >= o.x0 + o.w || p.row >= o.y0 + o.h {
+                        continue;
+                    }
+                    let k = (p.row - o.y0) as usize * o.w as usize + (p.col - o.x0) as usize;
+                    if o.px[k].is_some() || samples.at(p) < QUEUED {
+                        continue;
+                    }
+                    let Some(l) = barycentric(&pos, p.col as f64, p.row as f64) else {
+                        continue;
+                    };
+                    let mut rgba = [0f32; 4];
+                    for (ch, out) in rgba.iter_mut().enumerate() {
+                        *out = (c[0].out.rgba[ch] as f64 * l[0]
+                            + c[1].out.rgba[ch] as f64 * l[1]
+                            + c[2].out.rgba[ch] as f64 * l[2])
+                            as f32;
+                    }
+                    o.px[k] = Some(PixelOut {
+                        rgba,
+                        value: interpolate(c.map(|s| s.out.value), l),
+                        depth: interpolate(c.map(|s| s.out.depth), l),
+                    });
+                }
+            }
+            o
+        })
+        .collect();
+    let mut f = Filled::new(w, h, values, depth);
+    for s in &samples.list {
         f.put(s.row as usize * w as usize + s.col as usize, &s.out);
     }
-    for face in tri.inner_faces() {
-        let c = face.vertices().map(|v| &st.samples[v.data().sample as usize]);
-        let pos = c.map(|s| [s.col as f64, s.row as f64]);
-        // A triangle whose corners are adjacent pixels has no pixel of its own.
-        let span = |a: &Sample, b: &Sample| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
-        if span(c[0], c[1]) <= 1 && span(c[1], c[2]) <= 1 && span(c[2], c[0]) <= 1 {
-            continue;
-        }
-        for p in pixels_inside(&pos, w, h) {
-            let k = p.row as usize * w as usize + p.col as usize;
-            if f.covered[k] {
-                continue;
+    for o in &owned {
+        for r in 0..o.h {
+            for c in 0..o.w {
+                if let Some(p) = &o.px[(r * o.w + c) as usize] {
+                    f.put((o.y0 + r) as usize * w as usize + (o.x0 + c) as usize, p);
+                }
             }
-            let Some(l) = barycentric(&pos, p.col as f64, p.row as f64) else {
-                continue;
-            };
-            let mut rgba = [0f32; 4];
-            for (ch, out) in rgba.iter_mut().enumerate() {
-                *out = (c[0].out.rgba[ch] as f64 * l[0]
-                    + c[1].out.rgba[ch] as f64 * l[1]
-                    + c[2].out.rgba[ch] as f64 * l[2]) as f32;
-            }
-            let o = PixelOut {
-                rgba,
-                value: interpolate(c.map(|s| s.out.value), l),
-                depth: interpolate(c.map(|s| s.out.depth), l),
-            };
-            f.put(k, &o);
         }
     }
     f

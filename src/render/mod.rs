@@ -19,9 +19,9 @@ pub mod volume;
 
 use std::sync::atomic::AtomicBool;
 
+pub use adaptive::{render_adaptive, Refinement};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
-pub use adaptive::{render_adaptive, Refinement};
 pub use frame::Frame;
 pub use occlusion::{Occluders, Occlusion};
 pub use shade::{shade_pixel, shade_ray, RayProbe};
@@ -186,9 +186,11 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
     };
     let bound = grads.as_ref().map(|g| MeshGradients::new(tracer.mesh(), g));
     let regions = match scene.sampling {
-        Sampling::Adaptive(_) => Some(tracer.mesh().derived(|m| {
-            crate::mesh::topology::component_labels(&m.adjacency().neighbors)
-        })),
+        Sampling::Adaptive(_) => Some(
+            tracer
+                .mesh()
+                .derived(|m| crate::mesh::topology::component_labels(&m.adjacency().neighbors)),
+        ),
         Sampling::Full => None,
     };
     render_source(

@@ -20,7 +20,8 @@ pub struct RayProbe {
     pub first_cell: u32,
     /// Ray distance where that segment starts (NaN: none).
     pub first_t: f64,
-    /// Passes through the mesh that produced segments.
+    /// Passes through the mesh (entries, whether or not anything visible was met: the
+    /// ray source's count).
     pub passes: u32,
     /// The occluder that ended the ray ([`super::Occlusion::id`]; `u32::MAX`: none).
     pub occluder: u32,
@@ -38,9 +39,9 @@ impl Default for RayProbe {
 }
 
 impl RayProbe {
-    /// Whether the ray met the volume at all.
+    /// Whether the ray entered the mesh (within its far limit).
     pub fn hit(&self) -> bool {
-        self.first_cell != u32::MAX
+        self.passes > 0
     }
 }
 
@@ -48,7 +49,6 @@ impl RayProbe {
 struct Probed<'p, P> {
     inner: P,
     probe: &'p mut RayProbe,
-    in_pass: bool,
 }
 
 impl<P: PixelIntegrator> SegmentSink for Probed<'_, P> {
@@ -58,15 +58,10 @@ impl<P: PixelIntegrator> SegmentSink for Probed<'_, P> {
             self.probe.first_cell = seg.cell;
             self.probe.first_t = seg.t0;
         }
-        if !self.in_pass {
-            self.in_pass = true;
-            self.probe.passes += 1;
-        }
         self.inner.segment(seg)
     }
     #[inline]
     fn pass_end(&mut self) {
-        self.in_pass = false;
         self.inner.pass_end()
     }
 }
@@ -159,12 +154,10 @@ fn shade_ray_impl<Src: RaySource, const PROBE: bool>(
         probe: &mut RayProbe,
     ) -> PixelValue {
         if PROBE {
-            let mut w = Probed {
-                inner: p,
-                probe,
-                in_pass: false,
-            };
+            let passes = stats.passes;
+            let mut w = Probed { inner: p, probe };
             src.trace_ray(ray, &mut w, scratch, stats);
+            w.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
             w.finish()
         } else {
             src.trace_ray(ray, &mut p, scratch, stats);
