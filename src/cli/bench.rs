@@ -57,6 +57,36 @@ fn peak_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// The difference of an image from the full render's: per pixel the largest channel
+/// difference, its mean, 99.9th percentile and maximum.
+struct ErrorStats {
+    mean: f64,
+    p999: f64,
+    max: f64,
+    /// Seconds of the full render.
+    full_s: f64,
+}
+
+impl ErrorStats {
+    fn of(a: &tetcast::image::Image, full: &tetcast::image::Image, full_s: f64) -> ErrorStats {
+        let mut d: Vec<f32> = a
+            .pixels
+            .iter()
+            .zip(&full.pixels)
+            .map(|(x, y)| (0..4).map(|k| (x[k] - y[k]).abs()).fold(0.0, f32::max))
+            .collect();
+        let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len().max(1) as f64;
+        d.sort_by(f32::total_cmp);
+        let at = |q: f64| d.get(((d.len().max(1) - 1) as f64 * q) as usize).map_or(0.0, |&x| x as f64);
+        ErrorStats {
+            mean,
+            p999: at(0.999),
+            max: at(1.0),
+            full_s,
+        }
+    }
+}
+
 /// The camera orbited by `deg` degrees about the up axis through the target.
 fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
     let target = c.eye + c.forward * target_dist;
@@ -164,9 +194,28 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let bvh_bytes = bvh.bytes();
     let bytes_per_tet = (walk_bytes + bvh_bytes) as f64 / n;
     let rss = peak_rss_bytes().unwrap_or(0);
+    // Adaptive sampling: its error against the full render of the first frame's camera.
+    let err = match (a.walk_only, scene.sampling) {
+        (false, tetcast::scene::Sampling::Adaptive(_)) => {
+            let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?;
+            let ad = render_with(&tr, &scene, &RenderOptions::default())?;
+            let mut full = scene.clone();
+            full.sampling = tetcast::scene::Sampling::Full;
+            let t = Instant::now();
+            let f = render_with(&tr, &full, &RenderOptions::default())?;
+            Some(ErrorStats::of(&ad.image, &f.image, t.elapsed().as_secs_f64()))
+        }
+        _ => None,
+    };
+    let err_json = err.as_ref().map_or(String::new(), |e| {
+        format!(
+            ",\"err_mean\":{:.3e},\"err_p999\":{:.3e},\"err_max\":{:.3e},\"full_frame_s\":{:.6}",
+            e.mean, e.p999, e.max, e.full_s
+        )
+    });
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{err_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -212,6 +261,12 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         );
         outln!("peak RSS        {:.1} MB", rss as f64 / 1e6);
         outln!("lost rays       {}", stats.lost_rays);
+        if let Some(e) = &err {
+            outln!(
+                "vs full render  mean {:.2e}, 99.9th percentile {:.2e}, max {:.2e} (largest channel difference per pixel; full frame {:.4} s)",
+                e.mean, e.p999, e.max, e.full_s
+            );
+        }
     }
     let _ = DVec3::ZERO;
     Ok(())

@@ -52,7 +52,7 @@ struct Probed<'p, P> {
 }
 
 impl<P: PixelIntegrator> SegmentSink for Probed<'_, P> {
-    #[inline]
+    #[inline(always)]
     fn segment(&mut self, seg: &Segment) -> Flow {
         if self.probe.first_cell == u32::MAX {
             self.probe.first_cell = seg.cell;
