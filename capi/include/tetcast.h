@@ -86,6 +86,20 @@
  */
 typedef struct tetcast_mesh tetcast_mesh;
 
+/**
+ * Called by `tetcast_render_progressive` after each refinement round: `user` as given,
+ * the image so far (`width × height × 4` premultiplied floats, row 0 at the top, valid only
+ * during the call), the round (from 0) and whether it is the finished image. Return 0 to
+ * go on; anything else stops the render, which then returns `TETCAST_ERR_CANCELLED` and
+ * writes nothing (ignored for the finished image).
+ */
+typedef int (*tetcast_progress_fn)(void *user,
+                                   const float *rgba,
+                                   uint32_t width,
+                                   uint32_t height,
+                                   uint32_t round,
+                                   int last);
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -331,6 +345,23 @@ int tetcast_mesh_set_field_f32(tetcast_mesh *m,
  * `rgba_len` writable floats.
  */
 int tetcast_render(const tetcast_mesh *m, const char *scene_json, float *rgba, size_t rgba_len);
+
+/**
+ * `tetcast_render` with progressive images: with `"sampling": {"mode": "adaptive", …}` in
+ * the scene (tolerance 0 traces every pixel, coarse first), `progress` is called on this
+ * thread with the image after each refinement round and once with the finished image (for
+ * full sampling: once, finished). `progress` may be NULL (then this is `tetcast_render`).
+ * The final image is written into `rgba` as `tetcast_render` writes it.
+ *
+ * # Safety
+ * As `tetcast_render`; `progress`, when not NULL, must be callable with `user`.
+ */
+int tetcast_render_progressive(const tetcast_mesh *m,
+                               const char *scene_json,
+                               float *rgba,
+                               size_t rgba_len,
+                               tetcast_progress_fn progress,
+                               void *user);
 
 /**
  * The image size of a scene (its `"image": {"width", "height"}`), in pixels, to size the

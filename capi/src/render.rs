@@ -1,6 +1,7 @@
 //! Rendering a scene into the caller's buffer, image sizes, PNG files.
 
-use std::ffi::{c_char, c_int};
+use std::ffi::{c_char, c_int, c_void};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
@@ -52,6 +53,52 @@ pub unsafe extern "C" fn tetcast_render(
     rgba: *mut f32,
     rgba_len: usize,
 ) -> c_int {
+    unsafe { tetcast_render_progressive(m, scene_json, rgba, rgba_len, None, std::ptr::null_mut()) }
+}
+
+/// Called by `tetcast_render_progressive` after each refinement round: `user` as given,
+/// the image so far (`width × height × 4` premultiplied floats, row 0 at the top, valid only
+/// during the call), the round (from 0) and whether it is the finished image. Return 0 to
+/// go on; anything else stops the render, which then returns `TETCAST_ERR_CANCELLED` and
+/// writes nothing (ignored for the finished image).
+pub type tetcast_progress_fn = Option<
+    unsafe extern "C" fn(
+        user: *mut c_void,
+        rgba: *const f32,
+        width: u32,
+        height: u32,
+        round: u32,
+        last: c_int,
+    ) -> c_int,
+>;
+
+/// The caller's callback and its pointer, called only on the caller's thread (the render's
+/// refinement callback runs there), so sharing the reference across the render's threads is
+/// sound although the raw pointer is not `Sync`.
+struct Progress {
+    f: unsafe extern "C" fn(*mut c_void, *const f32, u32, u32, u32, c_int) -> c_int,
+    user: *mut c_void,
+}
+// SAFETY: see the type's documentation: `f` and `user` are only used on the calling thread.
+unsafe impl Sync for Progress {}
+
+/// `tetcast_render` with progressive images: with `"sampling": {"mode": "adaptive", …}` in
+/// the scene (tolerance 0 traces every pixel, coarse first), `progress` is called on this
+/// thread with the image after each refinement round and once with the finished image (for
+/// full sampling: once, finished). `progress` may be NULL (then this is `tetcast_render`).
+/// The final image is written into `rgba` as `tetcast_render` writes it.
+///
+/// # Safety
+/// As `tetcast_render`; `progress`, when not NULL, must be callable with `user`.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_render_progressive(
+    m: *const tetcast_mesh,
+    scene_json: *const c_char,
+    rgba: *mut f32,
+    rgba_len: usize,
+    progress: tetcast_progress_fn,
+    user: *mut c_void,
+) -> c_int {
     guard(|| {
         let mesh = unsafe { mesh_ref(m)? };
         let scene = unsafe { scene_of(scene_json)? };
@@ -67,7 +114,40 @@ pub unsafe extern "C" fn tetcast_render(
                 ),
             ));
         }
-        let out = render(mesh, &scene, &RenderOptions::default())?;
+        let cancel = AtomicBool::new(false);
+        let cb = progress.map(|f| Progress { f, user });
+        let refined = |r: &tetcast::render::Refinement| {
+            let Some(p) = &cb else { return };
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
+            let flat: &[f32] = r.image.pixels.as_flattened();
+            // SAFETY: the caller's callback with its own pointer, on this thread.
+            let rc = unsafe {
+                (p.f)(
+                    p.user,
+                    flat.as_ptr(),
+                    r.image.width,
+                    r.image.height,
+                    r.round,
+                    r.last as c_int,
+                )
+            };
+            if rc != 0 && !r.last {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let opts = RenderOptions {
+            cancel: Some(&cancel),
+            refined: cb
+                .is_some()
+                .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
+            ..RenderOptions::default()
+        };
+        let out = render(mesh, &scene, &opts)?;
+        if cancel.load(Ordering::Relaxed) {
+            return Err(tetcast::Error::Cancelled.into());
+        }
         let dst = unsafe { std::slice::from_raw_parts_mut(rgba, need) };
         for (d, p) in dst.chunks_exact_mut(4).zip(&out.image.pixels) {
             d.copy_from_slice(p);

@@ -969,3 +969,91 @@ fn threads_render_one_mesh_at_once() {
     }
     unsafe { tetcast_mesh_free(m) };
 }
+
+/// What the progress callback of the test records: each round's number, whether it is the
+/// last, and its image; `stop_at` makes it return 1 at that round.
+struct Rounds {
+    seen: Vec<(u32, bool, Vec<f32>)>,
+    stop_at: Option<u32>,
+}
+
+unsafe extern "C" fn record_round(
+    user: *mut std::ffi::c_void,
+    rgba: *const f32,
+    width: u32,
+    height: u32,
+    round: u32,
+    last: i32,
+) -> i32 {
+    let r = unsafe { &mut *(user as *mut Rounds) };
+    let px = unsafe { std::slice::from_raw_parts(rgba, (width * height * 4) as usize) };
+    r.seen.push((round, last != 0, px.to_vec()));
+    i32::from(r.stop_at == Some(round))
+}
+
+#[test]
+fn progressive_rounds_end_with_the_final_image_and_can_stop_it() {
+    let g = grid(6);
+    let m = new_mesh(&g);
+    assert_eq!(add_point(m, "T", &field_of(&g, 0.0)), 0);
+    let full = c_render(m, SCENE);
+    let adaptive = SCENE.replacen(
+        "\"field\"",
+        "\"sampling\":{\"mode\":\"adaptive\",\"tolerance\":0,\"initial_spacing\":8},\"field\"",
+        1,
+    );
+    let s = c(&adaptive);
+    let mut buf = vec![f32::NAN; full.len()];
+    let mut r = Rounds {
+        seen: Vec::new(),
+        stop_at: None,
+    };
+    let rc = unsafe {
+        tetcast_render_progressive(
+            m,
+            s.as_ptr(),
+            buf.as_mut_ptr(),
+            buf.len(),
+            Some(record_round),
+            &mut r as *mut Rounds as *mut std::ffi::c_void,
+        )
+    };
+    assert_eq!(rc, TETCAST_OK, "{}", last());
+    assert_eq!(bits(&buf), bits(&full), "tolerance 0 is the full render");
+    assert!(r.seen.len() >= 3, "{} rounds", r.seen.len());
+    let rounds: Vec<u32> = r.seen.iter().map(|x| x.0).collect();
+    assert!(rounds.windows(2).all(|w| w[1] > w[0]), "{rounds:?}");
+    assert!(r.seen.last().unwrap().1 && r.seen.iter().rev().skip(1).all(|x| !x.1));
+    assert_eq!(bits(&r.seen.last().unwrap().2), bits(&full));
+    // Stopping at round 0: cancelled, nothing written.
+    let mut buf = vec![-1.0f32; full.len()];
+    let mut r = Rounds {
+        seen: Vec::new(),
+        stop_at: Some(0),
+    };
+    let rc = unsafe {
+        tetcast_render_progressive(
+            m,
+            s.as_ptr(),
+            buf.as_mut_ptr(),
+            buf.len(),
+            Some(record_round),
+            &mut r as *mut Rounds as *mut std::ffi::c_void,
+        )
+    };
+    let (rc, msg) = failed(rc);
+    assert_eq!(rc, TETCAST_ERR_CANCELLED, "{msg}");
+    assert_eq!(r.seen.len(), 1);
+    assert!(
+        buf.iter().all(|&x| x == -1.0),
+        "a cancelled render writes nothing"
+    );
+    // Without a callback it is tetcast_render.
+    let mut buf = vec![f32::NAN; full.len()];
+    let rc = unsafe {
+        tetcast_render_progressive(m, s.as_ptr(), buf.as_mut_ptr(), buf.len(), None, null_mut())
+    };
+    assert_eq!(rc, TETCAST_OK, "{}", last());
+    assert_eq!(bits(&buf), bits(&full));
+    unsafe { tetcast_mesh_free(m) };
+}
