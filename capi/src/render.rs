@@ -61,6 +61,7 @@ pub unsafe extern "C" fn tetcast_render(
 /// during the call), the round (from 0) and whether it is the finished image. Return 0 to
 /// go on; anything else stops the render, which then returns `TETCAST_ERR_CANCELLED` and
 /// writes nothing (ignored for the finished image).
+#[allow(non_camel_case_types)]
 pub type tetcast_progress_fn = Option<
     unsafe extern "C" fn(
         user: *mut c_void,
