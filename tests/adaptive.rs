@@ -427,3 +427,42 @@ fn cli_adaptive_and_progressive() {
         assert!(err.contains("tolerance"), "{bad}: {err}");
     }
 }
+
+mod random_scenes {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// Any image size, spacing and tolerance, and cameras outside, grazing and inside
+        /// the non-convex torus: no panic, every pixel finite, traced pixels exactly the
+        /// full render's, τ = 0 the full render, and the error within τ on average.
+        #[test]
+        fn adaptive_is_sound_on_random_views(
+            w in 1u32..90, h in 1u32..90, spacing in 1u32..20, tol in 0.0f64..0.2,
+            az in 0.0f64..360.0, el in -80.0f64..80.0, dist in 0.3f64..8.0,
+        ) {
+            let m = mesh("torus_8k");
+            let mut s = scene("meshes/torus_8k.scene.json", 8);
+            let (a, e) = (az.to_radians(), el.to_radians());
+            let eye = glam::DVec3::new(dist * e.cos() * a.cos(), dist * e.cos() * a.sin(), dist * e.sin());
+            s.camera = tetcast::camera::Camera::new(eye, glam::DVec3::ZERO, glam::DVec3::Z, s.camera.projection, w, h).unwrap();
+            let full = render(&m, &s, &opts(true)).unwrap();
+            let zero = render(&m, &adaptive(&s, 0.0, spacing), &opts(true)).unwrap();
+            assert_identical(&full, &zero, "τ = 0");
+            let ad = render(&m, &adaptive(&s, tol, spacing), &opts(true)).unwrap();
+            prop_assert!(ad.image.pixels.iter().flatten().all(|x| x.is_finite()));
+            prop_assert_eq!(ad.stats.pixels, (w * h) as u64);
+            prop_assert_eq!(ad.stats.lost_rays, 0);
+            prop_assert!(ad.stats.rays <= full.stats.rays);
+            let [mean, _, _] = error_stats(diffs(&full, &ad));
+            prop_assert!(mean <= tol.max(1e-9), "mean error {} at τ {}", mean, tol);
+            // Each traced pixel (one ray each) is the full render's, bit for bit.
+            let equal = ad.image.pixels.iter().zip(&full.image.pixels)
+                .filter(|(x, y)| x.iter().zip(y.iter()).all(|(p, q)| p.to_bits() == q.to_bits()))
+                .count() as u64;
+            prop_assert!(equal >= ad.stats.rays, "{} pixels equal the full render, {} traced", equal, ad.stats.rays);
+        }
+    }
+}

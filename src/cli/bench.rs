@@ -77,7 +77,10 @@ impl ErrorStats {
             .collect();
         let mean = d.iter().map(|&x| x as f64).sum::<f64>() / d.len().max(1) as f64;
         d.sort_by(f32::total_cmp);
-        let at = |q: f64| d.get(((d.len().max(1) - 1) as f64 * q) as usize).map_or(0.0, |&x| x as f64);
+        let at = |q: f64| {
+            d.get(((d.len().max(1) - 1) as f64 * q) as usize)
+                .map_or(0.0, |&x| x as f64)
+        };
         ErrorStats {
             mean,
             p999: at(0.999),
@@ -203,7 +206,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             full.sampling = tetcast::scene::Sampling::Full;
             let t = Instant::now();
             let f = render_with(&tr, &full, &RenderOptions::default())?;
-            Some(ErrorStats::of(&ad.image, &f.image, t.elapsed().as_secs_f64()))
+            Some(ErrorStats::of(
+                &ad.image,
+                &f.image,
+                t.elapsed().as_secs_f64(),
+            ))
         }
         _ => None,
     };

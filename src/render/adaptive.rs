@@ -262,7 +262,10 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
         return; // no pixel inside but the corners
     }
     let mut added = false;
-    for (e, (a, b)) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])].into_iter().enumerate() {
+    for (e, (a, b)) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])]
+        .into_iter()
+        .enumerate()
+    {
         if span(a, b) >= 2 && differs[e] {
             let m = Pixel {
                 row: ((a.row as u64 + b.row as u64) / 2) as u32,
