@@ -43,6 +43,7 @@ pub mod io;
 pub mod mesh;
 pub mod render;
 pub mod scene;
+pub mod surface;
 pub mod traverse;
 
 pub use base::error::{Error, Location, Result};

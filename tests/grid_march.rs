@@ -23,6 +23,7 @@ const RO: RenderOptions = RenderOptions {
     progress: None,
     cancel: None,
     depth: false,
+    depth_in: None,
 };
 
 /// Kuhn cubes of side 1/n over [0,1]³ (vertex coordinates `i / n`), keeping the cubes

@@ -184,6 +184,7 @@ impl NativeMesh {
             progress: None,
             cancel: Some(&cancel),
             depth,
+            depth_in: None,
         };
         std::thread::scope(|s| {
             let worker = s.spawn(|| {

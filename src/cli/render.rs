@@ -52,6 +52,11 @@ pub struct RenderArgs {
     /// instead of the ray distance.
     #[arg(long, requires = "depth")]
     depth_view_z: bool,
+    /// Another renderer's opaque pass: float32 .npy (H, W) of ray distances where rays end
+    /// (row 0 at the top; NaN or inf: no limit), the image's size. The image is then the
+    /// volume in front of it (see the README for converting a z-buffer).
+    #[arg(long, value_name = "D.npy")]
+    depth_in: Option<PathBuf>,
     /// Override the image size, e.g. 1024x768 (at most 32768 per side).
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
@@ -351,10 +356,31 @@ fn render_frame(
     let values_id = paths.values.as_deref().map(|p| outs.add(p)).transpose()?;
     let depth_id = paths.depth.as_deref().map(|p| outs.add(p)).transpose()?;
     tetcast::render::check_image_memory(scene.width(), scene.height())?;
+    let depth_in = a
+        .depth_in
+        .as_deref()
+        .map(tetcast::render::DepthImage::read)
+        .transpose()?;
+    if let (Some(d), Some(p)) = (&depth_in, &a.depth_in) {
+        if (d.width, d.height) != (scene.width(), scene.height()) {
+            return Err(Error::parse(
+                p,
+                tetcast::Location::None,
+                format!(
+                    "--depth-in is {}x{} (width x height), the image is {}x{}",
+                    d.width,
+                    d.height,
+                    scene.width(),
+                    scene.height()
+                ),
+            ));
+        }
+    }
     let opts = RenderOptions {
         progress,
         cancel: None,
         depth: paths.depth.is_some(),
+        depth_in: depth_in.as_ref(),
     };
     let (out, bounds, field_range) = match data {
         Data::Grid(v) => (
@@ -476,6 +502,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     let mut inputs: Vec<PathBuf> = tetcast::io::input_files(&a.mesh);
     inputs.extend(a.scene.clone());
+    inputs.extend(a.depth_in.clone());
+    if let Some(s) = &file_scene {
+        inputs.extend(s.surfaces.iter().filter_map(|sf| sf.path.clone()));
+    }
     if series_mode {
         return run_series(&a, file_scene, inputs);
     }

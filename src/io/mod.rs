@@ -27,8 +27,10 @@ pub mod image_files;
 pub mod medit;
 pub(crate) mod netcdf;
 pub mod nrrd;
+pub mod obj;
 pub mod output;
 pub mod series;
+pub mod stl;
 pub mod tetgen;
 pub mod text;
 pub mod vti;
@@ -40,6 +42,24 @@ mod vtu_write;
 mod xml;
 
 pub use crate::mesh::raw::{CellKind, Cells, RawField, RawMesh, StepInfo};
+
+/// Read an opaque surface (a triangle mesh) for a scene's `surfaces`: Wavefront `.obj`
+/// ([`obj::read_obj`], with its `.mtl` colours) or `.stl` ([`stl::read_stl`], binary or
+/// ASCII), by the file name's extension.
+pub fn read_surface(path: &Path) -> Result<crate::surface::TriangleMesh> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("obj") => obj::read_obj(path),
+        Some("stl") => stl::read_stl(path),
+        _ => Err(Error::Unsupported(format!(
+            "{}: surfaces are read from .obj or .stl files",
+            crate::base::text::show_path(path)
+        ))),
+    }
+}
 
 /// How to read a mesh file.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]

@@ -19,7 +19,7 @@ use std::sync::atomic::AtomicBool;
 
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
-pub use occlusion::{Occluders, Occlusion};
+pub use occlusion::{DepthImage, Occluders, Occlusion};
 pub use shade::{shade_pixel, shade_ray, RayProbe};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
@@ -46,6 +46,10 @@ pub struct RenderOptions<'a> {
     /// Also produce the depth image (ray distance where opacity passes the scene's
     /// `depth_threshold`).
     pub depth: bool,
+    /// Another renderer's opaque pass: per pixel the ray distance where rays end
+    /// ([`DepthImage`]; the camera's size). The image is then the volume in front of it
+    /// (transparent where nothing is in front), to be composited over that pass.
+    pub depth_in: Option<&'a DepthImage>,
 }
 
 /// A rendered image and what it took.
@@ -204,7 +208,20 @@ pub fn render_source<Src: RaySource>(
         max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
     };
-    let occluders = Occluders::none();
+    // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
+    if let Some(d) = opts.depth_in {
+        if (d.width, d.height) != (scene.width(), scene.height()) {
+            return Err(Error::Unsupported(format!(
+                "the depth input is {}x{}, the image {}x{}: they must be the same size",
+                d.width,
+                d.height,
+                scene.width(),
+                scene.height()
+            )));
+        }
+    }
+    let surface_shading = scene.shading.clone().unwrap_or_default();
+    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in);
     render_tiles(
         src,
         &scene.camera,

@@ -2,10 +2,23 @@
 //! renderer's depth image. A driver asks [`Occluders::first_hit`] for each ray, limits the
 //! ray there (`Ray::with_t_max`), shades the volume in front, and composites the occluder's
 //! colour behind it ([`composite_behind`]).
+//!
+//! - **Surfaces** (the scene's `surfaces`): the nearest triangle hit of all surfaces; its
+//!   colour is the surface's flat colour (`"lighting": "none"`) or Blinn–Phong with the
+//!   scene's `shading` (default shading when the scene has none) and the surface normal
+//!   turned towards the viewer (`"shaded"`), clamped to [0, 1]; opaque.
+//! - **A depth image** ([`DepthImage`], `RenderOptions::depth_in`, the CLI's `--depth-in`):
+//!   per pixel a ray distance where the ray ends (NaN or +∞: it does not). It ends the ray
+//!   transparently (`rgba` zero): the image is the volume in front, premultiplied, to be
+//!   composited over the other renderer's opaque image.
+//!
+//! Whichever is nearer ends the ray (a surface exactly at the depth image's distance wins).
 
-use std::marker::PhantomData;
-
+use crate::base::error::{Error, Location, Result};
 use crate::base::ray::Ray;
+use crate::integrate::shading::Shading;
+use crate::scene::SceneSurface;
+use crate::surface::{Lighting, DEFAULT_COLOR};
 
 /// Where something opaque ends a ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,25 +36,222 @@ impl Occlusion {
     pub const DEPTH_IMAGE: u32 = u32::MAX - 1;
 }
 
-/// The occluders of one frame (none yet: surfaces and depth input plug in here).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Occluders<'a> {
-    _frame: PhantomData<&'a ()>,
+/// Per-pixel ray distances where rays end (H×W, row 0 at the top, world units along each
+/// ray from its origin); NaN or +∞: the ray is not limited there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `height × width` distances, row-major.
+    pub t: Vec<f32>,
 }
 
-impl Occluders<'_> {
+impl DepthImage {
+    /// A depth image from distances; every value must be NaN, +∞ or a number `> 0` (the
+    /// message names the first pixel that is not).
+    pub fn new(width: u32, height: u32, t: Vec<f32>) -> std::result::Result<DepthImage, String> {
+        if t.len() as u64 != width as u64 * height as u64 {
+            return Err(format!(
+                "{} values for a {width}x{height} image",
+                t.len()
+            ));
+        }
+        if let Some(i) = t.iter().position(|&x| !(x.is_nan() || x > 0.0)) {
+            let w = width.max(1) as usize;
+            return Err(format!(
+                "depth {} at row {}, column {}: distances must be > 0 (NaN or inf: no limit)",
+                t[i],
+                i / w,
+                i % w
+            ));
+        }
+        Ok(DepthImage { width, height, t })
+    }
+
+    /// Parse a `.npy` file's bytes: float32 (`<f4`), C order, shape (H, W). `path` names
+    /// the file in errors.
+    pub fn from_npy(bytes: &[u8], path: &std::path::Path) -> Result<DepthImage> {
+        let err = |loc: Location, m: String| Error::parse(path, loc, m);
+        if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+            return Err(err(
+                Location::Byte(0),
+                "not a .npy file (expected the \\x93NUMPY magic)".into(),
+            ));
+        }
+        let (hlen, start): (usize, usize) = match bytes[6] {
+            1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+            2 | 3 if bytes.len() >= 12 => (
+                u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+                12,
+            ),
+            v => {
+                return Err(err(
+                    Location::Byte(6),
+                    format!("unsupported .npy version {v}"),
+                ))
+            }
+        };
+        let header = bytes
+            .get(start..start.saturating_add(hlen))
+            .ok_or_else(|| {
+                err(
+                    Location::Byte(8),
+                    format!("the header claims {hlen} bytes, the file has {}", bytes.len()),
+                )
+            })?;
+        let header = std::str::from_utf8(header)
+            .map_err(|_| err(Location::Byte(start as u64), "the header is not text".into()))?;
+        let field = |key: &str| -> Option<&str> {
+            let i = header.find(&format!("'{key}'"))?;
+            let rest = header[i + key.len() + 2..].trim_start().strip_prefix(':')?;
+            Some(rest.trim_start())
+        };
+        let hdr = Location::Element("header".into());
+        let descr = field("descr")
+            .and_then(|r| r.strip_prefix('\''))
+            .and_then(|r| r.split('\'').next())
+            .ok_or_else(|| err(hdr.clone(), "no 'descr' in the header".into()))?;
+        if descr != "<f4" && descr != "=f4" {
+            return Err(err(
+                hdr,
+                format!(
+                    "dtype '{}': a depth image must be float32 ('<f4')",
+                    crate::base::text::short(descr)
+                ),
+            ));
+        }
+        if field("fortran_order").is_some_and(|r| r.starts_with("True")) {
+            return Err(err(hdr, "Fortran-order arrays are not supported".into()));
+        }
+        let shape = field("shape")
+            .and_then(|r| r.strip_prefix('('))
+            .and_then(|r| r.split(')').next())
+            .ok_or_else(|| err(hdr.clone(), "no 'shape' in the header".into()))?;
+        let dims: Vec<&str> = shape
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .collect();
+        let parsed: Option<Vec<u32>> = dims.iter().map(|d| d.parse().ok()).collect();
+        let (h, w) = match parsed.as_deref() {
+            Some([h, w]) => (*h, *w),
+            _ => {
+                return Err(err(
+                    hdr,
+                    format!(
+                        "shape ({}): a depth image is (height, width)",
+                        crate::base::text::short(shape)
+                    ),
+                ))
+            }
+        };
+        let data = &bytes[start + hlen..];
+        let need = w as u64 * h as u64 * 4;
+        if data.len() as u64 != need {
+            return Err(err(
+                Location::Byte((start + hlen) as u64),
+                format!(
+                    "shape ({h}, {w}) needs {need} bytes of data, the file has {}",
+                    data.len()
+                ),
+            ));
+        }
+        let t = data
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        DepthImage::new(w, h, t).map_err(|m| err(Location::None, m))
+    }
+
+    /// Read a `.npy` depth image (see [`DepthImage::from_npy`]).
+    pub fn read(path: &std::path::Path) -> Result<DepthImage> {
+        let bytes = crate::io::binary::read_file(path)?;
+        DepthImage::from_npy(&bytes, path)
+    }
+
+    /// The distance at pixel (`row`, `col`) when it limits the ray.
+    #[inline]
+    pub fn at(&self, row: u32, col: u32) -> Option<f64> {
+        let t = *self
+            .t
+            .get(row as usize * self.width as usize + col as usize)?;
+        (t > 0.0 && t.is_finite()).then_some(t as f64)
+    }
+}
+
+/// The occluders of one frame: the scene's surfaces and an optional depth image.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Occluders<'a> {
+    surfaces: &'a [SceneSurface],
+    shading: Option<&'a Shading>,
+    depth: Option<&'a DepthImage>,
+}
+
+impl<'a> Occluders<'a> {
     /// No occluders: every ray runs to its far end.
     pub fn none() -> Self {
         Self::default()
     }
+    /// The scene's `surfaces` (shaded ones with `shading`) and a depth image. The depth
+    /// image must have the camera's size (checked by the caller, [`super::render_source`]).
+    pub fn new(
+        surfaces: &'a [SceneSurface],
+        shading: &'a Shading,
+        depth: Option<&'a DepthImage>,
+    ) -> Self {
+        Occluders {
+            surfaces,
+            shading: Some(shading),
+            depth,
+        }
+    }
     /// Whether there is nothing to test.
     pub fn is_empty(&self) -> bool {
-        true
+        self.surfaces.is_empty() && self.depth.is_none()
     }
     /// The first occluder along `ray`, the ray through pixel (`row`, `col`).
     #[inline]
-    pub fn first_hit(&self, _ray: &Ray, _row: u32, _col: u32) -> Option<Occlusion> {
-        None
+    pub fn first_hit(&self, ray: &Ray, row: u32, col: u32) -> Option<Occlusion> {
+        let mut best = self.depth.and_then(|d| d.at(row, col)).map(|t| Occlusion {
+            t,
+            rgba: [0.0; 4],
+            id: Occlusion::DEPTH_IMAGE,
+        });
+        for (i, s) in self.surfaces.iter().enumerate() {
+            let limit = best.map_or(f64::INFINITY, |b| b.t);
+            let Some(h) = s.geometry.first_hit(ray, limit) else {
+                continue;
+            };
+            // Another surface at exactly the same distance: the first one listed.
+            if best.is_some_and(|b| b.id != Occlusion::DEPTH_IMAGE && h.t >= b.t) {
+                continue;
+            }
+            let base = s
+                .color
+                .or_else(|| {
+                    s.geometry
+                        .mesh()
+                        .colors
+                        .as_ref()
+                        .map(|c| c[h.triangle as usize])
+                })
+                .unwrap_or(DEFAULT_COLOR);
+            let rgb = match (s.lighting, self.shading) {
+                (Lighting::Shaded, Some(sh)) => {
+                    let (f, sp) = sh.factors(s.geometry.normal_at(&h), ray.dir);
+                    base.map(|c| (c * f + sp).clamp(0.0, 1.0))
+                }
+                _ => base,
+            };
+            best = Some(Occlusion {
+                t: h.t,
+                rgba: [rgb[0], rgb[1], rgb[2], 1.0],
+                id: i as u32,
+            });
+        }
+        best
     }
 }
 

@@ -51,6 +51,26 @@ struct SceneFile {
     depth_threshold: Option<f64>,
     #[serde(default)]
     interpolation: Option<InterpolationName>,
+    #[serde(default)]
+    surfaces: Option<Vec<SurfaceFile>>,
+}
+
+/// One entry of `surfaces`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SurfaceFile {
+    path: String,
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    lighting: Option<LightingName>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum LightingName {
+    None,
+    Shaded,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -741,8 +761,53 @@ impl SceneFile {
         if let Some(d) = self.depth_threshold {
             b = b.depth_threshold(d);
         }
+        if let Some(list) = &self.surfaces {
+            b = b.surfaces(surfaces(list, dir)?);
+        }
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)
     }
+}
+
+/// `surfaces`: each file read (relative to `dir`, the scene file's folder; the current
+/// directory for a scene given as text) and its hierarchy built. A file that cannot be
+/// opened or has an unknown extension is an error at `surfaces[i].path`; a malformed file
+/// is the reader's error (naming the file and the place in it).
+fn surfaces(list: &[SurfaceFile], dir: Option<&Path>) -> Result<Vec<super::SceneSurface>> {
+    if list.len() > super::MAX_SURFACES {
+        return Err(Error::scene(
+            "surfaces",
+            format!("{} surfaces; at most {}", list.len(), super::MAX_SURFACES),
+        ));
+    }
+    let mut out = Vec::with_capacity(list.len());
+    for (i, sf) in list.iter().enumerate() {
+        let at = format!("surfaces[{i}].path");
+        if sf.path.is_empty() {
+            return Err(Error::scene(at, "must name a .obj or .stl file"));
+        }
+        let p = dir.unwrap_or(Path::new(".")).join(&sf.path);
+        let mesh = crate::io::read_surface(&p).map_err(|e| match e {
+            Error::Io { .. } | Error::Unsupported(_) => Error::scene(&at, one_line(&e.to_string())),
+            other => other,
+        })?;
+        let geometry = crate::surface::Surface::new(mesh).map_err(|e| match e {
+            Error::Mesh(m) => Error::scene(
+                &at,
+                format!("{}: {m}", crate::base::text::show_path(&p)),
+            ),
+            other => other,
+        })?;
+        out.push(super::SceneSurface {
+            geometry: std::sync::Arc::new(geometry),
+            color: sf.color,
+            lighting: match sf.lighting {
+                None | Some(LightingName::Shaded) => crate::surface::Lighting::Shaded,
+                Some(LightingName::None) => crate::surface::Lighting::None,
+            },
+            path: Some(p),
+        });
+    }
+    Ok(out)
 }

@@ -20,7 +20,8 @@ pub mod auto;
 pub mod file;
 pub mod fit;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use crate::base::camera::Camera;
 use crate::base::error::{Error, Result};
@@ -30,6 +31,7 @@ use crate::integrate::compositing::Compositing;
 use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
 use crate::integrate::shading::Shading;
 use crate::mesh::Component;
+use crate::surface::{Lighting, Surface};
 
 pub use crate::base::camera::MAX_IMAGE_SIDE;
 pub use crate::grid::Interpolation;
@@ -114,6 +116,39 @@ pub struct Scene {
     /// without a range): [`Scene::fitted`] makes it; until then `transfer_function` is the
     /// map over [0, 1].
     pub fit: Option<fit::TfFit>,
+    /// Opaque surfaces: every ray stops at the first one it hits (see
+    /// [`crate::render::Occluders`]).
+    pub surfaces: Vec<SceneSurface>,
+}
+
+/// Most entries in a scene's `surfaces`.
+pub const MAX_SURFACES: usize = 256;
+
+/// An opaque surface of a scene: loaded geometry (shared between clones of the scene) and
+/// how it is coloured.
+#[derive(Debug, Clone)]
+pub struct SceneSurface {
+    /// The triangles and their hierarchy.
+    pub geometry: Arc<Surface>,
+    /// Linear RGB in [0, 1]; `None`: the file's material colours, else
+    /// [`crate::surface::DEFAULT_COLOR`].
+    pub color: Option<[f64; 3]>,
+    /// Flat colour or Blinn–Phong with the scene's lights.
+    pub lighting: Lighting,
+    /// The file it was read from (for the output checks and messages), if any.
+    pub path: Option<PathBuf>,
+}
+
+impl SceneSurface {
+    /// A surface made in memory, shaded, with the file's or the default colour.
+    pub fn new(geometry: Arc<Surface>) -> SceneSurface {
+        SceneSurface {
+            geometry,
+            color: None,
+            lighting: Lighting::Shaded,
+            path: None,
+        }
+    }
 }
 
 impl Scene {
@@ -141,6 +176,7 @@ impl Scene {
                 step: None,
                 interpolation: Interpolation::Trilinear,
                 fit: None,
+                surfaces: Vec::new(),
             },
         }
     }
@@ -281,6 +317,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Opaque surfaces (rays stop at the first one they hit).
+    pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
+        self.scene.surfaces = s;
+        self
+    }
+
     /// Check the scene (every rule of the scene file that is not about its syntax; errors
     /// name the JSON path the value has in a scene file) and return it.
     pub fn build(self) -> Result<Scene> {
@@ -366,6 +408,28 @@ fn check_options(s: &Scene) -> Result<()> {
     if let Some(sh) = &s.shading {
         file::check_shading(sh)?;
     }
+    check_surfaces(s)?;
+    Ok(())
+}
+
+/// The number of surfaces and their colours.
+fn check_surfaces(s: &Scene) -> Result<()> {
+    if s.surfaces.len() > MAX_SURFACES {
+        return Err(Error::scene(
+            "surfaces",
+            format!("{} surfaces; at most {MAX_SURFACES}", s.surfaces.len()),
+        ));
+    }
+    for (i, sf) in s.surfaces.iter().enumerate() {
+        for (k, x) in sf.color.iter().flatten().enumerate() {
+            if !(0.0..=1.0).contains(x) {
+                return Err(Error::scene(
+                    format!("surfaces[{i}].color[{k}]"),
+                    format!("{} is outside [0, 1]", num(*x)),
+                ));
+            }
+        }
+    }
     Ok(())
 }
 
@@ -383,10 +447,10 @@ fn check_combination(s: &Scene) -> Result<()> {
             "isosurfaces apply to the \"iso\" and \"dvr\" modes",
         ));
     }
-    if s.shading.is_some() && !matches!(s.mode, Mode::Dvr | Mode::Iso) {
+    if s.shading.is_some() && !matches!(s.mode, Mode::Dvr | Mode::Iso) && s.surfaces.is_empty() {
         return Err(Error::scene(
             "shading",
-            "shading applies to the \"dvr\" and \"iso\" modes",
+            "shading applies to the \"dvr\" and \"iso\" modes (and to surfaces)",
         ));
     }
     if s.order == Order::BackToFront
