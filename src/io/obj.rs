@@ -54,7 +54,6 @@ pub fn parse_obj(bytes: &[u8], path: &Path, mtl: &MtlLoader) -> Result<TriangleM
         triangulate: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let mtl_error: RefCell<Option<Error>> = RefCell::new(None);
     let loader = |p: &Path| -> tobj::MTLLoadResult {
@@ -84,13 +83,8 @@ pub fn parse_obj(bytes: &[u8], path: &Path, mtl: &MtlLoader) -> Result<TriangleM
     if let Some(e) = mtl_error.into_inner() {
         return Err(e);
     }
-    let (models, materials) = result.map_err(|e| {
-        Error::parse(
-            path,
-            Location::None,
-            format!("not a valid OBJ file: {e}"),
-        )
-    })?;
+    let (models, materials) = result
+        .map_err(|e| Error::parse(path, Location::None, format!("not a valid OBJ file: {e}")))?;
     let materials = materials.unwrap_or_default();
     let mut m = TriangleMesh::default();
     let mut normals: Vec<DVec3> = Vec::new();
@@ -98,7 +92,13 @@ pub fn parse_obj(bytes: &[u8], path: &Path, mtl: &MtlLoader) -> Result<TriangleM
     let mut colors: Vec<Option<[f64; 3]>> = Vec::new();
     let total: usize = models.iter().map(|x| x.mesh.indices.len() / 3).sum();
     crate::base::budget::check_items(
-        || format!("{} triangles of {}", total, crate::base::text::show_path(path)),
+        || {
+            format!(
+                "{} triangles of {}",
+                total,
+                crate::base::text::show_path(path)
+            )
+        },
         total as u128,
         BYTES_PER_TRIANGLE,
     )?;
@@ -202,7 +202,11 @@ pub fn parse_mtl(bytes: &[u8], path: &Path) -> Result<Vec<(String, Option<[f64; 
                 for k in 0..3 {
                     let s = vals[k.min(vals.len() - 1)];
                     let x: f64 = s.parse().map_err(|_| {
-                        Error::parse(path, at.clone(), format!("'Kd': \"{}\" is not a number", short(s)))
+                        Error::parse(
+                            path,
+                            at.clone(),
+                            format!("'Kd': \"{}\" is not a number", short(s)),
+                        )
                     })?;
                     if !(0.0..=1.0).contains(&x) {
                         return Err(Error::parse(

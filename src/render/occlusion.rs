@@ -53,10 +53,7 @@ impl DepthImage {
     /// message names the first pixel that is not).
     pub fn new(width: u32, height: u32, t: Vec<f32>) -> std::result::Result<DepthImage, String> {
         if t.len() as u64 != width as u64 * height as u64 {
-            return Err(format!(
-                "{} values for a {width}x{height} image",
-                t.len()
-            ));
+            return Err(format!("{} values for a {width}x{height} image", t.len()));
         }
         if let Some(i) = t.iter().position(|&x| !(x.is_nan() || x > 0.0)) {
             let w = width.max(1) as usize;
@@ -98,11 +95,18 @@ impl DepthImage {
             .ok_or_else(|| {
                 err(
                     Location::Byte(8),
-                    format!("the header claims {hlen} bytes, the file has {}", bytes.len()),
+                    format!(
+                        "the header claims {hlen} bytes, the file has {}",
+                        bytes.len()
+                    ),
                 )
             })?;
-        let header = std::str::from_utf8(header)
-            .map_err(|_| err(Location::Byte(start as u64), "the header is not text".into()))?;
+        let header = std::str::from_utf8(header).map_err(|_| {
+            err(
+                Location::Byte(start as u64),
+                "the header is not text".into(),
+            )
+        })?;
         let field = |key: &str| -> Option<&str> {
             let i = header.find(&format!("'{key}'"))?;
             let rest = header[i + key.len() + 2..].trim_start().strip_prefix(':')?;

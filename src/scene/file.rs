@@ -787,16 +787,18 @@ fn surfaces(list: &[SurfaceFile], dir: Option<&Path>) -> Result<Vec<super::Scene
         if sf.path.is_empty() {
             return Err(Error::scene(at, "must name a .obj or .stl file"));
         }
-        let p = dir.unwrap_or(Path::new(".")).join(&sf.path);
+        let p = match dir {
+            Some(d) => d.join(&sf.path),
+            None => std::path::PathBuf::from(&sf.path),
+        };
         let mesh = crate::io::read_surface(&p).map_err(|e| match e {
             Error::Io { .. } | Error::Unsupported(_) => Error::scene(&at, one_line(&e.to_string())),
             other => other,
         })?;
         let geometry = crate::surface::Surface::new(mesh).map_err(|e| match e {
-            Error::Mesh(m) => Error::scene(
-                &at,
-                format!("{}: {m}", crate::base::text::show_path(&p)),
-            ),
+            Error::Mesh(m) => {
+                Error::scene(&at, format!("{}: {m}", crate::base::text::show_path(&p)))
+            }
             other => other,
         })?;
         out.push(super::SceneSurface {

@@ -76,7 +76,10 @@ impl TriangleMesh {
             ));
         }
         if self.positions.len() > u32::MAX as usize {
-            return Err(format!("{} vertices; at most 2^32 - 1", self.positions.len()));
+            return Err(format!(
+                "{} vertices; at most 2^32 - 1",
+                self.positions.len()
+            ));
         }
         if let Some(i) = self
             .positions
@@ -322,8 +325,7 @@ impl Surface {
             if n.count > 0 {
                 let first = n.index as usize;
                 for &tri in &self.order[first..first + n.count as usize] {
-                    if let Some((t, w)) = sr.intersect(self.mesh.vertices(tri as usize), best_t)
-                    {
+                    if let Some((t, w)) = sr.intersect(self.mesh.vertices(tri as usize), best_t) {
                         // Equal distances: the lower id, whatever the visiting order.
                         let better = match best {
                             Some(b) => t < b.t || (t == b.t && tri < b.triangle),
@@ -559,18 +561,25 @@ mod tests {
             DVec3::new(1.0, 0.0, 0.0),
             DVec3::new(3.0, 0.5, 0.0),
         ];
-        for p in targets {
-            for dir in [
+        // Interior points (the diagonal, an edge shared by the square and the fan, the
+        // fan's centre) from any direction; points on the mesh's border only straight on
+        // (a slanted ray computed through them may pass just outside, a true miss).
+        let interior = [true, true, false, true, true, false, false];
+        for (p, inside) in targets.into_iter().zip(interior) {
+            let dirs = [
                 down,
                 -down,
                 DVec3::new(0.3, 0.1, -1.0).normalize(),
                 DVec3::new(-0.7, 0.2, 0.5).normalize(),
-            ] {
+            ];
+            for dir in &dirs[..if inside { 4 } else { 2 }] {
+                let dir = *dir;
                 let ray = Ray::new(p - dir * 2.0, dir);
                 let h = s.first_hit(&ray, f64::INFINITY);
                 let h = h.unwrap_or_else(|| panic!("ray to {p} along {dir} slipped through"));
                 assert!((h.t - 2.0).abs() < 1e-12, "t {} for {p}", h.t);
-                // Brute force over all triangles: every hit is at the same distance.
+                // Brute force over all triangles agrees.
+                assert_eq!(s.brute_force(&ray, f64::INFINITY), Some(h));
                 let sr = ShearedRay::new(&ray);
                 let n = (0..m.triangles.len())
                     .filter(|&i| sr.intersect(m.vertices(i), f64::INFINITY).is_some())
@@ -645,13 +654,25 @@ mod tests {
                 aimed.push(a + (b - a) / 3.0);
             }
         }
+        let mut from_outside = 0;
         for p in aimed {
-            // From outside towards the point, and from the centre out through it.
-            for ray in [Ray::new(eye, p - eye), Ray::new(DVec3::ZERO, p)] {
+            // From the centre out through the point: always inside the closed surface.
+            let ray = Ray::new(DVec3::ZERO, p);
+            assert!(
+                s.first_hit(&ray, f64::INFINITY).is_some(),
+                "ray {ray:?} slipped through"
+            );
+            // From outside towards a point facing the eye (not near the silhouette,
+            // where a rounded direction may truly miss).
+            if (p - eye).normalize().dot(p.normalize()) < -0.2 {
+                let ray = Ray::new(eye, p - eye);
                 let h = s.first_hit(&ray, f64::INFINITY);
-                assert!(h.is_some(), "ray {ray:?} slipped through");
+                let h = h.unwrap_or_else(|| panic!("ray {ray:?} slipped through"));
+                assert!((h.t - (p - eye).length()).abs() < 1e-9);
+                from_outside += 1;
             }
         }
+        assert!(from_outside > 1000, "{from_outside}");
     }
 
     #[test]
