@@ -11,7 +11,8 @@
 //! The modules, each depending only on those before it (the map: `docs/architecture.md`):
 //! [`base`] (errors, budget, rays, cameras, transfer functions, images) → [`mesh`] (raw data,
 //! cells, the validated mesh) and [`integrate`] (segments and the per-ray integrators) →
-//! [`traverse`] (the walk) → [`grid`] (regular volumes) → [`io`] (readers and writers) →
+//! [`traverse`] (the walk) → [`grid`] (regular volumes); [`surface`] (opaque triangle
+//! surfaces: BVH, watertight ray–triangle test) → [`io`] (readers and writers) →
 //! [`scene`] → [`render`] (`shade_ray` and the drivers). The command line (`src/cli/`) is a
 //! client of this API, behind the default `cli` feature.
 //!

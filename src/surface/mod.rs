@@ -312,12 +312,16 @@ impl Surface {
         if self.nodes.is_empty() {
             return None;
         }
-        let sr = ShearedRay::new(ray);
         let mut best_t = ray.t_max.min(t_max);
-        let mut best: Option<TriangleHit> = None;
         let o = ray.origin.to_array();
         let inv = [1.0 / ray.dir.x, 1.0 / ray.dir.y, 1.0 / ray.dir.z];
-        let mut stack = [0u32; 96];
+        // Most rays of a frame miss a surface's box: nothing else is computed for them.
+        slab(&self.nodes[0], &o, &inv, best_t)?;
+        let sr = ShearedRay::new(ray);
+        let mut best: Option<TriangleHit> = None;
+        // Far children still to visit, with their entry distances (skipped when a nearer
+        // hit is found meanwhile).
+        let mut stack = [(0u32, 0.0f64); 96];
         let mut sp = 0usize;
         let mut node = 0u32;
         loop {
@@ -348,13 +352,13 @@ impl Surface {
                 let tr = slab(&self.nodes[r as usize], &o, &inv, best_t);
                 match (tl, tr) {
                     (Some(a), Some(b)) => {
-                        let (near, far) = if a <= b { (l, r) } else { (r, l) };
+                        let (near, far, t_far) = if a <= b { (l, r, b) } else { (r, l, a) };
                         if sp == stack.len() {
                             // Deeper than any median-split tree of u32 ids (at most 32
                             // levels): cannot happen, but stay correct.
                             return self.brute_force(ray, t_max);
                         }
-                        stack[sp] = far;
+                        stack[sp] = (far, t_far);
                         sp += 1;
                         node = near;
                         continue;
@@ -370,13 +374,18 @@ impl Surface {
                     (None, None) => {}
                 }
             }
-            if sp == 0 {
-                break;
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let (n, t_entry) = stack[sp];
+                if t_entry <= best_t {
+                    node = n;
+                    break;
+                }
             }
-            sp -= 1;
-            node = stack[sp];
         }
-        best
     }
 
     /// [`Surface::first_hit`] by testing every triangle (for checks).
