@@ -800,7 +800,7 @@ fn scene_errors_name_the_surface() {
     );
     let e = err(&format!(r#"[{{"path":{:?}}}]"#, d.arg("tri.ply")));
     assert!(
-        e.contains("surfaces[0].path") && e.contains(".obj or .stl"),
+        e.contains("surfaces[0].path") && e.contains(".obj, .stl or .vtp"),
         "{e}"
     );
     // A scene file: relative to its folder; errors name the scene file too.
@@ -991,4 +991,78 @@ mod never_panic {
             }
         }
     }
+}
+
+#[test]
+fn vtk_polydata_files_are_read_in_every_encoding() {
+    use std::collections::{BTreeSet, HashMap};
+    let dir = common::bin::root().join("tests/data/surfaces");
+    // A triangle as the sorted float32 bit patterns of its three vertices (the files hold
+    // float32; orientation ignored).
+    let key = |m: &tetcast::surface::TriangleMesh, t: [u32; 3]| {
+        let mut v = t.map(|i| {
+            m.positions[i as usize]
+                .to_array()
+                .map(|x| (x as f32).to_bits())
+        });
+        v.sort();
+        v
+    };
+    let mut sets = Vec::new();
+    for name in ["sphere.vtp", "sphere_ascii.vtp", "sphere_strips.vtp"] {
+        let m = tetcast::io::read_surface(&dir.join(name)).unwrap();
+        assert_eq!(m.triangles.len(), 64, "{name}");
+        for p in &m.positions {
+            assert!((p.length() - 0.5).abs() < 1e-6, "{name}: {p}");
+        }
+        let n = m.normals.as_ref().expect("point normals");
+        for (p, nr) in m.positions.iter().zip(n) {
+            assert!(
+                (*nr - *p * 2.0).length() < 1e-6,
+                "{name}: normal {nr} at {p}"
+            );
+        }
+        // Closed: every edge in exactly two triangles.
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        assert!(edges.values().all(|&c| c == 2), "{name}: not closed");
+        let set: BTreeSet<_> = m.triangles.iter().map(|&t| key(&m, t)).collect();
+        assert_eq!(set.len(), 64);
+        sets.push(set);
+    }
+    assert!(sets[0] == sets[1], "ascii: other triangles");
+    assert!(sets[0] == sets[2], "strips: other triangles");
+    // Errors name the file and the element.
+    let p = Path::new("s.vtp");
+    let e = tetcast::io::vtp::parse_vtp(
+        br#"<VTKFile type="UnstructuredGrid"><UnstructuredGrid/></VTKFile>"#,
+        p,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("s.vtp") && e.contains("must be PolyData"), "{e}");
+    let bad = br#"<VTKFile type="PolyData"><PolyData><Piece NumberOfPoints="3" NumberOfPolys="1">
+      <Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0</DataArray></Points>
+      <Polys><DataArray type="Int64" Name="connectivity" format="ascii">0 1 7</DataArray>
+      <DataArray type="Int64" Name="offsets" format="ascii">3</DataArray></Polys></Piece></PolyData></VTKFile>"#;
+    let e = tetcast::io::vtp::parse_vtp(bad, p).unwrap_err().to_string();
+    assert!(
+        e.contains("Piece 0 / Polys") && e.contains("cell 0 refers to point 7 of 3"),
+        "{e}"
+    );
+    let src = std::fs::read(dir.join("sphere_strips.vtp")).unwrap();
+    proptest::test_runner::TestRunner::new(common::readers::mutation_config())
+        .run(&common::readers::edits(), |e| {
+            let b = common::readers::mutate(&src, &e);
+            if let Err(err) = tetcast::io::vtp::parse_vtp(&b, p) {
+                proptest::prop_assert!(!err.to_string().contains('\n'));
+            }
+            Ok(())
+        })
+        .unwrap();
 }

@@ -36,6 +36,7 @@ pub mod text;
 pub mod vti;
 pub mod vtk_legacy;
 pub mod vtk_points;
+pub mod vtp;
 pub mod vtu;
 mod vtu_data;
 mod vtu_write;
@@ -44,8 +45,8 @@ mod xml;
 pub use crate::mesh::raw::{CellKind, Cells, RawField, RawMesh, StepInfo};
 
 /// Read an opaque surface (a triangle mesh) for a scene's `surfaces`: Wavefront `.obj`
-/// ([`obj::read_obj`], with its `.mtl` colours) or `.stl` ([`stl::read_stl`], binary or
-/// ASCII), by the file name's extension.
+/// ([`obj::read_obj`], with its `.mtl` colours), `.stl` ([`stl::read_stl`], binary or
+/// ASCII) or VTK XML PolyData `.vtp` ([`vtp::read_vtp`]), by the file name's extension.
 pub fn read_surface(path: &Path) -> Result<crate::surface::TriangleMesh> {
     let ext = path
         .extension()
@@ -54,8 +55,9 @@ pub fn read_surface(path: &Path) -> Result<crate::surface::TriangleMesh> {
     match ext.as_deref() {
         Some("obj") => obj::read_obj(path),
         Some("stl") => stl::read_stl(path),
+        Some("vtp") => vtp::read_vtp(path),
         _ => Err(Error::Unsupported(format!(
-            "{}: surfaces are read from .obj or .stl files",
+            "{}: surfaces are read from .obj, .stl or .vtp files",
             crate::base::text::show_path(path)
         ))),
     }

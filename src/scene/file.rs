@@ -785,7 +785,7 @@ fn surfaces(list: &[SurfaceFile], dir: Option<&Path>) -> Result<Vec<super::Scene
     for (i, sf) in list.iter().enumerate() {
         let at = format!("surfaces[{i}].path");
         if sf.path.is_empty() {
-            return Err(Error::scene(at, "must name a .obj or .stl file"));
+            return Err(Error::scene(at, "must name a .obj, .stl or .vtp file"));
         }
         let p = match dir {
             Some(d) => d.join(&sf.path),
