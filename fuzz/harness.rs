@@ -641,3 +641,62 @@ pub fn medit(data: &[u8]) {
         Err(e) => check_parse_error(&e, &[MEDIT_PATH, SOL_PATH], data),
     }
 }
+
+/// The paths given to the surface parsers (only used in messages).
+pub const OBJ_PATH: &str = "fuzz-input.obj";
+pub const MTL_PATH: &str = "fuzz-input.mtl";
+pub const STL_PATH: &str = "fuzz-input.stl";
+pub const VTP_PATH: &str = "fuzz-input.vtp";
+
+/// The mark that splits a `surface` input into an OBJ file and the MTL file its `mtllib`
+/// lines read.
+pub const MTL_MARK: &[u8] = b"@@mtl@@";
+
+/// Checks an accepted surface: the hierarchy builds, and its first hit of a few rays equals
+/// the brute force's (same distance and triangle).
+fn check_surface(m: tetcast::surface::TriangleMesh) {
+    let s = tetcast::surface::Surface::new(m).expect("a validated surface builds");
+    let Some((lo, hi)) = s.mesh().bounds() else {
+        return;
+    };
+    let c = 0.5 * (lo + hi);
+    let r = (hi - lo).length().max(1e-300);
+    for d in [
+        DVec3::new(1.0, 0.3, 0.2),
+        DVec3::new(-0.2, 1.0, 0.4),
+        DVec3::new(0.1, -0.3, -1.0),
+    ] {
+        if !(c.is_finite() && (c - d * r).is_finite()) {
+            continue;
+        }
+        let ray = Ray::new(c - d * (2.0 * r), d);
+        let a = s.first_hit(&ray, f64::INFINITY).map(|h| (h.t, h.triangle));
+        let b = s
+            .brute_force(&ray, f64::INFINITY)
+            .map(|h| (h.t, h.triangle));
+        assert_eq!(a, b, "BVH and brute force disagree on {ray:?}");
+    }
+}
+
+/// The three surface readers on the input: `parse_obj` on the part before [`MTL_MARK`]
+/// (its `mtllib` files read as the part after it), `parse_stl` and `parse_vtp` on all of it;
+/// each accepted surface goes through [`check_surface`].
+pub fn surface(data: &[u8]) {
+    let (obj, mtl) = match data.windows(MTL_MARK.len()).position(|w| w == MTL_MARK) {
+        Some(i) => (&data[..i], &data[i + MTL_MARK.len()..]),
+        None => (data, &[][..]),
+    };
+    let loader = |_: &str| Ok((mtl.to_vec(), Path::new(MTL_PATH).to_path_buf()));
+    match tetcast::io::obj::parse_obj(obj, Path::new(OBJ_PATH), &loader) {
+        Ok(m) => check_surface(m),
+        Err(e) => check_parse_error(&e, &[OBJ_PATH, MTL_PATH], data),
+    }
+    match tetcast::io::stl::parse_stl(data, Path::new(STL_PATH)) {
+        Ok(m) => check_surface(m),
+        Err(e) => check_parse_error(&e, &[STL_PATH], data),
+    }
+    match tetcast::io::vtp::parse_vtp(data, Path::new(VTP_PATH)) {
+        Ok(m) => check_surface(m),
+        Err(e) => check_parse_error(&e, &[VTP_PATH], data),
+    }
+}

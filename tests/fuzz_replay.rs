@@ -15,7 +15,7 @@ use std::path::PathBuf;
 type Target = (&'static str, fn(&[u8]));
 
 /// The fuzz targets and what each replays.
-const TARGETS: [Target; 8] = [
+const TARGETS: [Target; 9] = [
     ("vtu", harness::vtu),
     ("vtk", harness::vtk),
     ("tetgen", harness::tetgen),
@@ -24,6 +24,7 @@ const TARGETS: [Target; 8] = [
     ("mesh_build", harness::mesh_build),
     ("exodus", harness::exodus),
     ("medit", harness::medit),
+    ("surface", harness::surface),
 ];
 
 fn corpus_dir(target: &str) -> PathBuf {
