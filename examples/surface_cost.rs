@@ -3,8 +3,8 @@
 //!
 //! `cargo run --release --example surface_cost -- MESH SCENE.json SURFACE.obj|.stl SIZE [FRAMES]`
 //! (MESH: a mesh file or `gen:N`, a generated jittered grid of about N tets with the field
-//! `f`). Prints one line per figure; frames are medians of FRAMES (default 3) after one
-//! untimed frame, on all cores.
+//! `f`). Prints one line per figure; frames (on all cores) alternate without and with the
+//! surface, FRAMES times each (default 3) after one untimed round: the fastest and the median.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -44,53 +44,62 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         surface.triangle_count(),
         surface.build_s * 1e3
     );
-    // The rays alone, then the query, one thread, every pixel's ray.
-    let t0 = std::time::Instant::now();
-    let mut sum = 0.0;
-    for r in 0..size {
-        for col in 0..size {
-            sum += scene.camera.ray(r, col).dir.x;
+    // The rays alone, then the query, one thread, every pixel's ray: the fastest of 3.
+    let (mut rays_s, mut q, mut hits) = (f64::INFINITY, f64::INFINITY, 0u64);
+    for _ in 0..3 {
+        let t0 = std::time::Instant::now();
+        let mut sum = 0.0;
+        for r in 0..size {
+            for col in 0..size {
+                sum += scene.camera.ray(r, col).dir.x;
+            }
         }
-    }
-    let rays_s = t0.elapsed().as_secs_f64();
-    let t0 = std::time::Instant::now();
-    let mut hits = 0u64;
-    for r in 0..size {
-        for col in 0..size {
-            let ray = scene.camera.ray(r, col);
-            hits += u64::from(surface.first_hit(&ray, f64::INFINITY).is_some());
+        std::hint::black_box(sum);
+        rays_s = rays_s.min(t0.elapsed().as_secs_f64());
+        let t0 = std::time::Instant::now();
+        hits = 0;
+        for r in 0..size {
+            for col in 0..size {
+                let ray = scene.camera.ray(r, col);
+                hits += u64::from(surface.first_hit(&ray, f64::INFINITY).is_some());
+            }
         }
+        q = q.min(t0.elapsed().as_secs_f64());
     }
-    let q = t0.elapsed().as_secs_f64();
     let rays = (size as f64) * (size as f64);
     println!(
         "first-hit query: {:.1} ns per ray (1 thread; making the ray: {:.1} ns), {} of {} rays hit",
         (q - rays_s) / rays * 1e9,
-        rays_s / rays * 1e9 + sum * 0.0,
+        rays_s / rays * 1e9,
         hits,
         rays
     );
-    let mut timed = |with: bool| -> Result<f64, Box<dyn std::error::Error>> {
-        scene.surfaces = if with {
-            vec![SceneSurface::new(surface.clone())]
-        } else {
-            Vec::new()
-        };
-        render(&mesh, &scene, &RenderOptions::default())?;
-        let mut v = Vec::new();
-        for _ in 0..frames {
-            v.push(render(&mesh, &scene, &RenderOptions::default())?.seconds);
+    // Frames without and with the surface, alternating (so that a busy machine slows both
+    // alike): the fastest and the median of each.
+    let mut times = [Vec::new(), Vec::new()];
+    for round in 0..=frames {
+        for (k, with) in [false, true].into_iter().enumerate() {
+            scene.surfaces = if with {
+                vec![SceneSurface::new(surface.clone())]
+            } else {
+                Vec::new()
+            };
+            let s = render(&mesh, &scene, &RenderOptions::default())?.seconds;
+            if round > 0 {
+                times[k].push(s); // the first round is untimed
+            }
         }
-        Ok(median(v))
-    };
-    let without = timed(false)?;
-    let with = timed(true)?;
+    }
+    let fastest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    let [without, with] = times;
     println!(
-        "{size}x{size} frame: without surfaces {:.3} s ({:.0} ns per ray), with {:.3} s ({:.0} ns per ray)",
-        without,
-        without / rays * 1e9,
-        with,
-        with / rays * 1e9
+        "{size}x{size} frame, fastest (median) of {frames}: without surfaces {:.3} s ({:.3}), {:.0} ns per ray; with {:.3} s ({:.3}), {:.0} ns per ray",
+        fastest(&without),
+        median(without.clone()),
+        fastest(&without) / rays * 1e9,
+        fastest(&with),
+        median(with.clone()),
+        fastest(&with) / rays * 1e9
     );
     Ok(())
 }
