@@ -59,10 +59,13 @@ pub struct RenderOutput {
     pub image: Image,
     /// The mode's quantity per pixel (H×W, row 0 at the top): max scalar (MIP), mean scalar
     /// (average), optical depth (xray), ray distance of the first isosurface hit (iso);
-    /// NaN where the ray misses. `None` for DVR.
+    /// NaN where the ray misses. `None` for DVR. Where an opaque surface or the depth input
+    /// ends the ray, of the part in front of it (NaN when no volume, or no isosurface, is in
+    /// front).
     pub values: Option<Vec<f32>>,
     /// Ray distance where the accumulated opacity first passed the threshold (NaN where it
-    /// never did), when asked for.
+    /// never did; the occluder's distance where the volume in front of an opaque surface or
+    /// the depth input never did), when asked for.
     pub depth: Option<Vec<f32>>,
     /// Traversal counters over all rays.
     pub stats: TraceStats,
