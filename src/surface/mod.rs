@@ -721,6 +721,38 @@ mod tests {
     }
 
     #[test]
+    fn shading_normals_interpolate_the_vertex_normals() {
+        let mut m = TriangleMesh {
+            positions: vec![DVec3::ZERO, DVec3::X, DVec3::Y],
+            triangles: vec![[0, 1, 2]],
+            normals: Some(vec![
+                DVec3::Z,
+                DVec3::new(1.0, 0.0, 1.0),
+                DVec3::new(0.0, 2.0, 2.0),
+            ]),
+            colors: None,
+        };
+        let s = Surface::new(m.clone()).unwrap();
+        let ray = Ray::new(DVec3::new(0.25, 0.5, 1.0), -DVec3::Z);
+        let h = s.first_hit(&ray, f64::INFINITY).unwrap();
+        assert_eq!(h.t, 1.0);
+        let w = h.weights;
+        assert!(
+            (w[0] - 0.25).abs() < 1e-15
+                && (w[1] - 0.25).abs() < 1e-15
+                && (w[2] - 0.5).abs() < 1e-15
+        );
+        let want =
+            (DVec3::Z * 0.25 + DVec3::new(1.0, 0.0, 1.0) * 0.25 + DVec3::new(0.0, 2.0, 2.0) * 0.5)
+                .normalize();
+        assert!((s.normal_at(&h) - want).length() < 1e-15);
+        // Zero normals (an OBJ object without `vn`): the triangle's own normal.
+        m.normals = Some(vec![DVec3::ZERO; 3]);
+        let s = Surface::new(m).unwrap();
+        assert_eq!(s.normal_at(&h), DVec3::Z);
+    }
+
+    #[test]
     fn bad_meshes_are_refused_with_a_reason() {
         let mut m = quad_mesh();
         m.triangles.push([0, 1, 7]);
