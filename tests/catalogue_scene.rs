@@ -197,6 +197,37 @@ fn scene_errors() {
             edit(s, "\"eye\": [3, 0.5, 0.4]", "\"eye\": [3, 0.5]"),
             vec!["at camera.eye", "invalid length 2", "line 3"],
         ),
+        (
+            "surface-missing",
+            edit(
+                s,
+                "\"field\": \"f\",",
+                "\"field\": \"f\", \"surfaces\": [{\"path\": \"nosuch.obj\"}],",
+            ),
+            vec!["at surfaces[0].path", "nosuch.obj", "No such file"],
+        ),
+        (
+            "surface-extension",
+            edit(
+                s,
+                "\"field\": \"f\",",
+                "\"field\": \"f\", \"surfaces\": [{\"path\": \"body.ply\"}],",
+            ),
+            vec!["at surfaces[0].path", "body.ply", ".obj, .stl or .vtp"],
+        ),
+        (
+            "surface-lighting",
+            edit(
+                s,
+                "\"field\": \"f\",",
+                "\"field\": \"f\", \"surfaces\": [{\"path\": \"b.obj\", \"lighting\": \"phong\"}],",
+            ),
+            vec![
+                "at surfaces[0].lighting",
+                "unknown lighting 'phong'",
+                "\"none\" or \"shaded\"",
+            ],
+        ),
     ];
     assert_no_failures(run_scene_cases(&cases));
 }
