@@ -2,7 +2,7 @@
 //! triangle of a strip, orientation alternating as VTK defines) of every `Piece`, with the
 //! point normals when `PointData` names a `Normals` array (3 components). `Verts` and `Lines`
 //! are ignored. Decoding (byte order, header type, compressors, inline/appended, ascii) is
-//! the `.vtu` reader's ([`super::vtu_data`]).
+//! the `.vtu` reader's (`io::vtu_data`).
 
 use std::path::Path;
 
