@@ -24,6 +24,7 @@ const RO: RenderOptions = RenderOptions {
     cancel: None,
     depth: false,
     refined: None,
+    depth_in: None,
 };
 
 /// Kuhn cubes of side 1/n over [0,1]³ (vertex coordinates `i / n`), keeping the cubes

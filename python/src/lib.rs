@@ -208,6 +208,7 @@ impl NativeMesh {
             refined: progress
                 .is_some()
                 .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
+            depth_in: None,
         };
         std::thread::scope(|s| {
             let worker = s.spawn(|| {

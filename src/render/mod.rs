@@ -23,7 +23,7 @@ pub use adaptive::{render_adaptive, Refinement};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
-pub use occlusion::{Occluders, Occlusion};
+pub use occlusion::{DepthImage, Occluders, Occlusion};
 pub use shade::{shade_pixel, shade_ray, RayProbe};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
@@ -59,6 +59,10 @@ pub struct RenderOptions<'a> {
     /// image (once, for a full render). Together with `"sampling"` adaptive (τ = 0 for the
     /// exact full image) this is a progressive render.
     pub refined: Option<RefinedFn<'a>>,
+    /// Another renderer's opaque pass: per pixel the ray distance where rays end
+    /// ([`DepthImage`]; the camera's size). The image is then the volume in front of it
+    /// (transparent where nothing is in front), to be composited over that pass.
+    pub depth_in: Option<&'a DepthImage>,
 }
 
 /// A rendered image and what it took.
@@ -68,10 +72,13 @@ pub struct RenderOutput {
     pub image: Image,
     /// The mode's quantity per pixel (H×W, row 0 at the top): max scalar (MIP), mean scalar
     /// (average), optical depth (xray), ray distance of the first isosurface hit (iso);
-    /// NaN where the ray misses. `None` for DVR.
+    /// NaN where the ray misses. `None` for DVR. Where an opaque surface or the depth input
+    /// ends the ray, of the part in front of it (NaN when no volume, or no isosurface, is in
+    /// front).
     pub values: Option<Vec<f32>>,
     /// Ray distance where the accumulated opacity first passed the threshold (NaN where it
-    /// never did), when asked for.
+    /// never did; the occluder's distance where the volume in front of an opaque surface or
+    /// the depth input never did), when asked for.
     pub depth: Option<Vec<f32>>,
     /// Traversal counters over all rays.
     pub stats: TraceStats,
@@ -228,7 +235,20 @@ pub fn render_source<Src: RaySource>(
         max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
     };
-    let occluders = Occluders::none();
+    // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
+    if let Some(d) = opts.depth_in {
+        if (d.width, d.height) != (scene.width(), scene.height()) {
+            return Err(Error::Unsupported(format!(
+                "the depth input is {}x{}, the image {}x{}: they must be the same size",
+                d.width,
+                d.height,
+                scene.width(),
+                scene.height()
+            )));
+        }
+    }
+    let surface_shading = scene.shading.clone().unwrap_or_default();
+    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in);
     let frame = Frame {
         src,
         camera: &scene.camera,
