@@ -437,7 +437,8 @@ mod random_scenes {
 
         /// Any image size, spacing and tolerance, and cameras outside, grazing and inside
         /// the non-convex torus: no panic, every pixel finite, traced pixels exactly the
-        /// full render's, τ = 0 the full render, and the error within τ on average.
+        /// full render's, τ = 0 the full render. (No error bound: a torus seen between
+        /// the first lattice's rays of a tiny image is missed, as documented.)
         #[test]
         fn adaptive_is_sound_on_random_views(
             w in 1u32..90, h in 1u32..90, spacing in 1u32..20, tol in 0.0f64..0.2,
@@ -456,8 +457,6 @@ mod random_scenes {
             prop_assert_eq!(ad.stats.pixels, (w * h) as u64);
             prop_assert_eq!(ad.stats.lost_rays, 0);
             prop_assert!(ad.stats.rays <= full.stats.rays);
-            let [mean, _, _] = error_stats(diffs(&full, &ad));
-            prop_assert!(mean <= tol.max(1e-9), "mean error {} at τ {}", mean, tol);
             // Each traced pixel (one ray each) is the full render's, bit for bit.
             let equal = ad.image.pixels.iter().zip(&full.image.pixels)
                 .filter(|(x, y)| x.iter().zip(y.iter()).all(|(p, q)| p.to_bits() == q.to_bits()))
@@ -465,4 +464,34 @@ mod random_scenes {
             prop_assert!(equal >= ad.stats.rays, "{} pixels equal the full render, {} traced", equal, ad.stats.rays);
         }
     }
+}
+
+/// With an opaque surface (the body in the flow): τ = 0 is the full render, and the
+/// surface's outline is traced, not blurred: at τ = 1 the pixels where the ray ends on the
+/// body (opaque: alpha 1) are the same as the full render's; the error stays small.
+#[test]
+fn surface_outlines_are_traced() {
+    let m = mesh("body_in_flow");
+    let mut s = scene("meshes/body_in_flow.scene.json", 200);
+    assert_eq!(s.surfaces.len(), 1);
+    let full = render(&m, &s, &opts(true)).unwrap();
+    let zero = render(&m, &adaptive(&s, 0.0, 8), &opts(true)).unwrap();
+    assert_identical(&full, &zero, "body in flow, τ = 0");
+    let ad = render(&m, &adaptive(&s, 1.0, 8), &opts(false)).unwrap();
+    let body = |o: &RenderOutput| -> Vec<bool> {
+        o.image.pixels.iter().map(|p| p[3] >= 0.999_999).collect()
+    };
+    let (bf, ba) = (body(&full), body(&ad));
+    let n = bf.iter().filter(|&&x| x).count();
+    assert!(n > 1000, "the body covers {n} pixels");
+    let wrong = bf.iter().zip(&ba).filter(|(a, b)| a != b).count();
+    assert_eq!(wrong, 0, "{wrong} pixels on the body in one render only");
+    s.sampling = Sampling::Adaptive(AdaptiveSampling::default());
+    let ad = render(&m, &s, &opts(false)).unwrap();
+    let [mean, p999, _] = error_stats(diffs(&full, &ad));
+    assert!(
+        mean <= 1e-3 && p999 <= 0.01,
+        "τ = 0.01: mean {mean}, 99.9 % {p999}"
+    );
+    assert!(ad.stats.rays < full.stats.rays, "{} rays", ad.stats.rays);
 }
