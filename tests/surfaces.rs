@@ -328,6 +328,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         grads: None,
         max_grad: 0.0,
         depth_threshold: None,
+        clip: &sc.clipping,
     };
     let mut hits = 0;
     for r in 0..scene.height() {

@@ -12,6 +12,7 @@
 
 pub mod budget;
 pub mod camera;
+pub mod clip;
 pub mod colormap;
 pub mod error;
 pub mod image;

@@ -259,6 +259,8 @@ pub struct PixelSetup<'a> {
     pub max_grad: f64,
     /// Record the depth where the opacity first passes this threshold.
     pub depth_threshold: Option<f64>,
+    /// The scene's clip planes, crop box and cap (applied per ray by the drivers).
+    pub clip: &'a crate::base::clip::Clipping,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {

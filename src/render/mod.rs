@@ -234,6 +234,7 @@ pub fn render_source<Src: RaySource>(
         grads,
         max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
+        clip: &scene.clipping,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

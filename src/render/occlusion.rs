@@ -34,6 +34,8 @@ pub struct Occlusion {
 impl Occlusion {
     /// The `id` of a hit given by a depth image.
     pub const DEPTH_IMAGE: u32 = u32::MAX - 1;
+    /// The `id` of the cap of a clipped volume (the cut face), in a [`super::RayProbe`].
+    pub const CAP: u32 = u32::MAX - 2;
 }
 
 /// Per-pixel ray distances where rays end (H×W, row 0 at the top, world units along each
@@ -218,16 +220,38 @@ impl<'a> Occluders<'a> {
     /// The first occluder along `ray`, the ray through pixel (`row`, `col`).
     #[inline]
     pub fn first_hit(&self, ray: &Ray, row: u32, col: u32) -> Option<Occlusion> {
+        self.first_hit_from(ray, row, col, 0.0)
+    }
+
+    /// The first occluder along `ray` at `t ≥ t_min` (surfaces clipped away in front of
+    /// `t_min` do not count; a depth-image distance is kept as it is, even before
+    /// `t_min`).
+    #[inline]
+    pub fn first_hit_from(&self, ray: &Ray, row: u32, col: u32, t_min: f64) -> Option<Occlusion> {
+        // Surfaces are searched along the part of the ray from `t_min` on.
+        let shifted;
+        let (query, offset) = if t_min > 0.0 {
+            shifted = Ray {
+                origin: ray.at(t_min),
+                dir: ray.dir,
+                t_max: ray.t_max - t_min,
+            };
+            (&shifted, t_min)
+        } else {
+            (ray, 0.0)
+        };
+        let ray = query;
         let mut best = self.depth.and_then(|d| d.at(row, col)).map(|t| Occlusion {
             t,
             rgba: [0.0; 4],
             id: Occlusion::DEPTH_IMAGE,
         });
         for (i, s) in self.surfaces.iter().enumerate() {
-            let limit = best.map_or(f64::INFINITY, |b| b.t);
-            let Some(h) = s.geometry.first_hit(ray, limit) else {
+            let limit = best.map_or(f64::INFINITY, |b| b.t - offset);
+            let Some(mut h) = s.geometry.first_hit(ray, limit) else {
                 continue;
             };
+            h.t += offset;
             // Another surface at exactly the same distance: the first one listed.
             if best.is_some_and(|b| b.id != Occlusion::DEPTH_IMAGE && h.t >= b.t) {
                 continue;

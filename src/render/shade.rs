@@ -1,7 +1,7 @@
 //! Shading one ray: the seam every image driver uses (the tile loop, and any other sampler:
 //! adaptive refinement, image bands of a distributed render, sub-pixel jitter).
 
-use super::occlusion::{composite_behind, Occluders};
+use super::occlusion::{composite_behind, Occluders, Occlusion};
 use crate::base::camera::Camera;
 use crate::base::ray::Ray;
 use crate::integrate::average::{Average, Xray};
@@ -91,26 +91,69 @@ pub fn shade_pixel<Src: RaySource>(
     probe: Option<&mut RayProbe>,
 ) -> PixelValue {
     let mut ray = camera.ray(row, col);
+    let mut own_probe = RayProbe::default();
+    let probing = probe.is_some();
+    let probe = match probe {
+        Some(p) => {
+            *p = RayProbe::default();
+            p
+        }
+        None => &mut own_probe,
+    };
+    // Clipping: the ray keeps one range [t0, t1] (the kept region is convex).
+    let mut clip = ClipStart::NONE;
+    if !setup.clip.is_empty() {
+        match setup.clip.kept(&ray) {
+            None => return empty_pixel(setup, stats, probe),
+            Some(k) => {
+                ray.t_max = k.t1;
+                clip.t_min = k.t0;
+                clip.cap = setup.clip.cap && k.cut;
+            }
+        }
+    }
     let hit = if occluders.is_empty() {
         None
     } else {
-        occluders.first_hit(&ray, row, col)
+        occluders.first_hit_from(&ray, row, col, clip.t_min)
     };
     if let Some(h) = hit {
-        ray = ray.with_t_max(h.t);
-    }
-    let mut p = match probe {
-        Some(pr) => {
-            *pr = RayProbe::default();
-            if let Some(h) = hit {
-                pr.occluder = h.id;
-            }
-            shade_ray_impl::<Src, true>(src, &ray, setup, scratch, stats, pr)
+        if h.t <= clip.t_min {
+            // A depth input in front of the kept region: nothing of the volume shows.
+            probe.occluder = h.id;
+            let mut p = empty_pixel(setup, stats, probe);
+            p.rgba = composite_behind(p.rgba, h.rgba);
+            return p;
         }
-        None => {
-            shade_ray_impl::<Src, false>(src, &ray, setup, scratch, stats, &mut RayProbe::default())
+        ray = ray.with_t_max(h.t);
+        probe.occluder = h.id;
+    }
+    let mut extras = Extras { probe, clip };
+    let clipped = extras.clip.t_min > 0.0;
+    let mut p = match (probing, clipped) {
+        (true, true) => {
+            shade_ray_impl::<Src, true, true>(src, &ray, setup, scratch, stats, &mut extras)
+        }
+        (true, false) => {
+            shade_ray_impl::<Src, true, false>(src, &ray, setup, scratch, stats, &mut extras)
+        }
+        (false, true) => {
+            shade_ray_impl::<Src, false, true>(src, &ray, setup, scratch, stats, &mut extras)
+        }
+        (false, false) => {
+            shade_ray_impl::<Src, false, false>(src, &ray, setup, scratch, stats, &mut extras)
         }
     };
+    if let Some(s) = extras.clip.cap_scalar {
+        // The cut face, opaque, in the transfer function's colour of the field there.
+        let (rgb, _) = setup.tf.color_opacity(s);
+        p.rgba = composite_behind(p.rgba, [rgb[0], rgb[1], rgb[2], 1.0]);
+        if setup.depth_threshold.is_some() && p.depth.is_nan() {
+            p.depth = extras.clip.t_min;
+        }
+        extras.probe.occluder = Occlusion::CAP;
+        return p;
+    }
     if let Some(h) = hit {
         p.rgba = composite_behind(p.rgba, h.rgba);
         if setup.depth_threshold.is_some() && p.depth.is_nan() {
@@ -118,6 +161,25 @@ pub fn shade_pixel<Src: RaySource>(
         }
     }
     p
+}
+
+/// A ray source with nothing in it: a ray that the clipping removed entirely.
+struct NoVolume;
+
+impl RaySource for NoVolume {
+    type Scratch = ();
+    fn trace_ray<S: SegmentSink>(&self, _: &Ray, _: &mut S, _: &mut (), _: &mut TraceStats) {}
+}
+
+/// The pixel of a ray that meets nothing (the scheme's empty value), counted as a ray.
+fn empty_pixel(setup: &PixelSetup, stats: &mut TraceStats, probe: &mut RayProbe) -> PixelValue {
+    stats.rays += 1;
+    let mut extras = Extras {
+        probe,
+        clip: ClipStart::NONE,
+    };
+    let ray = Ray::new(glam::DVec3::ZERO, glam::DVec3::X);
+    shade_ray_impl::<NoVolume, false, false>(&NoVolume, &ray, setup, &mut (), stats, &mut extras)
 }
 
 /// Trace `ray` through `src` into the per-ray integrator `setup` describes, and finish the
@@ -130,63 +192,163 @@ pub fn shade_ray<Src: RaySource>(
     scratch: &mut Src::Scratch,
     stats: &mut TraceStats,
 ) -> PixelValue {
-    shade_ray_impl::<Src, false>(src, ray, setup, scratch, stats, &mut RayProbe::default())
+    let mut probe = RayProbe::default();
+    let mut extras = Extras {
+        probe: &mut probe,
+        clip: ClipStart::NONE,
+    };
+    shade_ray_impl::<Src, false, false>(src, ray, setup, scratch, stats, &mut extras)
 }
 
-/// [`shade_ray`], also filling `probe` when `PROBE` (a separate monomorphisation, so the
-/// plain path pays nothing).
+/// The per-ray state a driver adds to the integrator: the probe (filled when `PROBE`) and
+/// the clipped start of the ray (used when `CLIP`).
+struct Extras<'p> {
+    probe: &'p mut RayProbe,
+    clip: ClipStart,
+}
+
+/// Where a clipped ray starts, and the cap found there.
+#[derive(Debug, Clone, Copy)]
+struct ClipStart {
+    /// Segments before this distance are dropped, the one across it is cut there.
+    t_min: f64,
+    /// Look for a cap at `t_min` (it is on a cut).
+    cap: bool,
+    /// The field's value at `t_min` when the cut is inside the mesh and `cap` is set (the
+    /// ray then ended there).
+    cap_scalar: Option<f64>,
+    /// A segment past `t_min` was seen.
+    started: bool,
+}
+
+impl ClipStart {
+    const NONE: ClipStart = ClipStart {
+        t_min: 0.0,
+        cap: false,
+        cap_scalar: None,
+        started: false,
+    };
+}
+
+/// A per-ray integrator that sees only the part of the ray from `t_min` on (a clip plane
+/// or crop box in front), and finds the cap.
+struct Clipped<'c, P> {
+    inner: P,
+    state: &'c mut ClipStart,
+}
+
+impl<P: SegmentSink> SegmentSink for Clipped<'_, P> {
+    #[inline(always)]
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        let t_min = self.state.t_min;
+        if seg.t1 <= t_min {
+            return Flow::Continue;
+        }
+        if !self.state.started {
+            self.state.started = true;
+            if self.state.cap && seg.t0 <= t_min {
+                self.state.cap_scalar = Some(seg.scalar_at(t_min));
+                return Flow::Stop;
+            }
+        }
+        if seg.t0 < t_min {
+            let cut = Segment {
+                t0: t_min,
+                s0: seg.scalar_at(t_min),
+                ..*seg
+            };
+            return self.inner.segment(&cut);
+        }
+        self.inner.segment(seg)
+    }
+    #[inline]
+    fn pass_end(&mut self) {
+        self.inner.pass_end()
+    }
+}
+
+/// [`shade_ray`], also filling the probe when `PROBE` and clipping the ray's start when
+/// `CLIP` (separate monomorphisations, so the plain path pays nothing).
 #[inline]
-fn shade_ray_impl<Src: RaySource, const PROBE: bool>(
+fn shade_ray_impl<Src: RaySource, const PROBE: bool, const CLIP: bool>(
     src: &Src,
     ray: &Ray,
     setup: &PixelSetup,
     scratch: &mut Src::Scratch,
     stats: &mut TraceStats,
-    probe: &mut RayProbe,
+    extras: &mut Extras,
 ) -> PixelValue {
     #[inline(always)]
-    fn run<Src: RaySource, P: PixelIntegrator, const PROBE: bool>(
+    fn run<Src: RaySource, P: PixelIntegrator, const PROBE: bool, const CLIP: bool>(
         src: &Src,
         ray: &Ray,
         mut p: P,
         scratch: &mut Src::Scratch,
         stats: &mut TraceStats,
-        probe: &mut RayProbe,
+        extras: &mut Extras,
     ) -> PixelValue {
+        let passes = stats.passes;
+        let v = match (PROBE, CLIP) {
+            (false, false) => {
+                src.trace_ray(ray, &mut p, scratch, stats);
+                p.finish()
+            }
+            (true, false) => {
+                let mut w = Probed {
+                    inner: p,
+                    probe: extras.probe,
+                };
+                src.trace_ray(ray, &mut w, scratch, stats);
+                w.finish()
+            }
+            (false, true) => {
+                let mut c = Clipped {
+                    inner: p,
+                    state: &mut extras.clip,
+                };
+                src.trace_ray(ray, &mut c, scratch, stats);
+                c.inner.finish()
+            }
+            (true, true) => {
+                let mut c = Clipped {
+                    inner: Probed {
+                        inner: p,
+                        probe: extras.probe,
+                    },
+                    state: &mut extras.clip,
+                };
+                src.trace_ray(ray, &mut c, scratch, stats);
+                c.inner.finish()
+            }
+        };
         if PROBE {
-            let passes = stats.passes;
-            let mut w = Probed { inner: p, probe };
-            src.trace_ray(ray, &mut w, scratch, stats);
-            w.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
-            w.finish()
-        } else {
-            src.trace_ray(ray, &mut p, scratch, stats);
-            p.finish()
+            extras.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
         }
+        v
     }
     let tf = setup.tf;
     match setup.compositing {
-        Compositing::Dvr { early_termination } => run::<Src, _, PROBE>(
+        Compositing::Dvr { early_termination } => run::<Src, _, PROBE, CLIP>(
             src,
             ray,
             setup.dvr(*early_termination),
             scratch,
             stats,
-            probe,
+            extras,
         ),
         Compositing::DvrBackToFront => {
-            run::<Src, _, PROBE>(src, ray, BackToFront::new(tf), scratch, stats, probe)
+            run::<Src, _, PROBE, CLIP>(src, ray, BackToFront::new(tf), scratch, stats, extras)
         }
         Compositing::DvrRiemann {
             step,
             early_termination,
-        } => run::<Src, _, PROBE>(
+        } => run::<Src, _, PROBE, CLIP>(
             src,
             ray,
             RiemannDvr::new(tf, *step, *early_termination),
             scratch,
             stats,
-            probe,
+            extras,
         ),
         Compositing::Surfaces {
             volume,
@@ -203,22 +365,24 @@ fn shade_ray_impl<Src: RaySource, const PROBE: bool>(
                 isosurfaces,
                 *early_termination,
             );
-            run::<Src, _, PROBE>(src, ray, p, scratch, stats, probe)
+            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
         }
         Compositing::Mip => {
             let p = Mapped {
                 tf,
                 inner: Mip::default(),
             };
-            run::<Src, _, PROBE>(src, ray, p, scratch, stats, probe)
+            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
         }
         Compositing::Average => {
             let p = Mapped {
                 tf,
                 inner: Average::default(),
             };
-            run::<Src, _, PROBE>(src, ray, p, scratch, stats, probe)
+            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
         }
-        Compositing::Xray => run::<Src, _, PROBE>(src, ray, Xray::new(tf), scratch, stats, probe),
+        Compositing::Xray => {
+            run::<Src, _, PROBE, CLIP>(src, ray, Xray::new(tf), scratch, stats, extras)
+        }
     }
 }

@@ -37,9 +37,8 @@ pub fn render_volume(
     let mut sc = scene.fitted(vol.range())?.into_owned();
     sc.integrator = Integrator::Exact;
     let compositing = sc.compositing();
-    let tf = compositing
-        .skips_transparent()
-        .then_some(&sc.transfer_function);
+    // A cap needs the segment at the cut even where the transfer function is transparent.
+    let tf = (compositing.skips_transparent() && !sc.clipping.cap).then_some(&sc.transfer_function);
     let marcher = Marcher::new(vol, march_options(vol, &sc, skipping), tf)?;
     let grads = compositing
         .needs_gradients()

@@ -10,8 +10,8 @@ use serde::Deserialize;
 
 use super::fit::{self, FitOpacity, TfFit};
 use super::{
-    AdaptiveSampling, Integrator, Interpolation, Mode, Order, Sampling, Scene, MAX_IMAGE_SIDE,
-    MAX_LIGHTS,
+    AdaptiveSampling, Clipping, Integrator, Interpolation, Mode, Order, Sampling, Scene,
+    MAX_IMAGE_SIDE, MAX_LIGHTS,
 };
 use crate::base::camera::{Camera, Projection};
 use crate::base::colormap;
@@ -58,6 +58,28 @@ struct SceneFile {
     sampling: Option<SamplingFile>,
     #[serde(default)]
     surfaces: Option<Vec<SurfaceFile>>,
+    #[serde(default)]
+    clip_planes: Option<Vec<ClipPlaneFile>>,
+    #[serde(default)]
+    crop_box: Option<CropBoxFile>,
+    #[serde(default)]
+    cap: Option<bool>,
+}
+
+/// One entry of `clip_planes`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClipPlaneFile {
+    origin: [f64; 3],
+    normal: [f64; 3],
+}
+
+/// `crop_box`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CropBoxFile {
+    min: [f64; 3],
+    max: [f64; 3],
 }
 
 /// One entry of `surfaces`.
@@ -812,6 +834,22 @@ impl SceneFile {
         if let Some(list) = &self.surfaces {
             b = b.surfaces(surfaces(list, dir)?);
         }
+        b = b.clipping(Clipping {
+            planes: self
+                .clip_planes
+                .iter()
+                .flatten()
+                .map(|p| super::ClipPlane {
+                    origin: DVec3::from_array(p.origin),
+                    normal: DVec3::from_array(p.normal),
+                })
+                .collect(),
+            crop_box: self.crop_box.as_ref().map(|c| super::CropBox {
+                min: DVec3::from_array(c.min),
+                max: DVec3::from_array(c.max),
+            }),
+            cap: self.cap.unwrap_or(false),
+        });
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

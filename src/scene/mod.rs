@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::base::camera::Camera;
+pub use crate::base::clip::{ClipPlane, Clipping, CropBox, MAX_CLIP_PLANES};
 use crate::base::error::{Error, Result};
 use crate::base::text::num;
 use crate::base::transfer::TransferFunction;
@@ -157,6 +158,8 @@ pub struct Scene {
     /// Opaque surfaces: every ray stops at the first one it hits (see
     /// [`crate::render::Occluders`]).
     pub surfaces: Vec<SceneSurface>,
+    /// Clip planes, crop box and cap (nothing cut by default).
+    pub clipping: Clipping,
 }
 
 /// Most entries in a scene's `surfaces`.
@@ -216,6 +219,7 @@ impl Scene {
                 sampling: Sampling::Full,
                 fit: None,
                 surfaces: Vec::new(),
+                clipping: Clipping::default(),
             },
         }
     }
@@ -362,6 +366,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Clip planes, a crop box and the cap (see [`Clipping`]).
+    pub fn clipping(mut self, c: Clipping) -> Self {
+        self.scene.clipping = c;
+        self
+    }
+
     /// Opaque surfaces (rays stop at the first one they hit).
     pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
         self.scene.surfaces = s;
@@ -471,6 +481,61 @@ fn check_options(s: &Scene) -> Result<()> {
         }
     }
     check_surfaces(s)?;
+    check_clipping(&s.clipping)?;
+    Ok(())
+}
+
+/// Clip planes (finite, non-zero normals, at most [`MAX_CLIP_PLANES`]), the crop box
+/// (finite, `min < max` on every axis) and the cap (needs something to cut).
+fn check_clipping(c: &Clipping) -> Result<()> {
+    if c.planes.len() > MAX_CLIP_PLANES {
+        return Err(Error::scene(
+            "clip_planes",
+            format!("{} planes; at most {MAX_CLIP_PLANES}", c.planes.len()),
+        ));
+    }
+    let finite =
+        |v: glam::DVec3| v.is_finite() && v.abs().max_element() <= crate::base::ray::COORD_MAX;
+    for (i, p) in c.planes.iter().enumerate() {
+        if !finite(p.origin) {
+            return Err(Error::scene(
+                format!("clip_planes[{i}].origin"),
+                "coordinates must be finite numbers",
+            ));
+        }
+        if !finite(p.normal) || p.normal == glam::DVec3::ZERO {
+            return Err(Error::scene(
+                format!("clip_planes[{i}].normal"),
+                "must be a finite, non-zero vector",
+            ));
+        }
+    }
+    if let Some(b) = &c.crop_box {
+        for (k, v) in [("min", b.min), ("max", b.max)] {
+            if !finite(v) {
+                return Err(Error::scene(
+                    format!("crop_box.{k}"),
+                    "coordinates must be finite numbers",
+                ));
+            }
+        }
+        if let Some(a) = (0..3).find(|&a| b.min[a] >= b.max[a]) {
+            return Err(Error::scene(
+                "crop_box",
+                format!(
+                    "min[{a}] = {} must be below max[{a}] = {}",
+                    num(b.min[a]),
+                    num(b.max[a])
+                ),
+            ));
+        }
+    }
+    if c.cap && c.is_empty() {
+        return Err(Error::scene(
+            "cap",
+            "\"cap\" needs \"clip_planes\" or \"crop_box\" (there is no cut face to draw)",
+        ));
+    }
     Ok(())
 }
 
