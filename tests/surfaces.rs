@@ -329,6 +329,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         max_grad: 0.0,
         depth_threshold: None,
         clip: &sc.clipping,
+        samples_per_pixel: 1,
     };
     let mut hits = 0;
     for r in 0..scene.height() {

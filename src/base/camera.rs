@@ -179,8 +179,15 @@ impl Camera {
     /// The ray through the centre of pixel (`row`, `col`), row 0 at the top.
     #[inline]
     pub fn ray(&self, row: u32, col: u32) -> Ray {
-        let x = 2.0 * (col as f64 + 0.5) / self.width as f64 - 1.0;
-        let y = 1.0 - 2.0 * (row as f64 + 0.5) / self.height as f64;
+        self.ray_at(row, col, 0.5, 0.5)
+    }
+
+    /// The ray through the point (`fx`, `fy`) of pixel (`row`, `col`): `fx` from the
+    /// pixel's left edge, `fy` from its top edge, in pixels (`0.5, 0.5` is the centre).
+    #[inline]
+    pub fn ray_at(&self, row: u32, col: u32, fx: f64, fy: f64) -> Ray {
+        let x = 2.0 * (col as f64 + fx) / self.width as f64 - 1.0;
+        let y = 1.0 - 2.0 * (row as f64 + fy) / self.height as f64;
         self.ray_ndc(x, y)
     }
 }

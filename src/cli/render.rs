@@ -105,6 +105,27 @@ pub struct RenderArgs {
     /// viewer watching the file refreshes). With full sampling, every pixel is still traced.
     #[arg(long)]
     progressive: bool,
+    /// Rays per pixel, a square (4, 9, 16, …; replaces the scene's "samples_per_pixel"):
+    /// stratified over the pixel and averaged (anti-aliased edges, N times the rays).
+    #[arg(long, value_name = "N", value_parser = parse_spp)]
+    spp: Option<u32>,
+}
+
+fn parse_spp(s: &str) -> std::result::Result<u32, String> {
+    let max = tetcast::scene::MAX_SAMPLES_PER_PIXEL;
+    let n: u32 = s.trim().parse().map_err(|_| {
+        format!(
+            "'{}' is not a number of rays",
+            tetcast::base::text::short(s)
+        )
+    })?;
+    let m = (n as f64).sqrt().round() as u32;
+    if n == 0 || n > max || m * m != n {
+        return Err(format!(
+            "{n}: give a square from 1 to {max} (1, 4, 9, 16, …)"
+        ));
+    }
+    Ok(n)
 }
 
 pub(crate) fn parse_tolerance(s: &str) -> std::result::Result<f64, String> {
@@ -526,6 +547,9 @@ fn frame_scene(a: &RenderArgs, file_scene: &Option<Scene>, data: &DataSummary) -
         if let Some(c) = &a.colormap {
             recolor(&mut scene, c)?;
         }
+    }
+    if let Some(n) = a.spp {
+        scene.samples_per_pixel = n;
     }
     sampling_override(&mut scene, a.adaptive, a.progressive);
     Ok(scene)

@@ -261,6 +261,8 @@ pub struct PixelSetup<'a> {
     pub depth_threshold: Option<f64>,
     /// The scene's clip planes, crop box and cap (applied per ray by the drivers).
     pub clip: &'a crate::base::clip::Clipping,
+    /// Rays per pixel, a square m² (1: the pixel centre; see `render::shade_pixel`).
+    pub samples_per_pixel: u32,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {

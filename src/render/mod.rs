@@ -24,7 +24,7 @@ pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
 pub use occlusion::{DepthImage, Occluders, Occlusion};
-pub use shade::{shade_pixel, shade_ray, RayProbe};
+pub use shade::{shade_pixel, shade_ray, shade_sample, sub_pixel, RayProbe, SubPixel};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
 
@@ -235,6 +235,7 @@ pub fn render_source<Src: RaySource>(
         max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
         clip: &scene.clipping,
+        samples_per_pixel: scene.samples_per_pixel,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

@@ -73,10 +73,12 @@ impl<P: PixelIntegrator> PixelIntegrator for Probed<'_, P> {
     }
 }
 
-/// Shade the ray through the centre of pixel (`row`, `col`) of `camera`: the first occluder
-/// limits the ray, the volume in front is shaded by [`shade_ray`], the occluder's colour is
-/// composited behind it, and where the volume's opacity never reached the depth threshold
-/// the depth is the occluder's distance. `probe`, when given, records what the ray met.
+/// Shade pixel (`row`, `col`) of `camera`: one ray through its centre, or, with
+/// `setup.samples_per_pixel` = m² > 1, m × m stratified rays (one at a fixed pseudo-random
+/// place in each of m × m equal cells of the pixel, the same for every render) averaged with
+/// equal weights (a box filter): premultiplied colour averaged, the mode's value averaged
+/// over the rays that have one (NaN if none), the depth the nearest. Each ray is shaded by
+/// [`shade_sample`]. `probe`, when given, records what the first ray met.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn shade_pixel<Src: RaySource>(
@@ -90,7 +92,106 @@ pub fn shade_pixel<Src: RaySource>(
     stats: &mut TraceStats,
     probe: Option<&mut RayProbe>,
 ) -> PixelValue {
-    let mut ray = camera.ray(row, col);
+    let n = setup.samples_per_pixel.max(1);
+    if n == 1 {
+        let at = SubPixel { x: 0.5, y: 0.5 };
+        return shade_sample(
+            src, camera, setup, occluders, row, col, at, scratch, stats, probe,
+        );
+    }
+    let m = (n as f64).sqrt().round() as u32;
+    let mut probe = probe;
+    let mut rgba = [0.0f64; 4];
+    let (mut value_sum, mut values) = (0.0f64, 0u32);
+    let mut depth = f64::NAN;
+    for k in 0..m * m {
+        let at = sub_pixel(row, col, m, k);
+        let pr = if k == 0 { probe.as_deref_mut() } else { None };
+        let p = shade_sample(
+            src, camera, setup, occluders, row, col, at, scratch, stats, pr,
+        );
+        for (a, b) in rgba.iter_mut().zip(p.rgba) {
+            *a += b;
+        }
+        if !p.value.is_nan() {
+            value_sum += p.value;
+            values += 1;
+        }
+        if !(p.depth >= depth) {
+            depth = if depth.is_nan() {
+                p.depth
+            } else {
+                depth.min(p.depth)
+            };
+        }
+    }
+    let w = 1.0 / (m * m) as f64;
+    PixelValue {
+        rgba: rgba.map(|x| x * w),
+        value: if values > 0 {
+            value_sum / values as f64
+        } else {
+            f64::NAN
+        },
+        depth,
+    }
+}
+
+/// A position inside a pixel: `x` from its left edge, `y` from its top edge, both in
+/// `[0, 1)` (the centre is `(0.5, 0.5)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubPixel {
+    /// From the left edge, in pixels.
+    pub x: f64,
+    /// From the top edge, in pixels.
+    pub y: f64,
+}
+
+/// Where ray `k` (`0 ≤ k < m²`) of pixel (`row`, `col`) goes when a pixel takes m × m
+/// rays: cell (`k mod m`, `k div m`) of an m × m division of the pixel, at a fixed
+/// pseudo-random place inside it (a hash of row, column and `k`: every render the same).
+pub fn sub_pixel(row: u32, col: u32, m: u32, k: u32) -> SubPixel {
+    let (i, j) = (k % m, k / m);
+    let h = sub_pixel_hash(row, col, k);
+    SubPixel {
+        x: (i as f64 + ((h & 0xffff) as f64 + 0.5) / 65536.0) / m as f64,
+        y: (j as f64 + ((h >> 16) as f64 + 0.5) / 65536.0) / m as f64,
+    }
+}
+
+/// 32 well-mixed bits for sub-sample `k` of pixel (`row`, `col`) (a fixed hash: renders
+/// are reproducible).
+#[inline]
+fn sub_pixel_hash(row: u32, col: u32, k: u32) -> u32 {
+    let mut x = (row as u64) << 40 ^ (col as u64) << 16 ^ k as u64;
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    x ^= x >> 33;
+    x as u32
+}
+
+/// Shade the ray through `at` in pixel (`row`, `col`) of `camera`: the clipping keeps one
+/// range of it, the first occluder limits it, the volume in front is shaded by
+/// [`shade_ray`], the cap or the occluder's colour is composited behind it, and where the
+/// volume's opacity never reached the depth threshold the depth is theirs. `probe`, when
+/// given, records what the ray met.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn shade_sample<Src: RaySource>(
+    src: &Src,
+    camera: &Camera,
+    setup: &PixelSetup,
+    occluders: &Occluders,
+    row: u32,
+    col: u32,
+    at: SubPixel,
+    scratch: &mut Src::Scratch,
+    stats: &mut TraceStats,
+    probe: Option<&mut RayProbe>,
+) -> PixelValue {
+    let mut ray = camera.ray_at(row, col, at.x, at.y);
     let mut own_probe = RayProbe::default();
     let probing = probe.is_some();
     let probe = match probe {

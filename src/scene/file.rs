@@ -64,6 +64,8 @@ struct SceneFile {
     crop_box: Option<CropBoxFile>,
     #[serde(default)]
     cap: Option<bool>,
+    #[serde(default)]
+    samples_per_pixel: Option<u32>,
 }
 
 /// One entry of `clip_planes`.
@@ -850,6 +852,9 @@ impl SceneFile {
             }),
             cap: self.cap.unwrap_or(false),
         });
+        if let Some(n) = self.samples_per_pixel {
+            b = b.samples_per_pixel(n);
+        }
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

@@ -160,7 +160,13 @@ pub struct Scene {
     pub surfaces: Vec<SceneSurface>,
     /// Clip planes, crop box and cap (nothing cut by default).
     pub clipping: Clipping,
+    /// Rays per pixel, a square m² from 1 (default) to [`MAX_SAMPLES_PER_PIXEL`]:
+    /// stratified, averaged with a box filter (anti-aliasing).
+    pub samples_per_pixel: u32,
 }
+
+/// Largest `samples_per_pixel` (16 × 16 rays per pixel).
+pub const MAX_SAMPLES_PER_PIXEL: u32 = 256;
 
 /// Most entries in a scene's `surfaces`.
 pub const MAX_SURFACES: usize = 256;
@@ -220,6 +226,7 @@ impl Scene {
                 fit: None,
                 surfaces: Vec::new(),
                 clipping: Clipping::default(),
+                samples_per_pixel: 1,
             },
         }
     }
@@ -366,6 +373,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Rays per pixel (a square: 1, 4, 9, 16, …; default 1).
+    pub fn samples_per_pixel(mut self, n: u32) -> Self {
+        self.scene.samples_per_pixel = n;
+        self
+    }
+
     /// Clip planes, a crop box and the cap (see [`Clipping`]).
     pub fn clipping(mut self, c: Clipping) -> Self {
         self.scene.clipping = c;
@@ -482,6 +495,14 @@ fn check_options(s: &Scene) -> Result<()> {
     }
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
+    let n = s.samples_per_pixel;
+    let m = (n as f64).sqrt().round() as u32;
+    if !(1..=MAX_SAMPLES_PER_PIXEL).contains(&n) || m * m != n {
+        return Err(Error::scene(
+            "samples_per_pixel",
+            format!("{n}: give a square from 1 to {MAX_SAMPLES_PER_PIXEL} (1, 4, 9, 16, …)"),
+        ));
+    }
     Ok(())
 }
 

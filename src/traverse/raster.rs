@@ -6,8 +6,9 @@
 //! - **Clipping.** Each face is clipped against the camera's view frustum widened by
 //!   [`FRUSTUM_MARGIN_PX`] pixels on every side (Sutherland–Hodgman in camera coordinates);
 //!   the bounding box of the clipped polygon's projection, widened by 0.01 pixel, gives its
-//!   tiles. A face outside the frustum, or wholly behind the eye plane, is in no tile: no ray
-//!   through a pixel centre can cross it at `t ≥ 0`. The clipped polygon lies in front of the
+//!   tiles: those of every pixel whose square it meets, so any ray through a pixel (its centre
+//!   or a sub-pixel sample) finds it. A face outside the frustum, or wholly behind the eye
+//!   plane, is in no tile: no ray through a pixel can cross it at `t ≥ 0`. The clipped polygon lies in front of the
 //!   eye, so its projection is bounded; only a face passing within a relative `1e-12` of the
 //!   perspective eye itself goes into every tile (measure zero in practice).
 //! - **Bounded work.** Entries are counted in `u64` before anything is allocated. A tile
@@ -278,23 +279,21 @@ fn tile_range(cam: &Camera, tile: u32, tiles_x: u32, tiles_y: u32, p: &Footprint
         }
         Footprint::Box(b) => b,
     };
-    // Pixels whose centre (c + ½) lies in the box widened by MARGIN pixels: the projection
-    // is computed in f64, so its error is far below the margin.
+    // Pixels whose square [c, c + 1) × [r, r + 1) meets the box widened by MARGIN pixels
+    // (any ray through the pixel, not only its centre: several rays per pixel): the
+    // projection is computed in f64, so its error is far below the margin.
     const MARGIN: f64 = 0.01;
-    let (x0, x1) = (px[0] - MARGIN - 0.5, px[1] + MARGIN - 0.5);
-    let (y0, y1) = (px[2] - MARGIN - 0.5, px[3] + MARGIN - 0.5);
+    let (x0, x1) = (px[0] - MARGIN, px[1] + MARGIN);
+    let (y0, y1) = (px[2] - MARGIN, px[3] + MARGIN);
     let (w, h) = (cam.width as f64, cam.height as f64);
-    if !(x1 >= 0.0 && y1 >= 0.0 && x0 <= w - 1.0 && y0 <= h - 1.0)
-        || x1.floor() < x0.ceil()
-        || y1.floor() < y0.ceil()
-    {
-        return TileRange::NONE; // covers no pixel centre
+    if !(x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h) {
+        return TileRange::NONE; // covers no pixel
     }
     let clampi = |v: f64, n: u32| (v.max(0.0).min((n - 1) as f64)) as u32;
     TileRange {
-        x0: clampi(x0.ceil(), cam.width) / tile,
+        x0: clampi(x0.floor(), cam.width) / tile,
         x1: clampi(x1.floor(), cam.width) / tile,
-        y0: clampi(y0.ceil(), cam.height) / tile,
+        y0: clampi(y0.floor(), cam.height) / tile,
         y1: clampi(y1.floor(), cam.height) / tile,
     }
 }
