@@ -117,13 +117,8 @@ pub fn shade_pixel<Src: RaySource>(
             value_sum += p.value;
             values += 1;
         }
-        if !(p.depth >= depth) {
-            depth = if depth.is_nan() {
-                p.depth
-            } else {
-                depth.min(p.depth)
-            };
-        }
+        // The nearest depth (`f64::min` ignores a NaN: none yet, or none from this ray).
+        depth = depth.min(p.depth);
     }
     let w = 1.0 / (m * m) as f64;
     PixelValue {
