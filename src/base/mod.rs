@@ -6,6 +6,7 @@
 //! - [`budget`]: the memory budget that sizes from inputs are checked against;
 //! - [`ray`]: rays (origin, unit direction, far limit) and the supported coordinate range;
 //! - [`camera`]: cameras make rays, nothing else;
+//! - [`orbit`]: moving a camera (azimuth, elevation, zoom about its target);
 //! - [`transfer`]: transfer functions, scalar → colour and extinction;
 //! - [`colormap`]: colour maps (ParaView's presets and colour-map JSON) → transfer-function points;
 //! - [`image`]: float images and their encodings.
@@ -15,6 +16,7 @@ pub mod camera;
 pub mod colormap;
 pub mod error;
 pub mod image;
+pub mod orbit;
 pub mod ray;
 pub mod text;
 pub mod transfer;

@@ -40,6 +40,7 @@ fn flush_notes() {
 }
 
 mod bench;
+mod camera;
 mod compare;
 mod frames;
 mod generate;
@@ -149,7 +150,7 @@ fn printable(msg: &str) -> String {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Render a mesh with a scene to a PNG (and optionally float RGBA .npy).
-    Render(render::RenderArgs),
+    Render(Box<render::RenderArgs>),
     /// Print counts, bounds, fields, boundary, components and quality warnings of a mesh
     /// (the steps of a series, the geometry and arrays of a regular grid).
     Info(info::InfoArgs),
@@ -184,7 +185,7 @@ pub fn run() -> i32 {
     tetcast::budget::set_max_memory(cli.max_memory);
     install_signal_cleanup();
     let res = match cli.command {
-        Command::Render(a) => render::run(a),
+        Command::Render(a) => render::run(*a),
         Command::Info(a) => info::run(a),
         Command::Scene(a) => scene::run(a),
         Command::Bench(a) => bench::run(a),

@@ -5,7 +5,8 @@
 //! step is rendered to its own files (the index is the step's 0-based position in the
 //! series); each frame is written whole or not at all. Without `--scene`, the scene is
 //! [`tetcast::scene::auto`]'s default for the data (`--field`, `--size`, `--view`,
-//! `--colormap` choose).
+//! `--colormap` choose). The camera options (`--eye`, `--azimuth`, `--orbit N`, …) and
+//! animations (`-o OUT.gif`) are in [`super::camera`].
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -19,7 +20,9 @@ use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, FieldSummar
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh, Result};
 
+use super::camera::{Animation, CameraArgs, FramePlan, Frames};
 use super::frames::{frame_path, has_pattern, parse_steps, StepRange};
+use tetcast::base::orbit::LookAt;
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -33,7 +36,9 @@ pub struct RenderArgs {
     scene: Option<PathBuf>,
     /// Output image, composited over the scene's background; the format follows the
     /// extension: .png, .jpg/.jpeg, .tif/.tiff (8 bit), .exr (float, premultiplied). For a
-    /// series, a name with %d or %04d (the step's position): frames/f_%04d.png.
+    /// series, a name with %d or %04d (the step's position): frames/f_%04d.png; for
+    /// --orbit, the frame's number. An animation of the frames (of --orbit, or of a
+    /// series' steps): .gif, .apng, .mp4 (through ffmpeg).
     #[arg(short, long)]
     output: PathBuf,
     /// Also write float32 .npy, shape (H, W, 4), premultiplied RGBA before the background.
@@ -63,9 +68,10 @@ pub struct RenderArgs {
     /// Override the scene's field.
     #[arg(long)]
     field: Option<String>,
-    /// The default scene's view: iso (three-quarter, the default), +x, -x, +y, -y, +z, -z
-    /// (the direction the camera looks in).
-    #[arg(long, value_parser = View::parse, conflicts_with = "scene", allow_hyphen_values = true)]
+    /// The view: iso (three-quarter, the default), +x, -x, +y, -y, +z, -z (the direction
+    /// the camera looks in). With --scene, it replaces the scene camera's direction and up,
+    /// keeping its target and distance.
+    #[arg(long, value_parser = View::parse, conflicts_with_all = ["eye", "up"], allow_hyphen_values = true)]
     view: Option<View>,
     /// Colour map: a preset name ("Viridis (matplotlib)", "Cool to Warm", …) or a ParaView
     /// colour-map .json; replaces the scene's colours (its opacities are kept).
@@ -105,6 +111,8 @@ pub struct RenderArgs {
     /// viewer watching the file refreshes). With full sampling, every pixel is still traced.
     #[arg(long)]
     progressive: bool,
+    #[command(flatten)]
+    camera: CameraArgs,
 }
 
 pub(crate) fn parse_tolerance(s: &str) -> std::result::Result<f64, String> {
@@ -235,14 +243,15 @@ pub(crate) fn grid_summary(g: &tetcast::grid::GridData) -> DataSummary {
     }
 }
 
-/// The default scene for `data` with the command's choices.
+/// The default scene for `data` with the command's choices, and its camera as eye, target
+/// and up.
 pub(crate) fn auto_scene(
     data: &DataSummary,
     field: Option<&str>,
     size: Option<(u32, u32)>,
     view: Option<View>,
     colormap: Option<&str>,
-) -> Result<Scene> {
+) -> Result<(Scene, LookAt)> {
     let opts = AutoOptions {
         field: field.map(str::to_string),
         size,
@@ -254,7 +263,14 @@ pub(crate) fn auto_scene(
         colormap_preset(p)?;
     }
     let json = tetcast::scene::auto::default_scene_json(data, &opts)?;
-    Scene::from_json_str(&json)
+    let scene = Scene::from_json_str(&json)?;
+    let look = super::camera::look_at_of_json(
+        &json,
+        scene.width(),
+        scene.height(),
+        scene.camera.projection,
+    )?;
+    Ok((scene, look))
 }
 
 /// The preset `--colormap` names; an unknown name lists the known ones.
@@ -313,24 +329,29 @@ pub(crate) fn recolor(scene: &mut Scene, colormap: &str) -> Result<()> {
 
 /// The outputs of one frame.
 struct FramePaths {
-    image: PathBuf,
+    /// `None` when `-o` is an animation (the frame is kept, not written on its own).
+    image: Option<PathBuf>,
     raw: Option<PathBuf>,
     values: Option<PathBuf>,
     depth: Option<PathBuf>,
 }
 
 impl FramePaths {
-    fn of(a: &RenderArgs, index: usize) -> Result<FramePaths> {
+    fn of(a: &RenderArgs, plan: &FramePlan, index: usize) -> Result<FramePaths> {
         let p = |o: &Option<PathBuf>| o.as_deref().map(|p| frame_path(p, index)).transpose();
         Ok(FramePaths {
-            image: frame_path(&a.output, index)?,
+            image: if plan.output_is_animation {
+                None
+            } else {
+                Some(frame_path(&a.output, index)?)
+            },
             raw: p(&a.raw)?,
             values: p(&a.values)?,
             depth: p(&a.depth)?,
         })
     }
     fn all(&self) -> Vec<&Path> {
-        let mut v = vec![self.image.as_path()];
+        let mut v: Vec<&Path> = self.image.as_deref().into_iter().collect();
         v.extend(self.raw.as_deref());
         v.extend(self.values.as_deref());
         v.extend(self.depth.as_deref());
@@ -378,6 +399,7 @@ impl Progress {
 }
 
 /// What a frame renders.
+#[derive(Clone, Copy)]
 enum Data<'a> {
     Mesh(&'a Mesh),
     Grid(&'a tetcast::grid::Volume),
@@ -392,12 +414,16 @@ fn render_frame(
     inputs: &[PathBuf],
     progress: Option<&(dyn Fn(u64, u64) + Sync)>,
 ) -> Result<RenderOutput> {
-    let format = tetcast::image::ImageFormat::from_path(&paths.image)?;
+    let format = paths
+        .image
+        .as_deref()
+        .map(tetcast::image::ImageFormat::from_path)
+        .transpose()?;
     let mut outs = Outputs::new(a.force);
     for p in inputs {
         outs.input(p);
     }
-    let out_id = outs.add(&paths.image)?;
+    let out_id = paths.image.as_deref().map(|p| outs.add(p)).transpose()?;
     let raw_id = paths.raw.as_deref().map(|p| outs.add(p)).transpose()?;
     let values_id = paths.values.as_deref().map(|p| outs.add(p)).transpose()?;
     let depth_id = paths.depth.as_deref().map(|p| outs.add(p)).transpose()?;
@@ -406,6 +432,9 @@ fn render_frame(
     // output), before the final set of outputs.
     let round_error: std::sync::Mutex<Option<Error>> = std::sync::Mutex::new(None);
     let write_round = |r: &tetcast::render::Refinement| {
+        let (Some(image), Some(format)) = (&paths.image, format) else {
+            return;
+        };
         if r.last {
             return;
         }
@@ -414,7 +443,7 @@ fn render_frame(
             for p in inputs {
                 o.input(p);
             }
-            let id = o.add(&paths.image)?;
+            let id = o.add(image)?;
             o.write(id, &r.image.encode(format, scene.background)?)?;
             o.commit()
         };
@@ -484,7 +513,9 @@ fn render_frame(
             super::note(format!("tetcast: warning: {w}"));
         }
     }
-    outs.write(out_id, &out.image.encode(format, scene.background)?)?;
+    if let (Some(id), Some(format)) = (out_id, format) {
+        outs.write(id, &out.image.encode(format, scene.background)?)?;
+    }
     if let Some(id) = raw_id {
         outs.write(id, &out.image.npy_bytes())?;
     }
@@ -509,11 +540,29 @@ fn render_frame(
     Ok(out)
 }
 
+/// A scene file's scene (read once) and its camera as eye, target and up.
+struct FileScene {
+    scene: Scene,
+    look: LookAt,
+}
+
+/// A frame's scene before the camera options, and its camera as eye, target and up.
+struct Framed {
+    scene: Scene,
+    look: LookAt,
+    /// From a scene file (so `--view` applies to it here).
+    from_file: bool,
+}
+
 /// The scene for a frame: the scene file's (read once), else the default for the data;
 /// `--colormap` applied.
-fn frame_scene(a: &RenderArgs, file_scene: &Option<Scene>, data: &DataSummary) -> Result<Scene> {
-    let mut scene = match file_scene {
-        Some(s) => s.clone(),
+fn frame_scene(
+    a: &RenderArgs,
+    file_scene: &Option<FileScene>,
+    data: &DataSummary,
+) -> Result<Framed> {
+    let (mut scene, look) = match file_scene {
+        Some(f) => (f.scene.clone(), f.look),
         None => auto_scene(
             data,
             a.field.as_deref(),
@@ -528,6 +577,28 @@ fn frame_scene(a: &RenderArgs, file_scene: &Option<Scene>, data: &DataSummary) -
         }
     }
     sampling_override(&mut scene, a.adaptive, a.progressive);
+    Ok(Framed {
+        scene,
+        look,
+        from_file: file_scene.is_some(),
+    })
+}
+
+/// The scene of one frame: the camera options applied, and `extra_azimuth` (degrees, an
+/// orbit frame's); the camera printed with --print-camera. Without camera options the
+/// scene's camera is kept as it is.
+fn posed(a: &RenderArgs, f: &Framed, extra_azimuth: f64) -> Result<Scene> {
+    let view = a.view.filter(|_| f.from_file);
+    let mut scene = f.scene.clone();
+    if a.camera.changes() || view.is_some() || extra_azimuth != 0.0 {
+        let look = a.camera.apply(f.look, view, extra_azimuth)?;
+        scene.camera = look.camera()?;
+        if a.camera.print() {
+            outln!("{}", super::camera::camera_json(&look));
+        }
+    } else if a.camera.print() {
+        outln!("{}", super::camera::camera_json(&f.look));
+    }
     Ok(scene)
 }
 
@@ -549,9 +620,18 @@ pub fn run(a: RenderArgs) -> Result<()> {
         a.depth.as_ref(),
     ];
     let patterned = outputs.iter().flatten().any(|p| has_pattern(p));
-    // A series is rendered frame by frame when the outputs are patterns or steps are
-    // chosen; otherwise one step (--time-step, default the last) is rendered.
-    let series_mode = a.steps.is_some() || patterned;
+    let plan = a.camera.plan(&a.output)?;
+    if plan.orbit.is_some() && a.steps.is_some() {
+        return Err(Error::Unsupported(
+            "--orbit with --steps: an orbit turns about one step (--time-step N, default the last); render the steps and the orbit separately".into(),
+        ));
+    }
+    // A series is rendered frame by frame when the outputs are patterns, steps are chosen
+    // or the frames make an animation; otherwise one step (--time-step, default the last)
+    // is rendered, in one frame or in the frames of an orbit. A grid has no steps: an
+    // animation of it is one frame unless it orbits.
+    let frames_mode = plan.orbit.is_some() || (grid_input && plan.animation.is_some());
+    let series_mode = !frames_mode && (a.steps.is_some() || patterned || plan.animation.is_some());
     if grid_input && (series_mode || a.time_step.is_some()) {
         return Err(Error::Unsupported(format!(
             "{} is a regular grid: it has no time steps",
@@ -559,13 +639,40 @@ pub fn run(a: RenderArgs) -> Result<()> {
         )));
     }
     // Output formats and the scene file are checked before anything is read.
-    tetcast::image::ImageFormat::from_path(&a.output)?;
+    if !plan.output_is_animation {
+        tetcast::image::ImageFormat::from_path(&a.output)?;
+    }
+    let frames = if series_mode {
+        None
+    } else {
+        Some(plan.orbit.unwrap_or(1))
+    };
+    if let Some(n) = frames.filter(|&n| n > 1) {
+        let mut named = vec![("--raw", a.raw.as_ref()), ("--values", a.values.as_ref())];
+        named.push(("--depth", a.depth.as_ref()));
+        if !plan.output_is_animation {
+            named.insert(0, ("-o", Some(&a.output)));
+        }
+        for (flag, p) in named {
+            if let Some(p) = p.filter(|p| !has_pattern(p)) {
+                return Err(Error::Unsupported(format!(
+                    "--orbit {n} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
+                    tetcast::base::text::show_path(p),
+                    if flag == "-o" { ", or an animation (.gif, .apng, .mp4)" } else { "" }
+                )));
+            }
+        }
+    }
     let file_scene = a
         .scene
         .as_deref()
-        .map(|p| load_scene(p, a.size, a.field.clone()))
+        .map(|p| -> Result<FileScene> {
+            let scene = load_scene(p, a.size, a.field.clone())?;
+            let look = super::camera::look_at_of_file(p, &scene)?;
+            Ok(FileScene { scene, look })
+        })
         .transpose()?;
-    if let Some(s) = &file_scene {
+    if let Some(FileScene { scene: s, .. }) = &file_scene {
         if a.values.is_some() && s.mode == tetcast::scene::Mode::Dvr {
             return Err(Error::Scene {
                 path: a.scene.clone(),
@@ -575,53 +682,111 @@ pub fn run(a: RenderArgs) -> Result<()> {
             });
         }
         tetcast::render::check_image_memory(s.width(), s.height())?;
+        if plan.animation.is_some() {
+            super::camera::check_frames_memory(frames.unwrap_or(1), s.width(), s.height())?;
+        }
     }
     let mut inputs: Vec<PathBuf> = tetcast::io::input_files(&a.mesh);
     inputs.extend(a.scene.clone());
     inputs.extend(a.depth_in.clone());
     if let Some(s) = &file_scene {
-        inputs.extend(s.surfaces.iter().filter_map(|sf| sf.path.clone()));
+        inputs.extend(s.scene.surfaces.iter().filter_map(|sf| sf.path.clone()));
     }
-    if series_mode {
-        return run_series(&a, file_scene, inputs);
+    match frames {
+        None => run_series(&a, &plan, file_scene, inputs),
+        Some(n) => run_frames(&a, &plan, file_scene, inputs, n),
     }
-    // One frame: check its outputs now (they must not be inputs or each other).
-    let paths = FramePaths::of(&a, 0)?;
+}
+
+/// Make the directories of every frame's outputs (frames/f_%04d.png).
+fn make_dirs(frames: &[FramePaths], animation: Option<&Animation>) -> Result<()> {
+    let anim = animation.map(|x| x.path.as_path());
+    for p in frames.iter().flat_map(|f| f.all()).chain(anim) {
+        if let Some(d) = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty() && !d.exists())
+        {
+            std::fs::create_dir_all(d).map_err(|e| Error::Io {
+                path: d.to_path_buf(),
+                source: e,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Encode the kept frames and write the animation (checked with the other outputs before
+/// anything was rendered; checked again now, as every output is).
+fn write_animation(
+    a: &RenderArgs,
+    anim: &Animation,
+    frames: &Frames,
+    inputs: &[PathBuf],
+) -> Result<()> {
+    let bytes = super::camera::encode(anim, frames)?;
+    let mut outs = Outputs::new(a.force);
+    for p in inputs {
+        outs.input(p);
+    }
+    let id = outs.add(&anim.path)?;
+    outs.write(id, &bytes)?;
+    outs.commit()
+}
+
+/// One step (or a grid) rendered in `n` frames: one frame, or the frames of `--orbit n`
+/// (frame k at azimuth k·360/n), written each to its files and/or kept for the animation.
+fn run_frames(
+    a: &RenderArgs,
+    plan: &FramePlan,
+    file_scene: Option<FileScene>,
+    inputs: Vec<PathBuf>,
+    n: usize,
+) -> Result<()> {
+    let paths: Vec<FramePaths> = (0..n)
+        .map(|k| FramePaths::of(a, plan, k))
+        .collect::<Result<_>>()?;
+    if plan.orbit.is_some() {
+        make_dirs(&paths, plan.animation.as_ref())?;
+    }
+    // Every frame's outputs are checked now: not inputs, not each other, nor the animation.
     {
         let mut outs = Outputs::new(a.force);
         for p in &inputs {
             outs.input(p);
         }
-        for p in paths.all() {
+        for p in paths.iter().flat_map(|f| f.all()) {
             outs.add(p)?;
+        }
+        if let Some(anim) = &plan.animation {
+            outs.add(&anim.path)?;
         }
         drop(outs); // nothing written: the temporary files go
     }
     let t0 = std::time::Instant::now();
     let progress = Progress::new(a.quiet);
     let tiles = |done: u64, total: u64| progress.set(done, total, "tiles");
-    let out = if grid_input {
+    let tiles = (n == 1).then_some(&tiles as &(dyn Fn(u64, u64) + Sync));
+    let grid;
+    let mesh;
+    let (data, framed) = if tetcast::io::grids::is_grid_path(&a.mesh) {
         let g = tetcast::io::grids::read_grid(&a.mesh)?;
-        let scene = frame_scene(&a, &file_scene, &grid_summary(&g))?;
-        let vol = g
-            .volume(&scene.field, scene.component)
+        let framed = frame_scene(a, &file_scene, &grid_summary(&g))?;
+        grid = g
+            .volume(&framed.scene.field, framed.scene.component)
             .map_err(|e| match e {
                 Error::Field(m) => {
                     Error::Field(format!("{}: {m}", tetcast::base::text::show_path(&a.mesh)))
                 }
                 other => other,
             })?;
-        let load_s = t0.elapsed().as_secs_f64();
-        let out = render_frame(&a, Data::Grid(&vol), &scene, &paths, &inputs, Some(&tiles))?;
-        (load_s, out)
+        (Data::Grid(&grid), framed)
     } else {
         let opts = tetcast::io::ReadOptions {
             time_step: a.time_step,
         };
         let raw = super::read_raw(&a.mesh, a.weld, a.quiet, &opts)?;
         let step_note = raw.time_step.clone();
-        let mesh = super::build_mesh(raw, &a.mesh, a.quiet)?;
-        let load_s = t0.elapsed().as_secs_f64();
+        mesh = super::build_mesh(raw, &a.mesh, a.quiet)?;
         if !a.quiet {
             if let Some(s) = &step_note {
                 super::note(format!(
@@ -644,13 +809,41 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 ));
             }
         }
-        let scene = frame_scene(&a, &file_scene, &mesh_summary(&mesh))?;
-        let out = render_frame(&a, Data::Mesh(&mesh), &scene, &paths, &inputs, Some(&tiles))?;
-        (load_s, out)
+        let framed = frame_scene(a, &file_scene, &mesh_summary(&mesh))?;
+        (Data::Mesh(&mesh), framed)
     };
+    let load_s = t0.elapsed().as_secs_f64();
+    let (w, h) = (framed.scene.width(), framed.scene.height());
+    let mut kept = Frames {
+        width: w,
+        height: h,
+        rgba: Vec::new(),
+    };
+    if plan.animation.is_some() {
+        super::camera::check_frames_memory(n, w, h)?;
+    }
+    let mut last = None;
+    for (k, p) in paths.iter().enumerate() {
+        if n > 1 {
+            progress.set(k as u64, n as u64, "frames");
+        }
+        let extra = match plan.orbit {
+            Some(_) => k as f64 * 360.0 / n as f64,
+            None => 0.0,
+        };
+        let scene = posed(a, &framed, extra)?;
+        let out = render_frame(a, data, &scene, p, &inputs, tiles)?;
+        if plan.animation.is_some() {
+            kept.rgba.push(out.image.to_rgba8(scene.background));
+        }
+        last = Some(out);
+    }
     progress.finish();
-    if a.stats {
-        print_stats(out.0, &out.1);
+    if let Some(anim) = &plan.animation {
+        write_animation(a, anim, &kept, &inputs)?;
+    }
+    if let (true, Some(out)) = (a.stats, &last) {
+        print_stats(load_s, out);
     }
     Ok(())
 }
@@ -658,8 +851,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
 /// The scene of every frame of a series, from its step 0: the camera frames that step's
 /// bounds and a colour map without a `range` is fitted to that step's field range, so colours
 /// mean the same in every frame.
-fn series_scene(a: &RenderArgs, file_scene: &Option<Scene>, step0: &Mesh) -> Result<Scene> {
-    let s = frame_scene(a, file_scene, &mesh_summary(step0))?;
+fn series_scene(a: &RenderArgs, file_scene: &Option<FileScene>, step0: &Mesh) -> Result<Scene> {
+    let f = frame_scene(a, file_scene, &mesh_summary(step0))?;
+    let s = posed(a, &f, 0.0)?;
     let range = step0
         .field(&s.field)
         .ok()
@@ -668,7 +862,12 @@ fn series_scene(a: &RenderArgs, file_scene: &Option<Scene>, step0: &Mesh) -> Res
 }
 
 /// Render the selected steps of a series, one frame each.
-fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf>) -> Result<()> {
+fn run_series(
+    a: &RenderArgs,
+    plan: &FramePlan,
+    file_scene: Option<FileScene>,
+    mut inputs: Vec<PathBuf>,
+) -> Result<()> {
     let series = Series::open(&a.mesh)?;
     let sel = match &a.steps {
         Some(r) => r.select(series.len()).map_err(Error::Unsupported)?,
@@ -685,41 +884,28 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
     // Every frame's outputs are checked now: not inputs, not another frame's.
     let frames: Vec<FramePaths> = sel
         .iter()
-        .map(|&i| FramePaths::of(a, i))
+        .map(|&i| FramePaths::of(a, plan, i))
         .collect::<Result<_>>()?;
     // Frames go to directories made as needed (frames/f_%04d.png).
-    for f in &frames {
-        for p in f.all() {
-            if let Some(d) = p
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty() && !d.exists())
-            {
-                std::fs::create_dir_all(d).map_err(|e| Error::Io {
-                    path: d.to_path_buf(),
-                    source: e,
-                })?;
-            }
-        }
-    }
+    make_dirs(&frames, plan.animation.as_ref())?;
     {
         let mut outs = Outputs::new(a.force);
         for p in &inputs {
             outs.input(p);
         }
-        for f in &frames {
-            for p in f.all() {
-                outs.add(p).map_err(|e| {
-                    if sel.len() > 1 && !has_pattern(&a.output) {
-                        Error::Unsupported(format!(
-                            "{} steps would all be written to {}: give an output name with %d or %04d (frames/f_%04d.png), or --time-step N for one step",
-                            sel.len(),
-                            tetcast::base::text::show_path(&a.output)
-                        ))
-                    } else {
-                        e
-                    }
-                })?;
-            }
+        let anim = plan.animation.as_ref().map(|x| x.path.as_path());
+        for p in frames.iter().flat_map(|f| f.all()).chain(anim) {
+            outs.add(p).map_err(|e| {
+                if sel.len() > 1 && !has_pattern(&a.output) && !plan.output_is_animation {
+                    Error::Unsupported(format!(
+                        "{} steps would all be written to {}: give an output name with %d or %04d (frames/f_%04d.png), an animation (.gif, .apng, .mp4), or --time-step N for one step",
+                        sel.len(),
+                        tetcast::base::text::show_path(&a.output)
+                    ))
+                } else {
+                    e
+                }
+            })?;
         }
         drop(outs); // nothing written: the temporary files go
     }
@@ -740,6 +926,7 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
         let (mesh, _) = meshes.next(series.read(0)?)?;
         scene = Some(series_scene(a, &file_scene, mesh)?);
     }
+    let mut kept: Option<Frames> = None;
     let (mut read_s, mut setup_s, mut render_s) = (0.0, 0.0, 0.0);
     let (mut built, mut swapped) = (0usize, 0usize);
     for (k, (&i, paths)) in sel.iter().zip(&frames).enumerate() {
@@ -765,7 +952,18 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
                 s
             }
         };
+        if plan.animation.is_some() && kept.is_none() {
+            super::camera::check_frames_memory(sel.len(), sc.width(), sc.height())?;
+            kept = Some(Frames {
+                width: sc.width(),
+                height: sc.height(),
+                rgba: Vec::new(),
+            });
+        }
         let out = render_frame(a, Data::Mesh(mesh), &sc, paths, &inputs, None)?;
+        if let Some(f) = kept.as_mut() {
+            f.rgba.push(out.image.to_rgba8(sc.background));
+        }
         read_s += (t1 - t0).as_secs_f64();
         setup_s += (t2 - t1).as_secs_f64();
         render_s += out.seconds;
@@ -783,6 +981,9 @@ fn run_series(a: &RenderArgs, file_scene: Option<Scene>, mut inputs: Vec<PathBuf
         }
     }
     progress.finish();
+    if let (Some(anim), Some(f)) = (&plan.animation, &kept) {
+        write_animation(a, anim, f, &inputs)?;
+    }
     if !a.quiet {
         let n = sel.len() as f64;
         super::note(format!(

@@ -1,0 +1,633 @@
+//! `render`'s camera options: absolute overrides (`--eye --target --up --fov`), moves
+//! relative to the scene's camera (`--azimuth --elevation --zoom`, see
+//! [`tetcast::base::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`,
+//! and animations of the frames (`.gif`, `.apng`, `.mp4` through ffmpeg).
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use glam::DVec3;
+use tetcast::base::orbit::LookAt;
+use tetcast::base::text::{num, short, show_path};
+use tetcast::camera::Projection;
+use tetcast::scene::auto::View;
+use tetcast::{Error, Result};
+
+/// Most frames of `--orbit`.
+pub(crate) const MAX_ORBIT_FRAMES: usize = 100_000;
+
+/// The camera options of `render` (flattened into its arguments).
+#[derive(Debug, Args)]
+pub struct CameraArgs {
+    /// Camera eye position X,Y,Z (world units), replacing the scene's.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
+    eye: Option<DVec3>,
+    /// The point the camera looks at, X,Y,Z (the centre of --azimuth, --elevation, --zoom
+    /// and --orbit), replacing the scene's.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
+    target: Option<DVec3>,
+    /// The view-up vector X,Y,Z (not zero, not along the view), replacing the scene's.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_up, allow_hyphen_values = true)]
+    up: Option<DVec3>,
+    /// Perspective vertical field of view in degrees, in (0, 180).
+    #[arg(long, value_name = "DEG", value_parser = parse_fov, allow_hyphen_values = true)]
+    fov: Option<f64>,
+    /// Rotate the eye about the view-up axis through the target by DEG degrees (ParaView's
+    /// Azimuth; positive: towards the camera's right). May be repeated (applied in turn).
+    #[arg(long, value_name = "DEG", value_parser = parse_angle, allow_hyphen_values = true)]
+    azimuth: Vec<f64>,
+    /// Rotate the eye about the camera's right axis through the target by DEG degrees
+    /// (ParaView's Elevation; positive: up); the view may not reach the up vector
+    /// (±89.999° from the plane orthogonal to up). May be repeated.
+    #[arg(long, value_name = "DEG", value_parser = parse_angle, allow_hyphen_values = true)]
+    elevation: Vec<f64>,
+    /// Zoom by F > 0: the distance to the target divided by F (perspective), or the
+    /// orthographic height divided by F. May be repeated.
+    #[arg(long, value_name = "F", value_parser = parse_zoom, allow_hyphen_values = true)]
+    zoom: Vec<f64>,
+    /// Render N frames (1 to 100000) about the view-up axis through the target, frame k at
+    /// azimuth k·360/N (after the other options); -o needs %d or %04d (frames/f_%04d.png)
+    /// or an animation (.gif, .apng, .mp4).
+    #[arg(long, value_name = "N", value_parser = parse_orbit, allow_hyphen_values = true)]
+    orbit: Option<usize>,
+    /// Also encode the frames (of --orbit, or of a series' steps) into this animation:
+    /// .gif, .apng, or .mp4 (through ffmpeg on the PATH).
+    #[arg(long, value_name = "OUT")]
+    animate: Option<PathBuf>,
+    /// Frames per second of an animation (default 24; GIF stores delays in hundredths of
+    /// a second).
+    #[arg(long, value_parser = parse_fps, allow_hyphen_values = true)]
+    fps: Option<f64>,
+    /// Print the camera of every frame, after the options, as the scene file's "camera"
+    /// object (one line each), on standard output.
+    #[arg(long)]
+    print_camera: bool,
+}
+
+fn finite_list(s: &str, what: &str) -> std::result::Result<DVec3, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("'{}': expected {what} as three numbers X,Y,Z", short(s));
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut v = [0.0f64; 3];
+    for (x, p) in v.iter_mut().zip(&parts) {
+        *x = p.trim().parse().map_err(|_| bad())?;
+        if !x.is_finite() {
+            return Err(format!(
+                "'{}': coordinates must be finite numbers",
+                short(s)
+            ));
+        }
+    }
+    Ok(DVec3::from_array(v))
+}
+
+fn parse_point(s: &str) -> std::result::Result<DVec3, String> {
+    let v = finite_list(s, "a point")?;
+    let m = v.abs().max_element();
+    if m > tetcast::base::ray::COORD_MAX {
+        return Err(format!(
+            "coordinate {} is outside the supported range ±{:e}",
+            num(m),
+            tetcast::base::ray::COORD_MAX
+        ));
+    }
+    Ok(v)
+}
+
+fn parse_up(s: &str) -> std::result::Result<DVec3, String> {
+    let v = finite_list(s, "a vector")?;
+    if v == DVec3::ZERO {
+        return Err("the up vector is zero".into());
+    }
+    Ok(v)
+}
+
+fn number(s: &str, what: &str) -> std::result::Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{}' is not {what}", short(s)))?;
+    if !v.is_finite() {
+        return Err(format!("{}: give a finite number", num(v)));
+    }
+    Ok(v)
+}
+
+fn parse_angle(s: &str) -> std::result::Result<f64, String> {
+    number(s, "an angle in degrees")
+}
+
+fn parse_fov(s: &str) -> std::result::Result<f64, String> {
+    let v = number(s, "an angle in degrees")?;
+    if !(v > 0.0 && v < 180.0) {
+        return Err(format!(
+            "field of view {} must be in (0, 180) degrees",
+            num(v)
+        ));
+    }
+    Ok(v)
+}
+
+fn parse_zoom(s: &str) -> std::result::Result<f64, String> {
+    let v = number(s, "a zoom factor")?;
+    if v <= 0.0 {
+        return Err(format!("zoom {}: give a factor greater than 0", num(v)));
+    }
+    Ok(v)
+}
+
+fn parse_orbit(s: &str) -> std::result::Result<usize, String> {
+    let v: u64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{}' is not a number of frames", short(s)))?;
+    if v == 0 || v > MAX_ORBIT_FRAMES as u64 {
+        return Err(format!("{v} frames: give 1 to {MAX_ORBIT_FRAMES}"));
+    }
+    Ok(v as usize)
+}
+
+fn parse_fps(s: &str) -> std::result::Result<f64, String> {
+    let v = number(s, "a frame rate")?;
+    if !(v > 0.0 && v <= 1000.0) {
+        return Err(format!(
+            "{} frames per second: give more than 0, at most 1000",
+            num(v)
+        ));
+    }
+    Ok(v)
+}
+
+/// The kinds of animation file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum AnimKind {
+    /// Animated GIF (256 colours per frame).
+    Gif,
+    /// Animated PNG.
+    Apng,
+    /// MP4 through ffmpeg.
+    Mp4,
+}
+
+impl AnimKind {
+    /// The kind an output name asks for, by its extension.
+    pub(crate) fn of(p: &Path) -> Option<AnimKind> {
+        let e = p.extension()?.to_str()?.to_ascii_lowercase();
+        match e.as_str() {
+            "gif" => Some(AnimKind::Gif),
+            "apng" => Some(AnimKind::Apng),
+            "mp4" => Some(AnimKind::Mp4),
+            _ => None,
+        }
+    }
+}
+
+/// An animation to write: where, which kind, at which rate.
+#[derive(Debug, Clone)]
+pub(crate) struct Animation {
+    /// The output file.
+    pub path: PathBuf,
+    /// Its kind.
+    pub kind: AnimKind,
+    /// Frames per second.
+    pub fps: f64,
+}
+
+/// What the command renders several frames of, and what it does with them.
+#[derive(Debug, Clone)]
+pub(crate) struct FramePlan {
+    /// `--orbit N`.
+    pub orbit: Option<usize>,
+    /// The animation file, if any.
+    pub animation: Option<Animation>,
+    /// `-o` itself is the animation (no image file per frame).
+    pub output_is_animation: bool,
+}
+
+impl CameraArgs {
+    /// Whether any option changes the camera (`--orbit` aside).
+    pub(crate) fn changes(&self) -> bool {
+        self.eye.is_some()
+            || self.target.is_some()
+            || self.up.is_some()
+            || self.fov.is_some()
+            || !self.azimuth.is_empty()
+            || !self.elevation.is_empty()
+            || !self.zoom.is_empty()
+    }
+
+    /// Whether the camera is printed.
+    pub(crate) fn print(&self) -> bool {
+        self.print_camera
+    }
+
+    /// The frames and the animation asked for with output `output`; errors for conflicting
+    /// options (before anything is read).
+    pub(crate) fn plan(&self, output: &Path) -> Result<FramePlan> {
+        let out_kind = AnimKind::of(output);
+        if let (Some(_), Some(a)) = (out_kind, &self.animate) {
+            return Err(Error::Unsupported(format!(
+                "--animate {}: -o {} is already an animation; give -o a frame pattern (frames/f_%04d.png) or leave --animate out",
+                show_path(a),
+                show_path(output)
+            )));
+        }
+        if let Some(a) = &self.animate {
+            if AnimKind::of(a).is_none() {
+                return Err(Error::Unsupported(format!(
+                    "--animate {}: the animation must end with .gif, .apng or .mp4",
+                    show_path(a)
+                )));
+            }
+            if !super::frames::has_pattern(output) {
+                return Err(Error::Unsupported(format!(
+                    "--animate {} goes with a frame pattern: -o {} has no %d or %04d (or give -o {} alone)",
+                    show_path(a),
+                    show_path(output),
+                    show_path(a)
+                )));
+            }
+        }
+        let path = self
+            .animate
+            .clone()
+            .or(out_kind.map(|_| output.to_path_buf()));
+        let animation = path.map(|p| Animation {
+            kind: AnimKind::of(&p).unwrap_or(AnimKind::Gif),
+            path: p,
+            fps: self.fps.unwrap_or(24.0),
+        });
+        if self.fps.is_some() && animation.is_none() {
+            return Err(Error::Unsupported(
+                "--fps is for animations: give -o OUT.gif|.apng|.mp4 or --animate OUT".into(),
+            ));
+        }
+        if let Some(a) = &animation {
+            if a.kind == AnimKind::Mp4 && find_ffmpeg().is_none() {
+                return Err(Error::Unsupported(format!(
+                    "{}: writing .mp4 needs ffmpeg, which is not on the PATH (install it, or write .gif or .apng)",
+                    show_path(&a.path)
+                )));
+            }
+        }
+        Ok(FramePlan {
+            orbit: self.orbit,
+            output_is_animation: out_kind.is_some(),
+            animation,
+        })
+    }
+
+    /// `base` with the options applied, in this order: `--target`, then `--view` (when
+    /// `view` is given: the direction, keeping the target and the distance), `--eye`,
+    /// `--up`, `--fov`, every `--azimuth`, `extra_azimuth` (an orbit frame's), every
+    /// `--elevation`, every `--zoom`.
+    pub(crate) fn apply(
+        &self,
+        base: LookAt,
+        view: Option<View>,
+        extra_azimuth: f64,
+    ) -> Result<LookAt> {
+        let mut l = base;
+        if let Some(t) = self.target {
+            l.target = t;
+        }
+        if let Some(v) = view {
+            let axes = view_axes(v)?;
+            l = l
+                .looking(axes.direction, axes.up)
+                .map_err(|m| flag_error("--view", m))?;
+        }
+        if let Some(e) = self.eye {
+            l.eye = e;
+        }
+        if let Some(u) = self.up {
+            l.up = u;
+        }
+        if let Some(f) = self.fov {
+            if let Projection::Orthographic { .. } = l.projection {
+                return Err(Error::Unsupported(
+                    "--fov is for perspective cameras; the scene's camera is orthographic".into(),
+                ));
+            }
+            l.projection = Projection::Perspective { fov_y_deg: f };
+        }
+        let moved = !(self.azimuth.is_empty() && self.elevation.is_empty() && self.zoom.is_empty())
+            || extra_azimuth != 0.0;
+        if self.eye.is_some() || self.target.is_some() || self.up.is_some() || moved {
+            // The frame must be sound before it is moved: name what made it.
+            l.elevation_deg()
+                .map_err(|m| Error::Unsupported(format!("the camera {}: {m}", self.what_set())))?;
+        }
+        for &d in &self.azimuth {
+            l = l
+                .azimuth(d)
+                .map_err(|m| flag_error(&format!("--azimuth {}", num(d)), m))?;
+        }
+        if extra_azimuth != 0.0 {
+            l = l
+                .azimuth(extra_azimuth)
+                .map_err(|m| flag_error("--orbit", m))?;
+        }
+        for &d in &self.elevation {
+            l = l
+                .elevation(d)
+                .map_err(|m| flag_error(&format!("--elevation {}", num(d)), m))?;
+        }
+        for &f in &self.zoom {
+            l = l
+                .zoom(f)
+                .map_err(|m| flag_error(&format!("--zoom {}", num(f)), m))?;
+        }
+        // The checks of a scene file's camera (e.g. a zoom that puts the eye out of range).
+        l.camera().map_err(|e| match e {
+            Error::Scene { message, .. } => {
+                Error::Unsupported(format!("the camera {}: {message}", self.what_set()))
+            }
+            other => other,
+        })?;
+        Ok(l)
+    }
+
+    /// Which options made the camera, for messages.
+    fn what_set(&self) -> String {
+        let mut v = Vec::new();
+        for (on, name) in [
+            (self.eye.is_some(), "--eye"),
+            (self.target.is_some(), "--target"),
+            (self.up.is_some(), "--up"),
+            (!self.azimuth.is_empty(), "--azimuth"),
+            (!self.elevation.is_empty(), "--elevation"),
+            (!self.zoom.is_empty(), "--zoom"),
+            (self.orbit.is_some(), "--orbit"),
+        ] {
+            if on {
+                v.push(name);
+            }
+        }
+        if v.is_empty() {
+            "of the scene".into()
+        } else {
+            format!("after {}", v.join(", "))
+        }
+    }
+}
+
+fn flag_error(flag: &str, m: String) -> Error {
+    Error::Unsupported(format!("{flag}: {m}"))
+}
+
+/// A view's direction and up vector.
+struct ViewAxes {
+    direction: DVec3,
+    up: DVec3,
+}
+
+/// The direction and up of `view`, as the default scene has them (read from the default
+/// scene of a unit box, so the two never disagree).
+fn view_axes(view: View) -> Result<ViewAxes> {
+    let data = tetcast::scene::auto::DataSummary {
+        bounds: (DVec3::splat(-1.0), DVec3::splat(1.0)),
+        fields: Vec::new(),
+    };
+    let opts = tetcast::scene::auto::AutoOptions {
+        view,
+        ..Default::default()
+    };
+    let json = tetcast::scene::auto::default_scene_json(&data, &opts)?;
+    let l = look_at_of_json(&json, 1, 1, Projection::Perspective { fov_y_deg: 30.0 })?;
+    Ok(ViewAxes {
+        direction: l.target - l.eye,
+        up: l.up,
+    })
+}
+
+/// The eye, target and up of a scene's JSON text (already validated as a scene), with the
+/// scene's projection and image size.
+pub(crate) fn look_at_of_json(
+    text: &str,
+    width: u32,
+    height: u32,
+    projection: Projection,
+) -> Result<LookAt> {
+    let v: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| Error::Unsupported(format!("cannot read the scene's camera: {e}")))?;
+    let vec3 = |key: &str| -> Result<DVec3> {
+        let a = v["camera"][key].as_array().filter(|a| a.len() == 3);
+        let xs: Option<Vec<f64>> = a.map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
+        match xs {
+            Some(x) if x.len() == 3 => Ok(DVec3::new(x[0], x[1], x[2])),
+            _ => Err(Error::scene(
+                format!("camera.{key}"),
+                "expected three numbers",
+            )),
+        }
+    };
+    Ok(LookAt {
+        eye: vec3("eye")?,
+        target: vec3("target")?,
+        up: vec3("up")?,
+        projection,
+        width,
+        height,
+    })
+}
+
+/// The scene file's camera of a scene file: its text read again (the scene loaded from it
+/// keeps the viewing direction, not the target).
+pub(crate) fn look_at_of_file(path: &Path, scene: &tetcast::scene::Scene) -> Result<LookAt> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let text = String::from_utf8_lossy(&bytes);
+    look_at_of_json(
+        &text,
+        scene.width(),
+        scene.height(),
+        scene.camera.projection,
+    )
+    .map_err(|e| e.with_scene_path(path))
+}
+
+/// The scene file's `"camera"` object for `l` (one line; numbers written so they read back
+/// exactly).
+pub(crate) fn camera_json(l: &LookAt) -> String {
+    let mut c = serde_json::json!({
+        "eye": l.eye.to_array(),
+        "target": l.target.to_array(),
+        "up": l.up.to_array(),
+    });
+    match l.projection {
+        Projection::Perspective { fov_y_deg } => {
+            c["projection"] = "perspective".into();
+            c["fov_y_deg"] = fov_y_deg.into();
+        }
+        Projection::Orthographic { height } => {
+            c["projection"] = "orthographic".into();
+            c["height"] = height.into();
+        }
+    }
+    c.to_string()
+}
+
+/// `ffmpeg` on the PATH, if there.
+fn find_ffmpeg() -> Option<PathBuf> {
+    use std::os::unix::fs::PermissionsExt;
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|d| d.join("ffmpeg"))
+        .find(|p| {
+            std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        })
+}
+
+/// Check that `frames` frames of `width × height` RGBA8 fit the memory budget before any
+/// is kept.
+pub(crate) fn check_frames_memory(frames: usize, width: u32, height: u32) -> Result<()> {
+    tetcast::budget::check_items(
+        || format!("{frames} animation frames of {width}x{height} RGBA"),
+        frames as u128,
+        width as u128 * height as u128 * 4,
+    )
+}
+
+/// The frames of an animation, 8-bit straight RGBA over the background, all of one size.
+pub(crate) struct Frames {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// One RGBA8 buffer per frame, row 0 at the top.
+    pub rgba: Vec<Vec<u8>>,
+}
+
+/// The bytes of the animation file.
+pub(crate) fn encode(anim: &Animation, frames: &Frames) -> Result<Vec<u8>> {
+    let fail = |e: String| {
+        Error::Unsupported(format!(
+            "{}: cannot encode the animation: {e}",
+            show_path(&anim.path)
+        ))
+    };
+    match anim.kind {
+        AnimKind::Gif => encode_gif(frames, anim.fps).map_err(fail),
+        AnimKind::Apng => encode_apng(frames, anim.fps).map_err(fail),
+        AnimKind::Mp4 => encode_mp4(frames, anim.fps).map_err(fail),
+    }
+}
+
+fn encode_gif(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    let mut buf = Vec::new();
+    {
+        let mut enc = GifEncoder::new_with_speed(&mut buf, 10);
+        enc.set_repeat(Repeat::Infinite)
+            .map_err(|e| e.to_string())?;
+        // GIF delays are whole hundredths of a second (at least 1).
+        let cs = (100.0 / fps).round().max(1.0) as u32;
+        let delay = image::Delay::from_numer_denom_ms(cs * 10, 1);
+        for f in &frames.rgba {
+            let img = image::RgbaImage::from_raw(frames.width, frames.height, f.clone())
+                .ok_or("a frame of the wrong size")?;
+            enc.encode_frame(image::Frame::from_parts(img, 0, 0, delay))
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(buf)
+}
+
+fn encode_apng(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+    let mut buf = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut buf, frames.width, frames.height);
+        enc.set_color(png::ColorType::Rgba);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_animated(frames.rgba.len() as u32, 0)
+            .map_err(|e| e.to_string())?;
+        // The delay as a fraction of a second: 1000 / round(1000 fps) s.
+        let den = (fps * 1000.0).round().clamp(1.0, u16::MAX as f64) as u16;
+        enc.set_frame_delay(1000, den).map_err(|e| e.to_string())?;
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        for f in &frames.rgba {
+            w.write_image_data(f).map_err(|e| e.to_string())?;
+        }
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(buf)
+}
+
+/// A fresh directory of this process under the system's temporary directory (made with
+/// `mkdir`, which fails when the name exists), removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new() -> std::result::Result<TempDir, String> {
+        let base = std::env::temp_dir();
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        for k in 0..100u32 {
+            let p = base.join(format!(
+                "tetcast-frames-{}-{nanos:08x}-{k}",
+                std::process::id()
+            ));
+            match std::fs::create_dir(&p) {
+                Ok(()) => return Ok(TempDir(p)),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(format!("cannot make a temporary directory ({e})")),
+            }
+        }
+        Err("cannot find a free temporary directory name".into())
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn encode_mp4(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+    let ffmpeg = find_ffmpeg().ok_or("ffmpeg is not on the PATH")?;
+    let dir = TempDir::new()?;
+    for (k, f) in frames.rgba.iter().enumerate() {
+        let img = image::RgbaImage::from_raw(frames.width, frames.height, f.clone())
+            .ok_or("a frame of the wrong size")?;
+        img.save_with_format(dir.0.join(format!("f_{k:06}.png")), image::ImageFormat::Png)
+            .map_err(|e| e.to_string())?;
+    }
+    let out = dir.0.join("out.mp4");
+    let res = std::process::Command::new(ffmpeg)
+        .arg("-nostdin")
+        .args(["-loglevel", "error", "-y", "-framerate"])
+        .arg(format!("{fps}"))
+        .arg("-i")
+        .arg(dir.0.join("f_%06d.png"))
+        // yuv420p (what players expect) needs even sides.
+        .args([
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+        ])
+        .arg(&out)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| format!("cannot run ffmpeg ({e})"))?;
+    if !out_ok(&res) {
+        let msg = String::from_utf8_lossy(&res.stderr);
+        return Err(format!(
+            "ffmpeg failed ({}): {}",
+            res.status,
+            short(msg.lines().next().unwrap_or(""))
+        ));
+    }
+    std::fs::read(&out).map_err(|e| format!("cannot read ffmpeg's output ({e})"))
+}
+
+fn out_ok(o: &std::process::Output) -> bool {
+    o.status.success()
+}

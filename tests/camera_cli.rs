@@ -1,0 +1,616 @@
+//! The camera options of `render` through the real binary: absolute overrides equal a scene
+//! file with that camera, the moves (azimuth, elevation, zoom) as `--print-camera` reports
+//! them, `--orbit` frames equal individually rendered azimuths, animations (GIF, APNG; MP4
+//! refused without ffmpeg), one-line errors for every bad value, and the output rules.
+
+mod common;
+
+use std::process::Command;
+
+use common::bin::{expect_error, expect_ok, repo, run, stdout, Scratch, BIN};
+use common::images::png_rgba;
+
+const MESH: &str = "meshes/sphere_5k.vtu";
+
+/// The committed sphere's scene at `w × h` with `camera` (a scene file's camera object).
+fn scene_text(w: u32, h: u32, camera: &str) -> String {
+    format!(
+        r#"{{
+  "image": {{"width": {w}, "height": {h}}},
+  "camera": {camera},
+  "field": "f",
+  "transfer_function": {{
+    "color":   [[0.00, 0.10, 0.10, 0.60], [0.30, 0.10, 0.60, 0.90], [0.55, 0.20, 0.90, 0.30], [0.80, 1.00, 0.85, 0.10], [1.20, 1.00, 0.15, 0.05]],
+    "opacity": [[0.00, 0.00], [0.10, 0.00], [0.40, 0.15], [0.70, 0.35], [1.20, 0.90]],
+    "unit_distance": 0.35,
+    "opacity_model": "attenuation"
+  }},
+  "background": [0, 0, 0, 1]
+}}"#
+    )
+}
+
+const CAMERA: &str = r#"{"projection": "perspective", "eye": [2.916, -2.43, 1.944], "target": [0.1, 0, -0.05], "up": [0, 0, 1], "fov_y_deg": 30}"#;
+
+/// Write the sphere scene with `camera` to `name` in `d`; its path.
+fn write_scene(d: &Scratch, name: &str, w: u32, h: u32, camera: &str) -> String {
+    std::fs::write(d.path(name), scene_text(w, h, camera)).unwrap();
+    d.arg(name)
+}
+
+/// `render` of the sphere with `scene` and extra arguments (quiet).
+fn render(scene: &str, extra: &[&str]) -> std::process::Output {
+    let m = repo(MESH);
+    let mut args = vec!["render", &m, "--scene", scene, "--quiet"];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// The cameras printed by --print-camera, one JSON object per line.
+fn printed(out: &std::process::Output) -> Vec<serde_json::Value> {
+    expect_ok(out);
+    stdout(out)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a camera object"))
+        .collect()
+}
+
+fn vec3(c: &serde_json::Value, key: &str) -> [f64; 3] {
+    let a = c[key].as_array().expect("an array");
+    [0, 1, 2].map(|i| a[i].as_f64().unwrap())
+}
+
+fn max_diff(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn overrides_equal_a_scene_file_with_that_camera() {
+    let d = Scratch::new("camcli-override");
+    let base = write_scene(&d, "base.json", 24, 20, CAMERA);
+    // Absolute overrides.
+    let out = render(
+        &base,
+        &[
+            "--eye",
+            "1.5,-3,2",
+            "--target",
+            "0.1,0,0",
+            "--up",
+            "0,0.2,1",
+            "--fov",
+            "40",
+            "-o",
+            &d.arg("a.png"),
+            "--raw",
+            &d.arg("a.npy"),
+        ],
+    );
+    expect_ok(&out);
+    let same = write_scene(
+        &d,
+        "same.json",
+        24,
+        20,
+        r#"{"eye": [1.5, -3, 2], "target": [0.1, 0, 0], "up": [0, 0.2, 1], "fov_y_deg": 40}"#,
+    );
+    expect_ok(&render(
+        &same,
+        &["-o", &d.arg("b.png"), "--raw", &d.arg("b.npy")],
+    ));
+    let (a, b) = (
+        std::fs::read(d.path("a.npy")).unwrap(),
+        std::fs::read(d.path("b.npy")).unwrap(),
+    );
+    assert_eq!(a, b, "--eye/--target/--up/--fov differ from the scene file");
+    // The printed camera of the moves, written into a scene file, renders the same image.
+    let out = render(
+        &base,
+        &[
+            "--azimuth",
+            "37",
+            "--elevation",
+            "-20",
+            "--zoom",
+            "1.5",
+            "--print-camera",
+            "-o",
+            &d.arg("c.png"),
+            "--raw",
+            &d.arg("c.npy"),
+        ],
+    );
+    let cams = printed(&out);
+    assert_eq!(cams.len(), 1);
+    let moved = write_scene(&d, "moved.json", 24, 20, &cams[0].to_string());
+    expect_ok(&render(
+        &moved,
+        &["-o", &d.arg("e.png"), "--raw", &d.arg("e.npy")],
+    ));
+    assert_eq!(
+        std::fs::read(d.path("c.npy")).unwrap(),
+        std::fs::read(d.path("e.npy")).unwrap(),
+        "the moved camera differs from the scene file of its printed camera"
+    );
+    // The moves keep the target and up, zoom divides the distance.
+    let c = &cams[0];
+    assert_eq!(vec3(c, "target"), [0.1, 0.0, -0.05]);
+    assert_eq!(vec3(c, "up"), [0.0, 0.0, 1.0]);
+    let eye = vec3(c, "eye");
+    let r = |e: [f64; 3]| ((e[0] - 0.1).powi(2) + e[1].powi(2) + (e[2] + 0.05).powi(2)).sqrt();
+    let r0 = r([2.916, -2.43, 1.944]);
+    assert!((r(eye) * 1.5 - r0).abs() < 1e-9, "{} vs {r0}", r(eye));
+    // Elevation: from asin(1.994 / r0) down by 20°.
+    let e0 = (1.994f64 / r0).asin().to_degrees();
+    let e1 = ((eye[2] + 0.05) / r(eye)).asin().to_degrees();
+    assert!(
+        (e1 - (e0 - 20.0)).abs() < 1e-9,
+        "elevation {e1}, want {}",
+        e0 - 20.0
+    );
+    // Azimuth: the horizontal angle about +z grew by 37°.
+    let h0 = (-2.43f64).atan2(2.816).to_degrees();
+    let h1 = eye[1].atan2(eye[0] - 0.1).to_degrees();
+    assert!((h1 - h0 - 37.0).abs() < 1e-9, "azimuth {h1} from {h0}");
+}
+
+#[test]
+fn an_orthographic_zoom_divides_the_height() {
+    let d = Scratch::new("camcli-ortho");
+    let s = write_scene(
+        &d,
+        "o.json",
+        16,
+        16,
+        r#"{"projection": "orthographic", "eye": [3, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1], "height": 2.5}"#,
+    );
+    let out = render(
+        &s,
+        &["--zoom", "2", "--print-camera", "-o", &d.arg("o.png")],
+    );
+    let c = &printed(&out)[0];
+    assert_eq!(c["projection"], "orthographic");
+    assert_eq!(c["height"].as_f64(), Some(1.25));
+    assert_eq!(vec3(c, "eye"), [3.0, 0.0, 0.0]);
+    let out = render(&s, &["--fov", "30", "-o", &d.arg("p.png")]);
+    expect_error(&out, &["--fov", "orthographic"]);
+}
+
+#[test]
+fn four_quarter_turns_are_one_full_turn() {
+    let d = Scratch::new("camcli-turns");
+    let base = write_scene(&d, "base.json", 20, 20, CAMERA);
+    let quarter = ["--azimuth", "90"];
+    let four: Vec<&str> = quarter.iter().cycle().take(8).copied().collect();
+    let four_png = d.arg("four.png");
+    let mut args = four.clone();
+    args.extend(["--print-camera", "-o", &four_png]);
+    let four_cam = printed(&render(&base, &args))[0].clone();
+    let full = printed(&render(
+        &base,
+        &[
+            "--azimuth",
+            "360",
+            "--print-camera",
+            "-o",
+            &d.arg("full.png"),
+        ],
+    ))[0]
+        .clone();
+    let eye0 = [2.916, -2.43, 1.944];
+    assert!(max_diff(vec3(&four_cam, "eye"), eye0) < 1e-6);
+    assert!(max_diff(vec3(&full, "eye"), eye0) < 1e-6);
+    assert!(max_diff(vec3(&four_cam, "eye"), vec3(&full, "eye")) < 1e-6);
+    assert_eq!(
+        png_rgba(&d.path("four.png")),
+        png_rgba(&d.path("full.png")),
+        "4 × 90° and 360° give different images"
+    );
+    // Chained: each turn from the scene file written from the previous printed camera, with
+    // an up vector off the axes (no exact sines help).
+    let mut cam = r#"{"eye": [2.916, -2.43, 1.944], "target": [0.1, 0.2, -0.05], "up": [0.1, -0.3, 1], "fov_y_deg": 30}"#.to_string();
+    let start: serde_json::Value = serde_json::from_str(&cam).unwrap();
+    for k in 0..4 {
+        let s = write_scene(&d, &format!("chain{k}.json"), 8, 8, &cam);
+        let c = printed(&render(
+            &s,
+            &[
+                "--azimuth",
+                "90",
+                "--print-camera",
+                "-o",
+                &d.arg("chain.png"),
+            ],
+        ));
+        cam = c[0].to_string();
+    }
+    let end: serde_json::Value = serde_json::from_str(&cam).unwrap();
+    assert!(
+        max_diff(vec3(&end, "eye"), vec3(&start, "eye")) < 1e-6,
+        "{cam}"
+    );
+    let quarter_once = printed(&render(
+        &write_scene(&d, "q.json", 8, 8, &start.to_string()),
+        &["--azimuth", "90", "--print-camera", "-o", &d.arg("q.png")],
+    ));
+    assert!(max_diff(vec3(&quarter_once[0], "eye"), vec3(&start, "eye")) > 1.0);
+}
+
+#[test]
+fn orbit_frames_equal_individual_azimuths() {
+    let d = Scratch::new("camcli-orbit");
+    let base = write_scene(&d, "base.json", 20, 16, CAMERA);
+    let out = render(
+        &base,
+        &[
+            "--orbit",
+            "3",
+            "--elevation",
+            "15",
+            "-o",
+            &d.arg("frames/f_%04d.png"),
+            "--raw",
+            &d.arg("frames/r_%d.npy"),
+            "--print-camera",
+        ],
+    );
+    let cams = printed(&out);
+    assert_eq!(cams.len(), 3);
+    for (k, az) in ["0", "120", "240"].iter().enumerate() {
+        let out = render(
+            &base,
+            &[
+                "--azimuth",
+                az,
+                "--elevation",
+                "15",
+                "-o",
+                &d.arg("one.png"),
+                "--raw",
+                &d.arg("one.npy"),
+                "--print-camera",
+            ],
+        );
+        assert_eq!(printed(&out)[0], cams[k], "camera of frame {k}");
+        assert_eq!(
+            std::fs::read(d.path(&format!("frames/r_{k}.npy"))).unwrap(),
+            std::fs::read(d.path("one.npy")).unwrap(),
+            "frame {k} differs from --azimuth {az}"
+        );
+        assert_eq!(
+            png_rgba(&d.path(&format!("frames/f_{k:04}.png"))),
+            png_rgba(&d.path("one.png"))
+        );
+    }
+    let mut names = common::bin::list_dir(&d.path("frames"));
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "f_0000.png",
+            "f_0001.png",
+            "f_0002.png",
+            "r_0.npy",
+            "r_1.npy",
+            "r_2.npy"
+        ]
+    );
+}
+
+#[test]
+fn animations_hold_every_frame() {
+    use image::AnimationDecoder;
+    let d = Scratch::new("camcli-anim");
+    let base = write_scene(&d, "base.json", 18, 14, CAMERA);
+    // GIF as -o: no frame files.
+    expect_ok(&render(
+        &base,
+        &["--orbit", "5", "-o", &d.arg("o.gif"), "--fps", "10"],
+    ));
+    let f = std::fs::File::open(d.path("o.gif")).unwrap();
+    let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(f)).unwrap();
+    let frames = dec.into_frames().collect_frames().unwrap();
+    assert_eq!(frames.len(), 5);
+    for fr in &frames {
+        assert_eq!(fr.buffer().dimensions(), (18, 14));
+        assert_eq!(fr.delay().numer_denom_ms(), (100, 1));
+    }
+    assert_eq!(
+        d.entries(),
+        ["base.json", "o.gif"],
+        "only the animation is written"
+    );
+    // APNG next to the frame pattern: lossless, so its frames equal the PNG frames.
+    expect_ok(&render(
+        &base,
+        &[
+            "--orbit",
+            "4",
+            "-o",
+            &d.arg("p/f_%d.png"),
+            "--animate",
+            &d.arg("p/a.apng"),
+        ],
+    ));
+    let dec = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(d.path("p/a.apng")).unwrap(),
+    ));
+    let mut reader = dec.read_info().unwrap();
+    let actl = reader.info().animation_control.expect("an acTL chunk");
+    assert_eq!(actl.num_frames, 4);
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    for k in 0..4 {
+        let info = reader.next_frame(&mut buf).unwrap();
+        let fc = reader.info().frame_control.expect("an fcTL chunk");
+        assert_eq!((fc.delay_num, fc.delay_den), (1000, 24000));
+        let (w, h, px) = png_rgba(&d.path(&format!("p/f_{k}.png")));
+        assert_eq!((info.width, info.height), (w, h));
+        assert_eq!(&buf[..info.buffer_size()], &px[..], "APNG frame {k}");
+    }
+}
+
+#[test]
+fn a_series_animates_its_steps() {
+    use image::AnimationDecoder;
+    let d = Scratch::new("camcli-series");
+    std::fs::copy(repo(MESH), d.path("s.vtu")).unwrap();
+    std::fs::write(
+        d.path("s.pvd"),
+        r#"<?xml version="1.0"?>
+<VTKFile type="Collection" version="0.1"><Collection>
+<DataSet timestep="0" file="s.vtu"/><DataSet timestep="1" file="s.vtu"/><DataSet timestep="2" file="s.vtu"/>
+</Collection></VTKFile>"#,
+    )
+    .unwrap();
+    let base = write_scene(&d, "base.json", 12, 12, CAMERA);
+    let pvd = d.arg("s.pvd");
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &base,
+        "--quiet",
+        "-o",
+        &d.arg("s.gif"),
+    ]);
+    expect_ok(&out);
+    let f = std::fs::File::open(d.path("s.gif")).unwrap();
+    let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(f)).unwrap();
+    assert_eq!(dec.into_frames().collect_frames().unwrap().len(), 3);
+    // An orbit of a series turns about one step; with --steps it is refused.
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &base,
+        "--quiet",
+        "--orbit",
+        "2",
+        "-o",
+        &d.arg("o_%d.png"),
+    ]);
+    expect_ok(&out);
+    assert!(d.path("o_1.png").exists() && !d.path("o_2.png").exists());
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &base,
+        "--orbit",
+        "2",
+        "--steps",
+        "0:2",
+        "-o",
+        &d.arg("x_%d.png"),
+    ]);
+    expect_error(&out, &["--orbit", "--steps"]);
+}
+
+#[test]
+fn mp4_without_ffmpeg_is_one_line() {
+    let d = Scratch::new("camcli-mp4");
+    let base = write_scene(&d, "base.json", 8, 8, CAMERA);
+    let empty = d.dir("bin");
+    let m = repo(MESH);
+    let out = Command::new(BIN)
+        .args(["render", &m, "--scene", &base, "--orbit", "2", "-o"])
+        .arg(d.path("o.mp4"))
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    expect_error(&out, &["ffmpeg", "PATH"]);
+    assert!(!d.path("o.mp4").exists());
+}
+
+#[test]
+fn bad_values_are_one_line_errors() {
+    let d = Scratch::new("camcli-bad");
+    let base = write_scene(&d, "base.json", 8, 8, CAMERA);
+    let png = d.arg("x.png");
+    let pat = d.arg("f_%d.png");
+    let gif = d.arg("x.gif");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (vec!["--eye", "1,2", "-o", &png], vec!["--eye", "X,Y,Z"]),
+        (
+            vec!["--eye", "nan,0,0", "-o", &png],
+            vec!["--eye", "finite"],
+        ),
+        (
+            vec!["--target", "1,inf,0", "-o", &png],
+            vec!["--target", "finite"],
+        ),
+        (
+            vec!["--eye", "1e300,0,0", "-o", &png],
+            vec!["--eye", "range"],
+        ),
+        (vec!["--up", "0,0,0", "-o", &png], vec!["--up", "zero"]),
+        (
+            vec!["--up", "2.816,-2.43,1.994", "-o", &png],
+            vec!["--up", "parallel"],
+        ),
+        (
+            vec!["--eye", "0.1,0,-0.05", "-o", &png],
+            vec!["--eye", "coincide"],
+        ),
+        (vec!["--fov", "0", "-o", &png], vec!["--fov", "(0, 180)"]),
+        (vec!["--fov", "180", "-o", &png], vec!["--fov", "(0, 180)"]),
+        (vec!["--fov", "-5", "-o", &png], vec!["--fov", "(0, 180)"]),
+        (
+            vec!["--zoom", "0", "-o", &png],
+            vec!["--zoom", "greater than 0"],
+        ),
+        (
+            vec!["--zoom", "-2", "-o", &png],
+            vec!["--zoom", "greater than 0"],
+        ),
+        (
+            vec!["--orbit", "-3", "-o", &pat],
+            vec!["--orbit", "number of frames"],
+        ),
+        (vec!["--zoom", "nan", "-o", &png], vec!["--zoom", "finite"]),
+        (
+            vec!["--azimuth", "inf", "-o", &png],
+            vec!["--azimuth", "finite"],
+        ),
+        (
+            vec!["--azimuth", "x", "-o", &png],
+            vec!["--azimuth", "angle"],
+        ),
+        (
+            vec!["--elevation", "80", "-o", &png],
+            vec!["--elevation 80", "89.999"],
+        ),
+        (
+            vec!["--elevation", "-120", "-o", &png],
+            vec!["--elevation -120", "pole"],
+        ),
+        (
+            vec!["--elevation", "40", "--elevation", "40", "-o", &png],
+            vec!["--elevation 40", "89.999"],
+        ),
+        (
+            vec!["--orbit", "0", "-o", &pat],
+            vec!["--orbit", "1 to 100000"],
+        ),
+        (
+            vec!["--orbit", "100001", "-o", &pat],
+            vec!["--orbit", "1 to 100000"],
+        ),
+        (vec!["--orbit", "4", "-o", &png], vec!["--orbit 4", "%d"]),
+        (
+            vec!["--orbit", "4", "-o", &pat, "--raw", &png],
+            vec!["--raw", "%d"],
+        ),
+        (
+            vec!["--animate", &gif, "-o", &gif],
+            vec!["--animate", "already"],
+        ),
+        (
+            vec!["--animate", &png, "-o", &pat],
+            vec!["--animate", ".gif"],
+        ),
+        (
+            vec!["--animate", &gif, "-o", &png],
+            vec!["--animate", "pattern"],
+        ),
+        (vec!["--fps", "0", "-o", &gif], vec!["--fps", "more than 0"]),
+        (vec!["--fps", "24", "-o", &png], vec!["--fps", "animations"]),
+        (
+            vec!["--view", "+x", "--eye", "1,1,1", "-o", &png],
+            vec!["--view", "--eye"],
+        ),
+    ];
+    for (args, fragments) in cases {
+        let out = render(&base, &args);
+        let line = expect_error(&out, &fragments);
+        eprintln!("{line}");
+        assert_eq!(d.entries(), ["base.json"], "{args:?} wrote something");
+    }
+}
+
+#[test]
+fn view_with_a_scene_file_keeps_target_and_distance() {
+    let d = Scratch::new("camcli-view");
+    let base = write_scene(&d, "base.json", 8, 8, CAMERA);
+    let c = &printed(&render(
+        &base,
+        &["--view", "+x", "--print-camera", "-o", &d.arg("v.png")],
+    ))[0];
+    let r0 = (2.816f64.powi(2) + 2.43f64.powi(2) + 1.994f64.powi(2)).sqrt();
+    let eye = vec3(c, "eye");
+    assert!(max_diff(eye, [0.1 - r0, 0.0, -0.05]) < 1e-12, "{eye:?}");
+    assert_eq!(vec3(c, "target"), [0.1, 0.0, -0.05]);
+    assert_eq!(vec3(c, "up"), [0.0, 0.0, 1.0]);
+    // Without a scene the default camera moves too (and prints the same way).
+    let m = repo(MESH);
+    let out = run(&[
+        "render",
+        &m,
+        "--size",
+        "8x8",
+        "--quiet",
+        "--view",
+        "-z",
+        "--elevation",
+        "-10",
+        "--print-camera",
+        "-o",
+        &d.arg("w.png"),
+    ]);
+    let c = &printed(&out)[0];
+    assert_eq!(vec3(c, "up"), [0.0, 1.0, 0.0]);
+}
+
+#[test]
+fn orbit_outputs_never_replace_inputs() {
+    let d = Scratch::new("camcli-outputs");
+    std::fs::copy(repo(MESH), d.path("m.vtu")).unwrap();
+    // A frame name that is (a hard link to) the input mesh.
+    std::fs::hard_link(d.path("m.vtu"), d.path("f_0002.png")).unwrap();
+    let before = std::fs::read(d.path("m.vtu")).unwrap();
+    let base = write_scene(&d, "base.json", 8, 8, CAMERA);
+    let m = d.arg("m.vtu");
+    let out = run(&[
+        "render",
+        &m,
+        "--scene",
+        &base,
+        "--orbit",
+        "4",
+        "-o",
+        &d.arg("f_%04d.png"),
+    ]);
+    expect_error(&out, &["f_0002.png", "input"]);
+    assert_eq!(std::fs::read(d.path("m.vtu")).unwrap(), before);
+    assert_eq!(d.entries(), ["base.json", "f_0002.png", "m.vtu"]);
+    // The animation may not be an input either, nor one of the frames.
+    std::fs::hard_link(d.path("m.vtu"), d.path("a.gif")).unwrap();
+    let out = run(&[
+        "render",
+        &m,
+        "--scene",
+        &base,
+        "--orbit",
+        "2",
+        "-o",
+        &d.arg("g_%d.png"),
+        "--animate",
+        &d.arg("a.gif"),
+    ]);
+    expect_error(&out, &["a.gif", "input"]);
+    assert_eq!(std::fs::read(d.path("m.vtu")).unwrap(), before);
+    let out = run(&[
+        "render",
+        &m,
+        "--scene",
+        &base,
+        "--orbit",
+        "2",
+        "-o",
+        &d.arg("g_%d.png"),
+        "--raw",
+        &d.arg("g_%d.png"),
+    ]);
+    expect_error(&out, &["g_0.png"]);
+    assert_eq!(d.entries(), ["a.gif", "base.json", "f_0002.png", "m.vtu"]);
+}
