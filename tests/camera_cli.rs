@@ -422,6 +422,90 @@ fn mp4_without_ffmpeg_is_one_line() {
     assert!(!d.path("o.mp4").exists());
 }
 
+/// A stand-in `ffmpeg` (a shell script) in `dir`: it writes to its last argument how many
+/// frames it found beside its `-i` pattern and the frame rate it was given, or fails.
+fn fake_ffmpeg(dir: &std::path::Path, fail: bool) {
+    use std::os::unix::fs::PermissionsExt;
+    let body = if fail {
+        "echo \"Unknown encoder 'libx264'\" >&2\necho second line >&2\nexit 1\n".to_string()
+    } else {
+        r#"prev=""; input=""; rate=""
+for a in "$@"; do
+  if [ "$prev" = "-i" ]; then input="$a"; fi
+  if [ "$prev" = "-framerate" ]; then rate="$a"; fi
+  prev="$a"; last="$a"
+done
+n=$(ls "$(dirname "$input")" | grep -c '^f_[0-9]*\.png$')
+echo "fake mp4: $n frames at $rate fps" > "$last"
+"#
+        .to_string()
+    };
+    let p = dir.join("ffmpeg");
+    std::fs::write(&p, format!("#!/bin/sh\n{body}")).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+}
+
+#[test]
+fn mp4_goes_through_ffmpeg_in_a_temporary_directory() {
+    let d = Scratch::new("camcli-ffmpeg");
+    let base = write_scene(&d, "base.json", 8, 6, CAMERA);
+    let m = repo(MESH);
+    let tmp = d.dir("tmp");
+    for fail in [false, true] {
+        let bin = d.dir(if fail { "bad" } else { "good" });
+        fake_ffmpeg(&bin, fail);
+        let path = format!("{}:/usr/bin:/bin", bin.display());
+        let out = Command::new(BIN)
+            .args(["render", &m, "--scene", &base, "--quiet", "--orbit", "3"])
+            .args(["--fps", "12", "-o"])
+            .arg(d.path("o.mp4"))
+            .env("PATH", &path)
+            .env("TMPDIR", &tmp)
+            .output()
+            .unwrap();
+        if fail {
+            expect_error(&out, &["o.mp4", "ffmpeg failed", "Unknown encoder"]);
+        } else {
+            expect_ok(&out);
+            assert_eq!(
+                std::fs::read_to_string(d.path("o.mp4")).unwrap(),
+                "fake mp4: 3 frames at 12 fps\n"
+            );
+            std::fs::remove_file(d.path("o.mp4")).unwrap();
+        }
+        assert!(!d.path("o.mp4").exists() || !fail);
+        assert!(
+            common::bin::list_dir(&tmp).is_empty(),
+            "temporary frames left: {:?}",
+            common::bin::list_dir(&tmp)
+        );
+    }
+}
+
+#[test]
+fn kept_frames_are_budgeted_first() {
+    let d = Scratch::new("camcli-budget");
+    let base = write_scene(&d, "base.json", 256, 256, CAMERA);
+    let m = repo(MESH);
+    let out = run(&[
+        "--max-memory",
+        "5M",
+        "render",
+        &m,
+        "--scene",
+        &base,
+        "--orbit",
+        "1000",
+        "-o",
+        &d.arg("o.gif"),
+    ]);
+    expect_error(
+        &out,
+        &["too large", "1000 animation frames of 256x256", "262.1 MB"],
+    );
+    assert_eq!(d.entries(), ["base.json"]);
+}
+
 #[test]
 fn bad_values_are_one_line_errors() {
     let d = Scratch::new("camcli-bad");

@@ -503,8 +503,8 @@ pub(crate) struct Frames {
     pub rgba: Vec<Vec<u8>>,
 }
 
-/// The bytes of the animation file.
-pub(crate) fn encode(anim: &Animation, frames: &Frames) -> Result<Vec<u8>> {
+/// The bytes of the animation file (the frames are consumed as they are encoded).
+pub(crate) fn encode(anim: &Animation, frames: Frames) -> Result<Vec<u8>> {
     let fail = |e: String| {
         Error::Unsupported(format!(
             "{}: cannot encode the animation: {e}",
@@ -518,7 +518,7 @@ pub(crate) fn encode(anim: &Animation, frames: &Frames) -> Result<Vec<u8>> {
     }
 }
 
-fn encode_gif(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+fn encode_gif(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
     use image::codecs::gif::{GifEncoder, Repeat};
     let mut buf = Vec::new();
     {
@@ -528,8 +528,8 @@ fn encode_gif(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String>
         // GIF delays are whole hundredths of a second (at least 1).
         let cs = (100.0 / fps).round().max(1.0) as u32;
         let delay = image::Delay::from_numer_denom_ms(cs * 10, 1);
-        for f in &frames.rgba {
-            let img = image::RgbaImage::from_raw(frames.width, frames.height, f.clone())
+        for f in frames.rgba {
+            let img = image::RgbaImage::from_raw(frames.width, frames.height, f)
                 .ok_or("a frame of the wrong size")?;
             enc.encode_frame(image::Frame::from_parts(img, 0, 0, delay))
                 .map_err(|e| e.to_string())?;
@@ -538,7 +538,7 @@ fn encode_gif(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String>
     Ok(buf)
 }
 
-fn encode_apng(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+fn encode_apng(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
     let mut buf = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut buf, frames.width, frames.height);
@@ -546,9 +546,15 @@ fn encode_apng(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String
         enc.set_depth(png::BitDepth::Eight);
         enc.set_animated(frames.rgba.len() as u32, 0)
             .map_err(|e| e.to_string())?;
-        // The delay as a fraction of a second: 1000 / round(1000 fps) s.
-        let den = (fps * 1000.0).round().clamp(1.0, u16::MAX as f64) as u16;
-        enc.set_frame_delay(1000, den).map_err(|e| e.to_string())?;
+        // The delay 1/fps s as NUM / round(NUM · fps) with the largest NUM of 1000, 100,
+        // 10, 1 whose denominator fits 16 bits.
+        let (num, den) = [1000u16, 100, 10, 1]
+            .into_iter()
+            .map(|n| (n, (fps * n as f64).round()))
+            .find(|&(_, d)| d <= u16::MAX as f64)
+            .unwrap_or((1, u16::MAX as f64));
+        enc.set_frame_delay(num, den.max(1.0) as u16)
+            .map_err(|e| e.to_string())?;
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
         for f in &frames.rgba {
             w.write_image_data(f).map_err(|e| e.to_string())?;
@@ -590,11 +596,11 @@ impl Drop for TempDir {
     }
 }
 
-fn encode_mp4(frames: &Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
+fn encode_mp4(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
     let ffmpeg = find_ffmpeg().ok_or("ffmpeg is not on the PATH")?;
     let dir = TempDir::new()?;
-    for (k, f) in frames.rgba.iter().enumerate() {
-        let img = image::RgbaImage::from_raw(frames.width, frames.height, f.clone())
+    for (k, f) in frames.rgba.into_iter().enumerate() {
+        let img = image::RgbaImage::from_raw(frames.width, frames.height, f)
             .ok_or("a frame of the wrong size")?;
         img.save_with_format(dir.0.join(format!("f_{k:06}.png")), image::ImageFormat::Png)
             .map_err(|e| e.to_string())?;

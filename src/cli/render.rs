@@ -720,7 +720,7 @@ fn make_dirs(frames: &[FramePaths], animation: Option<&Animation>) -> Result<()>
 fn write_animation(
     a: &RenderArgs,
     anim: &Animation,
-    frames: &Frames,
+    frames: Frames,
     inputs: &[PathBuf],
 ) -> Result<()> {
     let bytes = super::camera::encode(anim, frames)?;
@@ -840,7 +840,7 @@ fn run_frames(
     }
     progress.finish();
     if let Some(anim) = &plan.animation {
-        write_animation(a, anim, &kept, &inputs)?;
+        write_animation(a, anim, kept, &inputs)?;
     }
     if let (true, Some(out)) = (a.stats, &last) {
         print_stats(load_s, out);
@@ -981,7 +981,7 @@ fn run_series(
         }
     }
     progress.finish();
-    if let (Some(anim), Some(f)) = (&plan.animation, &kept) {
+    if let (Some(anim), Some(f)) = (&plan.animation, kept) {
         write_animation(a, anim, f, &inputs)?;
     }
     if !a.quiet {
