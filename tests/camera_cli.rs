@@ -698,3 +698,34 @@ fn orbit_outputs_never_replace_inputs() {
     expect_error(&out, &["g_0.png"]);
     assert_eq!(d.entries(), ["a.gif", "base.json", "f_0002.png", "m.vtu"]);
 }
+
+#[test]
+fn a_piped_scene_works_without_camera_options_and_says_why_with_them() {
+    use std::io::Write;
+    let d = Scratch::new("camcli-pipe");
+    let m = repo(MESH);
+    let text = scene_text(8, 8, CAMERA);
+    for (extra, ok) in [(&[][..], true), (&["--azimuth", "10"][..], false)] {
+        let mut child = Command::new(BIN)
+            .args(["render", &m, "--scene", "/dev/stdin", "--quiet", "-o"])
+            .arg(d.path("p.png"))
+            .args(extra)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(text.as_bytes())
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        if ok {
+            expect_ok(&out);
+        } else {
+            expect_error(&out, &["/dev/stdin", "camera target", "a second time"]);
+        }
+    }
+}

@@ -434,13 +434,22 @@ pub(crate) fn look_at_of_json(
     })
 }
 
-/// The scene file's camera of a scene file: its text read again (the scene loaded from it
-/// keeps the viewing direction, not the target).
+/// The camera of a scene file as eye, target and up: its text read again (the scene loaded
+/// from it keeps the viewing direction, not the target).
 pub(crate) fn look_at_of_file(path: &Path, scene: &tetcast::scene::Scene) -> Result<LookAt> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Io {
+    let io = |e| Error::Io {
         path: path.to_path_buf(),
         source: e,
-    })?;
+    };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    tetcast::budget::check(|| format!("reading {} again", show_path(path)), len as u128)?;
+    let bytes = std::fs::read(path).map_err(io)?;
+    if bytes.is_empty() {
+        return Err(Error::Unsupported(format!(
+            "{}: the camera options need the scene's camera target, but the scene file cannot be read a second time (a pipe?); give it as a file",
+            show_path(path)
+        )));
+    }
     let text = String::from_utf8_lossy(&bytes);
     look_at_of_json(
         &text,

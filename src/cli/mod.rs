@@ -22,10 +22,11 @@ macro_rules! errln {
 /// on stderr and nothing else).
 static NOTES: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
 
-/// Queue a note line (printed after the command succeeds).
+/// Queue a note line (printed after the command succeeds); a line already queued is not
+/// repeated (the frames of an orbit or a series often warn alike).
 pub(crate) fn note(line: String) {
     if let Ok(mut n) = NOTES.lock() {
-        if n.len() < 10_000 {
+        if n.len() < 10_000 && !n.contains(&line) {
             n.push(line);
         }
     }

@@ -540,16 +540,19 @@ fn render_frame(
     Ok(out)
 }
 
-/// A scene file's scene (read once) and its camera as eye, target and up.
+/// A scene file's scene and its camera as eye, target and up (read from the file a second
+/// time, and only when a camera option needs the target, so that a scene given through a
+/// pipe still works without them).
 struct FileScene {
     scene: Scene,
-    look: LookAt,
+    look: Option<LookAt>,
 }
 
-/// A frame's scene before the camera options, and its camera as eye, target and up.
+/// A frame's scene before the camera options, and its camera as eye, target and up (`None`
+/// when no option needs it).
 struct Framed {
     scene: Scene,
-    look: LookAt,
+    look: Option<LookAt>,
     /// From a scene file (so `--view` applies to it here).
     from_file: bool,
 }
@@ -563,13 +566,16 @@ fn frame_scene(
 ) -> Result<Framed> {
     let (mut scene, look) = match file_scene {
         Some(f) => (f.scene.clone(), f.look),
-        None => auto_scene(
-            data,
-            a.field.as_deref(),
-            a.size,
-            a.view,
-            a.colormap.as_deref(),
-        )?,
+        None => {
+            let (s, l) = auto_scene(
+                data,
+                a.field.as_deref(),
+                a.size,
+                a.view,
+                a.colormap.as_deref(),
+            )?;
+            (s, Some(l))
+        }
     };
     if file_scene.is_some() {
         if let Some(c) = &a.colormap {
@@ -590,14 +596,17 @@ fn frame_scene(
 fn posed(a: &RenderArgs, f: &Framed, extra_azimuth: f64) -> Result<Scene> {
     let view = a.view.filter(|_| f.from_file);
     let mut scene = f.scene.clone();
+    let Some(base) = f.look else {
+        return Ok(scene);
+    };
     if a.camera.changes() || view.is_some() || extra_azimuth != 0.0 {
-        let look = a.camera.apply(f.look, view, extra_azimuth)?;
+        let look = a.camera.apply(base, view, extra_azimuth)?;
         scene.camera = look.camera()?;
         if a.camera.print() {
             outln!("{}", super::camera::camera_json(&look));
         }
     } else if a.camera.print() {
-        outln!("{}", super::camera::camera_json(&f.look));
+        outln!("{}", super::camera::camera_json(&base));
     }
     Ok(scene)
 }
@@ -668,7 +677,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
         .as_deref()
         .map(|p| -> Result<FileScene> {
             let scene = load_scene(p, a.size, a.field.clone())?;
-            let look = super::camera::look_at_of_file(p, &scene)?;
+            let needed =
+                a.camera.changes() || a.camera.print() || plan.orbit.is_some() || a.view.is_some();
+            let look = needed
+                .then(|| super::camera::look_at_of_file(p, &scene))
+                .transpose()?;
             Ok(FileScene { scene, look })
         })
         .transpose()?;
