@@ -46,7 +46,7 @@ pub struct CameraArgs {
     #[arg(long, value_name = "F", value_parser = parse_zoom, allow_hyphen_values = true)]
     zoom: Vec<f64>,
     /// Render N frames (1 to 100000) about the view-up axis through the target, frame k at
-    /// azimuth k·360/N (after the other options); -o needs %d or %04d (frames/f_%04d.png)
+    /// azimuth k·360/N (added to --azimuth); -o needs %d or %04d (frames/f_%04d.png)
     /// or an animation (.gif, .apng, .mp4).
     #[arg(long, value_name = "N", value_parser = parse_orbit, allow_hyphen_values = true)]
     orbit: Option<usize>,
