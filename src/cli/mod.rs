@@ -22,10 +22,11 @@ macro_rules! errln {
 /// on stderr and nothing else).
 static NOTES: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
 
-/// Queue a note line (printed after the command succeeds).
+/// Queue a note line (printed after the command succeeds); a line already queued is not
+/// repeated (the frames of an orbit or a series often warn alike).
 pub(crate) fn note(line: String) {
     if let Ok(mut n) = NOTES.lock() {
-        if n.len() < 10_000 {
+        if n.len() < 10_000 && !n.contains(&line) {
             n.push(line);
         }
     }
@@ -40,6 +41,7 @@ fn flush_notes() {
 }
 
 mod bench;
+mod camera;
 mod compare;
 mod frames;
 mod generate;
@@ -149,7 +151,7 @@ fn printable(msg: &str) -> String {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Render a mesh with a scene to a PNG (and optionally float RGBA .npy).
-    Render(render::RenderArgs),
+    Render(Box<render::RenderArgs>),
     /// Print counts, bounds, fields, boundary, components and quality warnings of a mesh
     /// (the steps of a series, the geometry and arrays of a regular grid).
     Info(info::InfoArgs),
@@ -184,7 +186,7 @@ pub fn run() -> i32 {
     tetcast::budget::set_max_memory(cli.max_memory);
     install_signal_cleanup();
     let res = match cli.command {
-        Command::Render(a) => render::run(a),
+        Command::Render(a) => render::run(*a),
         Command::Info(a) => info::run(a),
         Command::Scene(a) => scene::run(a),
         Command::Bench(a) => bench::run(a),
