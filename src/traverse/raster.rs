@@ -6,9 +6,10 @@
 //! - **Clipping.** Each face is clipped against the camera's view frustum widened by
 //!   [`FRUSTUM_MARGIN_PX`] pixels on every side (Sutherland–Hodgman in camera coordinates);
 //!   the bounding box of the clipped polygon's projection, widened by 0.01 pixel, gives its
-//!   tiles: those of every pixel whose square it meets, so any ray through a pixel (its centre
-//!   or a sub-pixel sample) finds it. A face outside the frustum, or wholly behind the eye
-//!   plane, is in no tile: no ray through a pixel can cross it at `t ≥ 0`. The clipped polygon lies in front of the
+//!   tiles: those of the pixel centres it covers. The lists serve only rays through pixel
+//!   centres: [`EntryRaster::candidates`] gives no list for any other ray (a sub-pixel
+//!   sample), which then uses the BVH. A face outside the frustum, or wholly behind the eye
+//!   plane, is in no tile: no ray through a pixel centre can cross it at `t ≥ 0`. The clipped polygon lies in front of the
 //!   eye, so its projection is bounded; only a face passing within a relative `1e-12` of the
 //!   perspective eye itself goes into every tile (measure zero in practice).
 //! - **Bounded work.** Entries are counted in `u64` before anything is allocated. A tile
@@ -37,6 +38,10 @@ pub const MAX_TILES: u64 = 1 << 22;
 
 /// Tiles listing more faces than this leave their rays to the BVH.
 pub const MAX_TILE_FACES: u64 = 64;
+
+/// How far (in pixels) a ray may pass from a pixel centre and still use the tile lists
+/// (far below the binning margin of 0.01 pixel; rays elsewhere use the BVH).
+pub const CENTRE_TOLERANCE: f64 = 1e-6;
 
 /// Pixels by which the clipping frustum exceeds the image on each side.
 pub const FRUSTUM_MARGIN_PX: f64 = 2.0;
@@ -218,8 +223,9 @@ impl EntryRaster {
         })
     }
 
-    /// The candidate faces for `ray`, if it is one of this camera's rays, falls in the image
-    /// and its tile's list was kept (else `None`: use the BVH).
+    /// The candidate faces for `ray`, if it is one of this camera's rays through a pixel
+    /// centre (within [`CENTRE_TOLERANCE`]), falls in the image and its tile's list was kept
+    /// (else `None`: use the BVH).
     pub fn candidates(&self, ray: &Ray) -> Option<&[FaceRef]> {
         let (x, y) = match self.cam.projection {
             Projection::Perspective { .. } => {
@@ -236,6 +242,11 @@ impl EntryRaster {
             }
         };
         if !(x >= 0.0 && y >= 0.0 && x < self.cam.width as f64 && y < self.cam.height as f64) {
+            return None;
+        }
+        // Only rays through a pixel centre (within far less than the binning margin).
+        if (x.fract() - 0.5).abs() > CENTRE_TOLERANCE || (y.fract() - 0.5).abs() > CENTRE_TOLERANCE
+        {
             return None;
         }
         let (tx, ty) = ((x as u32) / self.tile, (y as u32) / self.tile);
@@ -279,21 +290,23 @@ fn tile_range(cam: &Camera, tile: u32, tiles_x: u32, tiles_y: u32, p: &Footprint
         }
         Footprint::Box(b) => b,
     };
-    // Pixels whose square [c, c + 1) × [r, r + 1) meets the box widened by MARGIN pixels
-    // (any ray through the pixel, not only its centre: several rays per pixel): the
-    // projection is computed in f64, so its error is far below the margin.
+    // Pixels whose centre (c + ½) lies in the box widened by MARGIN pixels: the projection
+    // is computed in f64, so its error is far below the margin.
     const MARGIN: f64 = 0.01;
-    let (x0, x1) = (px[0] - MARGIN, px[1] + MARGIN);
-    let (y0, y1) = (px[2] - MARGIN, px[3] + MARGIN);
+    let (x0, x1) = (px[0] - MARGIN - 0.5, px[1] + MARGIN - 0.5);
+    let (y0, y1) = (px[2] - MARGIN - 0.5, px[3] + MARGIN - 0.5);
     let (w, h) = (cam.width as f64, cam.height as f64);
-    if !(x1 >= 0.0 && y1 >= 0.0 && x0 < w && y0 < h) {
-        return TileRange::NONE; // covers no pixel
+    if !(x1 >= 0.0 && y1 >= 0.0 && x0 <= w - 1.0 && y0 <= h - 1.0)
+        || x1.floor() < x0.ceil()
+        || y1.floor() < y0.ceil()
+    {
+        return TileRange::NONE; // covers no pixel centre
     }
     let clampi = |v: f64, n: u32| (v.max(0.0).min((n - 1) as f64)) as u32;
     TileRange {
-        x0: clampi(x0.floor(), cam.width) / tile,
+        x0: clampi(x0.ceil(), cam.width) / tile,
         x1: clampi(x1.floor(), cam.width) / tile,
-        y0: clampi(y0.floor(), cam.height) / tile,
+        y0: clampi(y0.ceil(), cam.height) / tile,
         y1: clampi(y1.floor(), cam.height) / tile,
     }
 }
