@@ -5,29 +5,15 @@
 mod common;
 
 use common::{oracle_pixel, scene_json, test_tf};
-use glam::DVec3;
 use tetcast::render::{render, sub_pixel, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
-use tetcast::Mesh;
 
 const CAM: &str = r#"{"projection":"perspective","eye":[4.2,-2.9,2.6],"target":[1,1,0.8],"up":[0,0,1],"fov_y_deg":36}"#;
 
-struct Case {
-    pts: Vec<[f64; 3]>,
-    tets: Vec<[u32; 4]>,
-    s: Vec<f64>,
-    mesh: Mesh,
-}
+use common::HoledGrid as Case;
 
-/// The grid [0, 2]³ without its middle: outer and inner silhouettes.
 fn case() -> Case {
-    let (pts, tets) = common::kuhn_grid((6, 6, 6), 1.0 / 3.0, DVec3::ZERO, |i, j, k| {
-        !((2..4).contains(&i) && (2..4).contains(&j) && (2..4).contains(&k))
-    });
-    let s = common::smooth_field(&pts);
-    let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
-    mesh.add_point_field("f", 1, &s).unwrap();
-    Case { pts, tets, s, mesh }
+    common::holed_grid()
 }
 
 fn run(c: &Case, w: u32, h: u32, spp: u32) -> (Scene, RenderOutput) {

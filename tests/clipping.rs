@@ -12,24 +12,11 @@ use glam::DVec3;
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::traverse::Ray;
-use tetcast::Mesh;
 
-struct Case {
-    pts: Vec<[f64; 3]>,
-    tets: Vec<[u32; 4]>,
-    s: Vec<f64>,
-    mesh: Mesh,
-}
+use common::HoledGrid as Case;
 
-/// The grid [0, 2]³ (6³ Kuhn cubes) without its middle 2³ cubes, the smooth field.
 fn case() -> Case {
-    let (pts, tets) = common::kuhn_grid((6, 6, 6), 1.0 / 3.0, DVec3::ZERO, |i, j, k| {
-        !((2..4).contains(&i) && (2..4).contains(&j) && (2..4).contains(&k))
-    });
-    let s = common::smooth_field(&pts);
-    let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
-    mesh.add_point_field("f", 1, &s).unwrap();
-    Case { pts, tets, s, mesh }
+    common::holed_grid()
 }
 
 /// A kept half-space `(p − o)·n ≥ 0`.

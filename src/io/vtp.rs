@@ -9,7 +9,7 @@ use std::path::Path;
 use glam::DVec3;
 use roxmltree::Node;
 
-use super::vtu_data::{read_f64, read_i64, Ctx, Expect};
+use super::vtu_data::{read_f64, read_i64, read_offsets, Ctx, Expect};
 use crate::base::error::{Error, Location, Result};
 use crate::surface::{TriangleMesh, BYTES_PER_TRIANGLE};
 
@@ -164,26 +164,7 @@ fn read_piece(
                 .find(|a| a.has_tag_name("DataArray") && a.attribute("Name") == Some(name))
                 .ok_or_else(|| err(&loc, format!("no DataArray {name:?}")))
         };
-        let n1 = n_cells.saturating_add(1);
-        let desc = format!("{n_cells} ({count_name}) or {n1}");
-        let mut offsets = read_i64(
-            ctx,
-            named("offsets")?,
-            &loc,
-            &Expect {
-                counts: &[n_cells, n1],
-                desc: &desc,
-            },
-        )?;
-        if offsets.len() > n_cells {
-            if offsets.first() != Some(&0) {
-                return Err(err(
-                    &loc,
-                    format!("{} offsets given but the first is not 0", offsets.len()),
-                ));
-            }
-            offsets.remove(0);
-        }
+        let offsets = read_offsets(ctx, named("offsets")?, &loc, n_cells, count_name)?;
         let total = offsets.last().copied().unwrap_or(0);
         let n_conn = usize::try_from(total).map_err(|_| {
             err(

@@ -183,26 +183,7 @@ fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> 
 
         let node = named("offsets")?;
         let loc = array_loc(p, "Cells", node);
-        let n1 = n_cells.saturating_add(1);
-        let desc = format!("{n_cells} (NumberOfCells) or {n1}");
-        let mut offsets = read_i64(
-            ctx,
-            node,
-            &loc,
-            &Expect {
-                counts: &[n_cells, n1],
-                desc: &desc,
-            },
-        )?;
-        if offsets.len() > n_cells {
-            if offsets.first() != Some(&0) {
-                return Err(perr(
-                    &loc,
-                    format!("{} offsets given but the first is not 0", offsets.len()),
-                ));
-            }
-            offsets.remove(0);
-        }
+        let offsets = super::vtu_data::read_offsets(ctx, node, &loc, n_cells, "NumberOfCells")?;
         super::check_cell_sizes(&types, &offsets).map_err(|e| {
             perr(
                 if e.array == super::CellArray::Types {

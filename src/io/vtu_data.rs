@@ -282,6 +282,40 @@ pub(crate) fn read_i64(ctx: &Ctx, node: Node, loc: &str, exp: &Expect) -> Result
 
 /// Reads an integer array of any length (its length is checked by the caller against other
 /// arrays; the decoded bytes are charged to the file's budget as always).
+/// A cell list's `offsets`: `n_cells` ends, or `n_cells + 1` starting with 0 (VTK 9's
+/// `vtkCellArray`, whose leading 0 is dropped here); `count_name` is the attribute giving
+/// `n_cells` (for the message).
+pub(crate) fn read_offsets(
+    ctx: &Ctx,
+    node: Node,
+    loc: &str,
+    n_cells: usize,
+    count_name: &str,
+) -> Result<Vec<i64>> {
+    let n1 = n_cells.saturating_add(1);
+    let desc = format!("{n_cells} ({count_name}) or {n1}");
+    let mut offsets = read_i64(
+        ctx,
+        node,
+        loc,
+        &Expect {
+            counts: &[n_cells, n1],
+            desc: &desc,
+        },
+    )?;
+    if offsets.len() > n_cells {
+        if offsets.first() != Some(&0) {
+            return Err(Error::parse(
+                ctx.path,
+                Location::Element(loc.to_string()),
+                format!("{} offsets given but the first is not 0", offsets.len()),
+            ));
+        }
+        offsets.remove(0);
+    }
+    Ok(offsets)
+}
+
 pub(crate) fn read_i64_any(ctx: &Ctx, node: Node, loc: &str, _what: &str) -> Result<Vec<i64>> {
     read_i64(
         ctx,

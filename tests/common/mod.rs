@@ -462,3 +462,24 @@ pub fn delaunay_prisms(
     }
     (pts, tets)
 }
+
+/// A non-convex mesh with an outer and an inner boundary: the grid [0, 2]³ of 6³ Kuhn cubes
+/// without its middle 2³ cubes (a hole [2/3, 4/3]³), with the smooth field as point field
+/// `f`.
+pub struct HoledGrid {
+    pub pts: Vec<[f64; 3]>,
+    pub tets: Vec<[u32; 4]>,
+    pub s: Vec<f64>,
+    pub mesh: tetcast::Mesh,
+}
+
+/// See [`HoledGrid`].
+pub fn holed_grid() -> HoledGrid {
+    let (pts, tets) = kuhn_grid((6, 6, 6), 1.0 / 3.0, DVec3::ZERO, |i, j, k| {
+        !((2..4).contains(&i) && (2..4).contains(&j) && (2..4).contains(&k))
+    });
+    let s = smooth_field(&pts);
+    let mut mesh = tetcast::Mesh::from_arrays(&pts, &tets).unwrap();
+    mesh.add_point_field("f", 1, &s).unwrap();
+    HoledGrid { pts, tets, s, mesh }
+}
