@@ -28,6 +28,8 @@ pub struct Image {
 pub enum ImageFormat {
     /// `.png`: 8-bit straight RGBA.
     Png,
+    /// `.png` with 16 bits per channel, straight RGBA (`--png16`).
+    Png16,
     /// `.jpg`, `.jpeg`: 8-bit RGB, quality 92, composited over the background.
     Jpeg,
     /// `.tif`, `.tiff`: 8-bit straight RGBA.
@@ -95,25 +97,40 @@ impl Image {
     /// documentation), rounded, no gamma.
     pub fn to_rgba8(&self, background: [f64; 4]) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.pixels.len() * 4);
+        self.straight(background, |x| out.push(to8(x)));
+        out
+    }
+
+    /// [`Image::to_rgba8`] with 16 bits per channel (`round(x · 65535)`), native-endian.
+    pub fn to_rgba16(&self, background: [f64; 4]) -> Vec<u16> {
+        let mut out = Vec::with_capacity(self.pixels.len() * 4);
+        self.straight(background, |x| {
+            out.push((x.clamp(0.0, 1.0) * 65535.0).round() as u16)
+        });
+        out
+    }
+
+    /// Every pixel composited over `background`, as straight R, G, B, A values in [0, 1]
+    /// (unclamped), pixel by pixel, handed to `put`.
+    fn straight(&self, background: [f64; 4], mut put: impl FnMut(f64)) {
         let opaque = background[3] == 1.0;
         for p in &self.pixels {
             let a = p[3] as f64;
             if opaque {
                 for k in 0..3 {
-                    out.push(to8(p[k] as f64 + (1.0 - a) * background[k]));
+                    put(p[k] as f64 + (1.0 - a) * background[k]);
                 }
-                out.push(to8(a + (1.0 - a) * background[3]));
+                put(a + (1.0 - a) * background[3]);
                 continue;
             }
             let k = (1.0 - a) * background[3];
             let a2 = a + k;
             for c in 0..3 {
                 let premul = p[c] as f64 + k * background[c];
-                out.push(if a2 > 0.0 { to8(premul / a2) } else { 0 });
+                put(if a2 > 0.0 { premul / a2 } else { 0.0 });
             }
-            out.push(to8(a2));
+            put(a2);
         }
-        out
     }
 
     /// The file bytes of this image in `format`, composited over `background`.
@@ -135,6 +152,13 @@ impl Image {
                     image::ExtendedColorType::Rgba8,
                 )
                 .map_err(fail)?,
+            ImageFormat::Png16 => {
+                let px = self.to_rgba16(background);
+                let bytes: Vec<u8> = px.iter().flat_map(|v| v.to_ne_bytes()).collect();
+                image::codecs::png::PngEncoder::new(&mut buf)
+                    .write_image(&bytes, w, h, image::ExtendedColorType::Rgba16)
+                    .map_err(fail)?
+            }
             ImageFormat::Tiff => {
                 image::codecs::tiff::TiffEncoder::new(std::io::Cursor::new(&mut buf))
                     .write_image(

@@ -115,6 +115,9 @@ pub struct RenderArgs {
     /// stratified over the pixel and averaged (anti-aliased edges, N times the rays).
     #[arg(long, value_name = "N", value_parser = parse_spp)]
     spp: Option<u32>,
+    /// Write .png outputs with 16 bits per channel (straight RGBA over the background).
+    #[arg(long)]
+    png16: bool,
     #[command(flatten)]
     camera: CameraArgs,
 }
@@ -439,7 +442,11 @@ fn render_frame(
         .image
         .as_deref()
         .map(tetcast::image::ImageFormat::from_path)
-        .transpose()?;
+        .transpose()?
+        .map(|f| match f {
+            tetcast::image::ImageFormat::Png if a.png16 => tetcast::image::ImageFormat::Png16,
+            other => other,
+        });
     let mut outs = Outputs::new(a.force);
     for p in inputs {
         outs.input(p);
