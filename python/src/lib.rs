@@ -173,6 +173,7 @@ impl NativeMesh {
         scene: &Scene,
         depth: bool,
         progress: Option<&Bound<'_, PyAny>>,
+        depth_in: Option<&tetcast::render::DepthImage>,
     ) -> PyResult<RenderOutput> {
         // A mesh without fields renders its shape through the constant field, as the
         // command line does.
@@ -208,7 +209,7 @@ impl NativeMesh {
             refined: progress
                 .is_some()
                 .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
-            depth_in: None,
+            depth_in,
         };
         std::thread::scope(|s| {
             let worker = s.spawn(|| {
@@ -556,7 +557,7 @@ impl NativeMesh {
     /// float32, H×W) when asked for, `height`, `width`, `background`, `seconds`, `rays`
     /// (traced) and `pixels`. `progress(image, round, last)` is called after each
     /// refinement round (see `render_scene`).
-    #[pyo3(signature = (scene_json=None, values=false, depth=false, progress=None))]
+    #[pyo3(signature = (scene_json=None, values=false, depth=false, progress=None, depth_in=None))]
     fn render<'py>(
         &self,
         py: Python<'py>,
@@ -564,6 +565,7 @@ impl NativeMesh {
         values: bool,
         depth: bool,
         progress: Option<&Bound<'py, PyAny>>,
+        depth_in: Option<PyReadonlyArray1<'py, f32>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let scene = guarded(|| self.scene(scene_json))?;
         if values && scene.mode == tetcast::scene::Mode::Dvr {
@@ -571,7 +573,18 @@ impl NativeMesh {
                 "scene at mode: the \"values\" output needs mode mip, average, xray or iso (for DVR use \"depth\")",
             ));
         }
-        let out = self.render_scene(py, &scene, depth, progress)?;
+        // Another renderer's opaque pass: ray distances, the image's size (row 0 at the top).
+        let depth_image = match &depth_in {
+            Some(a) => {
+                let t = a.as_slice()?.to_vec();
+                Some(
+                    tetcast::render::DepthImage::new(scene.width(), scene.height(), t)
+                        .map_err(|m| value_err(format!("depth_in: {m}")))?,
+                )
+            }
+            None => None,
+        };
+        let out = self.render_scene(py, &scene, depth, progress, depth_image.as_ref())?;
         let (h, w) = (out.image.height as usize, out.image.width as usize);
         let d = PyDict::new(py);
         let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
@@ -598,7 +611,7 @@ impl NativeMesh {
     #[pyo3(signature = (scene_json=None))]
     fn png<'py>(&self, py: Python<'py>, scene_json: Option<&str>) -> PyResult<Bound<'py, PyBytes>> {
         let scene = guarded(|| self.scene(scene_json))?;
-        let out = self.render_scene(py, &scene, false, None)?;
+        let out = self.render_scene(py, &scene, false, None, None)?;
         let bytes = guarded(|| {
             out.image
                 .encode(tetcast::image::ImageFormat::Png, scene.background)

@@ -60,3 +60,25 @@ def test_rays_and_pixels_are_reported():
     s["sampling"] = {"mode": "adaptive", "tolerance": 0.05}
     r = m._m.render(tetcast._scene_json(s), False, False, None)
     assert r["pixels"] == 64 * 64 and 0 < r["rays"] < r["pixels"]
+
+
+def test_depth_input_ends_rays_transparently():
+    m = _mesh()
+    s = scene_for("f", size=48)
+    full = m.render(s, outputs=["rgba", "depth"])
+    # A depth input far behind everything changes nothing; one at half the depth of the
+    # nearest volume leaves nothing visible; one inside the volume makes it fainter.
+    far = np.full((48, 48), 1e6, dtype=np.float32)
+    assert np.array_equal(m.render(s, depth_in=far), full["rgba"])
+    near = np.full((48, 48), 1e-3, dtype=np.float64)
+    assert np.all(m.render(s, depth_in=near) == 0)
+    t = np.nanmin(full["depth"])
+    mid = np.where(np.isnan(full["depth"]), np.inf, full["depth"]).astype(np.float32)
+    out = m.render(s, depth_in=mid)
+    assert out[..., 3].sum() < full["rgba"][..., 3].sum() and t > 0
+    with pytest.raises(ValueError, match="depth_in"):
+        m.render(s, depth_in=np.ones((47, 48), dtype=np.float32))
+    with pytest.raises(ValueError, match="depth_in"):
+        m.render(s, depth_in=np.ones(48 * 48, dtype=np.float32))
+    with pytest.raises(ValueError, match="depth_in"):
+        m.render(s, depth_in=-np.ones((48, 48), dtype=np.float32))

@@ -259,6 +259,7 @@ class Mesh:
         scene: Union[None, str, Mapping[str, Any]] = None,
         outputs: Optional[Iterable[str]] = None,
         progress: Optional[Callable[[_np.ndarray, int, bool], Any]] = None,
+        depth_in: Any = None,
     ) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
         """Render the mesh.
 
@@ -280,6 +281,11 @@ class Mesh:
             h = display(None, display_id=True)
             mesh.render(scene, progress=lambda img, r, last: h.update(Image(tetcast.encode_png(img))))
 
+        ``depth_in``: another renderer's opaque pass, an ``(H, W)`` array of ray distances
+        (the scene's image size, row 0 at the top; NaN or +inf: nothing there). Rays end
+        there transparently: the image is the volume in front, to composite over that pass
+        (the README says how to convert a VTK z-buffer).
+
         The GIL is released while rendering; Ctrl-C stops the render and raises
         ``KeyboardInterrupt``.
         """
@@ -291,7 +297,13 @@ class Mesh:
                 raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
         if progress is not None and not callable(progress):
             raise TypeError("progress: expected a callable progress(image, round, last)")
-        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want, progress)
+        d = None
+        if depth_in is not None:
+            d = _np.asarray(depth_in, dtype=_np.float32)
+            if d.ndim != 2:
+                raise ValueError(f"depth_in: expected an (H, W) array, got shape {d.shape}")
+            d = _np.ascontiguousarray(d).reshape(-1)
+        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want, progress, d)
         if outputs is None:
             return r["rgba"]
         return {o: r[o] for o in want}

@@ -61,15 +61,16 @@ class Mesh:
         """The default scene (what `tetcast scene` writes) as a dict."""
     @overload
     def render(
-        self, scene: _Scene = None, outputs: None = None, progress: Optional[_Progress] = None
+        self, scene: _Scene = None, outputs: None = None, progress: Optional[_Progress] = None,
+        depth_in: Any = None,
     ) -> npt.NDArray[np.float32]: ...
     @overload
     def render(
-        self, scene: _Scene, outputs: Iterable[str], progress: Optional[_Progress] = None
+        self, scene: _Scene, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     @overload
     def render(
-        self, scene: _Scene = None, *, outputs: Iterable[str], progress: Optional[_Progress] = None
+        self, scene: _Scene = None, *, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     def png(self, scene: _Scene = None) -> bytes:
         """PNG bytes of a render over the scene's background."""
