@@ -107,17 +107,7 @@ fn read_piece(
             .and_then(|n| n.children().find(|c| c.has_tag_name("DataArray")))
             .ok_or_else(|| err(&ploc, "no <Points> DataArray".into()))?;
         let loc = format!("{ploc} / Points");
-        let n = super::mul(n_points, 3, "NumberOfPoints").map_err(|e| err(&loc, e))?;
-        let desc = format!("{n} (NumberOfPoints {n_points} × 3)");
-        let v = read_f64(
-            ctx,
-            node,
-            &loc,
-            &Expect {
-                counts: &[n],
-                desc: &desc,
-            },
-        )?;
+        let v = super::vtu_data::read_points(ctx, node, &loc, n_points)?;
         m.positions
             .extend(v.chunks_exact(3).map(|c| DVec3::new(c[0], c[1], c[2])));
     }

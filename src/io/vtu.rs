@@ -143,17 +143,7 @@ fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> 
                     format!("NumberOfComponents is {nc}, expected 3"),
                 ));
             }
-            let n = mul(n_points, 3, "NumberOfPoints").map_err(|m| perr(&loc, m))?;
-            let desc = format!("{n} (NumberOfPoints {n_points} × 3)");
-            let v = read_f64(
-                ctx,
-                node,
-                &loc,
-                &Expect {
-                    counts: &[n],
-                    desc: &desc,
-                },
-            )?;
+            let v = super::vtu_data::read_points(ctx, node, &loc, n_points)?;
             mesh.points = super::triples(&v);
         }
     }

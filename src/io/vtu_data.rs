@@ -282,6 +282,22 @@ pub(crate) fn read_i64(ctx: &Ctx, node: Node, loc: &str, exp: &Expect) -> Result
 
 /// Reads an integer array of any length (its length is checked by the caller against other
 /// arrays; the decoded bytes are charged to the file's budget as always).
+/// A `<Points>` array: `n_points` × 3 coordinates, flat.
+pub(crate) fn read_points(ctx: &Ctx, node: Node, loc: &str, n_points: usize) -> Result<Vec<f64>> {
+    let n = super::mul(n_points, 3, "NumberOfPoints")
+        .map_err(|m| Error::parse(ctx.path, Location::Element(loc.to_string()), m))?;
+    let desc = format!("{n} (NumberOfPoints {n_points} × 3)");
+    read_f64(
+        ctx,
+        node,
+        loc,
+        &Expect {
+            counts: &[n],
+            desc: &desc,
+        },
+    )
+}
+
 /// A cell list's `offsets`: `n_cells` ends, or `n_cells + 1` starting with 0 (VTK 9's
 /// `vtkCellArray`, whose leading 0 is dropped here); `count_name` is the attribute giving
 /// `n_cells` (for the message).

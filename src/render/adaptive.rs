@@ -257,9 +257,8 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pi
 /// pixels or more; if none is new, the pixel nearest the centroid; if that is not new (or
 /// not inside), every untraced pixel inside.
 fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<Pixel>) {
-    let span = |a: Pixel, b: Pixel| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
-    if span(px[0], px[1]) <= 1 && span(px[1], px[2]) <= 1 && span(px[2], px[0]) <= 1 {
-        return; // no pixel inside but the corners
+    if corners_only(&px) {
+        return;
     }
     let mut added = false;
     for (e, (a, b)) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])]
@@ -291,7 +290,11 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
         out.push(centroid);
         return;
     }
-    out.extend(pixels_inside(&pos, samples.w, samples.h).filter(|&p| samples.at(p) == NONE));
+    out.extend(
+        pixels_inside(&pos, samples.w, samples.h)
+            .map(|(p, _)| p)
+            .filter(|&p| samples.at(p) == NONE),
+    );
 }
 
 /// Barycentric weights of `(x, y)` in the triangle `pos`, if it is inside (boundary
@@ -310,8 +313,25 @@ fn barycentric(pos: &[[f64; 2]; 3], x: f64, y: f64) -> Option<[f64; 3]> {
     (l0 >= EPS && l1 >= EPS && l2 >= EPS).then_some([l0, l1, l2])
 }
 
-/// The pixels of the image whose centres are inside the triangle `pos` (pixel units).
-fn pixels_inside(pos: &[[f64; 2]; 3], w: u32, h: u32) -> impl Iterator<Item = Pixel> + '_ {
+/// Pixels apart along the longer axis (the Chebyshev distance).
+#[inline]
+fn span(a: Pixel, b: Pixel) -> u32 {
+    a.row.abs_diff(b.row).max(a.col.abs_diff(b.col))
+}
+
+/// Whether the triangle's corners are neighbouring pixels: no pixel inside but them.
+#[inline]
+fn corners_only(px: &[Pixel; 3]) -> bool {
+    span(px[0], px[1]) <= 1 && span(px[1], px[2]) <= 1 && span(px[2], px[0]) <= 1
+}
+
+/// The pixels of the image whose centres are inside the triangle `pos` (pixel units), with
+/// their barycentric weights.
+fn pixels_inside(
+    pos: &[[f64; 2]; 3],
+    w: u32,
+    h: u32,
+) -> impl Iterator<Item = (Pixel, [f64; 3])> + '_ {
     let lo_x = pos
         .iter()
         .map(|p| p[0])
@@ -326,7 +346,7 @@ fn pixels_inside(pos: &[[f64; 2]; 3], w: u32, h: u32) -> impl Iterator<Item = Pi
     let hi_y = (pos.iter().map(|p| p[1]).fold(0.0, f64::max) as u32).min(h - 1);
     (lo_y..=hi_y).flat_map(move |row| {
         (lo_x..=hi_x).filter_map(move |col| {
-            barycentric(pos, col as f64, row as f64).map(|_| Pixel { row, col })
+            barycentric(pos, col as f64, row as f64).map(|l| (Pixel { row, col }, l))
         })
     })
 }
@@ -752,13 +772,14 @@ fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled 
                 let c = face
                     .vertices()
                     .map(|v| &samples.list[v.data().sample as usize]);
-                let span =
-                    |a: &Sample, b: &Sample| a.row.abs_diff(b.row).max(a.col.abs_diff(b.col));
-                if span(c[0], c[1]) <= 1 && span(c[1], c[2]) <= 1 && span(c[2], c[0]) <= 1 {
-                    continue; // corners only
+                if corners_only(&c.map(|s| Pixel {
+                    row: s.row,
+                    col: s.col,
+                })) {
+                    continue;
                 }
                 let pos = c.map(|s| [s.col as f64, s.row as f64]);
-                for p in pixels_inside(&pos, w, h) {
+                for (p, l) in pixels_inside(&pos, w, h) {
                     if p.col < o.x0 || p.row < o.y0 || p.col >= o.x0 + o.w || p.row >= o.y0 + o.h {
                         continue;
                     }
@@ -766,9 +787,6 @@ fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled 
                     if o.px[k].is_some() || samples.at(p) < QUEUED {
                         continue;
                     }
-                    let Some(l) = barycentric(&pos, p.col as f64, p.row as f64) else {
-                        continue;
-                    };
                     let mut rgba = [0f32; 4];
                     for (ch, out) in rgba.iter_mut().enumerate() {
                         *out = (c[0].out.rgba[ch] as f64 * l[0]
