@@ -38,6 +38,7 @@
 #![warn(missing_docs)]
 
 pub mod base;
+pub mod distributed;
 pub mod grid;
 pub mod integrate;
 pub mod io;

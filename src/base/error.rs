@@ -90,6 +90,15 @@ pub enum Error {
     /// budget ([`crate::base::budget`]), or exceeds a fixed limit. Nothing was allocated.
     #[error("too large: {0}")]
     TooLarge(String),
+    /// Another rank of a distributed render failed (its message, as rank 0 reports it; the
+    /// other ranks report the failing rank only).
+    #[error("rank {rank}: {message}")]
+    Rank {
+        /// The rank that failed first.
+        rank: usize,
+        /// Its error (one line).
+        message: String,
+    },
     /// An output was refused before anything was written: it is an input, another output,
     /// a directory or device, or read-only without `force`.
     #[error("{}: {message}", crate::base::text::show_path(path))]

@@ -43,6 +43,7 @@ fn flush_notes() {
 mod bench;
 mod camera;
 mod compare;
+mod distributed;
 mod frames;
 mod generate;
 mod info;
@@ -199,10 +200,18 @@ pub fn run() -> i32 {
             0
         }
         Err(e) => {
-            errln!("tetcast: error: {}", printable(&e.to_string()));
+            // Under mpirun, rank 0 has printed what failed on any rank.
+            if !distributed::QUIET_ERRORS.load(std::sync::atomic::Ordering::Relaxed) {
+                note_error(&e);
+            }
             2
         }
     }
+}
+
+/// Print `e` as the command's one-line error.
+pub(crate) fn note_error(e: &tetcast::Error) {
+    errln!("tetcast: error: {}", printable(&e.to_string()));
 }
 
 /// Load a mesh file through the library's readers (the last time step of files with

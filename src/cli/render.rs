@@ -29,7 +29,7 @@ pub struct RenderArgs {
     /// Mesh file (.vtu, .pvtu, .vtk, TetGen .node/.ele, .msh, .mesh/.meshb, .e/.exo), a
     /// series (.pvd, or a file with time steps), or a regular grid (.vti, .nrrd, .nhdr, .vtk
     /// STRUCTURED_POINTS) rendered by the grid marcher.
-    mesh: PathBuf,
+    pub(crate) mesh: PathBuf,
     /// Scene JSON (camera, field, transfer function, …); default: a view of the whole data
     /// with the first point field and a colour map (see `tetcast scene`).
     #[arg(long)]
@@ -80,7 +80,7 @@ pub struct RenderArgs {
     /// For files with several time steps: the step to render (0-based position; default
     /// the last).
     #[arg(long, value_name = "N", conflicts_with = "steps")]
-    time_step: Option<usize>,
+    pub(crate) time_step: Option<usize>,
     /// For a series: the steps to render, START:STOP[:STRIDE] (0-based, STOP excluded) or
     /// one step N; default all.
     #[arg(long, value_parser = parse_steps)]
@@ -98,7 +98,7 @@ pub struct RenderArgs {
     /// Merge mesh vertices closer than EPS (world units) on load (duplicated vertices leave
     /// cracks that rays cross as boundaries).
     #[arg(long, value_name = "EPS")]
-    weld: Option<f64>,
+    pub(crate) weld: Option<f64>,
     /// Replace outputs even when they are read-only files.
     #[arg(long)]
     force: bool,
@@ -106,11 +106,11 @@ pub struct RenderArgs {
     /// scene's "sampling"): fewer rays, the pixels between them interpolated where
     /// neighbouring rays agree within TOL; 0 traces every pixel.
     #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = parse_tolerance)]
-    adaptive: Option<f64>,
+    pub(crate) adaptive: Option<f64>,
     /// Write the image after every refinement round, coarse first, replacing it in place (a
     /// viewer watching the file refreshes). With full sampling, every pixel is still traced.
     #[arg(long)]
-    progressive: bool,
+    pub(crate) progressive: bool,
     /// Rays per pixel, a square (4, 9, 16, …; replaces the scene's "samples_per_pixel"):
     /// stratified over the pixel and averaged (anti-aliased edges, N times the rays).
     #[arg(long, value_name = "N", value_parser = parse_spp)]
@@ -427,6 +427,14 @@ impl Progress {
 enum Data<'a> {
     Mesh(&'a Mesh),
     Grid(&'a tetcast::grid::Volume),
+    /// This rank's cells of a mesh spread over MPI ranks, with the whole mesh's bounds and
+    /// the scene field's range.
+    Distributed {
+        comm: &'a dyn tetcast::distributed::Communicator,
+        local: Option<&'a Mesh>,
+        bounds: (glam::DVec3, glam::DVec3),
+        range: Option<(f64, f64)>,
+    },
 }
 
 /// Render one frame and write its outputs (all or none).
@@ -438,6 +446,31 @@ fn render_frame(
     inputs: &[PathBuf],
     progress: Option<&(dyn Fn(u64, u64) + Sync)>,
 ) -> Result<RenderOutput> {
+    if let Data::Distributed {
+        comm, local: cells, ..
+    } = data
+    {
+        if comm.rank() != 0 {
+            // Rank 0 writes the outputs; the other ranks take part in the render.
+            let depth_in = a
+                .depth_in
+                .as_deref()
+                .map(tetcast::render::DepthImage::read)
+                .transpose()?;
+            let o = tetcast::distributed::DistributedOptions {
+                depth: paths.depth.is_some(),
+                depth_in: depth_in.as_ref(),
+            };
+            tetcast::distributed::render_distributed(comm, cells, scene, &o)?;
+            return Ok(RenderOutput {
+                image: tetcast::image::Image::new(0, 0),
+                values: None,
+                depth: None,
+                stats: Default::default(),
+                seconds: 0.0,
+            });
+        }
+    }
     let format = paths
         .image
         .as_deref()
@@ -517,6 +550,22 @@ fn render_frame(
             v.geometry().bounds(),
             v.range(),
         ),
+        Data::Distributed {
+            comm,
+            local: cells,
+            bounds,
+            range,
+        } => {
+            let o = tetcast::distributed::DistributedOptions {
+                depth: opts.depth,
+                depth_in: opts.depth_in,
+            };
+            let d = tetcast::distributed::render_distributed(comm, cells, scene, &o)?;
+            let out = d.output.ok_or_else(|| {
+                Error::Unsupported("rank 0 received no image from the distributed render".into())
+            })?;
+            (out, bounds, range)
+        }
         Data::Mesh(m) => (
             render(m, scene, &opts).map_err(|e| match e {
                 // A field the mesh lacks (or of the wrong kind) is the scene's `field` key.
@@ -650,8 +699,48 @@ fn print_stats(load_s: f64, out: &RenderOutput) {
     );
 }
 
+/// The number of ranks an MPI launcher started (1 when not started by one, or unknown).
+fn mpi_ranks() -> u64 {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok()?.parse().ok())
+        .unwrap_or(1)
+}
+
 pub fn run(a: RenderArgs) -> Result<()> {
     super::use_threads(a.threads);
+    // Under mpirun with more than one rank (the `mpi` feature): a distributed render.
+    #[cfg(feature = "mpi")]
+    let universe = super::distributed::init();
+    #[cfg(feature = "mpi")]
+    let mpi_world = universe
+        .as_ref()
+        .map(|u| tetcast::distributed::mpi::MpiComm::new(u.world()));
+    #[cfg(feature = "mpi")]
+    let world: Option<&dyn tetcast::distributed::Communicator> = mpi_world
+        .as_ref()
+        .filter(|c| tetcast::distributed::Communicator::size(*c) > 1)
+        .map(|c| c as &dyn tetcast::distributed::Communicator);
+    #[cfg(not(feature = "mpi"))]
+    let world: Option<&dyn tetcast::distributed::Communicator> = None;
+    if world.is_none() && super::distributed::launched_by_mpi() && mpi_ranks() > 1 {
+        return Err(Error::Unsupported(
+            "started by mpirun with several ranks, but this tetcast was built without the `mpi` feature (cargo build --release --features mpi); every rank would write the same outputs".into(),
+        ));
+    }
+    let r = run_in(a, world);
+    if let (Some(w), Err(e)) = (world, &r) {
+        // Printed before MPI is finalised (the ranks wait for each other there), so that
+        // mpirun does not end rank 0 first; the other ranks print nothing.
+        if w.rank() == 0 {
+            super::note_error(e);
+        }
+        super::distributed::QUIET_ERRORS.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    r
+}
+
+fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>) -> Result<()> {
     let grid_input = tetcast::io::grids::is_grid_path(&a.mesh);
     let outputs = [
         Some(&a.output),
@@ -672,6 +761,13 @@ pub fn run(a: RenderArgs) -> Result<()> {
     // animation of it is one frame unless it orbits.
     let frames_mode = plan.orbit.is_some() || (grid_input && plan.animation.is_some());
     let series_mode = !frames_mode && (a.steps.is_some() || patterned || plan.animation.is_some());
+    if world.is_some() {
+        super::distributed::check_args(
+            &a,
+            series_mode || grid_input,
+            plan.orbit.is_some() || plan.animation.is_some(),
+        )?;
+    }
     if grid_input && (series_mode || a.time_step.is_some()) {
         return Err(Error::Unsupported(format!(
             "{} is a regular grid: it has no time steps",
@@ -738,7 +834,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     match frames {
         None => run_series(&a, &plan, file_scene, inputs),
-        Some(n) => run_frames(&a, &plan, file_scene, inputs, n),
+        Some(n) => run_frames(&a, &plan, file_scene, inputs, n, world),
     }
 }
 
@@ -785,6 +881,7 @@ fn run_frames(
     file_scene: Option<FileScene>,
     inputs: Vec<PathBuf>,
     n: usize,
+    world: Option<&dyn tetcast::distributed::Communicator>,
 ) -> Result<()> {
     let paths: Vec<FramePaths> = (0..n)
         .map(|k| FramePaths::of(a, plan, k))
@@ -792,8 +889,9 @@ fn run_frames(
     if plan.orbit.is_some() {
         make_dirs(&paths, plan.animation.as_ref())?;
     }
+    let root = world.is_none_or(|w| w.rank() == 0);
     // Every frame's outputs are checked now: not inputs, not each other, nor the animation.
-    {
+    if root {
         let mut outs = Outputs::new(a.force);
         for p in &inputs {
             outs.input(p);
@@ -812,7 +910,24 @@ fn run_frames(
     let tiles = (n == 1).then_some(&tiles as &(dyn Fn(u64, u64) + Sync));
     let grid;
     let mesh;
-    let (data, framed) = if tetcast::io::grids::is_grid_path(&a.mesh) {
+    let cells;
+    let (data, framed) = if let Some(w) = world {
+        cells = super::distributed::read_share(a, w)?;
+        let summary = super::distributed::global_summary(w, cells.as_ref())?;
+        let framed = frame_scene(a, &file_scene, &summary)?;
+        let range = summary
+            .fields
+            .iter()
+            .find(|f| f.name == framed.scene.field)
+            .and_then(|f| f.range);
+        let data = Data::Distributed {
+            comm: w,
+            local: cells.as_ref(),
+            bounds: summary.bounds,
+            range,
+        };
+        (data, framed)
+    } else if tetcast::io::grids::is_grid_path(&a.mesh) {
         let g = tetcast::io::grids::read_grid(&a.mesh)?;
         let framed = frame_scene(a, &file_scene, &grid_summary(&g))?;
         grid = g
@@ -886,7 +1001,7 @@ fn run_frames(
     if let Some(anim) = &plan.animation {
         write_animation(a, anim, kept, &inputs)?;
     }
-    if let (true, Some(out)) = (a.stats, &last) {
+    if let (true, true, Some(out)) = (a.stats, root, &last) {
         print_stats(load_s, out);
     }
     Ok(())

@@ -155,6 +155,80 @@ fn declared(grid: Node, section: &str) -> Option<Vec<Declared>> {
 
 /// Reads a `.pvtu` file and its pieces into one mesh (see the module documentation).
 pub fn read_pvtu(path: &Path) -> Result<RawMesh> {
+    read_pvtu_pieces(path, |_| true)
+}
+
+/// One `<Piece>` of a `.pvtu` file: its file and the cell count its header declares.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PvtuPiece {
+    /// The piece's `.vtu` file (resolved against the `.pvtu`'s directory).
+    pub file: PathBuf,
+    /// `NumberOfCells` of the piece's `<Piece>` element (0 when the header does not say
+    /// within its first 64 KiB).
+    pub cells: u64,
+}
+
+/// The pieces of a `.pvtu` file, in order, with their cell counts read from each piece's
+/// header only (for balancing pieces across ranks without reading them).
+pub fn pvtu_pieces(path: &Path) -> Result<Vec<PvtuPiece>> {
+    let text = read_text(path)?;
+    let doc = parse_root(&text, path, "PUnstructuredGrid")?;
+    let Some(grid) = doc
+        .root_element()
+        .children()
+        .find(|c| c.has_tag_name("PUnstructuredGrid"))
+    else {
+        return Err(Error::parse(
+            path,
+            Location::Element("VTKFile".into()),
+            "no <PUnstructuredGrid> element",
+        ));
+    };
+    let mut out = Vec::new();
+    for (i, node) in grid
+        .children()
+        .filter(|c| c.has_tag_name("Piece"))
+        .enumerate()
+    {
+        if i >= MAX_PIECES {
+            return Err(Error::parse(
+                path,
+                Location::Element("PUnstructuredGrid".into()),
+                format!("more than {MAX_PIECES} pieces"),
+            ));
+        }
+        let loc = Location::Element(format!("Piece {i}"));
+        let src = node.attribute("Source").ok_or_else(|| {
+            Error::parse(path, loc.clone(), "a <Piece> without a Source attribute")
+        })?;
+        let file = referenced_file(path, src, &loc)?;
+        let cells = header_cells(&file);
+        out.push(PvtuPiece { file, cells });
+    }
+    Ok(out)
+}
+
+/// `NumberOfCells="N"` from the first 64 KiB of a `.vtu` file (0 when not found there).
+fn header_cells(file: &Path) -> u64 {
+    use std::io::Read;
+    let mut head = Vec::new();
+    if let Ok(f) = std::fs::File::open(file) {
+        let _ = f.take(64 * 1024).read_to_end(&mut head);
+    }
+    let text = String::from_utf8_lossy(&head);
+    text.find("NumberOfCells=")
+        .and_then(|i| {
+            let rest = &text[i + "NumberOfCells=".len()..];
+            let rest = rest.strip_prefix(['"', '\'']).unwrap_or(rest);
+            let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
+            digits.parse().ok()
+        })
+        .unwrap_or(0)
+}
+
+/// Reads the pieces `keep(i)` selects of a `.pvtu` file into one mesh (all of them:
+/// [`read_pvtu`]); an empty selection is an error.
+pub fn read_pvtu_pieces(path: &Path, keep: impl Fn(usize) -> bool) -> Result<RawMesh> {
     let text = read_text(path)?;
     let doc = parse_root(&text, path, "PUnstructuredGrid")?;
     let grid = doc
@@ -191,6 +265,9 @@ pub fn read_pvtu(path: &Path) -> Result<RawMesh> {
     let cell_decl = declared(grid, "PCellData");
     let mut merger = Merger::default();
     for (i, node) in sources {
+        if !keep(i) {
+            continue;
+        }
         let loc = Location::Element(format!("Piece {i}"));
         let src = node.attribute("Source").ok_or_else(|| {
             Error::parse(path, loc.clone(), "a <Piece> without a Source attribute")

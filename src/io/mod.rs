@@ -39,7 +39,7 @@ pub mod vtk_points;
 pub mod vtp;
 pub mod vtu;
 mod vtu_data;
-mod vtu_write;
+pub mod vtu_write;
 mod xml;
 
 pub use crate::mesh::raw::{CellKind, Cells, RawField, RawMesh, StepInfo};

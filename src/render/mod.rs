@@ -164,6 +164,22 @@ pub fn frame_tracer<'a>(
 /// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
 /// scene's field.
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+    prepare_frame(tracer, scene, opts, None, |frame, scene| {
+        drive(frame, scene, opts)
+    })
+}
+
+/// The frame of `scene` on `tracer` as [`render_with`] prepares it (transfer function
+/// fitted to the field's range, the Riemann step checked, gradients, occluders), handed to
+/// `f` with the fitted scene. `max_grad` replaces the gradients' largest magnitude (a
+/// distributed render uses the largest over all ranks).
+pub(crate) fn prepare_frame<R>(
+    tracer: &Tracer,
+    scene: &Scene,
+    opts: &RenderOptions,
+    max_grad: Option<f64>,
+    f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
+) -> Result<R> {
     let range = scene.fit.as_ref().and_then(|_| {
         tracer
             .mesh()
@@ -200,14 +216,23 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
         ),
         Sampling::Full => None,
     };
-    render_source(
+    frame_source(
         tracer,
         bound.as_ref().map(|b| b as &dyn GradientField),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
         &compositing,
         opts,
+        max_grad,
+        f,
     )
+}
+
+/// The largest gradient magnitude of point scalars `s` on `mesh` (vertex gradients when
+/// `smooth`), as a frame's gradient-modulated shading uses it.
+pub(crate) fn max_gradient(mesh: &Mesh, s: &[f64], smooth: bool) -> f64 {
+    let g = Gradients::compute(mesh, s, smooth);
+    MeshGradients::new(mesh, &g).max_magnitude()
 }
 
 /// Render any [`RaySource`] (tet walker or grid marcher) with `compositing` over the
@@ -222,6 +247,42 @@ pub fn render_source<Src: RaySource>(
     compositing: &Compositing,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
+    frame_source(
+        src,
+        grads,
+        regions,
+        scene,
+        compositing,
+        opts,
+        None,
+        |frame, scene| drive(frame, scene, opts),
+    )
+}
+
+/// The frame's image driver: the tile loop, or adaptive sampling.
+fn drive<Src: RaySource>(
+    frame: &Frame<'_, Src>,
+    scene: &Scene,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    match &scene.sampling {
+        Sampling::Full => render_tiles(frame, opts),
+        Sampling::Adaptive(a) => render_adaptive(frame, a, opts),
+    }
+}
+
+/// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`.
+#[allow(clippy::too_many_arguments)]
+fn frame_source<Src: RaySource, R>(
+    src: &Src,
+    grads: Option<&dyn GradientField>,
+    regions: Option<&[u32]>,
+    scene: &Scene,
+    compositing: &Compositing,
+    opts: &RenderOptions,
+    max_grad: Option<f64>,
+    f: impl FnOnce(&Frame<'_, Src>, &Scene) -> Result<R>,
+) -> Result<R> {
     if grads.is_none() && compositing.needs_gradients() {
         return Err(Error::Unsupported(
             "shading and isosurfaces need gradients of the field".into(),
@@ -232,7 +293,7 @@ pub fn render_source<Src: RaySource>(
         compositing,
         tf: &scene.transfer_function,
         grads,
-        max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
+        max_grad: max_grad.unwrap_or_else(|| grads.map_or(0.0, |g| g.max_magnitude())),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
         clip: &scene.clipping,
         samples_per_pixel: scene.samples_per_pixel,
@@ -259,8 +320,5 @@ pub fn render_source<Src: RaySource>(
         regions,
         values: compositing.has_values(),
     };
-    match &scene.sampling {
-        Sampling::Full => render_tiles(&frame, opts),
-        Sampling::Adaptive(a) => render_adaptive(&frame, a, opts),
-    }
+    f(&frame, scene)
 }

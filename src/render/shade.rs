@@ -186,7 +186,6 @@ pub fn shade_sample<Src: RaySource>(
     stats: &mut TraceStats,
     probe: Option<&mut RayProbe>,
 ) -> PixelValue {
-    let mut ray = camera.ray_at(row, col, at.x, at.y);
     let mut own_probe = RayProbe::default();
     let probing = probe.is_some();
     let probe = match probe {
@@ -196,34 +195,21 @@ pub fn shade_sample<Src: RaySource>(
         }
         None => &mut own_probe,
     };
-    // Clipping: the ray keeps one range [t0, t1] (the kept region is convex).
-    let mut clip = ClipStart::NONE;
-    if !setup.clip.is_empty() {
-        match setup.clip.kept(&ray) {
-            None => return empty_pixel(setup, stats, probe),
-            Some(k) => {
-                ray.t_max = k.t1;
-                clip.t_min = k.t0;
-                clip.cap = setup.clip.cap && k.cut;
-            }
-        }
-    }
-    let hit = if occluders.is_empty() {
-        None
-    } else {
-        occluders.first_hit_from(&ray, row, col, clip.t_min)
-    };
-    if let Some(h) = hit {
-        if h.t <= clip.t_min {
-            // A depth input in front of the kept region: nothing of the volume shows.
+    let (ray, clip, hit) = match plan_ray(camera, setup, occluders, row, col, at) {
+        RayPlan::Removed => return empty_pixel(setup, stats, probe),
+        RayPlan::Hidden(h) => {
             probe.occluder = h.id;
             let mut p = empty_pixel(setup, stats, probe);
             p.rgba = composite_behind(p.rgba, h.rgba);
             return p;
         }
-        ray = ray.with_t_max(h.t);
-        probe.occluder = h.id;
-    }
+        RayPlan::Trace(t) => {
+            if let Some(h) = t.hit {
+                probe.occluder = h.id;
+            }
+            (t.ray, t.clip, t.hit)
+        }
+    };
     let mut extras = Extras { probe, clip };
     let clipped = extras.clip.t_min > 0.0;
     let mut p = match (probing, clipped) {
@@ -257,6 +243,67 @@ pub fn shade_sample<Src: RaySource>(
         }
     }
     p
+}
+
+/// What the clipping and the occluders leave of one ray before it is traced.
+pub(crate) enum RayPlan {
+    /// The clipping removed the whole ray: nothing shows.
+    Removed,
+    /// An occluder (a depth input) in front of the kept range hides the volume.
+    Hidden(Occlusion),
+    /// Trace the ray.
+    Trace(TracePlan),
+}
+
+/// A ray to trace: its far limit at the kept range's end or the first occluder.
+pub(crate) struct TracePlan {
+    /// The ray through the sample, `t_max` set.
+    pub ray: Ray,
+    /// Where the kept range starts (segments before it are dropped) and whether a cap is
+    /// looked for there.
+    pub clip: ClipStart,
+    /// The occluder that ends the ray, to be composited behind the volume.
+    pub hit: Option<Occlusion>,
+}
+
+/// The ray through `at` in pixel (`row`, `col`), cut to the clipping's kept range and
+/// limited at the first occluder in it: the one place where both are applied, for every
+/// driver (pixels and distributed fragments).
+#[inline]
+pub(crate) fn plan_ray(
+    camera: &Camera,
+    setup: &PixelSetup,
+    occluders: &Occluders,
+    row: u32,
+    col: u32,
+    at: SubPixel,
+) -> RayPlan {
+    let mut ray = camera.ray_at(row, col, at.x, at.y);
+    // Clipping: the ray keeps one range [t0, t1] (the kept region is convex).
+    let mut clip = ClipStart::NONE;
+    if !setup.clip.is_empty() {
+        match setup.clip.kept(&ray) {
+            None => return RayPlan::Removed,
+            Some(k) => {
+                ray.t_max = k.t1;
+                clip.t_min = k.t0;
+                clip.cap = setup.clip.cap && k.cut;
+            }
+        }
+    }
+    let hit = if occluders.is_empty() {
+        None
+    } else {
+        occluders.first_hit_from(&ray, row, col, clip.t_min)
+    };
+    if let Some(h) = hit {
+        if h.t <= clip.t_min {
+            // A depth input in front of the kept region: nothing of the volume shows.
+            return RayPlan::Hidden(h);
+        }
+        ray = ray.with_t_max(h.t);
+    }
+    RayPlan::Trace(TracePlan { ray, clip, hit })
 }
 
 /// A ray source with nothing in it: a ray that the clipping removed entirely.
@@ -305,20 +352,20 @@ struct Extras<'p> {
 
 /// Where a clipped ray starts, and the cap found there.
 #[derive(Debug, Clone, Copy)]
-struct ClipStart {
+pub(crate) struct ClipStart {
     /// Segments before this distance are dropped, the one across it is cut there.
-    t_min: f64,
+    pub(crate) t_min: f64,
     /// Look for a cap at `t_min` (it is on a cut).
-    cap: bool,
+    pub(crate) cap: bool,
     /// The field's value at `t_min` when the cut is inside the mesh and `cap` is set (the
     /// ray then ended there).
-    cap_scalar: Option<f64>,
+    pub(crate) cap_scalar: Option<f64>,
     /// A segment past `t_min` was seen.
-    started: bool,
+    pub(crate) started: bool,
 }
 
 impl ClipStart {
-    const NONE: ClipStart = ClipStart {
+    pub(crate) const NONE: ClipStart = ClipStart {
         t_min: 0.0,
         cap: false,
         cap_scalar: None,
@@ -328,9 +375,9 @@ impl ClipStart {
 
 /// A per-ray integrator that sees only the part of the ray from `t_min` on (a clip plane
 /// or crop box in front), and finds the cap.
-struct Clipped<'c, P> {
-    inner: P,
-    state: &'c mut ClipStart,
+pub(crate) struct Clipped<'c, P> {
+    pub(crate) inner: P,
+    pub(crate) state: &'c mut ClipStart,
 }
 
 impl<P: SegmentSink> SegmentSink for Clipped<'_, P> {

@@ -1,0 +1,693 @@
+//! Distributed rendering: a mesh partitioned across ranks, rendered exactly by sort-last
+//! compositing of per-ray fragments.
+//!
+//! Every rank traces every ray of the image through its own cells
+//! ([`render_fragments`]); each pass of a ray through them is integrated on its own into a
+//! [`Fragment`] (`[t_in, t_out]` and the scheme's state). The image is split into bands of
+//! rows, one per rank; each rank sends every other rank the fragments of its band
+//! (direct-send, adjacent fragments of one rank merged first), composites the fragments of
+//! its own band in `t` order ([`compose::composite`]), and rank 0 gathers the bands. Because
+//! the integrals over disjoint intervals compose exactly, the image equals the single-process
+//! image for any partition — non-convex pieces, pieces a ray crosses in interleaved order —
+//! to rounding: the walk's decisions depend on the vertex coordinates only (the perturbation
+//! is of the ray, `traverse::predicates`), so a ray is in the same tet on its rank as in the
+//! whole mesh.
+//!
+//! What differs from a single process:
+//! - **Early ray termination** is applied after compositing, per fragment: every rank
+//!   integrates its whole part of the ray (no saving), and compositing stops after the
+//!   fragment where the opacity reached the threshold. The image then differs from the
+//!   single-process one by at most `1 − threshold` of what lies behind that point (with
+//!   `"early_termination": 1`, none).
+//! - **The depth image** is found in a second round: the band's owner knows, per pixel,
+//!   which fragment's interval holds the threshold and the transmittance in front of it;
+//!   the rank that made the fragment traces that ray again from there.
+//! - **Smooth (vertex) gradients** are each rank's own: at vertices on a piece boundary
+//!   they average the rank's tets only. Per-tet gradients are the same.
+//! - One ray per pixel, full sampling: `samples_per_pixel > 1` and adaptive sampling are
+//!   refused.
+//!
+//! The collectives are a trait ([`comm::Communicator`]), implemented for MPI (the `mpi`
+//! feature) and for ranks as threads of one process ([`comm::LocalRanks`]).
+
+pub mod comm;
+pub mod compose;
+pub mod fragment;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+pub mod partition;
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+pub use comm::{Communicator, LocalRanks};
+pub use fragment::{trace_fragments, Fragment, Payload, WIRE_WORDS};
+
+use crate::base::error::{Error, Result};
+use crate::base::image::Image;
+use crate::mesh::Mesh;
+use crate::render::{DepthImage, Frame, RenderOptions, RenderOutput};
+use crate::scene::{Sampling, Scene};
+use crate::traverse::{RaySource, TraceStats};
+
+/// Bytes of one fragment in memory and on the wire.
+pub const FRAGMENT_BYTES: u128 = (WIRE_WORDS * 8) as u128;
+
+/// Every ray's fragments through one rank's cells: pixel `i`'s are
+/// `fragments[offsets[i]..offsets[i + 1]]`, in increasing `t`.
+#[derive(Debug, Clone, Default)]
+pub struct FragmentImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height + 1` offsets into `fragments` (row-major pixels, row 0 at the top).
+    pub offsets: Vec<usize>,
+    /// The fragments.
+    pub fragments: Vec<Fragment>,
+    /// Traversal counters of this rank.
+    pub stats: TraceStats,
+}
+
+impl FragmentImage {
+    /// The fragments of pixel `i` (row-major).
+    pub fn pixel(&self, i: usize) -> &[Fragment] {
+        &self.fragments[self.offsets[i]..self.offsets[i + 1]]
+    }
+}
+
+/// Options of [`render_fragments`] besides the scene.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FragmentOptions<'a> {
+    /// Append each ray's occluder (surface, depth input) as an end fragment (exactly one
+    /// rank does, since all ranks see the same occluders).
+    pub report_end: bool,
+    /// The largest gradient magnitude over all ranks (for gradient-modulated shading);
+    /// `None`: this rank's.
+    pub max_grad: Option<f64>,
+    /// The depth input (see [`RenderOptions::depth_in`]).
+    pub depth_in: Option<&'a DepthImage>,
+}
+
+/// The fragments of every pixel-centre ray of `scene` through `mesh` (one rank's cells).
+/// The scene's transfer function should be fitted already (to the range over all ranks);
+/// a scene still to be fitted is fitted to this mesh's range. Each ray's fragments are
+/// merged where they touch ([`compose::merge_adjacent`]). The number of fragments is
+/// checked against the memory budget as they are made.
+pub fn render_fragments(
+    mesh: &Mesh,
+    scene: &Scene,
+    opts: &FragmentOptions,
+) -> Result<FragmentImage> {
+    check_supported(scene)?;
+    let s = crate::render::scene_scalars(mesh, scene)?;
+    let tracer = crate::render::frame_tracer(mesh, s.scalars(), &scene.camera)?;
+    let ro = RenderOptions {
+        depth_in: opts.depth_in,
+        ..Default::default()
+    };
+    crate::render::prepare_frame(&tracer, scene, &ro, opts.max_grad, |frame, _| {
+        fragments_of(frame, opts.report_end)
+    })
+}
+
+/// The scene options a distributed render supports.
+fn check_supported(scene: &Scene) -> Result<()> {
+    if scene.samples_per_pixel > 1 {
+        return Err(Error::Unsupported(
+            "a distributed render traces one ray per pixel: set \"samples_per_pixel\" to 1".into(),
+        ));
+    }
+    if !matches!(scene.sampling, Sampling::Full) {
+        return Err(Error::Unsupported(
+            "a distributed render samples every pixel: adaptive sampling is not supported".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The fragments of every pixel of `frame`, rows in parallel.
+fn fragments_of<Src: RaySource>(frame: &Frame<'_, Src>, report_end: bool) -> Result<FragmentImage> {
+    let (w, h) = (frame.camera.width, frame.camera.height);
+    crate::render::check_image_memory(w, h)?;
+    let mut setup = *frame.setup;
+    setup.depth_threshold = None;
+    let budget = crate::base::budget::max_memory() as u128 / FRAGMENT_BYTES;
+    let made = std::sync::atomic::AtomicU64::new(0);
+    let rows: Vec<Result<RowFragments>> = (0..h)
+        .into_par_iter()
+        .map_init(Src::Scratch::default, |scratch, r| {
+            let mut stats = TraceStats::default();
+            let mut counts = Vec::with_capacity(w as usize);
+            let mut frags = Vec::new();
+            let mut ray = Vec::new();
+            for c in 0..w {
+                ray.clear();
+                trace_fragments(
+                    frame.src,
+                    frame.camera,
+                    &setup,
+                    frame.occluders,
+                    r,
+                    c,
+                    report_end,
+                    scratch,
+                    &mut stats,
+                    &mut ray,
+                );
+                let n = compose::merge_adjacent(&mut ray);
+                frags.extend_from_slice(&ray[..n]);
+                counts.push(n);
+            }
+            stats.pixels += w as u64;
+            let total = made.fetch_add(frags.len() as u64, std::sync::atomic::Ordering::Relaxed)
+                + frags.len() as u64;
+            if total as u128 > budget {
+                return Err(Error::TooLarge(format!(
+                    "more than {total} fragments ({} bytes each) for a {w}x{h} image: over the memory budget of {}",
+                    FRAGMENT_BYTES,
+                    crate::base::budget::human(crate::base::budget::max_memory())
+                )));
+            }
+            Ok(RowFragments {
+                counts,
+                frags,
+                stats,
+            })
+        })
+        .collect();
+    let mut out = FragmentImage {
+        width: w,
+        height: h,
+        offsets: Vec::with_capacity(w as usize * h as usize + 1),
+        ..Default::default()
+    };
+    out.offsets.push(0);
+    for row in rows {
+        let RowFragments {
+            counts,
+            frags,
+            stats,
+        } = row?;
+        for n in counts {
+            let last = out.offsets[out.offsets.len() - 1];
+            out.offsets.push(last + n);
+        }
+        out.fragments.extend(frags);
+        out.stats.merge(&stats);
+    }
+    Ok(out)
+}
+
+/// One row's fragments: each pixel's count, the fragments, the counters.
+struct RowFragments {
+    counts: Vec<usize>,
+    frags: Vec<Fragment>,
+    stats: TraceStats,
+}
+
+/// Options of [`render_distributed`] besides the scene.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DistributedOptions<'a> {
+    /// Also produce the depth image (see [`RenderOptions::depth`]).
+    pub depth: bool,
+    /// The depth input, the same on every rank (see [`RenderOptions::depth_in`]).
+    pub depth_in: Option<&'a DepthImage>,
+}
+
+/// What a distributed render measured on this rank.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RankTimes {
+    /// Seconds tracing this rank's fragments.
+    pub trace_s: f64,
+    /// Seconds exchanging fragments (all-to-all).
+    pub exchange_s: f64,
+    /// Seconds compositing this rank's band.
+    pub composite_s: f64,
+    /// Seconds of the depth round (0 without depth).
+    pub depth_s: f64,
+    /// Seconds gathering the bands to rank 0.
+    pub gather_s: f64,
+    /// Fragments this rank made (after merging).
+    pub fragments: u64,
+    /// Fragment bytes this rank sent to other ranks.
+    pub bytes_sent: u64,
+}
+
+/// The result of a distributed render on one rank: the image on rank 0 (`None` on the
+/// others) and this rank's figures.
+#[derive(Debug, Clone)]
+pub struct DistributedOutput {
+    /// The render, on rank 0 (stats summed over ranks).
+    pub output: Option<RenderOutput>,
+    /// This rank's times and counts.
+    pub times: RankTimes,
+}
+
+/// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
+/// excluded; `None`: none), collectively: every rank of `comm` calls this with the same
+/// scene. Rank 0 gets the image; the result equals [`crate::render::render`] of the whole
+/// mesh (see the module documentation for what differs). A scene still to be fitted is
+/// fitted to the field's range over all ranks. An error on any rank is an error on every
+/// rank (rank 0's names the rank and its message), so no rank is left waiting.
+pub fn render_distributed<C: Communicator + ?Sized>(
+    comm: &C,
+    local: Option<&Mesh>,
+    scene: &Scene,
+    opts: &DistributedOptions,
+) -> Result<DistributedOutput> {
+    let start = Instant::now();
+    agree(comm, check_supported(scene))?;
+    // The transfer function fitted to the range over all ranks.
+    let local_range = local.and_then(|m| {
+        m.field(&scene.field)
+            .ok()
+            .and_then(|f| f.range(scene.component))
+    });
+    let (lo, hi) = local_range.unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
+    let r = comm.max(&[-lo, hi])?;
+    let range = (-r[0] <= r[1]).then_some((-r[0], r[1]));
+    let scene = agree(comm, scene.fitted(range).map(|s| s.into_owned()))?;
+    // The largest gradient over all ranks, for gradient-modulated shading.
+    let compositing = scene.compositing();
+    let max_grad = if compositing.needs_gradients() {
+        let g = match local {
+            Some(m) => local_max_gradient(m, &scene),
+            None => Ok(0.0),
+        };
+        let g = agree(comm, g)?;
+        Some(comm.max(&[g])?[0])
+    } else {
+        None
+    };
+    // The rank that reports occluders: the first one with cells.
+    let first = comm.max(&[if local.is_some() {
+        -(comm.rank() as f64)
+    } else {
+        f64::NEG_INFINITY
+    }])?[0];
+    if first == f64::NEG_INFINITY {
+        return Err(Error::Unsupported(
+            "no rank holds any cells: nothing to render".into(),
+        ));
+    }
+    let job = Job {
+        scene: &scene,
+        report_end: comm.rank() == (-first) as usize,
+        depth: opts.depth,
+        start,
+    };
+    // The local frame lives through the whole exchange (the depth round traces again).
+    let Some(m) = local else {
+        agree(comm, Ok(()))?;
+        return protocol::<C, crate::traverse::Tracer>(comm, None, &job);
+    };
+    let ro = RenderOptions {
+        depth: opts.depth,
+        depth_in: opts.depth_in,
+        ..Default::default()
+    };
+    let mut entered = false;
+    let r = (|| {
+        let s = crate::render::scene_scalars(m, &scene)?;
+        let tracer = crate::render::frame_tracer(m, s.scalars(), &scene.camera)?;
+        crate::render::prepare_frame(&tracer, &scene, &ro, max_grad, |frame, _| {
+            entered = true;
+            agree(comm, Ok(()))?;
+            protocol(comm, Some(frame), &job)
+        })
+    })();
+    match r {
+        Err(e) if !entered => agree(comm, Err(e)),
+        r => r,
+    }
+}
+
+/// What every rank's part of the protocol needs.
+struct Job<'a> {
+    scene: &'a Scene,
+    report_end: bool,
+    depth: bool,
+    start: Instant,
+}
+
+/// A received fragment and the rank that made it.
+#[derive(Debug, Clone, Copy)]
+struct Tagged {
+    fragment: Fragment,
+    rank: usize,
+}
+
+/// Trace, exchange, composite, find the depth, gather: every rank, `frame` its cells'
+/// (`None`: it has none).
+fn protocol<C: Communicator + ?Sized, Src: RaySource>(
+    comm: &C,
+    frame: Option<&Frame<'_, Src>>,
+    job: &Job,
+) -> Result<DistributedOutput> {
+    let mut times = RankTimes::default();
+    let scene = job.scene;
+    let compositing = scene.compositing();
+    let (w, h) = (scene.width(), scene.height());
+    let n = comm.size();
+    let t0 = Instant::now();
+    let frags = match frame {
+        Some(f) => fragments_of(f, job.report_end),
+        None => Ok(FragmentImage {
+            width: w,
+            height: h,
+            offsets: vec![0; w as usize * h as usize + 1],
+            ..Default::default()
+        }),
+    };
+    let frags = agree(comm, frags)?;
+    times.trace_s = t0.elapsed().as_secs_f64();
+    times.fragments = frags.fragments.len() as u64;
+    // Direct-send: each band's fragments to the band's owner.
+    let t1 = Instant::now();
+    let send: Vec<Vec<f64>> = (0..n)
+        .map(|q| {
+            let rows = band(h, n, q);
+            pack(&frags, rows.start * w as usize..rows.end * w as usize)
+        })
+        .collect();
+    times.bytes_sent = send
+        .iter()
+        .enumerate()
+        .filter(|(q, _)| *q != comm.rank())
+        .map(|(_, v)| v.len() as u64 * 8)
+        .sum();
+    let got = comm.exchange(send)?;
+    times.exchange_s = t1.elapsed().as_secs_f64();
+    // Composite the band.
+    let t2 = Instant::now();
+    let rows = band(h, n, comm.rank());
+    let first_px = rows.start * w as usize;
+    let px = rows.len() * w as usize;
+    let lists = agree(comm, unpack(&got, px))?;
+    drop(got);
+    let tf = &scene.transfer_function;
+    let composed: Vec<(crate::integrate::PixelValue, Vec<Tagged>)> = lists
+        .into_par_iter()
+        .map(|mut l| {
+            l.sort_by(|a, b| {
+                a.fragment
+                    .t_in
+                    .total_cmp(&b.fragment.t_in)
+                    .then(a.fragment.t_out.total_cmp(&b.fragment.t_out))
+            });
+            let f: Vec<Fragment> = l.iter().map(|t| t.fragment).collect();
+            (compose::composite(&compositing, tf, &f), l)
+        })
+        .collect();
+    times.composite_s = t2.elapsed().as_secs_f64();
+    let mut pixels: Vec<crate::integrate::PixelValue> = Vec::with_capacity(px);
+    let mut depth_asks: Vec<Vec<f64>> = vec![Vec::new(); n];
+    // Pixels whose depth lies inside a fragment: (band pixel, the fragment's rank).
+    let mut asked: Vec<(usize, usize)> = Vec::new();
+    let threshold = scene.depth_threshold;
+    for (i, (mut p, l)) in composed.into_iter().enumerate() {
+        if job.depth {
+            match depth_search(&l, threshold) {
+                DepthSearch::At(t) => p.depth = t,
+                DepthSearch::Ask { rank, span } => {
+                    depth_asks[rank].extend_from_slice(&[
+                        (first_px + i) as f64,
+                        span.t_in,
+                        span.t_out,
+                        span.transmittance_before,
+                    ]);
+                    asked.push((i, rank));
+                }
+                DepthSearch::Nowhere => {}
+            }
+        }
+        pixels.push(p);
+    }
+    // The depth round: each fragment's rank finds the depth inside it; the answers come
+    // back in the order asked.
+    if job.depth {
+        let t3 = Instant::now();
+        let asks = comm.exchange(depth_asks)?;
+        let answers: Vec<Vec<f64>> = asks
+            .iter()
+            .map(|words| match frame {
+                Some(f) => answer_depths(f, words),
+                None => vec![f64::NAN; words.len() / 4],
+            })
+            .collect();
+        let answers = comm.exchange(answers)?;
+        let mut next = vec![0usize; n];
+        for &(i, rank) in &asked {
+            if let Some(&d) = answers[rank].get(next[rank]) {
+                pixels[i].depth = d;
+            }
+            next[rank] += 1;
+        }
+        times.depth_s = t3.elapsed().as_secs_f64();
+    }
+    // Gather the bands.
+    let t4 = Instant::now();
+    let mut words = Vec::with_capacity(px * 6);
+    for p in &pixels {
+        words.extend_from_slice(&p.rgba);
+        words.push(p.value);
+        words.push(p.depth);
+    }
+    let bands = comm.gather(words)?;
+    let st = &frags.stats;
+    let counts = comm.sum(&[
+        st.rays_hit as f64,
+        st.crossings as f64,
+        st.passes as f64,
+        st.reentries as f64,
+        st.faces_tested as f64,
+        st.degenerate_resolved as f64,
+        st.lost_rays as f64,
+    ])?;
+    times.gather_s = t4.elapsed().as_secs_f64();
+    if comm.rank() != 0 {
+        return Ok(DistributedOutput {
+            output: None,
+            times,
+        });
+    }
+    let n_px = w as usize * h as usize;
+    let mut image = Image::new(w, h);
+    let mut values = compositing.has_values().then(|| vec![f32::NAN; n_px]);
+    let mut depth = job.depth.then(|| vec![f32::NAN; n_px]);
+    for (i, p) in bands
+        .iter()
+        .flat_map(|b| b.chunks_exact(6))
+        .take(n_px)
+        .enumerate()
+    {
+        image.pixels[i] = [p[0] as f32, p[1] as f32, p[2] as f32, p[3] as f32];
+        if let Some(v) = values.as_mut() {
+            v[i] = p[4] as f32;
+        }
+        if let Some(d) = depth.as_mut() {
+            d[i] = p[5] as f32;
+        }
+    }
+    let stats = TraceStats {
+        rays: n_px as u64,
+        pixels: n_px as u64,
+        rays_hit: counts[0] as u64,
+        crossings: counts[1] as u64,
+        passes: counts[2] as u64,
+        reentries: counts[3] as u64,
+        faces_tested: counts[4] as u64,
+        degenerate_resolved: counts[5] as u64,
+        lost_rays: counts[6] as u64,
+        ..Default::default()
+    };
+    Ok(DistributedOutput {
+        output: Some(RenderOutput {
+            image,
+            values,
+            depth,
+            stats,
+            seconds: job.start.elapsed().as_secs_f64(),
+        }),
+        times,
+    })
+}
+
+/// Where a pixel's depth is, from its sorted fragments.
+enum DepthSearch {
+    /// Known here: an end (surface, depth input, cap) in front of any fragment that
+    /// reaches the threshold.
+    At(f64),
+    /// Inside this fragment of that rank.
+    Ask {
+        rank: usize,
+        span: fragment::DepthSpan,
+    },
+    /// The threshold is never reached.
+    Nowhere,
+}
+
+fn depth_search(l: &[Tagged], threshold: f64) -> DepthSearch {
+    let mut t_acc = 1.0f64;
+    for x in l {
+        match x.fragment.payload {
+            Payload::Colour { transmittance, .. } => {
+                if 1.0 - t_acc * transmittance >= threshold {
+                    return DepthSearch::Ask {
+                        rank: x.rank,
+                        span: fragment::DepthSpan {
+                            t_in: x.fragment.t_in,
+                            t_out: x.fragment.t_out,
+                            transmittance_before: t_acc,
+                        },
+                    };
+                }
+                t_acc *= transmittance;
+            }
+            Payload::End { .. } => return DepthSearch::At(x.fragment.t_in),
+            _ => return DepthSearch::Nowhere,
+        }
+    }
+    DepthSearch::Nowhere
+}
+
+/// The depths other ranks asked this one for (`[pixel, t_in, t_out, T_before]` each), in
+/// the order asked.
+fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> Vec<f64> {
+    let w = frame.camera.width as usize;
+    let n_px = w * frame.camera.height as usize;
+    words
+        .par_chunks_exact(4)
+        .map_init(Src::Scratch::default, |scratch, a| {
+            let i = a[0];
+            if !(i >= 0.0 && (i as usize) < n_px) {
+                return f64::NAN;
+            }
+            let i = i as usize;
+            let mut stats = TraceStats::default();
+            fragment::depth_in_fragment(
+                frame.src,
+                frame.camera,
+                frame.setup,
+                frame.occluders,
+                (i / w) as u32,
+                (i % w) as u32,
+                fragment::DepthSpan {
+                    t_in: a[1],
+                    t_out: a[2],
+                    transmittance_before: a[3],
+                },
+                scratch,
+                &mut stats,
+            )
+        })
+        .collect()
+}
+
+/// The largest gradient magnitude of this rank's cells, as a render would compute it.
+fn local_max_gradient(mesh: &Mesh, scene: &Scene) -> Result<f64> {
+    let s = crate::render::scene_scalars(mesh, scene)?;
+    match s.scalars() {
+        crate::traverse::Scalars::Point(v) => Ok(crate::render::max_gradient(
+            mesh,
+            v,
+            scene.compositing().smooth_gradients(),
+        )),
+        crate::traverse::Scalars::Cell(_) => Ok(0.0),
+    }
+}
+
+/// Rows `[start, end)` of band `q` of `n` over `h` rows (as even as integers allow).
+pub fn band(h: u32, n: usize, q: usize) -> std::ops::Range<usize> {
+    let h = h as usize;
+    (q * h / n)..((q + 1) * h / n)
+}
+
+/// Pixels `px` of `img` as words: the count of each pixel's fragments, then the fragments.
+fn pack(img: &FragmentImage, px: std::ops::Range<usize>) -> Vec<f64> {
+    let (a, b) = (img.offsets[px.start], img.offsets[px.end]);
+    let mut out = Vec::with_capacity(px.len() + (b - a) * WIRE_WORDS);
+    for i in px.clone() {
+        out.push((img.offsets[i + 1] - img.offsets[i]) as f64);
+    }
+    for f in &img.fragments[a..b] {
+        f.to_words(&mut out);
+    }
+    out
+}
+
+/// Every rank's words for this band (see [`pack`]) as each pixel's fragment list.
+fn unpack(got: &[Vec<f64>], px: usize) -> Result<Vec<Vec<Tagged>>> {
+    let mut lists: Vec<Vec<Tagged>> = vec![Vec::new(); px];
+    for (from, words) in got.iter().enumerate() {
+        let bad = || Error::Rank {
+            rank: from,
+            message: "sent a malformed fragment list".into(),
+        };
+        if words.len() < px {
+            return Err(bad());
+        }
+        let (counts, rest) = words.split_at(px);
+        let mut chunks = rest.chunks_exact(WIRE_WORDS);
+        if !chunks.remainder().is_empty() {
+            return Err(bad());
+        }
+        for (list, &c) in lists.iter_mut().zip(counts) {
+            if !(c >= 0.0 && c.fract() == 0.0) {
+                return Err(bad());
+            }
+            for _ in 0..c as usize {
+                let w: &[f64; WIRE_WORDS] = chunks
+                    .next()
+                    .and_then(|c| c.try_into().ok())
+                    .ok_or_else(bad)?;
+                list.push(Tagged {
+                    fragment: Fragment::from_words(w).ok_or_else(bad)?,
+                    rank: from,
+                });
+            }
+        }
+    }
+    Ok(lists)
+}
+
+/// `r` on every rank when no rank failed; else an error on every rank: on rank 0 the
+/// first failing rank's message ([`Error::Rank`], or rank 0's own error unchanged), on the
+/// others the failing rank.
+pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
+    let failed = comm.max(&[if r.is_err() { 1.0 } else { 0.0 }])?[0] > 0.0;
+    if !failed {
+        return r;
+    }
+    let msg = match &r {
+        Err(e) => e.to_string(),
+        Ok(_) => String::new(),
+    };
+    let words: Vec<f64> = crate::base::text::one_line(&msg)
+        .bytes()
+        .take(4000)
+        .map(|b| b as f64)
+        .collect();
+    let all = comm.gather(words)?;
+    let first_failed = comm.max(&[if r.is_err() {
+        -(comm.rank() as f64)
+    } else {
+        f64::NEG_INFINITY
+    }])?[0];
+    let rank = (-first_failed) as usize;
+    match r {
+        Err(e) if comm.rank() == rank => Err(e),
+        _ => {
+            let message = all
+                .get(rank)
+                .map(|w| {
+                    String::from_utf8_lossy(&w.iter().map(|&b| b as u8).collect::<Vec<u8>>())
+                        .into_owned()
+                })
+                .unwrap_or_else(|| "failed".into());
+            Err(Error::Rank { rank, message })
+        }
+    }
+}
