@@ -33,8 +33,8 @@ fn no_et(v: &mut serde_json::Value) {
     v["early_termination"] = serde_json::json!(1.0);
 }
 
-/// Per-tet gradients instead of smooth (vertex) ones: a rank's vertex gradients average its
-/// own tets only, so smooth shading differs at piece boundaries (documented).
+/// Per-tet gradients instead of smooth (vertex) ones (the scenes' iso and shaded modes ask
+/// for smooth ones: those are completed across ranks at piece boundaries; both are tested).
 fn per_tet_gradients(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(m) => {
@@ -157,10 +157,19 @@ fn every_mode_equals_the_single_process_render() {
     let random = random_owners(m.num_tets(), 4, 7);
     let mut worst: f64 = 0.0;
     for mode in ["dvr", "mip", "average", "xray", "iso", "iso_dvr", "shaded"] {
-        let s = scene(&format!("docs/scenes/torus_8k.{mode}.json"), 48, |v| {
+        let s = scene(&format!("docs/scenes/torus_8k.{mode}.json"), 48, no_et);
+        let flat = scene(&format!("docs/scenes/torus_8k.{mode}.json"), 48, |v| {
             no_et(v);
             per_tet_gradients(v);
         });
+        check(
+            &m,
+            &random,
+            4,
+            &flat,
+            false,
+            &format!("{mode} (per-tet gradients), random on 4 ranks"),
+        );
         let depth = matches!(mode, "dvr" | "iso_dvr" | "shaded");
         let a = check(
             &m,

@@ -22,8 +22,9 @@
 //! - **The depth image** is found in a second round: the band's owner knows, per pixel,
 //!   which fragment's interval holds the threshold and the transmittance in front of it;
 //!   the rank that made the fragment traces that ray again from there.
-//! - **Smooth (vertex) gradients** are each rank's own: at vertices on a piece boundary
-//!   they average the rank's tets only. Per-tet gradients are the same.
+//! - **Smooth (vertex) gradients** at vertices on a piece boundary are completed with the
+//!   other ranks' tets around them (their volume-weighted sums are exchanged, vertices
+//!   matched by their coordinates bit for bit), so they are the whole mesh's to rounding.
 //! - One ray per pixel, full sampling: `samples_per_pixel > 1` and adaptive sampling are
 //!   refused.
 //!
@@ -107,7 +108,11 @@ pub fn render_fragments(
         depth_in: opts.depth_in,
         ..Default::default()
     };
-    crate::render::prepare_frame(&tracer, scene, &ro, opts.max_grad, |frame, _| {
+    let over = crate::render::FrameOverrides {
+        max_grad: opts.max_grad,
+        vertex_sums: &[],
+    };
+    crate::render::prepare_frame(&tracer, scene, &ro, &over, |frame, _| {
         fragments_of(frame, opts.report_end)
     })
 }
@@ -269,11 +274,27 @@ pub fn render_distributed<C: Communicator + ?Sized>(
     let r = comm.max(&[-lo, hi])?;
     let range = (-r[0] <= r[1]).then_some((-r[0], r[1]));
     let scene = agree(comm, scene.fitted(range).map(|s| s.into_owned()))?;
-    // The largest gradient over all ranks, for gradient-modulated shading.
+    // Smooth (vertex) gradients on piece boundaries: the other ranks' tets around each
+    // boundary vertex are added, so that the gradients are the whole mesh's.
     let compositing = scene.compositing();
+    let added = if compositing.needs_gradients() && compositing.smooth_gradients() {
+        let mine = match local {
+            Some(m) => boundary_sums(m, &scene),
+            None => Ok(Vec::new()),
+        };
+        let mine = agree(comm, mine)?;
+        let got = comm.exchange(vec![mine; comm.size()])?;
+        match local {
+            Some(m) => matching_sums(m, &got, comm.rank()),
+            None => Vec::new(),
+        }
+    } else {
+        Vec::new()
+    };
+    // The largest gradient over all ranks, for gradient-modulated shading.
     let max_grad = if compositing.needs_gradients() {
         let g = match local {
-            Some(m) => local_max_gradient(m, &scene),
+            Some(m) => local_max_gradient(m, &scene, &added),
             None => Ok(0.0),
         };
         let g = agree(comm, g)?;
@@ -312,7 +333,11 @@ pub fn render_distributed<C: Communicator + ?Sized>(
     let r = (|| {
         let s = crate::render::scene_scalars(m, &scene)?;
         let tracer = crate::render::frame_tracer(m, s.scalars(), &scene.camera)?;
-        crate::render::prepare_frame(&tracer, &scene, &ro, max_grad, |frame, _| {
+        let over = crate::render::FrameOverrides {
+            max_grad,
+            vertex_sums: &added,
+        };
+        crate::render::prepare_frame(&tracer, &scene, &ro, &over, |frame, _| {
             entered = true;
             agree(comm, Ok(()))?;
             protocol(comm, Some(frame), &job)
@@ -586,14 +611,88 @@ fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> Vec<f
         .collect()
 }
 
+/// Words per boundary-vertex record: `x, y, z, Σ|V|∇s (3), Σ|V|`.
+const SUM_WORDS: usize = 7;
+
+/// This rank's gradient sums at the vertices of its boundary faces, as words.
+fn boundary_sums(mesh: &Mesh, scene: &Scene) -> Result<Vec<f64>> {
+    let s = crate::render::scene_scalars(mesh, scene)?;
+    let crate::traverse::Scalars::Point(v) = s.scalars() else {
+        return Ok(Vec::new());
+    };
+    let cells = crate::mesh::gradient::Gradients::cells(mesh, v);
+    let sums = crate::mesh::gradient::Gradients::vertex_sums(mesh, &cells);
+    let mut on_boundary = vec![false; mesh.points().len()];
+    for f in &mesh.adjacency().boundary {
+        let t = mesh.tets()[f.tet() as usize];
+        for k in crate::mesh::topology::FACE_VERTS[f.face()] {
+            on_boundary[t[k] as usize] = true;
+        }
+    }
+    let mut out = Vec::new();
+    for (i, b) in on_boundary.iter().enumerate() {
+        if *b {
+            let p = mesh.points()[i];
+            let x = sums[i];
+            out.extend_from_slice(&[
+                p.x,
+                p.y,
+                p.z,
+                x.weighted.x,
+                x.weighted.y,
+                x.weighted.z,
+                x.weight,
+            ]);
+        }
+    }
+    Ok(out)
+}
+
+/// The other ranks' sums at this rank's boundary vertices (matched by their coordinates,
+/// bit for bit: the pieces of a decomposition share their interface vertices).
+fn matching_sums(mesh: &Mesh, got: &[Vec<f64>], me: usize) -> Vec<crate::mesh::gradient::AddedSum> {
+    use std::collections::HashMap;
+    let mut index: HashMap<[u64; 3], u32> = HashMap::new();
+    for f in &mesh.adjacency().boundary {
+        let t = mesh.tets()[f.tet() as usize];
+        for k in crate::mesh::topology::FACE_VERTS[f.face()] {
+            let p = mesh.points()[t[k] as usize];
+            index.insert([p.x.to_bits(), p.y.to_bits(), p.z.to_bits()], t[k]);
+        }
+    }
+    let mut out = Vec::new();
+    for (rank, words) in got.iter().enumerate() {
+        if rank == me {
+            continue;
+        }
+        for r in words.chunks_exact(SUM_WORDS) {
+            if let Some(&v) = index.get(&[r[0].to_bits(), r[1].to_bits(), r[2].to_bits()]) {
+                out.push(crate::mesh::gradient::AddedSum {
+                    vertex: v,
+                    sum: crate::mesh::gradient::VertexSum {
+                        weighted: glam::DVec3::new(r[3], r[4], r[5]),
+                        weight: r[6],
+                    },
+                });
+            }
+        }
+    }
+    out
+}
+
 /// The largest gradient magnitude of this rank's cells, as a render would compute it.
-fn local_max_gradient(mesh: &Mesh, scene: &Scene) -> Result<f64> {
+fn local_max_gradient(
+    mesh: &Mesh,
+    scene: &Scene,
+    added: &[crate::mesh::gradient::AddedSum],
+) -> Result<f64> {
     let s = crate::render::scene_scalars(mesh, scene)?;
     match s.scalars() {
         crate::traverse::Scalars::Point(v) => Ok(crate::render::max_gradient(
             mesh,
             v,
             scene.compositing().smooth_gradients(),
+            added,
         )),
         crate::traverse::Scalars::Cell(_) => Ok(0.0),
     }

@@ -15,6 +15,24 @@ pub struct Gradients {
     pub vertex: Option<Vec<DVec3>>,
 }
 
+/// A vertex's volume-weighted sum of its tets' gradients and the sum of the weights.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct VertexSum {
+    /// `Σ |V_t|·∇s_t`.
+    pub weighted: DVec3,
+    /// `Σ |V_t|`.
+    pub weight: f64,
+}
+
+/// Sums to add to one vertex's own (see [`Gradients::compute_adding`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AddedSum {
+    /// The vertex.
+    pub vertex: u32,
+    /// What to add.
+    pub sum: VertexSum,
+}
+
 /// The gradient of the linear function taking values `s` at the 4 points `p`:
 /// `g = (Δs₁ (e₂×e₃) + Δs₂ (e₃×e₁) + Δs₃ (e₁×e₂)) / det`, `e_i = p_i − p₀`.
 /// Zero when the tet is (numerically) flat.
@@ -46,8 +64,12 @@ pub fn barycentric(p: [DVec3; 4], x: DVec3) -> Option<[f64; 4]> {
 impl Gradients {
     /// Compute per-tet gradients of `s` (one value per point), and vertex gradients if `smooth`.
     pub fn compute(mesh: &Mesh, s: &[f64], smooth: bool) -> Gradients {
-        let cell: Vec<DVec3> = mesh
-            .tets()
+        Self::compute_adding(mesh, s, smooth, &[])
+    }
+
+    /// The per-tet gradients of `s` (one value per point).
+    pub fn cells(mesh: &Mesh, s: &[f64]) -> Vec<DVec3> {
+        mesh.tets()
             .par_iter()
             .map(|t| {
                 tet_gradient(
@@ -55,20 +77,44 @@ impl Gradients {
                     t.map(|v| s[v as usize]),
                 )
             })
-            .collect();
+            .collect()
+    }
+
+    /// Each vertex's sums `Σ |V_t|·∇s_t` and `Σ |V_t|` over its tets (`|V_t|` six times
+    /// the volume), from the per-tet gradients `cell`: a vertex gradient is their ratio.
+    pub fn vertex_sums(mesh: &Mesh, cell: &[DVec3]) -> Vec<VertexSum> {
+        let mut sums = vec![VertexSum::default(); mesh.points().len()];
+        for (t, g) in mesh.tets().iter().zip(cell) {
+            let vol = super::geometry::volume6(t.map(|v| mesh.points()[v as usize])).abs();
+            for &v in t {
+                sums[v as usize].weighted += *g * vol;
+                sums[v as usize].weight += vol;
+            }
+        }
+        sums
+    }
+
+    /// [`Gradients::compute`] with `extra` sums added to the vertices' own before the
+    /// division: the tets of other ranks around a vertex on a piece boundary (a distributed
+    /// render), so that its gradient is the whole mesh's.
+    pub fn compute_adding(mesh: &Mesh, s: &[f64], smooth: bool, extra: &[AddedSum]) -> Gradients {
+        let cell = Self::cells(mesh, s);
         let vertex = smooth.then(|| {
-            let mut acc = vec![DVec3::ZERO; mesh.points().len()];
-            let mut w = vec![0.0f64; mesh.points().len()];
-            for (t, g) in mesh.tets().iter().zip(&cell) {
-                let vol = super::geometry::volume6(t.map(|v| mesh.points()[v as usize])).abs();
-                for &v in t {
-                    acc[v as usize] += *g * vol;
-                    w[v as usize] += vol;
+            let mut sums = Self::vertex_sums(mesh, &cell);
+            for a in extra {
+                if let Some(s) = sums.get_mut(a.vertex as usize) {
+                    s.weighted += a.sum.weighted;
+                    s.weight += a.sum.weight;
                 }
             }
-            acc.iter()
-                .zip(&w)
-                .map(|(a, &w)| if w > 0.0 { *a / w } else { DVec3::ZERO })
+            sums.iter()
+                .map(|x| {
+                    if x.weight > 0.0 {
+                        x.weighted / x.weight
+                    } else {
+                        DVec3::ZERO
+                    }
+                })
                 .collect()
         });
         Gradients { cell, vertex }

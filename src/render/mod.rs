@@ -164,9 +164,13 @@ pub fn frame_tracer<'a>(
 /// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
 /// scene's field.
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
-    prepare_frame(tracer, scene, opts, None, |frame, scene| {
-        drive(frame, scene, opts)
-    })
+    prepare_frame(
+        tracer,
+        scene,
+        opts,
+        &FrameOverrides::default(),
+        |frame, scene| drive(frame, scene, opts),
+    )
 }
 
 /// The frame of `scene` on `tracer` as [`render_with`] prepares it (transfer function
@@ -177,7 +181,7 @@ pub(crate) fn prepare_frame<R>(
     tracer: &Tracer,
     scene: &Scene,
     opts: &RenderOptions,
-    max_grad: Option<f64>,
+    over: &FrameOverrides,
     f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
 ) -> Result<R> {
     let range = scene.fit.as_ref().and_then(|_| {
@@ -195,10 +199,11 @@ pub(crate) fn prepare_frame<R>(
     let compositing = scene.compositing();
     let grads = match (compositing.needs_gradients(), tracer.scalars()) {
         (false, _) => None,
-        (true, Scalars::Point(s)) => Some(Gradients::compute(
+        (true, Scalars::Point(s)) => Some(Gradients::compute_adding(
             tracer.mesh(),
             s,
             compositing.smooth_gradients(),
+            over.vertex_sums,
         )),
         (true, Scalars::Cell(_)) => {
             return Err(Error::Field(format!(
@@ -223,15 +228,30 @@ pub(crate) fn prepare_frame<R>(
         scene,
         &compositing,
         opts,
-        max_grad,
+        over.max_grad,
         f,
     )
 }
 
+/// What a distributed render changes in a rank's frame: the gradients' largest magnitude
+/// over all ranks, and the other ranks' gradient sums at vertices on piece boundaries.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct FrameOverrides<'a> {
+    /// Replaces the gradients' largest magnitude.
+    pub max_grad: Option<f64>,
+    /// Added to the vertices' gradient sums (see [`Gradients::compute_adding`]).
+    pub vertex_sums: &'a [crate::mesh::gradient::AddedSum],
+}
+
 /// The largest gradient magnitude of point scalars `s` on `mesh` (vertex gradients when
 /// `smooth`), as a frame's gradient-modulated shading uses it.
-pub(crate) fn max_gradient(mesh: &Mesh, s: &[f64], smooth: bool) -> f64 {
-    let g = Gradients::compute(mesh, s, smooth);
+pub(crate) fn max_gradient(
+    mesh: &Mesh,
+    s: &[f64],
+    smooth: bool,
+    extra: &[crate::mesh::gradient::AddedSum],
+) -> f64 {
+    let g = Gradients::compute_adding(mesh, s, smooth, extra);
     MeshGradients::new(mesh, &g).max_magnitude()
 }
 
