@@ -362,3 +362,82 @@ fn an_error_on_one_rank_is_an_error_on_all() {
     });
     assert!(outs.iter().all(|o| o.is_err()));
 }
+
+/// `tetcast generate --pieces N` writes N slab pieces and a `.pvtu`; read back, the pieces
+/// render as the one-file grid of the same seed (within 1e-5), through the output rules.
+#[test]
+fn generate_writes_pieces_that_render_as_the_whole() {
+    let dir = common::bin::Scratch::new("gen_pieces");
+    let one = dir.arg("g.vtu");
+    let many = dir.arg("g.pvtu");
+    for (out, extra) in [(&one, None), (&many, Some("3"))] {
+        let mut args = vec!["generate", "--tets", "3000", "-o", out.as_str()];
+        if let Some(n) = extra {
+            args.extend(["--pieces", n]);
+        }
+        let o = common::bin::run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for k in 0..3 {
+        assert!(dir.path(&format!("g_{k}.vtu")).exists(), "piece {k}");
+    }
+    let mut raws = Vec::new();
+    for (p, png) in [(&one, "a.npy"), (&many, "b.npy")] {
+        let o = common::bin::run(&[
+            "render",
+            p,
+            "--size",
+            "48x48",
+            "-o",
+            &dir.arg("x.png"),
+            "--raw",
+            &dir.arg(png),
+            "--force",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        raws.push(common::images::npy_f32(
+            &std::fs::read(dir.path(png)).unwrap(),
+        ));
+    }
+    let d = raws[0]
+        .iter()
+        .zip(&raws[1])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(d <= 1e-5, "pieces differ from the whole by {d:.2e}");
+    assert!(
+        raws[0].iter().skip(3).step_by(4).any(|&a| a > 0.05),
+        "empty image"
+    );
+    // Refused: --pieces without .pvtu, .pvtu without --pieces; a piece that would replace
+    // an input is refused by the output rules.
+    let (code, _, err) = common::bin::run_text(&[
+        "generate",
+        "--tets",
+        "100",
+        "--pieces",
+        "2",
+        "-o",
+        &dir.arg("y.vtu"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--pieces writes a .pvtu"), "{err}");
+    let (code, _, _) =
+        common::bin::run_text(&["generate", "--tets", "100", "-o", &dir.arg("y.pvtu")]);
+    assert_eq!(code, 2);
+    // A read-only piece is not replaced without --force, and then nothing is written.
+    let before: Vec<Vec<u8>> = (0..3)
+        .map(|k| std::fs::read(dir.path(&format!("g_{k}.vtu"))).unwrap())
+        .collect();
+    let p0 = dir.path("g_0.vtu");
+    let mut perm = std::fs::metadata(&p0).unwrap().permissions();
+    perm.set_readonly(true);
+    std::fs::set_permissions(&p0, perm).unwrap();
+    let (code, _, err) =
+        common::bin::run_text(&["generate", "--tets", "200", "--pieces", "3", "-o", &many]);
+    assert_eq!(code, 2, "a read-only piece: {err}");
+    for (k, b) in before.iter().enumerate() {
+        let now = std::fs::read(dir.path(&format!("g_{k}.vtu"))).unwrap();
+        assert!(&now == b, "piece {k} replaced");
+    }
+}

@@ -25,6 +25,10 @@ pub struct GenerateArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Write N pieces (slabs along x, each a `.vtu` beside the output) and a `.pvtu` listing
+    /// them, as a partitioned solver writes; `-o` must then end in `.pvtu`.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pieces: Option<u32>,
     /// Replace the output even when it is a read-only file.
     #[arg(long)]
     force: bool,
@@ -37,6 +41,16 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
             tetcast::base::text::num(a.jitter)
         )));
     }
+    let pvtu = a
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("pvtu"));
+    if a.pieces.is_some() != pvtu {
+        return Err(tetcast::Error::Unsupported(format!(
+            "{}: --pieces writes a .pvtu (with its pieces), and a .pvtu needs --pieces",
+            tetcast::base::text::show_path(&a.output)
+        )));
+    }
     let mut outs = tetcast::io::output::Outputs::new(a.force);
     let id = outs.add(&a.output)?;
     let mut spec = GridSpec::with_tets(a.tets.max(6));
@@ -44,6 +58,9 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     spec.shuffle = !a.ordered;
     spec.seed = a.seed;
     let raw = jittered_grid(&spec)?;
+    if let Some(n) = a.pieces {
+        return write_pieces(a, raw, n, outs, id);
+    }
     outs.write(
         id,
         &to_vtu_bytes(&raw, VtuEncoding::AppendedRaw { zlib: true }),
@@ -54,6 +71,40 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
         tetcast::base::text::show_path(&a.output),
         raw.points.len(),
         raw.cells.len()
+    );
+    Ok(())
+}
+
+/// The grid cut into `n` slabs along x, written as pieces and a `.pvtu` (all checked by
+/// the output rules first, written together).
+fn write_pieces(
+    a: GenerateArgs,
+    raw: tetcast::mesh::raw::RawMesh,
+    n: u32,
+    mut outs: tetcast::io::output::Outputs,
+    id: tetcast::io::output::OutputId,
+) -> tetcast::Result<()> {
+    use tetcast::distributed::partition::{pvtu_files, slab_owners, split_by_owner};
+    let mesh = tetcast::Mesh::from_raw(raw)?;
+    let owners = slab_owners(&mesh, 0, n, n);
+    let pieces = split_by_owner(&mesh, &owners, n)?;
+    let pieces: Vec<&tetcast::Mesh> = pieces.iter().flatten().collect();
+    let files = pvtu_files(&a.output, &pieces)?;
+    let mut ids = Vec::with_capacity(files.len());
+    for f in &files[..files.len() - 1] {
+        ids.push(outs.add(&f.path)?);
+    }
+    ids.push(id);
+    for (f, id) in files.iter().zip(ids) {
+        outs.write(id, &f.bytes)?;
+    }
+    outs.commit()?;
+    outln!(
+        "{}: {} pieces, {} points, {} tets",
+        tetcast::base::text::show_path(&a.output),
+        pieces.len(),
+        mesh.points().len(),
+        mesh.num_tets()
     );
     Ok(())
 }

@@ -561,6 +561,22 @@ fn render_frame(
                 depth_in: opts.depth_in,
             };
             let d = tetcast::distributed::render_distributed(comm, cells, scene, &o)?;
+            if a.stats {
+                let px = scene.width() as f64 * scene.height() as f64;
+                for (r, t) in d.ranks.iter().enumerate() {
+                    outln!(
+                        "rank {r}: trace {:.3} s, exchange {:.3} s, composite {:.3} s, depth {:.3} s, gather {:.3} s, {} fragments ({:.1} bytes per pixel), {:.2} MB sent",
+                        t.trace_s,
+                        t.exchange_s,
+                        t.composite_s,
+                        t.depth_s,
+                        t.gather_s,
+                        t.fragments,
+                        t.fragments as f64 * tetcast::distributed::FRAGMENT_BYTES as f64 / px,
+                        t.bytes_sent as f64 / 1e6
+                    );
+                }
+            }
             let out = d.output.ok_or_else(|| {
                 Error::Unsupported("rank 0 received no image from the distributed render".into())
             })?;

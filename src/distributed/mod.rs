@@ -240,6 +240,32 @@ pub struct RankTimes {
     pub bytes_sent: u64,
 }
 
+impl RankTimes {
+    fn to_words(self) -> Vec<f64> {
+        vec![
+            self.trace_s,
+            self.exchange_s,
+            self.composite_s,
+            self.depth_s,
+            self.gather_s,
+            self.fragments as f64,
+            self.bytes_sent as f64,
+        ]
+    }
+    fn from_words(w: &[f64]) -> RankTimes {
+        let g = |i: usize| w.get(i).copied().unwrap_or(f64::NAN);
+        RankTimes {
+            trace_s: g(0),
+            exchange_s: g(1),
+            composite_s: g(2),
+            depth_s: g(3),
+            gather_s: g(4),
+            fragments: g(5) as u64,
+            bytes_sent: g(6) as u64,
+        }
+    }
+}
+
 /// The result of a distributed render on one rank: the image on rank 0 (`None` on the
 /// others) and this rank's figures.
 #[derive(Debug, Clone)]
@@ -248,6 +274,8 @@ pub struct DistributedOutput {
     pub output: Option<RenderOutput>,
     /// This rank's times and counts.
     pub times: RankTimes,
+    /// Every rank's, by rank, on rank 0 (empty on the others).
+    pub ranks: Vec<RankTimes>,
 }
 
 /// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
@@ -492,10 +520,12 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
         st.lost_rays as f64,
     ])?;
     times.gather_s = t4.elapsed().as_secs_f64();
+    let all_times = comm.gather(times.to_words())?;
     if comm.rank() != 0 {
         return Ok(DistributedOutput {
             output: None,
             times,
+            ranks: Vec::new(),
         });
     }
     let n_px = w as usize * h as usize;
@@ -537,6 +567,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
             seconds: job.start.elapsed().as_secs_f64(),
         }),
         times,
+        ranks: all_times.iter().map(|w| RankTimes::from_words(w)).collect(),
     })
 }
 

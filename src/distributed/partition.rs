@@ -117,11 +117,21 @@ pub fn to_raw(mesh: &Mesh) -> crate::mesh::raw::RawMesh {
     raw
 }
 
-/// Write `pieces` as a `.pvtu` file at `path` and one `.vtu` per piece beside it
-/// (`<stem>_<k>.vtu`, raw appended binary, the first piece's fields declared), as a solver's
-/// partitioned output. Each file is written through [`crate::io::vtu_write::write_vtu`].
-pub fn write_pvtu(path: &std::path::Path, pieces: &[&Mesh]) -> Result<()> {
-    use crate::io::vtu_write::{write_vtu, VtuEncoding};
+/// One file of a `.pvtu` collection: where it goes and its bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedFile {
+    /// The file's path.
+    pub path: std::path::PathBuf,
+    /// Its contents.
+    pub bytes: Vec<u8>,
+}
+
+/// `pieces` as the files of a `.pvtu` collection at `path`: one `.vtu` per piece beside it
+/// (`<stem>_<k>.vtu`, raw appended binary, zlib-compressed), then the `.pvtu` itself
+/// declaring the first piece's fields. The caller writes them (the CLI through its output
+/// rules; [`write_pvtu`] directly).
+pub fn pvtu_files(path: &std::path::Path, pieces: &[&Mesh]) -> Result<Vec<NamedFile>> {
+    use crate::io::vtu_write::{to_vtu_bytes, VtuEncoding};
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -132,15 +142,15 @@ pub fn write_pvtu(path: &std::path::Path, pieces: &[&Mesh]) -> Result<()> {
             "a .pvtu needs at least one piece".into(),
         ));
     };
+    let mut files = Vec::with_capacity(pieces.len() + 1);
     let mut sources = String::new();
     for (k, p) in pieces.iter().enumerate() {
         let name = format!("{stem}_{k}.vtu");
-        write_vtu(
-            &dir.join(&name),
-            &to_raw(p),
-            VtuEncoding::AppendedRaw { zlib: false },
-        )?;
-        sources.push_str(&format!("    <Piece Source=\"{name}\"/>\n"));
+        files.push(NamedFile {
+            path: dir.join(&name),
+            bytes: to_vtu_bytes(&to_raw(p), VtuEncoding::AppendedRaw { zlib: true }),
+        });
+        sources.push_str(&format!("    <Piece Source=\"{}\"/>\n", xml_escape(&name)));
     }
     let declare = |assoc: Association| -> String {
         first
@@ -161,10 +171,23 @@ pub fn write_pvtu(path: &std::path::Path, pieces: &[&Mesh]) -> Result<()> {
         declare(Association::Point),
         declare(Association::Cell),
     );
-    std::fs::write(path, text).map_err(|e| Error::Io {
+    files.push(NamedFile {
         path: path.to_path_buf(),
-        source: e,
-    })
+        bytes: text.into_bytes(),
+    });
+    Ok(files)
+}
+
+/// Write the files of [`pvtu_files`] (plain writes, replacing what is there: for tests and
+/// tools; the CLI's `tetcast generate --pieces` applies its output rules).
+pub fn write_pvtu(path: &std::path::Path, pieces: &[&Mesh]) -> Result<()> {
+    for f in pvtu_files(path, pieces)? {
+        std::fs::write(&f.path, &f.bytes).map_err(|e| Error::Io {
+            path: f.path.clone(),
+            source: e,
+        })?;
+    }
+    Ok(())
 }
 
 fn xml_escape(s: &str) -> String {
