@@ -3,7 +3,7 @@
 # rebuilds target/release/tetcast with the `mpi` feature). Installs Open MPI and libclang
 # (rsmpi's bindings are made by bindgen) with apt-get when missing, lints the `mpi` feature,
 # then runs the MPI tests: the real binary under `mpirun --allow-run-as-root --oversubscribe`
-# on loopback, 1 to 8 ranks.
+# on loopback, 1 to 8 ranks, and the Python module's render_distributed with mpi4py.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! command -v mpirun >/dev/null || ! command -v mpicc >/dev/null \
@@ -14,3 +14,12 @@ if ! command -v mpirun >/dev/null || ! command -v mpicc >/dev/null \
 fi
 cargo clippy --features mpi --all-targets -- -D warnings
 cargo test --release --features mpi --test mpi --test distributed
+# The Python module with mpi4py (python/ci.sh made the venv and installed the module).
+VENV=target/pyvenv
+if [ -x "$VENV/bin/python" ]; then
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check mpi4py==4.1.2
+    TETCAST_MPI=1 "$VENV/bin/python" -m pytest -q -p no:cacheprovider python/tests/test_mpi4py.py
+else
+    echo ".ci/mpi.sh: no $VENV (run python/ci.sh first)" >&2
+    exit 1
+fi

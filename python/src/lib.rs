@@ -722,6 +722,143 @@ fn read(
     })
 }
 
+/// A communicator whose collectives are a Python object's methods (`rank`, `size`,
+/// `alltoall(list of arrays) -> list`, `gather(array) -> list or None`,
+/// `allreduce_max(array)`, `allreduce_sum(array)`; `tetcast.render_distributed` wraps an
+/// mpi4py communicator in one). Each call takes the GIL; the render between them runs
+/// without it.
+struct PyComm {
+    obj: Py<PyAny>,
+    rank: usize,
+    size: usize,
+}
+
+/// A failure of the Python communicator, as the library's error.
+fn comm_err(what: &str, e: PyErr) -> Error {
+    Error::Unsupported(format!(
+        "the communicator's {what} failed: {}",
+        tetcast::base::text::one_line(&e.to_string())
+    ))
+}
+
+fn words_of(v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(a) = v.extract::<PyReadonlyArray1<'_, f64>>() {
+        return Ok(a.as_array().to_vec());
+    }
+    v.extract::<Vec<f64>>()
+}
+
+impl tetcast::distributed::Communicator for PyComm {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+    fn size(&self) -> usize {
+        self.size
+    }
+    fn exchange(&self, send: Vec<Vec<f64>>) -> Result<Vec<Vec<f64>>, Error> {
+        Python::attach(|py| -> PyResult<Vec<Vec<f64>>> {
+            let parts: Vec<Bound<'_, PyArray1<f64>>> =
+                send.into_iter().map(|v| PyArray1::from_vec(py, v)).collect();
+            let got = self.obj.bind(py).call_method1("alltoall", (parts,))?;
+            let got: Vec<Bound<'_, PyAny>> = got.extract()?;
+            got.iter().map(words_of).collect()
+        })
+        .map_err(|e| comm_err("alltoall", e))
+    }
+    fn gather(&self, data: Vec<f64>) -> Result<Vec<Vec<f64>>, Error> {
+        Python::attach(|py| -> PyResult<Vec<Vec<f64>>> {
+            let got = self
+                .obj
+                .bind(py)
+                .call_method1("gather", (PyArray1::from_vec(py, data),))?;
+            if got.is_none() {
+                return Ok(Vec::new());
+            }
+            let got: Vec<Bound<'_, PyAny>> = got.extract()?;
+            got.iter().map(words_of).collect()
+        })
+        .map_err(|e| comm_err("gather", e))
+    }
+    fn max(&self, v: &[f64]) -> Result<Vec<f64>, Error> {
+        Python::attach(|py| -> PyResult<Vec<f64>> {
+            let r = self
+                .obj
+                .bind(py)
+                .call_method1("allreduce_max", (PyArray1::from_slice(py, v),))?;
+            words_of(&r)
+        })
+        .map_err(|e| comm_err("allreduce_max", e))
+    }
+    fn sum(&self, v: &[f64]) -> Result<Vec<f64>, Error> {
+        Python::attach(|py| -> PyResult<Vec<f64>> {
+            let r = self
+                .obj
+                .bind(py)
+                .call_method1("allreduce_sum", (PyArray1::from_slice(py, v),))?;
+            words_of(&r)
+        })
+        .map_err(|e| comm_err("allreduce_sum", e))
+    }
+}
+
+/// The distributed render (see `tetcast.render_distributed`): this rank's `mesh` (None:
+/// no cells), the scene's JSON, through the communicator object `comm`. A dict as
+/// `NativeMesh.render`'s on rank 0, None on the others.
+#[pyfunction]
+#[pyo3(signature = (comm, mesh, scene_json, values=false, depth=false))]
+fn render_distributed<'py>(
+    py: Python<'py>,
+    comm: Bound<'py, PyAny>,
+    mesh: Option<PyRef<'py, NativeMesh>>,
+    scene_json: &str,
+    values: bool,
+    depth: bool,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let rank: usize = comm.getattr("rank")?.extract()?;
+    let size: usize = comm.getattr("size")?.extract()?;
+    if size == 0 || rank >= size {
+        return Err(value_err(format!(
+            "comm: rank {rank} of {size} ranks: expected 0 <= rank < size"
+        )));
+    }
+    let scene = guarded(|| Scene::from_json_str(scene_json))?;
+    let pc = PyComm {
+        obj: comm.unbind(),
+        rank,
+        size,
+    };
+    let local = mesh.as_ref().map(|m| &m.mesh);
+    let opts = tetcast::distributed::DistributedOptions {
+        depth,
+        depth_in: None,
+    };
+    let out = py.detach(|| {
+        guarded(|| tetcast::distributed::render_distributed(&pc, local, &scene, &opts))
+    })?;
+    let Some(out) = out.output else {
+        return Ok(None);
+    };
+    let (h, w) = (out.image.height as usize, out.image.width as usize);
+    let d = PyDict::new(py);
+    let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
+    d.set_item("rgba", f32_array(py, flat, &[h, w, 4])?)?;
+    if values {
+        if let Some(v) = out.values {
+            d.set_item("values", f32_array(py, v, &[h, w])?)?;
+        }
+    }
+    if depth {
+        if let Some(v) = out.depth {
+            d.set_item("depth", f32_array(py, v, &[h, w])?)?;
+        }
+    }
+    d.set_item("background", scene.background)?;
+    d.set_item("seconds", out.seconds)?;
+    d.set_item("rays", out.stats.rays)?;
+    d.set_item("pixels", out.stats.pixels)?;
+    Ok(Some(d))
+}
+
 /// Write an image file (format from the extension: .png, .jpg, .tif, .exr) of `rgba`
 /// (flat float32 premultiplied, `height` × `width` × 4), composited over `background`.
 #[pyfunction]
@@ -785,6 +922,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(encode_png, m)?)?;
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
     m.add_function(wrap_pyfunction!(colormaps, m)?)?;
+    m.add_function(wrap_pyfunction!(render_distributed, m)?)?;
     m.add("MAX_IMAGE_SIDE", tetcast::scene::MAX_IMAGE_SIDE)?;
     m.add("CONSTANT_FIELD", CONSTANT_FIELD)?;
     Ok(())

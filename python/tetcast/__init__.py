@@ -30,6 +30,7 @@ __all__ = [
     "encode_png",
     "show",
     "colormaps",
+    "render_distributed",
     "MAX_IMAGE_SIDE",
     "CONSTANT_FIELD",
 ]
@@ -480,3 +481,71 @@ def _from_arrays(
         fields(cell_fields),
     )
     return Mesh._wrap(native)
+
+
+class _Mpi4pyComm:
+    """An mpi4py communicator as the collectives :func:`render_distributed` calls."""
+
+    def __init__(self, comm: Any) -> None:
+        from mpi4py import MPI  # only when an mpi4py communicator is given
+
+        self._c = comm
+        self._max = MPI.MAX
+        self._sum = MPI.SUM
+        self.rank = comm.Get_rank()
+        self.size = comm.Get_size()
+
+    def alltoall(self, parts: List[_np.ndarray]) -> List[_np.ndarray]:
+        return self._c.alltoall(parts)
+
+    def gather(self, a: _np.ndarray) -> Optional[List[_np.ndarray]]:
+        return self._c.gather(a, root=0)
+
+    def _reduce(self, a: _np.ndarray, op: Any) -> _np.ndarray:
+        a = _np.ascontiguousarray(a, dtype=_np.float64)
+        out = _np.empty_like(a)
+        self._c.Allreduce(a, out, op=op)
+        return out
+
+    def allreduce_max(self, a: _np.ndarray) -> _np.ndarray:
+        return self._reduce(a, self._max)
+
+    def allreduce_sum(self, a: _np.ndarray) -> _np.ndarray:
+        return self._reduce(a, self._sum)
+
+
+def render_distributed(
+    comm: Any,
+    mesh: Optional[Mesh],
+    scene: Union[str, Mapping[str, Any]],
+    outputs: Optional[Iterable[str]] = None,
+) -> Union[None, _np.ndarray, Dict[str, _np.ndarray]]:
+    """Render a mesh spread over ranks, exactly: every rank integrates each ray through its
+    own cells and the per-ray fragments are composited in depth order, so rank 0's image
+    equals :meth:`Mesh.render` of the whole mesh for any partition (see the README's
+    "Distributed rendering").
+
+    Collective: every rank calls it with the same ``scene`` (a dict or JSON text; required,
+    since the default scene would depend on each rank's cells). ``mesh``: this rank's cells
+    (ghost cells excluded), or None when it holds none. ``comm``: an mpi4py communicator
+    (``MPI.COMM_WORLD``), or any object with ``rank``, ``size``, ``alltoall(list of
+    float64 arrays) -> list``, ``gather(array) -> list on rank 0, None elsewhere``,
+    ``allreduce_max(array)`` and ``allreduce_sum(array)``. Returns what
+    :meth:`Mesh.render` returns on rank 0 (``outputs`` "rgba", "values", "depth") and
+    None on the other ranks. An error on any rank raises ``ValueError`` on every rank.
+    """
+    if scene is None:
+        raise ValueError("scene: a distributed render needs a scene (the default one depends on the whole mesh)")
+    want = ("rgba",) if outputs is None else ((outputs,) if isinstance(outputs, str) else tuple(outputs))
+    for o in want:
+        if o not in _OUTPUTS:
+            raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
+    if hasattr(comm, "Get_rank") and hasattr(comm, "Allreduce"):
+        comm = _Mpi4pyComm(comm)
+    native = None if mesh is None else mesh._m
+    r = _native.render_distributed(comm, native, _scene_json(scene), "values" in want, "depth" in want)
+    if r is None:
+        return None
+    if outputs is None:
+        return r["rgba"]
+    return {o: r[o] for o in want}

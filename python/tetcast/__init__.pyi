@@ -77,6 +77,11 @@ class Mesh:
     def _repr_png_(self) -> bytes:
         """PNG bytes of the default scene (Jupyter)."""
 
+def render_distributed(
+    comm: Any, mesh: Optional[Mesh], scene: Union[str, Mapping[str, Any]], outputs: Optional[Iterable[str]] = None
+) -> Union[None, npt.NDArray[np.float32], Dict[str, npt.NDArray[np.float32]]]:
+    """Render a mesh spread over ranks (mpi4py or any communicator object); rank 0 gets the image."""
+
 def read(path: _Path, time_step: Optional[int] = None) -> Mesh:
     """Read a mesh file (every format the command line reads)."""
 
