@@ -253,7 +253,14 @@ mod tests {
         for (k, x) in f.iter().enumerate() {
             let words: [f64; super::super::fragment::WIRE_WORDS] =
                 w[k * 8..k * 8 + 8].try_into().unwrap_or([f64::NAN; 8]);
-            assert_eq!(Fragment::from_words(&words), Some(*x));
+            // Round trip, bit for bit (a NaN first hit included).
+            let back = Fragment::from_words(&words).map(|f| {
+                let mut w = Vec::new();
+                f.to_words(&mut w);
+                w.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+            });
+            assert_eq!(back, Some(words.iter().map(|v| v.to_bits()).collect()));
+            assert_eq!(Fragment::from_words(&words).map(|f| f.t_in), Some(x.t_in));
         }
     }
 }

@@ -821,3 +821,52 @@ pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bands_cover_every_row_once() {
+        for h in [1u32, 7, 64, 1000] {
+            for n in 1..=9usize {
+                let mut next = 0;
+                for q in 0..n {
+                    let b = band(h, n, q);
+                    assert_eq!(b.start, next, "h {h}, n {n}, band {q}");
+                    next = b.end;
+                }
+                assert_eq!(next, h as usize);
+            }
+        }
+    }
+
+    #[test]
+    fn malformed_fragment_lists_are_errors() {
+        let one = Fragment {
+            t_in: 1.0,
+            t_out: 2.0,
+            payload: Payload::OpticalDepth { depth: 0.5 },
+        };
+        let mut good = vec![1.0, 0.0];
+        one.to_words(&mut good);
+        assert_eq!(unpack(&[good.clone()], 2).map(|l| l[0].len()).ok(), Some(1));
+        let mut bad_kind = good.clone();
+        bad_kind[4] = 9.0;
+        for words in [
+            vec![],                          // no counts
+            vec![-1.0, 0.0],                 // a negative count
+            vec![f64::NAN, 0.0],             // not a number
+            vec![1e300, 0.0],                // more fragments than sent
+            vec![0.5, 0.0],                  // not an integer
+            good[..good.len() - 1].to_vec(), // a cut fragment
+            bad_kind,                        // an unknown kind
+        ] {
+            let r = unpack(&[words.clone()], 2);
+            assert!(
+                matches!(r, Err(Error::Rank { rank: 0, .. })),
+                "{words:?} was accepted"
+            );
+        }
+    }
+}
