@@ -107,6 +107,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .count()
         .max(1);
     println!(
+        "crossings: single process {}, distributed {} (all ranks; early termination is applied after compositing)",
+        single.stats.crossings, image.stats.crossings
+    );
+    println!(
         "fragments {frags} ({:.2} per pixel, {:.2} per covered pixel; {} bytes each); largest difference from the single-process image {diff:.2e}",
         frags as f64 / (w * h),
         frags as f64 / hit as f64,

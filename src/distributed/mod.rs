@@ -862,7 +862,7 @@ mod tests {
             good[..good.len() - 1].to_vec(), // a cut fragment
             bad_kind,                        // an unknown kind
         ] {
-            let r = unpack(&[words.clone()], 2);
+            let r = unpack(std::slice::from_ref(&words), 2);
             assert!(
                 matches!(r, Err(Error::Rank { rank: 0, .. })),
                 "{words:?} was accepted"
