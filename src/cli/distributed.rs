@@ -18,6 +18,20 @@ use super::render::RenderArgs;
 pub(crate) static QUIET_ERRORS: std::sync::atomic::AtomicBool =
     std::sync::atomic::AtomicBool::new(false);
 
+/// Set on ranks other than 0 of a distributed render: their notes and printed cameras are
+/// rank 0's to print.
+static NOT_ROOT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Mark this process as a rank other than 0.
+pub(crate) fn set_not_root() {
+    NOT_ROOT.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether this process is a rank other than 0 of a distributed render.
+pub(crate) fn not_root() -> bool {
+    NOT_ROOT.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Whether this process was started by an MPI launcher (Open MPI, MPICH/Hydra, PMIx).
 pub(crate) fn launched_by_mpi() -> bool {
     [

@@ -25,6 +25,9 @@ static NOTES: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
 /// Queue a note line (printed after the command succeeds); a line already queued is not
 /// repeated (the frames of an orbit or a series often warn alike).
 pub(crate) fn note(line: String) {
+    if distributed::not_root() {
+        return; // under mpirun, rank 0 speaks for all
+    }
     if let Ok(mut n) = NOTES.lock() {
         if n.len() < 10_000 && !n.contains(&line) {
             n.push(line);

@@ -699,10 +699,14 @@ fn posed(a: &RenderArgs, f: &Framed, extra_azimuth: f64) -> Result<Scene> {
         let look = a.camera.apply(base, view, extra_azimuth)?;
         scene.camera = look.camera()?;
         if a.camera.print() {
-            outln!("{}", super::camera::camera_json(&look));
+            if !super::distributed::not_root() {
+                outln!("{}", super::camera::camera_json(&look));
+            }
         }
     } else if a.camera.print() {
-        outln!("{}", super::camera::camera_json(&base));
+        if !super::distributed::not_root() {
+            outln!("{}", super::camera::camera_json(&base));
+        }
     }
     Ok(scene)
 }
@@ -743,6 +747,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         return Err(Error::Unsupported(
             "started by mpirun with several ranks, but this tetcast was built without the `mpi` feature (cargo build --release --features mpi); every rank would write the same outputs".into(),
         ));
+    }
+    if world.is_some_and(|w| w.rank() != 0) {
+        super::distributed::set_not_root();
     }
     let r = run_in(a, world);
     if let (Some(w), Err(e)) = (world, &r) {
