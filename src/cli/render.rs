@@ -698,15 +698,11 @@ fn posed(a: &RenderArgs, f: &Framed, extra_azimuth: f64) -> Result<Scene> {
     if a.camera.changes() || view.is_some() || extra_azimuth != 0.0 {
         let look = a.camera.apply(base, view, extra_azimuth)?;
         scene.camera = look.camera()?;
-        if a.camera.print() {
-            if !super::distributed::not_root() {
-                outln!("{}", super::camera::camera_json(&look));
-            }
+        if a.camera.print() && !super::distributed::not_root() {
+            outln!("{}", super::camera::camera_json(&look));
         }
-    } else if a.camera.print() {
-        if !super::distributed::not_root() {
-            outln!("{}", super::camera::camera_json(&base));
-        }
+    } else if a.camera.print() && !super::distributed::not_root() {
+        outln!("{}", super::camera::camera_json(&base));
     }
     Ok(scene)
 }
