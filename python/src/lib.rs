@@ -276,6 +276,36 @@ struct RoundImage {
     rgba: Vec<f32>,
 }
 
+/// A render as the dict `NativeMesh.render` returns: `rgba` (H, W, 4), `values` and
+/// `depth` (H, W) when asked for and present, `background`, `seconds`, `rays`, `pixels`.
+fn render_dict<'py>(
+    py: Python<'py>,
+    out: RenderOutput,
+    scene: &Scene,
+    values: bool,
+    depth: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (h, w) = (out.image.height as usize, out.image.width as usize);
+    let d = PyDict::new(py);
+    let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
+    d.set_item("rgba", f32_array(py, flat, &[h, w, 4])?)?;
+    if values {
+        if let Some(v) = out.values {
+            d.set_item("values", f32_array(py, v, &[h, w])?)?;
+        }
+    }
+    if depth {
+        if let Some(v) = out.depth {
+            d.set_item("depth", f32_array(py, v, &[h, w])?)?;
+        }
+    }
+    d.set_item("background", scene.background)?;
+    d.set_item("seconds", out.seconds)?;
+    d.set_item("rays", out.stats.rays)?;
+    d.set_item("pixels", out.stats.pixels)?;
+    Ok(d)
+}
+
 fn f32_array<'py>(py: Python<'py>, v: Vec<f32>, shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
     Ok(PyArray1::from_vec(py, v).reshape(shape)?.into_any())
 }
@@ -585,25 +615,7 @@ impl NativeMesh {
             None => None,
         };
         let out = self.render_scene(py, &scene, depth, progress, depth_image.as_ref())?;
-        let (h, w) = (out.image.height as usize, out.image.width as usize);
-        let d = PyDict::new(py);
-        let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
-        d.set_item("rgba", f32_array(py, flat, &[h, w, 4])?)?;
-        if values {
-            if let Some(v) = out.values {
-                d.set_item("values", f32_array(py, v, &[h, w])?)?;
-            }
-        }
-        if depth {
-            if let Some(v) = out.depth {
-                d.set_item("depth", f32_array(py, v, &[h, w])?)?;
-            }
-        }
-        d.set_item("background", scene.background)?;
-        d.set_item("seconds", out.seconds)?;
-        d.set_item("rays", out.stats.rays)?;
-        d.set_item("pixels", out.stats.pixels)?;
-        Ok(d)
+        render_dict(py, out, &scene, values, depth)
     }
 
     /// PNG bytes of a render of the scene (default scene when `None`), composited over the
@@ -838,25 +850,7 @@ fn render_distributed<'py>(
     let Some(out) = out.output else {
         return Ok(None);
     };
-    let (h, w) = (out.image.height as usize, out.image.width as usize);
-    let d = PyDict::new(py);
-    let flat: Vec<f32> = out.image.pixels.iter().flatten().copied().collect();
-    d.set_item("rgba", f32_array(py, flat, &[h, w, 4])?)?;
-    if values {
-        if let Some(v) = out.values {
-            d.set_item("values", f32_array(py, v, &[h, w])?)?;
-        }
-    }
-    if depth {
-        if let Some(v) = out.depth {
-            d.set_item("depth", f32_array(py, v, &[h, w])?)?;
-        }
-    }
-    d.set_item("background", scene.background)?;
-    d.set_item("seconds", out.seconds)?;
-    d.set_item("rays", out.stats.rays)?;
-    d.set_item("pixels", out.stats.pixels)?;
-    Ok(Some(d))
+    render_dict(py, out, &scene, values, depth).map(Some)
 }
 
 /// Write an image file (format from the extension: .png, .jpg, .tif, .exr) of `rgba`

@@ -134,16 +134,7 @@ pub(crate) fn balance(cells: &[u64], ranks: usize) -> Vec<usize> {
 pub(crate) fn global_summary(comm: &dyn Communicator, local: Option<&Mesh>) -> Result<DataSummary> {
     let mine = local.map(super::render::mesh_summary);
     // The fields of the lowest rank that has cells.
-    let first = comm.max(&[if mine.is_some() {
-        -(comm.rank() as f64)
-    } else {
-        f64::NEG_INFINITY
-    }])?[0];
-    if first == f64::NEG_INFINITY {
-        return Err(Error::Unsupported(
-            "no rank holds any cells: nothing to render".into(),
-        ));
-    }
+    let first = tetcast::distributed::lowest_rank_with_cells(comm, mine.is_some())?;
     let count = comm.max(&[mine.as_ref().map_or(-1.0, |m| m.fields.len() as f64)])?[0];
     let fields_ok = mine.as_ref().is_none_or(|m| m.fields.len() as f64 == count);
     agree(
@@ -174,12 +165,12 @@ pub(crate) fn global_summary(comm: &dyn Communicator, local: Option<&Mesh>) -> R
     }
     let g = comm.max(&v)?;
     // The field names and kinds from the first rank with cells, sent to everyone as bytes.
-    let names = if comm.rank() == (-first) as usize {
+    let names = if comm.rank() == first {
         mine.as_ref().map(describe).unwrap_or_default()
     } else {
         Vec::new()
     };
-    let names = broadcast_from(comm, (-first) as usize, names)?;
+    let names = broadcast_from(comm, first, names)?;
     let fields = undescribe(&names)
         .into_iter()
         .take(n)

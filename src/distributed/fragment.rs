@@ -338,33 +338,13 @@ pub fn trace_fragments<Src: RaySource>(
             stats,
             out,
         ),
-        Compositing::Surfaces {
-            volume,
-            volume_shading,
-            surface_shading,
-            isosurfaces,
-            ..
-        } => {
-            let ray = job.ray;
-            trace_with(
-                src,
-                &mut job,
-                || {
-                    let mut s = setup.surfaces(
-                        ray,
-                        *volume,
-                        volume_shading,
-                        surface_shading,
-                        isosurfaces,
-                        OFF,
-                    );
-                    s.inner.depth = None;
-                    s
-                },
-                scratch,
-                stats,
-                out,
-            )
+        Compositing::Surfaces { .. } => {
+            // Each pass starts from a copy of the fresh compositor (no depth probe).
+            let mut no_depth = *setup;
+            no_depth.depth_threshold = None;
+            if let Some(fresh) = no_depth.surfaces_of(job.ray, OFF) {
+                trace_with(src, &mut job, || fresh.clone(), scratch, stats, out)
+            }
         }
         Compositing::Mip => trace_with(
             src,
@@ -454,21 +434,10 @@ pub fn depth_in_fragment<Src: RaySource>(
             src.trace_ray(&ray, &mut c, scratch, stats);
             c.inner.depth.map_or(f64::NAN, |p| p.t)
         }
-        Compositing::Surfaces {
-            volume,
-            volume_shading,
-            surface_shading,
-            isosurfaces,
-            ..
-        } => {
-            let mut s = setup.surfaces(
-                ray,
-                *volume,
-                volume_shading,
-                surface_shading,
-                isosurfaces,
-                OFF,
-            );
+        Compositing::Surfaces { .. } => {
+            let Some(mut s) = setup.surfaces_of(ray, OFF) else {
+                return f64::NAN;
+            };
             s.inner.acc.transmittance = start;
             let mut c = Clipped {
                 inner: s,

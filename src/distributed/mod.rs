@@ -331,19 +331,10 @@ pub fn render_distributed<C: Communicator + ?Sized>(
         None
     };
     // The rank that reports occluders: the first one with cells.
-    let first = comm.max(&[if local.is_some() {
-        -(comm.rank() as f64)
-    } else {
-        f64::NEG_INFINITY
-    }])?[0];
-    if first == f64::NEG_INFINITY {
-        return Err(Error::Unsupported(
-            "no rank holds any cells: nothing to render".into(),
-        ));
-    }
+    let reporter = lowest_rank_with_cells(comm, local.is_some())?;
     let job = Job {
         scene: &scene,
-        report_end: comm.rank() == (-first) as usize,
+        report_end: comm.rank() == reporter,
         depth: opts.depth,
         start,
     };
@@ -375,6 +366,25 @@ pub fn render_distributed<C: Communicator + ?Sized>(
         Err(e) if !entered => agree(comm, Err(e)),
         r => r,
     }
+}
+
+/// The lowest rank for which `has_cells` is true (collective); an error on every rank when
+/// no rank has cells.
+pub fn lowest_rank_with_cells<C: Communicator + ?Sized>(
+    comm: &C,
+    has_cells: bool,
+) -> Result<usize> {
+    let first = comm.max(&[if has_cells {
+        -(comm.rank() as f64)
+    } else {
+        f64::NEG_INFINITY
+    }])?[0];
+    if first == f64::NEG_INFINITY {
+        return Err(Error::Unsupported(
+            "no rank holds any cells: nothing to render".into(),
+        ));
+    }
+    Ok((-first) as usize)
 }
 
 /// What every rank's part of the protocol needs.

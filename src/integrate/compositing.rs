@@ -295,6 +295,28 @@ impl<'a> PixelSetup<'a> {
         s
     }
 
+    /// The surfaces compositor of the scheme for `ray` (`None` when the scheme is not
+    /// [`Compositing::Surfaces`]), stopping at opacity `early_termination`.
+    pub fn surfaces_of(&self, ray: Ray, early_termination: f64) -> Option<SurfacesPixel<'a>> {
+        match self.compositing {
+            Compositing::Surfaces {
+                volume,
+                volume_shading,
+                surface_shading,
+                isosurfaces,
+                ..
+            } => Some(self.surfaces(
+                ray,
+                *volume,
+                volume_shading,
+                surface_shading,
+                isosurfaces,
+                early_termination,
+            )),
+            _ => None,
+        }
+    }
+
     /// The surfaces compositor for `ray`.
     #[allow(clippy::too_many_arguments)]
     pub fn surfaces(
