@@ -118,6 +118,21 @@ pub struct RenderArgs {
     /// Write .png outputs with 16 bits per channel (straight RGBA over the background).
     #[arg(long)]
     png16: bool,
+    /// Draw a colour legend (scalar bar) of the transfer function, titled TITLE (default:
+    /// the scene's legend title, else the field's name); at the scene's legend position,
+    /// else at the right.
+    #[arg(long, value_name = "TITLE", num_args = 0..=1, default_missing_value = "")]
+    legend: Option<String>,
+    /// Draw the data's bounding box (12 lines, hidden where the volume in front is opaque).
+    #[arg(long)]
+    outline: bool,
+    /// Draw an axes triad (X red, Y green, Z blue) in a corner.
+    #[arg(long)]
+    axes: bool,
+    /// A title at the top of the image; for a series `{time}` (or `{time:.3}`) and `{step}`
+    /// are replaced by each step's time and position, for --orbit `{frame}` by the frame's.
+    #[arg(long, value_name = "TEXT")]
+    title: Option<String>,
     #[command(flatten)]
     camera: CameraArgs,
 }
@@ -614,11 +629,63 @@ fn frame_scene(
         scene.samples_per_pixel = n;
     }
     sampling_override(&mut scene, a.adaptive, a.progressive);
+    figure_override(&mut scene, a)?;
     Ok(Framed {
         scene,
         look,
         from_file: file_scene.is_some(),
     })
+}
+
+/// `--legend`, `--outline`, `--axes` and `--title` on the scene's figure (checked by the
+/// scene's rules).
+fn figure_override(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
+    use tetcast::scene::figure::{Legend, Outline};
+    let f = &mut scene.figure;
+    if let Some(t) = &a.legend {
+        let l = f.legend.get_or_insert_with(Legend::default);
+        if !t.is_empty() {
+            l.title = Some(t.clone());
+        }
+    }
+    if a.outline && f.outline.is_none() {
+        f.outline = Some(Outline::default());
+    }
+    f.axes |= a.axes;
+    if let Some(t) = &a.title {
+        f.title = Some(t.clone());
+    }
+    tetcast::scene::figure::check(f).map_err(|e| match e {
+        Error::Scene {
+            message, location, ..
+        } => Error::Unsupported(format!(
+            "--{}: {message}",
+            match location {
+                tetcast::Location::JsonPath(p) if p.starts_with("legend") => "legend",
+                _ => "title",
+            }
+        )),
+        other => other,
+    })
+}
+
+/// Say which parts of the figure the image is too small for (unless --quiet).
+fn figure_notes(a: &RenderArgs, scene: &Scene) {
+    if a.quiet {
+        return;
+    }
+    for n in tetcast::render::overlay::notes(scene) {
+        super::note(format!("tetcast: note: {n}"));
+    }
+}
+
+/// The scene's title with `{time}`, `{step}` and `{frame}` replaced (see
+/// [`tetcast::scene::figure::substitute`]).
+fn titled(mut scene: Scene, time: Option<f64>, step: Option<usize>, frame: Option<usize>) -> Scene {
+    if let Some(t) = &scene.figure.title {
+        scene.figure.title = Some(tetcast::scene::figure::substitute(t, time, step, frame));
+    }
+    scene
 }
 
 /// The scene of one frame: the camera options applied, and `extra_azimuth` (degrees, an
@@ -812,6 +879,7 @@ fn run_frames(
     let tiles = (n == 1).then_some(&tiles as &(dyn Fn(u64, u64) + Sync));
     let grid;
     let mesh;
+    let mut step_of: Option<(f64, usize)> = None;
     let (data, framed) = if tetcast::io::grids::is_grid_path(&a.mesh) {
         let g = tetcast::io::grids::read_grid(&a.mesh)?;
         let framed = frame_scene(a, &file_scene, &grid_summary(&g))?;
@@ -830,6 +898,9 @@ fn run_frames(
         };
         let raw = super::read_raw(&a.mesh, a.weld, a.quiet, &opts)?;
         let step_note = raw.time_step.clone();
+        step_of = step_note
+            .as_ref()
+            .map(|s| (s.times.get(s.index).copied().unwrap_or(0.0), s.index));
         mesh = super::build_mesh(raw, &a.mesh, a.quiet)?;
         if !a.quiet {
             if let Some(s) = &step_note {
@@ -857,6 +928,7 @@ fn run_frames(
         (Data::Mesh(&mesh), framed)
     };
     let load_s = t0.elapsed().as_secs_f64();
+    figure_notes(a, &framed.scene);
     let (w, h) = (framed.scene.width(), framed.scene.height());
     let mut kept = Frames {
         width: w,
@@ -875,7 +947,12 @@ fn run_frames(
             Some(_) => k as f64 * 360.0 / n as f64,
             None => 0.0,
         };
-        let scene = posed(a, &framed, extra)?;
+        let scene = titled(
+            posed(a, &framed, extra)?,
+            step_of.map(|s| s.0),
+            step_of.map(|s| s.1),
+            plan.orbit.map(|_| k),
+        );
         let out = render_frame(a, data, &scene, p, &inputs, tiles)?;
         if plan.animation.is_some() {
             kept.rgba.push(out.image.to_rgba8(scene.background));
@@ -996,6 +1073,10 @@ fn run_series(
                 s
             }
         };
+        if k == 0 {
+            figure_notes(a, &sc);
+        }
+        let sc = titled(sc, series.times().get(i).copied(), Some(i), None);
         if plan.animation.is_some() && kept.is_none() {
             super::camera::check_frames_memory(sel.len(), sc.width(), sc.height())?;
             kept = Some(Frames {

@@ -5,7 +5,9 @@
 //! - [`tiles`]: the tile driver (every pixel centre, in parallel over tiles);
 //! - [`render`] / [`render_with`] (tet meshes) and [`render_volume`] (regular grids): a
 //!   whole frame, with the checks it needs first ([`checks`]);
-//! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing.
+//! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing;
+//! - [`overlay`]: the figure's legend, axes triad and title drawn on the finished image
+//!   (the outline is an occluder, [`occlusion::OutlineLines`]).
 
 pub mod adaptive;
 pub mod checks;
@@ -13,6 +15,7 @@ pub mod diagnose;
 pub mod frame;
 mod gradients;
 pub mod occlusion;
+pub mod overlay;
 pub mod shade;
 pub mod tiles;
 pub mod volume;
@@ -23,7 +26,7 @@ pub use adaptive::{render_adaptive, Refinement};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
-pub use occlusion::{DepthImage, Occluders, Occlusion};
+pub use occlusion::{BoundingBox, DepthImage, Occluders, Occlusion, OutlineLines};
 pub use shade::{shade_pixel, shade_ray, shade_sample, sub_pixel, RayProbe, SubPixel};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
@@ -160,6 +163,16 @@ pub fn frame_tracer<'a>(
     Ok(tracer.with_camera(camera))
 }
 
+/// What a figure needs to know of the data beyond the scene: the box its outline draws and
+/// the legend's default title.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FigureData {
+    /// The data's bounding box (`None`: no outline).
+    pub bounds: Option<BoundingBox>,
+    /// The legend's default title ([`overlay::field_label`]); `None`: the field's name.
+    pub label: Option<String>,
+}
+
 /// Render with a prepared tracer (reuse it across frames when only the camera changes). A
 /// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
 /// scene's field.
@@ -200,8 +213,24 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
         ),
         Sampling::Full => None,
     };
-    render_source(
+    let figure = if scene.figure == crate::scene::figure::Figure::default() {
+        FigureData::default()
+    } else {
+        let mesh = tracer.mesh();
+        let (min, max) = mesh.bounds();
+        let components = mesh.field(&scene.field).ok().map(|f| f.components);
+        FigureData {
+            bounds: Some(BoundingBox { min, max }),
+            label: Some(overlay::field_label(
+                &scene.field,
+                scene.component,
+                components,
+            )),
+        }
+    };
+    render_source_in(
         tracer,
+        &figure,
         bound.as_ref().map(|b| b as &dyn GradientField),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
@@ -216,6 +245,23 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
 /// each cell's region for adaptive sampling (`None`: one region).
 pub fn render_source<Src: RaySource>(
     src: &Src,
+    grads: Option<&dyn GradientField>,
+    regions: Option<&[u32]>,
+    scene: &Scene,
+    compositing: &Compositing,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
+    let figure = FigureData::default();
+    render_source_in(src, &figure, grads, regions, scene, compositing, opts)
+}
+
+/// [`render_source`] with what the scene's figure needs of the data (`figure`): the
+/// outline of its box is drawn by the rays (an occluder), and the legend, axes and title of
+/// the scene's figure on the finished image ([`overlay::apply`]; the refinement callback's
+/// images are without them).
+pub fn render_source_in<Src: RaySource>(
+    src: &Src,
+    figure: &FigureData,
     grads: Option<&dyn GradientField>,
     regions: Option<&[u32]>,
     scene: &Scene,
@@ -250,7 +296,19 @@ pub fn render_source<Src: RaySource>(
         }
     }
     let surface_shading = scene.shading.clone().unwrap_or_default();
-    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in);
+    let outline = match (&scene.figure.outline, &figure.bounds) {
+        (Some(o), Some(b)) => Some(OutlineLines::new(
+            b,
+            &scene.camera,
+            o.color
+                .unwrap_or_else(|| crate::scene::figure::contrast_color(scene.background)),
+            o.width
+                .unwrap_or_else(|| (scene.width().min(scene.height()) as f64 / 400.0).max(1.0)),
+        )),
+        _ => None,
+    };
+    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in)
+        .with_outline(outline.as_ref());
     let frame = Frame {
         src,
         camera: &scene.camera,
@@ -259,8 +317,16 @@ pub fn render_source<Src: RaySource>(
         regions,
         values: compositing.has_values(),
     };
-    match &scene.sampling {
+    let mut out = match &scene.sampling {
         Sampling::Full => render_tiles(&frame, opts),
         Sampling::Adaptive(a) => render_adaptive(&frame, a, opts),
+    }?;
+    if scene.figure.has_overlay() {
+        let label = figure
+            .label
+            .clone()
+            .unwrap_or_else(|| overlay::field_label(&scene.field, scene.component, None));
+        overlay::apply(&mut out.image, scene, &label);
     }
+    Ok(out)
 }

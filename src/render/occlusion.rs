@@ -12,8 +12,18 @@
 //!   transparently (`rgba` zero): the image is the volume in front, premultiplied, to be
 //!   composited over the other renderer's opaque image.
 //!
+//! - **The outline** ([`OutlineLines`], the scene's `"outline"`): the 12 edges of the
+//!   data's bounding box as lines of a constant width in pixels. The ray through image
+//!   point `p` (pixel coordinates) meets a line when `p` is within half the width of the
+//!   edge's projection (the edge cut at the near plane first); it meets it at the ray
+//!   distance of the edge point that projects nearest `p` (perspective-correct), as an
+//!   opaque occluder of the line's colour. The volume in front is composited over it.
+//!
 //! Whichever is nearer ends the ray (a surface exactly at the depth image's distance wins).
 
+use glam::{DVec2, DVec3};
+
+use crate::base::camera::{Camera, Projection};
 use crate::base::error::{Error, Location, Result};
 use crate::base::ray::Ray;
 use crate::integrate::shading::Shading;
@@ -36,6 +46,160 @@ impl Occlusion {
     pub const DEPTH_IMAGE: u32 = u32::MAX - 1;
     /// The `id` of the cap of a clipped volume (the cut face), in a [`super::RayProbe`].
     pub const CAP: u32 = u32::MAX - 2;
+    /// The `id` of a hit on the outline ([`OutlineLines`]).
+    pub const OUTLINE: u32 = u32::MAX - 3;
+}
+
+/// An axis-aligned box, world units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundingBox {
+    /// Smallest corner.
+    pub min: DVec3,
+    /// Largest corner.
+    pub max: DVec3,
+}
+
+/// One box edge as one camera sees it: the part in front of the near plane, in world and in
+/// pixel coordinates, with its view depths (perspective-correct interpolation).
+#[derive(Debug, Clone, Copy)]
+struct ProjectedEdge {
+    a: DVec3,
+    b: DVec3,
+    pa: DVec2,
+    pb: DVec2,
+    za: f64,
+    zb: f64,
+}
+
+/// The outline of a box for one camera: its 12 edges as opaque lines `width` pixels wide.
+#[derive(Debug, Clone)]
+pub struct OutlineLines {
+    edges: Vec<ProjectedEdge>,
+    rgba: [f64; 4],
+    half_width: f64,
+    perspective: bool,
+}
+
+impl OutlineLines {
+    /// The edges of `bounds` seen by `camera`, in straight colour `rgb` (opaque), `width`
+    /// pixels wide. Edges are cut at the near plane (view depth `1e-9` of the scene's size
+    /// in front of a perspective eye, the image plane of an orthographic camera); edges
+    /// wholly behind it are dropped.
+    pub fn new(bounds: &BoundingBox, camera: &Camera, rgb: [f64; 3], width: f64) -> OutlineLines {
+        let (lo, hi) = (bounds.min, bounds.max);
+        let corner = |i: usize| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        };
+        let perspective = matches!(camera.projection, Projection::Perspective { .. });
+        let size = (hi - lo).length() + (0.5 * (lo + hi) - camera.eye).length();
+        let near = if perspective { 1e-9 * size } else { 0.0 };
+        let depth = |p: DVec3| (p - camera.eye).dot(camera.forward);
+        let mut edges = Vec::with_capacity(12);
+        for i in 0..8usize {
+            for bit in [1usize, 2, 4] {
+                if i & bit != 0 {
+                    continue;
+                }
+                let (mut a, mut b) = (corner(i), corner(i | bit));
+                let (za, zb) = (depth(a), depth(b));
+                if za < near && zb < near {
+                    continue;
+                }
+                // Cut at the near plane.
+                if za < near {
+                    a = a + (b - a) * ((near - za) / (zb - za));
+                } else if zb < near {
+                    b = b + (a - b) * ((near - zb) / (za - zb));
+                }
+                let (Some(pa), Some(pb)) = (project(camera, a), project(camera, b)) else {
+                    continue;
+                };
+                edges.push(ProjectedEdge {
+                    a,
+                    b,
+                    pa,
+                    pb,
+                    za: depth(a).max(near),
+                    zb: depth(b).max(near),
+                });
+            }
+        }
+        OutlineLines {
+            edges,
+            rgba: [rgb[0], rgb[1], rgb[2], 1.0],
+            half_width: 0.5 * width,
+            perspective,
+        }
+    }
+
+    /// The nearest line the ray `ray` through image point (`x`, `y`) (pixel coordinates:
+    /// column + fraction, row + fraction) meets, at `t > 0`.
+    pub fn hit(&self, ray: &Ray, x: f64, y: f64) -> Option<Occlusion> {
+        let p = DVec2::new(x, y);
+        let mut best: Option<Occlusion> = None;
+        for e in &self.edges {
+            let ab = e.pb - e.pa;
+            let l2 = ab.length_squared();
+            let u = if l2 > 0.0 {
+                ((p - e.pa).dot(ab) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            if (e.pa + ab * u - p).length() > self.half_width {
+                continue;
+            }
+            // The edge point that projects to screen parameter u: 1/z is linear on screen.
+            let s = if self.perspective {
+                let inv = (1.0 - u) / e.za + u / e.zb;
+                if inv > 0.0 {
+                    (u / e.zb / inv).clamp(0.0, 1.0)
+                } else {
+                    u
+                }
+            } else {
+                u
+            };
+            let q = e.a + (e.b - e.a) * s;
+            let t = (q - ray.origin).dot(ray.dir);
+            if t.is_nan() || t <= 0.0 || best.is_some_and(|b| b.t <= t) {
+                continue;
+            }
+            best = Some(Occlusion {
+                t,
+                rgba: self.rgba,
+                id: Occlusion::OUTLINE,
+            });
+        }
+        best
+    }
+}
+
+/// The pixel coordinates (column, row, continuous; pixel centres at `i + ½`) of `p`, which
+/// must be in front of a perspective camera; `None` when it projects to no finite point.
+pub fn project(camera: &Camera, p: DVec3) -> Option<DVec2> {
+    let v = p - camera.eye;
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let aspect = w / h;
+    let (x, y) = match camera.projection {
+        Projection::Perspective { fov_y_deg } => {
+            let z = v.dot(camera.forward);
+            let th = (fov_y_deg.to_radians() * 0.5).tan();
+            (
+                v.dot(camera.right) / (z * th * aspect),
+                v.dot(camera.up) / (z * th),
+            )
+        }
+        Projection::Orthographic { height } => {
+            let hh = 0.5 * height;
+            (v.dot(camera.right) / (hh * aspect), v.dot(camera.up) / hh)
+        }
+    };
+    let q = DVec2::new(0.5 * (x + 1.0) * w, 0.5 * (1.0 - y) * h);
+    q.is_finite().then_some(q)
 }
 
 /// Per-pixel ray distances where rays end (H×W, row 0 at the top, world units along each
@@ -193,6 +357,7 @@ pub struct Occluders<'a> {
     surfaces: &'a [SceneSurface],
     shading: Option<&'a Shading>,
     depth: Option<&'a DepthImage>,
+    outline: Option<&'a OutlineLines>,
 }
 
 impl<'a> Occluders<'a> {
@@ -211,11 +376,25 @@ impl<'a> Occluders<'a> {
             surfaces,
             shading: Some(shading),
             depth,
+            outline: None,
         }
     }
-    /// Whether there is nothing to test.
+    /// These occluders and the outline `lines`.
+    pub fn with_outline(self, lines: Option<&'a OutlineLines>) -> Self {
+        Occluders {
+            outline: lines,
+            ..self
+        }
+    }
+    /// Whether there is nothing to test (besides the outline).
     pub fn is_empty(&self) -> bool {
         self.surfaces.is_empty() && self.depth.is_none()
+    }
+    /// The outline's first line along `ray`, the ray through image point (`x`, `y`)
+    /// (pixel coordinates; see [`OutlineLines::hit`]), whatever the clipping.
+    #[inline]
+    pub fn outline_hit(&self, ray: &Ray, x: f64, y: f64) -> Option<Occlusion> {
+        self.outline.and_then(|o| o.hit(ray, x, y))
     }
     /// The first occluder along `ray`, the ray through pixel (`row`, `col`).
     #[inline]

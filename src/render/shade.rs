@@ -187,6 +187,8 @@ pub fn shade_sample<Src: RaySource>(
     probe: Option<&mut RayProbe>,
 ) -> PixelValue {
     let mut ray = camera.ray_at(row, col, at.x, at.y);
+    // The outline is not clipped: its lines show wherever the volume in front lets them.
+    let line = occluders.outline_hit(&ray, col as f64 + at.x, row as f64 + at.y);
     let mut own_probe = RayProbe::default();
     let probing = probe.is_some();
     let probe = match probe {
@@ -200,7 +202,17 @@ pub fn shade_sample<Src: RaySource>(
     let mut clip = ClipStart::NONE;
     if !setup.clip.is_empty() {
         match setup.clip.kept(&ray) {
-            None => return empty_pixel(setup, stats, probe),
+            None => {
+                let mut p = empty_pixel(setup, stats, probe);
+                if let Some(l) = line {
+                    probe.occluder = l.id;
+                    p.rgba = composite_behind(p.rgba, l.rgba);
+                    if setup.depth_threshold.is_some() && p.depth.is_nan() {
+                        p.depth = l.t;
+                    }
+                }
+                return p;
+            }
             Some(k) => {
                 ray.t_max = k.t1;
                 clip.t_min = k.t0;
@@ -208,11 +220,16 @@ pub fn shade_sample<Src: RaySource>(
             }
         }
     }
-    let hit = if occluders.is_empty() {
+    let mut hit = if occluders.is_empty() {
         None
     } else {
         occluders.first_hit_from(&ray, row, col, clip.t_min)
     };
+    if let Some(l) = line {
+        if hit.is_none_or(|h| l.t < h.t) {
+            hit = Some(l);
+        }
+    }
     if let Some(h) = hit {
         if h.t <= clip.t_min {
             // A depth input in front of the kept region: nothing of the volume shows.
@@ -221,7 +238,9 @@ pub fn shade_sample<Src: RaySource>(
             p.rgba = composite_behind(p.rgba, h.rgba);
             return p;
         }
-        ray = ray.with_t_max(h.t);
+        // An occluder beyond the clipped far end (the outline, a depth input) shows
+        // through the kept part alone.
+        ray = ray.with_t_max(h.t.min(ray.t_max));
         probe.occluder = h.id;
     }
     let mut extras = Extras { probe, clip };

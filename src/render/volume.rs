@@ -1,7 +1,7 @@
 //! Rendering a regular grid: the marcher with the options a scene implies, through the same
 //! per-ray seam and tile driver as the tet walker.
 
-use super::{render_source, RenderOptions, RenderOutput};
+use super::{RenderOptions, RenderOutput};
 use crate::base::error::Result;
 use crate::grid::macrocell::DEFAULT_BRICK;
 use crate::grid::march::{default_step, MarchOptions, Marcher};
@@ -43,8 +43,16 @@ pub fn render_volume(
     let grads = compositing
         .needs_gradients()
         .then(|| GridGradients::new(vol));
-    render_source(
+    let figure = super::FigureData {
+        bounds: sc.figure.outline.map(|_| {
+            let (min, max) = vol.geometry().bounds();
+            super::BoundingBox { min, max }
+        }),
+        label: None,
+    };
+    super::render_source_in(
         &marcher,
+        &figure,
         grads.as_ref().map(|g| g as &dyn GradientField),
         None,
         &sc,

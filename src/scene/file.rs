@@ -66,6 +66,110 @@ struct SceneFile {
     cap: Option<bool>,
     #[serde(default)]
     samples_per_pixel: Option<u32>,
+    /// `true` or a [`LegendFile`].
+    #[serde(default)]
+    legend: Option<serde_json::Value>,
+    /// `true` or an [`OutlineFile`].
+    #[serde(default)]
+    outline: Option<serde_json::Value>,
+    #[serde(default)]
+    axes: Option<bool>,
+    #[serde(default)]
+    title: Option<String>,
+}
+
+/// `legend` as an object.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LegendFile {
+    #[serde(default)]
+    position: Option<LegendPositionName>,
+    #[serde(default)]
+    title: Option<String>,
+    #[serde(default)]
+    ticks: Option<u32>,
+    #[serde(default)]
+    format: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum LegendPositionName {
+    Right,
+    Left,
+    Top,
+    Bottom,
+}
+
+/// `outline` as an object.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutlineFile {
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    width: Option<f64>,
+}
+
+/// A key that is `true`/`false` or an object of settings: `None` for `false`, the
+/// defaults for `true`, else the object (its errors at `key`).
+fn flag_or<T: serde::de::DeserializeOwned + Default>(
+    v: &Option<serde_json::Value>,
+    key: &str,
+) -> Result<Option<T>> {
+    match v {
+        None | Some(serde_json::Value::Bool(false)) => Ok(None),
+        Some(serde_json::Value::Bool(true)) => Ok(Some(T::default())),
+        Some(o @ serde_json::Value::Object(_)) => {
+            let t: T = serde_path_to_error::deserialize(o.clone()).map_err(|e| {
+                let at = e.path().to_string();
+                let path = if at == "." {
+                    key.to_string()
+                } else {
+                    format!("{key}.{}", one_line(&at))
+                };
+                let msg = friendly(&path, &one_line(&e.into_inner().to_string()));
+                Error::scene(path, msg)
+            })?;
+            Ok(Some(t))
+        }
+        Some(_) => Err(Error::scene(key, "expected true, false or an object")),
+    }
+}
+
+/// `legend`, `outline`, `axes` and `title`.
+fn figure(f: &SceneFile) -> Result<super::figure::Figure> {
+    use super::figure::{Figure, Legend, LegendPosition, Outline, TickFormat};
+    let legend = flag_or::<LegendFile>(&f.legend, "legend")?
+        .map(|l| -> Result<Legend> {
+            Ok(Legend {
+                position: match l.position {
+                    None | Some(LegendPositionName::Right) => LegendPosition::Right,
+                    Some(LegendPositionName::Left) => LegendPosition::Left,
+                    Some(LegendPositionName::Top) => LegendPosition::Top,
+                    Some(LegendPositionName::Bottom) => LegendPosition::Bottom,
+                },
+                title: l.title,
+                ticks: l.ticks,
+                format: match &l.format {
+                    None => TickFormat::Auto,
+                    Some(s) => {
+                        TickFormat::parse(s).map_err(|m| Error::scene("legend.format", m))?
+                    }
+                },
+            })
+        })
+        .transpose()?;
+    let outline = flag_or::<OutlineFile>(&f.outline, "outline")?.map(|o| Outline {
+        color: o.color,
+        width: o.width,
+    });
+    Ok(Figure {
+        legend,
+        outline,
+        axes: f.axes.unwrap_or(false),
+        title: f.title.clone(),
+    })
 }
 
 /// One entry of `clip_planes`.
@@ -810,6 +914,7 @@ impl SceneFile {
                 })?,
             },
         };
+        let fig = figure(&self)?;
         let mut b = Scene::builder(camera, self.field, tf)
             .component(component)
             .mode(mode)
@@ -855,6 +960,7 @@ impl SceneFile {
         if let Some(n) = self.samples_per_pixel {
             b = b.samples_per_pixel(n);
         }
+        b = b.figure(fig);
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

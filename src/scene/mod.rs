@@ -17,6 +17,7 @@
 //! ```
 
 pub mod auto;
+pub mod figure;
 pub mod file;
 pub mod fit;
 
@@ -163,6 +164,8 @@ pub struct Scene {
     /// Rays per pixel, a square m² from 1 (default) to [`MAX_SAMPLES_PER_PIXEL`]:
     /// stratified, averaged with a box filter (anti-aliasing).
     pub samples_per_pixel: u32,
+    /// Legend, outline, axes triad and title (none by default; see [`figure`]).
+    pub figure: figure::Figure,
 }
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
@@ -227,6 +230,7 @@ impl Scene {
                 surfaces: Vec::new(),
                 clipping: Clipping::default(),
                 samples_per_pixel: 1,
+                figure: figure::Figure::default(),
             },
         }
     }
@@ -385,6 +389,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Legend, outline, axes triad and title (see [`figure::Figure`]).
+    pub fn figure(mut self, f: figure::Figure) -> Self {
+        self.scene.figure = f;
+        self
+    }
+
     /// Opaque surfaces (rays stop at the first one they hit).
     pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
         self.scene.surfaces = s;
@@ -495,6 +505,7 @@ fn check_options(s: &Scene) -> Result<()> {
     }
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
+    figure::check(&s.figure)?;
     let n = s.samples_per_pixel;
     let m = (n as f64).sqrt().round() as u32;
     if !(1..=MAX_SAMPLES_PER_PIXEL).contains(&n) || m * m != n {
