@@ -5,7 +5,8 @@
 mod common;
 
 use common::{oracle_pixel, scene_json, test_tf};
-use tetcast::render::{render, sub_pixel, RenderOptions, RenderOutput};
+use tetcast::camera::PixelFilter;
+use tetcast::render::{render, sub_pixel, sub_pixel_filtered, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
 
 const CAM: &str = r#"{"projection":"perspective","eye":[4.2,-2.9,2.6],"target":[1,1,0.8],"up":[0,0,1],"fov_y_deg":36}"#;
@@ -127,6 +128,63 @@ fn one_ray_is_the_plain_render_and_edges_converge() {
         errors[2],
         errors[0]
     );
+}
+
+#[test]
+fn tent_pixels_are_the_mean_of_the_oracle_over_the_warped_rays() {
+    let c = case();
+    let tf = test_tf();
+    let (w, h) = (24u32, 18u32);
+    for spp in [4u32, 16] {
+        let extra = format!(r#","samples_per_pixel":{spp},"pixel_filter":"tent""#);
+        let scene = Scene::from_json_str(&scene_json(w, h, CAM, "f", &tf, &extra)).unwrap();
+        let out = render(&c.mesh, &scene, &RenderOptions::default()).unwrap();
+        let (_, boxed) = run(&c, w, h, spp);
+        let m = (spp as f64).sqrt() as u32;
+        let (mut worst, mut box_diff) = (0.0f64, 0.0f64);
+        let mut spread = 0.0f64;
+        for r in 0..h {
+            for col in 0..w {
+                let mut want = [0.0; 4];
+                for k in 0..spp {
+                    let at = sub_pixel_filtered(r, col, m, k, PixelFilter::Tent);
+                    let b = sub_pixel(r, col, m, k);
+                    // The warp keeps each ray on its side of the centre, within ±1 pixel.
+                    for (t, u) in [(at.x, b.x), (at.y, b.y)] {
+                        assert!((-0.5..1.5).contains(&t), "{t}");
+                        assert_eq!(t < 0.5, u < 0.5);
+                        spread = spread.max((t - 0.5).abs());
+                    }
+                    let ray = scene.camera.ray_at(r, col, at.x, at.y);
+                    let p = oracle_pixel(&c.pts, &c.tets, Some(&c.s), None, &ray, &tf, 2e-4);
+                    for ch in 0..4 {
+                        want[ch] += p[ch] / spp as f64;
+                    }
+                }
+                let g = out.image.get(r, col);
+                let gb = boxed.image.get(r, col);
+                for ch in 0..4 {
+                    worst = worst.max((f64::from(g[ch]) - want[ch]).abs());
+                    box_diff = box_diff.max((g[ch] - gb[ch]).abs() as f64);
+                }
+            }
+        }
+        eprintln!(
+            "tent, {spp} rays: max difference from the oracle {worst:.2e}, from the box filter {box_diff:.2e}, rays up to {spread:.3} px from the centre"
+        );
+        assert!(worst < 1e-5, "{spp} rays per pixel: max difference {worst}");
+        assert!(box_diff > 1e-2, "the tent differs from the box: {box_diff}");
+        assert!(
+            spread > 0.5,
+            "the tent reaches into the neighbours: {spread}"
+        );
+    }
+    // One ray per pixel: the centre, whatever the filter.
+    let extra = r#","pixel_filter":"tent""#;
+    let scene = Scene::from_json_str(&scene_json(w, h, CAM, "f", &tf, extra)).unwrap();
+    let one = render(&c.mesh, &scene, &RenderOptions::default()).unwrap();
+    let (_, plain) = run(&c, w, h, 1);
+    assert_eq!(one.image.pixels, plain.image.pixels);
 }
 
 #[test]

@@ -32,6 +32,19 @@ pub enum Projection {
     },
 }
 
+/// How the rays of a pixel taking several are placed and weighted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PixelFilter {
+    /// Uniform over the pixel, equal weights (default).
+    #[default]
+    Box,
+    /// The tent `(1 − |x|)(1 − |y|)` over `[−1, 1]²` pixels about the pixel's centre
+    /// (reaching into the neighbours), by filter importance sampling: the stratified
+    /// positions are warped by the tent's inverse distribution, then averaged with equal
+    /// weights (Ernst, Stamminger & Greiner, "Filter importance sampling", IEEE RT 2006).
+    Tent,
+}
+
 /// A pinhole or orthographic camera for an image of `width × height` pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {

@@ -115,6 +115,11 @@ pub struct RenderArgs {
     /// stratified over the pixel and averaged (anti-aliased edges, N times the rays).
     #[arg(long, value_name = "N", value_parser = parse_spp)]
     spp: Option<u32>,
+    /// With --spp (or the scene's "samples_per_pixel"): box (the rays over the pixel, equal
+    /// weights) or tent (over the pixel and half its neighbours, weighted towards the
+    /// centre: smoother edges); replaces the scene's "pixel_filter".
+    #[arg(long, value_name = "box|tent", value_parser = parse_filter)]
+    pixel_filter: Option<tetcast::camera::PixelFilter>,
     /// Write .png outputs with 16 bits per channel (straight RGBA over the background).
     #[arg(long)]
     png16: bool,
@@ -129,12 +134,86 @@ pub struct RenderArgs {
     /// Draw an axes triad (X red, Y green, Z blue) in a corner.
     #[arg(long)]
     axes: bool,
+    /// A clip plane keeping the side `(p − origin)·normal ≥ 0`: OX,OY,OZ,NX,NY,NZ (origin,
+    /// then normal); repeatable (up to 6 with the scene's), added to the scene's planes.
+    #[arg(long, value_name = "OX,OY,OZ,NX,NY,NZ", value_parser = parse_clip, allow_hyphen_values = true)]
+    clip: Vec<tetcast::scene::ClipPlane>,
+    /// A crop box keeping `min ≤ p ≤ max`: X0,Y0,Z0,X1,Y1,Z1 (replaces the scene's).
+    #[arg(long, value_name = "X0,Y0,Z0,X1,Y1,Z1", value_parser = parse_crop, allow_hyphen_values = true)]
+    crop: Option<tetcast::scene::CropBox>,
+    /// Draw the cut face of the clip planes and crop box in the transfer function's colour.
+    #[arg(long)]
+    cap: bool,
     /// A title at the top of the image; for a series `{time}` (or `{time:.3}`) and `{step}`
     /// are replaced by each step's time and position, for --orbit `{frame}` by the frame's.
     #[arg(long, value_name = "TEXT")]
     title: Option<String>,
     #[command(flatten)]
     camera: CameraArgs,
+}
+
+/// Six finite numbers separated by commas.
+fn six(s: &str, what: &str) -> std::result::Result<[f64; 6], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 6 {
+        return Err(format!(
+            "'{}': expected {what} (six numbers separated by commas)",
+            tetcast::base::text::short(s)
+        ));
+    }
+    let mut out = [0.0; 6];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{}' is not a number", tetcast::base::text::short(p)))?;
+        if !(v.is_finite() && v.abs() <= tetcast::base::ray::COORD_MAX) {
+            return Err(format!(
+                "{}: give finite coordinates",
+                tetcast::base::text::num(v)
+            ));
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+fn parse_clip(s: &str) -> std::result::Result<tetcast::scene::ClipPlane, String> {
+    let v = six(s, "OX,OY,OZ,NX,NY,NZ")?;
+    let normal = glam::DVec3::new(v[3], v[4], v[5]);
+    if normal == glam::DVec3::ZERO {
+        return Err("the normal is zero".into());
+    }
+    Ok(tetcast::scene::ClipPlane {
+        origin: glam::DVec3::new(v[0], v[1], v[2]),
+        normal,
+    })
+}
+
+fn parse_crop(s: &str) -> std::result::Result<tetcast::scene::CropBox, String> {
+    let v = six(s, "X0,Y0,Z0,X1,Y1,Z1")?;
+    if let Some(a) = (0..3).find(|&a| v[a] >= v[a + 3]) {
+        return Err(format!(
+            "the minimum {} must be below the maximum {} on axis {a}",
+            tetcast::base::text::num(v[a]),
+            tetcast::base::text::num(v[a + 3])
+        ));
+    }
+    Ok(tetcast::scene::CropBox {
+        min: glam::DVec3::new(v[0], v[1], v[2]),
+        max: glam::DVec3::new(v[3], v[4], v[5]),
+    })
+}
+
+fn parse_filter(s: &str) -> std::result::Result<tetcast::camera::PixelFilter, String> {
+    match s {
+        "box" => Ok(tetcast::camera::PixelFilter::Box),
+        "tent" => Ok(tetcast::camera::PixelFilter::Tent),
+        _ => Err(format!(
+            "'{}': give box or tent",
+            tetcast::base::text::short(s)
+        )),
+    }
 }
 
 fn parse_spp(s: &str) -> std::result::Result<u32, String> {
@@ -628,8 +707,12 @@ fn frame_scene(
     if let Some(n) = a.spp {
         scene.samples_per_pixel = n;
     }
+    if let Some(f) = a.pixel_filter {
+        scene.pixel_filter = f;
+    }
     sampling_override(&mut scene, a.adaptive, a.progressive);
     figure_override(&mut scene, a)?;
+    clip_override(&mut scene, a)?;
     Ok(Framed {
         scene,
         look,
@@ -677,6 +760,25 @@ fn figure_notes(a: &RenderArgs, scene: &Scene) {
     for n in tetcast::render::overlay::notes(scene) {
         super::note(format!("tetcast: note: {n}"));
     }
+}
+
+/// `--clip`, `--crop` and `--cap` on the scene's clipping (checked by the scene's rules).
+fn clip_override(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
+    let c = &mut scene.clipping;
+    c.planes.extend(a.clip.iter().copied());
+    if let Some(b) = a.crop {
+        c.crop_box = Some(b);
+    }
+    c.cap |= a.cap;
+    // The parsers checked each value: what is left is the number of planes and a cap
+    // with nothing to cut.
+    tetcast::scene::check_clipping(c).map_err(|e| match e {
+        Error::Scene { message, .. } if message.contains("\"cap\" needs") => Error::Unsupported(
+            "--cap needs --clip or --crop (or the scene's \"clip_planes\" or \"crop_box\"): there is no cut face to draw".into(),
+        ),
+        Error::Scene { message, .. } => Error::Unsupported(format!("--clip: {message}")),
+        other => other,
+    })
 }
 
 /// The scene's title with `{time}`, `{step}` and `{frame}` replaced (see

@@ -263,6 +263,8 @@ pub struct PixelSetup<'a> {
     pub clip: &'a crate::base::clip::Clipping,
     /// Rays per pixel, a square m² (1: the pixel centre; see `render::shade_pixel`).
     pub samples_per_pixel: u32,
+    /// Where those rays go and how they are weighted (box or tent).
+    pub pixel_filter: crate::base::camera::PixelFilter,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {

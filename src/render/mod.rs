@@ -27,7 +27,9 @@ pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
 pub use occlusion::{BoundingBox, DepthImage, Occluders, Occlusion, OutlineLines};
-pub use shade::{shade_pixel, shade_ray, shade_sample, sub_pixel, RayProbe, SubPixel};
+pub use shade::{
+    shade_pixel, shade_ray, shade_sample, sub_pixel, sub_pixel_filtered, RayProbe, SubPixel,
+};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
 
@@ -282,6 +284,7 @@ pub fn render_source_in<Src: RaySource>(
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
         clip: &scene.clipping,
         samples_per_pixel: scene.samples_per_pixel,
+        pixel_filter: scene.pixel_filter,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

@@ -76,9 +76,11 @@ impl<P: PixelIntegrator> PixelIntegrator for Probed<'_, P> {
 /// Shade pixel (`row`, `col`) of `camera`: one ray through its centre, or, with
 /// `setup.samples_per_pixel` = m² > 1, m × m stratified rays (one at a fixed pseudo-random
 /// place in each of m × m equal cells of the pixel, the same for every render) averaged with
-/// equal weights (a box filter): premultiplied colour averaged, the mode's value averaged
-/// over the rays that have one (NaN if none), the depth the nearest. Each ray is shaded by
-/// [`shade_sample`]. `probe`, when given, records what the first ray met.
+/// equal weights (a box filter; with `setup.pixel_filter` tent, the same positions warped
+/// onto the tent over the pixel and its neighbours, [`sub_pixel_filtered`]): premultiplied
+/// colour averaged, the mode's value averaged over the rays that have one (NaN if none), the
+/// depth the nearest. Each ray is shaded by [`shade_sample`]. `probe`, when given, records
+/// what the first ray met.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn shade_pixel<Src: RaySource>(
@@ -100,12 +102,13 @@ pub fn shade_pixel<Src: RaySource>(
         );
     }
     let m = (n as f64).sqrt().round() as u32;
+    let filter = setup.pixel_filter;
     let mut probe = probe;
     let mut rgba = [0.0f64; 4];
     let (mut value_sum, mut values) = (0.0f64, 0u32);
     let mut depth = f64::NAN;
     for k in 0..m * m {
-        let at = sub_pixel(row, col, m, k);
+        let at = sub_pixel_filtered(row, col, m, k, filter);
         let pr = if k == 0 { probe.as_deref_mut() } else { None };
         let p = shade_sample(
             src, camera, setup, occluders, row, col, at, scratch, stats, pr,
@@ -133,7 +136,8 @@ pub fn shade_pixel<Src: RaySource>(
 }
 
 /// A position inside a pixel: `x` from its left edge, `y` from its top edge, both in
-/// `[0, 1)` (the centre is `(0.5, 0.5)`).
+/// `[0, 1)` (the centre is `(0.5, 0.5)`); the tent filter's positions reach from −½ to
+/// 3⁄2 ([`sub_pixel_filtered`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SubPixel {
     /// From the left edge, in pixels.
@@ -151,6 +155,38 @@ pub fn sub_pixel(row: u32, col: u32, m: u32, k: u32) -> SubPixel {
     SubPixel {
         x: (i as f64 + ((h & 0xffff) as f64 + 0.5) / 65536.0) / m as f64,
         y: (j as f64 + ((h >> 16) as f64 + 0.5) / 65536.0) / m as f64,
+    }
+}
+
+/// [`sub_pixel`] for `filter`: the box's position itself, or for the tent each coordinate
+/// `u` moved to `½ + w(u)` with `w(u) = √(2u) − 1` below ½ and `1 − √(2 − 2u)` from ½ (the
+/// inverse of the tent's distribution on [−1, 1]): positions in `[−½, 3⁄2)`, reaching
+/// half-way into the neighbouring pixels' areas and beyond, with density `(1 − |x|)(1 − |y|)`
+/// about the centre. The cells stay stratified (each maps to its own part of the tent).
+pub fn sub_pixel_filtered(
+    row: u32,
+    col: u32,
+    m: u32,
+    k: u32,
+    filter: crate::base::camera::PixelFilter,
+) -> SubPixel {
+    let at = sub_pixel(row, col, m, k);
+    match filter {
+        crate::base::camera::PixelFilter::Box => at,
+        crate::base::camera::PixelFilter::Tent => SubPixel {
+            x: 0.5 + tent_warp(at.x),
+            y: 0.5 + tent_warp(at.y),
+        },
+    }
+}
+
+/// The inverse distribution function of the tent `1 − |x|` on [−1, 1] at `u ∈ [0, 1)`.
+#[inline]
+fn tent_warp(u: f64) -> f64 {
+    if u < 0.5 {
+        (2.0 * u).sqrt() - 1.0
+    } else {
+        1.0 - (2.0 - 2.0 * u).sqrt()
     }
 }
 

@@ -66,6 +66,8 @@ struct SceneFile {
     cap: Option<bool>,
     #[serde(default)]
     samples_per_pixel: Option<u32>,
+    #[serde(default)]
+    pixel_filter: Option<PixelFilterName>,
     /// `true` or a [`LegendFile`].
     #[serde(default)]
     legend: Option<serde_json::Value>,
@@ -76,6 +78,13 @@ struct SceneFile {
     axes: Option<bool>,
     #[serde(default)]
     title: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum PixelFilterName {
+    Box,
+    Tent,
 }
 
 /// `legend` as an object.
@@ -961,6 +970,9 @@ impl SceneFile {
             b = b.samples_per_pixel(n);
         }
         b = b.figure(fig);
+        if let Some(PixelFilterName::Tent) = self.pixel_filter {
+            b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
+        }
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

@@ -164,6 +164,8 @@ pub struct Scene {
     /// Rays per pixel, a square m² from 1 (default) to [`MAX_SAMPLES_PER_PIXEL`]:
     /// stratified, averaged with a box filter (anti-aliasing).
     pub samples_per_pixel: u32,
+    /// Where a pixel's several rays go and how they are weighted (box by default).
+    pub pixel_filter: crate::base::camera::PixelFilter,
     /// Legend, outline, axes triad and title (none by default; see [`figure`]).
     pub figure: figure::Figure,
 }
@@ -230,6 +232,7 @@ impl Scene {
                 surfaces: Vec::new(),
                 clipping: Clipping::default(),
                 samples_per_pixel: 1,
+                pixel_filter: crate::base::camera::PixelFilter::Box,
                 figure: figure::Figure::default(),
             },
         }
@@ -389,6 +392,12 @@ impl SceneBuilder {
         self
     }
 
+    /// The pixel filter of several rays per pixel (box or tent).
+    pub fn pixel_filter(mut self, f: crate::base::camera::PixelFilter) -> Self {
+        self.scene.pixel_filter = f;
+        self
+    }
+
     /// Legend, outline, axes triad and title (see [`figure::Figure`]).
     pub fn figure(mut self, f: figure::Figure) -> Self {
         self.scene.figure = f;
@@ -519,7 +528,7 @@ fn check_options(s: &Scene) -> Result<()> {
 
 /// Clip planes (finite, non-zero normals, at most [`MAX_CLIP_PLANES`]), the crop box
 /// (finite, `min < max` on every axis) and the cap (needs something to cut).
-fn check_clipping(c: &Clipping) -> Result<()> {
+pub fn check_clipping(c: &Clipping) -> Result<()> {
     if c.planes.len() > MAX_CLIP_PLANES {
         return Err(Error::scene(
             "clip_planes",
