@@ -729,3 +729,119 @@ fn a_piped_scene_works_without_camera_options_and_says_why_with_them() {
         }
     }
 }
+
+/// The sphere scene at `w × h` with `camera` and the extra keys `extra` (`,"k": v…`).
+fn scene_with(w: u32, h: u32, camera: &str, extra: &str) -> String {
+    let s = scene_text(w, h, camera);
+    let end = s.rfind('}').unwrap();
+    format!("{}{extra}\n}}", &s[..end])
+}
+
+#[test]
+fn a_camera_path_holds_its_keys_and_moves_between_them() {
+    let d = Scratch::new("camcli-path");
+    let keys = [
+        (0, "[2.9, -2.4, 1.9]", "[0, 0, 0]", ""),
+        (4, "[0.5, 3.5, 1.0]", "[0.1, 0, 0]", r#", "fov_y_deg": 40"#),
+        (8, "[-3, 0.5, 2.5]", "[0, 0, 0.2]", ""),
+    ];
+    let list: Vec<String> = keys
+        .iter()
+        .map(|(f, e, t, x)| {
+            format!(r#"{{"frame": {f}, "eye": {e}, "target": {t}, "up": [0, 0, 1]{x}}}"#)
+        })
+        .collect();
+    for interp in ["spline", "linear"] {
+        let path = format!(
+            r#","camera_path": {{"interpolation": "{interp}", "keys": [{}]}}"#,
+            list.join(", ")
+        );
+        std::fs::write(d.path("p.json"), scene_with(20, 16, CAMERA, &path)).unwrap();
+        let out = render(
+            &d.arg("p.json"),
+            &["-o", &d.arg(&format!("{interp}_%d.png"))],
+        );
+        expect_ok(&out);
+        assert!(d.path(&format!("{interp}_8.png")).exists());
+        assert!(!d.path(&format!("{interp}_9.png")).exists());
+        // At a key's frame, the key's camera exactly: the same picture as a scene with it.
+        for (f, e, t, x) in keys {
+            let cam = format!(
+                r#"{{"projection": "perspective", "eye": {e}, "target": {t}, "up": [0, 0, 1]{}}}"#,
+                if x.is_empty() {
+                    r#", "fov_y_deg": 30"#
+                } else {
+                    x
+                }
+            );
+            let one = write_scene(&d, "one.json", 20, 16, &cam);
+            expect_ok(&render(&one, &["-o", &d.arg("one.png")]));
+            assert_eq!(
+                png_rgba(&d.path(&format!("{interp}_{f}.png"))),
+                png_rgba(&d.path("one.png")),
+                "{interp}: frame {f}"
+            );
+        }
+        // Between keys the camera moves: neighbouring frames differ.
+        assert_ne!(
+            png_rgba(&d.path(&format!("{interp}_1.png"))),
+            png_rgba(&d.path(&format!("{interp}_2.png")))
+        );
+    }
+    // The spline and the lines agree at the keys and differ between them.
+    assert_ne!(
+        png_rgba(&d.path("spline_2.png")),
+        png_rgba(&d.path("linear_2.png"))
+    );
+    // Conflicts and bad paths are one-line errors.
+    let p = d.arg("p.json");
+    expect_error(
+        &render(&p, &["--orbit", "3", "-o", &d.arg("o_%d.png")]),
+        &["--orbit", "camera_path"],
+    );
+    expect_error(
+        &render(&p, &["--azimuth", "10", "-o", &d.arg("o_%d.png")]),
+        &["camera options", "camera_path"],
+    );
+    expect_error(
+        &render(&p, &["-o", &d.arg("one.png")]),
+        &["camera_path", "9 frames", "%d"],
+    );
+    for (keys, frags) in [
+        (
+            r#"[{"frame": 0, "eye": [3, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]"#,
+            vec!["camera_path.keys", "2 to"],
+        ),
+        (
+            r#"[{"frame": 1, "eye": [3, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1]}, {"frame": 2, "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]"#,
+            vec!["keys[0].frame", "frame 0"],
+        ),
+        (
+            r#"[{"frame": 0, "eye": [3, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1]}, {"frame": 0, "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]"#,
+            vec!["keys[1].frame", "increase"],
+        ),
+        (
+            r#"[{"frame": 0, "eye": [3, 0, 0], "target": [0, 0, 0], "up": [1, 0, 0]}, {"frame": 2, "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]"#,
+            vec!["keys[0]", "parallel"],
+        ),
+        (
+            r#"[{"frame": 0, "eye": [3, 0, 0], "target": [0, 0, 0], "up": [0, 0, 1], "zoom": 2}, {"frame": 2, "eye": [0, 3, 0], "target": [0, 0, 0], "up": [0, 0, 1]}]"#,
+            vec!["zoom"],
+        ),
+    ] {
+        std::fs::write(
+            d.path("bad.json"),
+            scene_with(
+                8,
+                8,
+                CAMERA,
+                &format!(r#","camera_path": {{"keys": {keys}}}"#),
+            ),
+        )
+        .unwrap();
+        expect_error(
+            &render(&d.arg("bad.json"), &["-o", &d.arg("b_%d.png")]),
+            &frags,
+        );
+    }
+}

@@ -752,6 +752,22 @@ fn figure_override(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
     })
 }
 
+/// The number of frames of a scene file's `camera_path` (its last key's frame + 1), read
+/// without checking the rest; `None` when it has none or cannot be read (the scene's own
+/// checks then say why).
+fn peek_path_frames(path: &Path) -> Option<usize> {
+    let meta = std::fs::metadata(path).ok()?;
+    // Only regular files (a pipe would be consumed), of a size the budget allows.
+    if !meta.is_file() || tetcast::budget::check(String::new, meta.len() as u128).is_err() {
+        return None;
+    }
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let last = v.get("camera_path")?.get("keys")?.as_array()?.last()?;
+    let f = last.get("frame")?.as_u64()?;
+    usize::try_from(f).ok()?.checked_add(1)
+}
+
 /// Say which parts of the figure the image is too small for (unless --quiet).
 fn figure_notes(a: &RenderArgs, scene: &Scene) {
     if a.quiet {
@@ -829,7 +845,27 @@ pub fn run(a: RenderArgs) -> Result<()> {
         a.depth.as_ref(),
     ];
     let patterned = outputs.iter().flatten().any(|p| has_pattern(p));
-    let plan = a.camera.plan(&a.output)?;
+    let mut plan = a.camera.plan(&a.output)?;
+    // A scene's camera path renders its frames as an orbit does (peeked at here; the scene
+    // is checked in full below).
+    let path_frames = a.scene.as_deref().and_then(peek_path_frames);
+    if let Some(n) = path_frames {
+        let refuse = |what: &str| {
+            Err(Error::Unsupported(format!(
+                "{what} with a scene's \"camera_path\" (which sets every frame's camera, {n} frames): leave one out"
+            )))
+        };
+        if plan.orbit.is_some() {
+            return refuse("--orbit");
+        }
+        if a.camera.changes() || a.view.is_some() {
+            return refuse("camera options (--eye, --azimuth, --view, …)");
+        }
+        if a.steps.is_some() {
+            return refuse("--steps");
+        }
+        plan.orbit = Some(n);
+    }
     if plan.orbit.is_some() && a.steps.is_some() {
         return Err(Error::Unsupported(
             "--orbit with --steps: an orbit turns about one step (--time-step N, default the last); render the steps and the orbit separately".into(),
@@ -864,8 +900,13 @@ pub fn run(a: RenderArgs) -> Result<()> {
         }
         for (flag, p) in named {
             if let Some(p) = p.filter(|p| !has_pattern(p)) {
+                let what = if path_frames.is_some() {
+                    "the scene's camera_path".to_string()
+                } else {
+                    format!("--orbit {n}")
+                };
                 return Err(Error::Unsupported(format!(
-                    "--orbit {n} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
+                    "{what} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
                     tetcast::base::text::show_path(p),
                     if flag == "-o" { ", or an animation (.gif, .apng, .mp4)" } else { "" }
                 )));
@@ -1045,12 +1086,20 @@ fn run_frames(
         if n > 1 {
             progress.set(k as u64, n as u64, "frames");
         }
-        let extra = match plan.orbit {
-            Some(_) => k as f64 * 360.0 / n as f64,
-            None => 0.0,
+        let extra = match (plan.orbit, &framed.scene.camera_path) {
+            (Some(_), None) => k as f64 * 360.0 / n as f64,
+            _ => 0.0,
+        };
+        let posed_scene = match &framed.scene.camera_path {
+            Some(path) => {
+                let mut s = framed.scene.clone();
+                s.camera = path.camera_at(k, &s.camera)?;
+                s
+            }
+            None => posed(a, &framed, extra)?,
         };
         let scene = titled(
-            posed(a, &framed, extra)?,
+            posed_scene,
             step_of.map(|s| s.0),
             step_of.map(|s| s.1),
             plan.orbit.map(|_| k),

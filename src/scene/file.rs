@@ -68,6 +68,8 @@ struct SceneFile {
     samples_per_pixel: Option<u32>,
     #[serde(default)]
     pixel_filter: Option<PixelFilterName>,
+    #[serde(default)]
+    camera_path: Option<CameraPathFile>,
     /// `true` or a [`LegendFile`].
     #[serde(default)]
     legend: Option<serde_json::Value>,
@@ -78,6 +80,66 @@ struct SceneFile {
     axes: Option<bool>,
     #[serde(default)]
     title: Option<String>,
+}
+
+/// `camera_path`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraPathFile {
+    #[serde(default)]
+    interpolation: Option<PathInterpolationName>,
+    keys: Vec<CameraKeyFile>,
+}
+
+/// One entry of `camera_path.keys`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraKeyFile {
+    frame: usize,
+    eye: [f64; 3],
+    target: [f64; 3],
+    up: [f64; 3],
+    #[serde(default)]
+    fov_y_deg: Option<f64>,
+    #[serde(default)]
+    height: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum PathInterpolationName {
+    Spline,
+    Linear,
+}
+
+/// `camera_path` (checked by the builder; coordinates finite here).
+fn camera_path(f: &CameraPathFile) -> Result<super::camera_path::CameraPath> {
+    use super::camera_path::{CameraKey, CameraPath, PathInterpolation, MAX_KEYS};
+    if f.keys.len() > MAX_KEYS {
+        return Err(Error::scene(
+            "camera_path.keys",
+            format!("{} keys: give 2 to {MAX_KEYS}", f.keys.len()),
+        ));
+    }
+    let mut keys = Vec::with_capacity(f.keys.len());
+    for (i, k) in f.keys.iter().enumerate() {
+        let at = |name: &str| format!("camera_path.keys[{i}].{name}");
+        keys.push(CameraKey {
+            frame: k.frame,
+            eye: finite3(k.eye, &at("eye"))?,
+            target: finite3(k.target, &at("target"))?,
+            up: finite3(k.up, &at("up"))?,
+            fov_y_deg: k.fov_y_deg,
+            height: k.height,
+        });
+    }
+    Ok(CameraPath {
+        keys,
+        interpolation: match f.interpolation {
+            None | Some(PathInterpolationName::Spline) => PathInterpolation::Spline,
+            Some(PathInterpolationName::Linear) => PathInterpolation::Linear,
+        },
+    })
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -924,6 +986,7 @@ impl SceneFile {
             },
         };
         let fig = figure(&self)?;
+        let path = self.camera_path.as_ref().map(camera_path).transpose()?;
         let mut b = Scene::builder(camera, self.field, tf)
             .component(component)
             .mode(mode)
@@ -969,7 +1032,7 @@ impl SceneFile {
         if let Some(n) = self.samples_per_pixel {
             b = b.samples_per_pixel(n);
         }
-        b = b.figure(fig);
+        b = b.figure(fig).camera_path(path);
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }

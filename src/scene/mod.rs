@@ -17,6 +17,7 @@
 //! ```
 
 pub mod auto;
+pub mod camera_path;
 pub mod figure;
 pub mod file;
 pub mod fit;
@@ -168,6 +169,9 @@ pub struct Scene {
     pub pixel_filter: crate::base::camera::PixelFilter,
     /// Legend, outline, axes triad and title (none by default; see [`figure`]).
     pub figure: figure::Figure,
+    /// Key frames of the camera for an animation (`None` by default; see
+    /// [`camera_path`]); a single render uses `camera`.
+    pub camera_path: Option<camera_path::CameraPath>,
 }
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
@@ -234,6 +238,7 @@ impl Scene {
                 samples_per_pixel: 1,
                 pixel_filter: crate::base::camera::PixelFilter::Box,
                 figure: figure::Figure::default(),
+                camera_path: None,
             },
         }
     }
@@ -398,6 +403,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Key frames of the camera (see [`camera_path::CameraPath`]).
+    pub fn camera_path(mut self, p: Option<camera_path::CameraPath>) -> Self {
+        self.scene.camera_path = p;
+        self
+    }
+
     /// Legend, outline, axes triad and title (see [`figure::Figure`]).
     pub fn figure(mut self, f: figure::Figure) -> Self {
         self.scene.figure = f;
@@ -515,6 +526,9 @@ fn check_options(s: &Scene) -> Result<()> {
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
     figure::check(&s.figure)?;
+    if let Some(p) = &s.camera_path {
+        camera_path::check(p, &s.camera)?;
+    }
     let n = s.samples_per_pixel;
     let m = (n as f64).sqrt().round() as u32;
     if !(1..=MAX_SAMPLES_PER_PIXEL).contains(&n) || m * m != n {
