@@ -643,3 +643,49 @@ fn an_occluder_beyond_the_clipped_far_end_shows_only_the_kept_part() {
     assert_eq!(d, 0.0, "largest difference {d}");
     assert!(plain.image.pixels.iter().any(|p| p[3] > 0.05));
 }
+
+#[test]
+fn adaptive_sampling_traces_every_outline_pixel() {
+    // The lattice (8 pixels apart) would step over 2-pixel lines outside the volume; the
+    // sampler traces the outline's pixels from the start, so they are the full render's.
+    let m = mesh();
+    let outline = r#","outline": {"width": 2}"#;
+    let full = draw(&m, &scene(160, 120, CAMERA, outline), None);
+    let adaptive = draw(
+        &m,
+        &scene(
+            160,
+            120,
+            CAMERA,
+            &format!(r#"{outline},"sampling": {{"mode": "adaptive", "tolerance": 0.01}}"#),
+        ),
+        None,
+    );
+    let s = scene(160, 120, CAMERA, outline);
+    let (lo, hi) = m.bounds();
+    let lines = OutlineLines::new(&BoundingBox { min: lo, max: hi }, &s.camera, [1.0; 3], 2.0);
+    let px_list = lines.pixels(160, 120);
+    let mut white = 0;
+    for [c, r] in &px_list {
+        assert_eq!(
+            full.image.get(*r, *c),
+            adaptive.image.get(*r, *c),
+            "pixel ({c}, {r})"
+        );
+        if full.image.get(*r, *c) == [1.0; 4] {
+            white += 1;
+        }
+    }
+    assert!(
+        adaptive.stats.rays < full.stats.rays,
+        "{} rays",
+        adaptive.stats.rays
+    );
+    eprintln!(
+        "adaptive with outline: {} outline pixels traced ({white} pure line colour), {} rays vs {}",
+        px_list.len(),
+        adaptive.stats.rays,
+        full.stats.rays
+    );
+    assert!(white > 100, "{white}");
+}

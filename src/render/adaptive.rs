@@ -25,7 +25,8 @@
 //!
 //! **Limits.** A feature that falls entirely between the first lattice's rays (smaller than
 //! `initial_spacing` pixels and missed by all of them) is not found; a smaller spacing finds
-//! smaller features.
+//! smaller features. The figure's outline is the exception: its pixels are known
+//! ([`super::OutlineLines::pixels`]) and traced in the first round.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -434,6 +435,13 @@ pub fn render_adaptive<Src: RaySource>(
     let mut queue = Vec::new();
     for p in lattice(w, h, spacing) {
         samples.enqueue(p, &mut queue);
+    }
+    // The outline's lines are thinner than the lattice: every pixel they can touch is
+    // traced from the start (their geometry is known), so none is interpolated away.
+    if let Some(o) = frame.occluders.outline() {
+        for [col, row] in o.pixels(w, h) {
+            samples.enqueue(Pixel { row, col }, &mut queue);
+        }
     }
     let mut stats = TraceStats::default();
     let mut round = 0u32;

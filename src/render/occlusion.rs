@@ -136,6 +136,40 @@ impl OutlineLines {
         }
     }
 
+    /// The pixels (column, row) of a `width × height` image whose centre is within half the
+    /// line width plus one pixel of an edge's projection: every pixel any of whose rays
+    /// (centre, sub-pixel or tent-warped) can meet a line. Samplers that do not trace
+    /// every pixel trace these.
+    pub fn pixels(&self, width: u32, height: u32) -> Vec<[u32; 2]> {
+        let r = self.half_width + 1.0;
+        let mut seen = std::collections::HashSet::new();
+        let mut out = Vec::new();
+        for e in &self.edges {
+            let lo = e.pa.min(e.pb) - DVec2::splat(r);
+            let hi = e.pa.max(e.pb) + DVec2::splat(r);
+            let x0 = lo.x.floor().max(0.0) as u32;
+            let y0 = lo.y.floor().max(0.0) as u32;
+            let x1 = hi.x.ceil().min(width as f64).max(0.0) as u32;
+            let y1 = hi.y.ceil().min(height as f64).max(0.0) as u32;
+            let ab = e.pb - e.pa;
+            let l2 = ab.length_squared();
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                    let u = if l2 > 0.0 {
+                        ((p - e.pa).dot(ab) / l2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    if (e.pa + ab * u - p).length() <= r && seen.insert((x, y)) {
+                        out.push([x, y]);
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// The nearest line the ray `ray` through image point (`x`, `y`) (pixel coordinates:
     /// column + fraction, row + fraction) meets, at `t > 0`.
     pub fn hit(&self, ray: &Ray, x: f64, y: f64) -> Option<Occlusion> {
@@ -389,6 +423,10 @@ impl<'a> Occluders<'a> {
     /// Whether there is nothing to test (besides the outline).
     pub fn is_empty(&self) -> bool {
         self.surfaces.is_empty() && self.depth.is_none()
+    }
+    /// The outline, if any.
+    pub fn outline(&self) -> Option<&'a OutlineLines> {
+        self.outline
     }
     /// The outline's first line along `ray`, the ray through image point (`x`, `y`)
     /// (pixel coordinates; see [`OutlineLines::hit`]), whatever the clipping.
