@@ -689,3 +689,73 @@ fn adaptive_sampling_traces_every_outline_pixel() {
     );
     assert!(white > 100, "{white}");
 }
+
+#[test]
+fn a_grid_gets_the_outline_and_the_legend_too() {
+    use tetcast::grid::{GridGeometry, Volume};
+    let geo = GridGeometry::new(
+        [9, 9, 9],
+        DVec3::splat(-1.0),
+        DVec3::splat(0.25),
+        glam::DMat3::IDENTITY,
+    )
+    .unwrap();
+    let mut v = Vec::new();
+    for k in 0..9 {
+        for j in 0..9 {
+            for i in 0..9 {
+                let p = geo.point(i, j, k);
+                v.push((1.0 - 0.4 * p.length()) as f32);
+            }
+        }
+    }
+    let vol = Volume::new(geo, "g", v, None).unwrap();
+    let text = |extra: &str| {
+        format!(
+            r#"{{"image": {{"width": 160, "height": 120}}, "camera": {CAMERA}, "field": "g",
+  "transfer_function": {TF}{extra}}}"#
+        )
+    };
+    let plain_s = Scene::from_json_str(&text("")).unwrap();
+    let s = Scene::from_json_str(&text(
+        r#","outline": {"color": [0, 1, 0], "width": 3}, "legend": true"#,
+    ))
+    .unwrap();
+    let plain =
+        tetcast::render::render_volume(&vol, &plain_s, &RenderOptions::default(), true).unwrap();
+    let with = tetcast::render::render_volume(&vol, &s, &RenderOptions::default(), true).unwrap();
+    // The nearest corner of the grid's box: the line colour exactly.
+    let (lo, hi) = (DVec3::splat(-1.0), DVec3::splat(1.0));
+    let near = (0..8)
+        .map(|i| {
+            DVec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .min_by(|a, b| {
+            (*a - s.camera.eye)
+                .length()
+                .partial_cmp(&(*b - s.camera.eye).length())
+                .unwrap()
+        })
+        .unwrap();
+    let p = tetcast::render::occlusion::project(&s.camera, near).unwrap();
+    let (c, r) = (p.x.floor() as u32, p.y.floor() as u32);
+    assert_eq!(px(&with, c, r), [0.0, 1.0, 0.0, 1.0]);
+    assert_ne!(px(&plain, c, r), [0.0, 1.0, 0.0, 1.0]);
+    // The legend: the colour half at the top tick is the colour there.
+    let l = legend_layout(&s, "g").unwrap();
+    let t = l.ticks.last().unwrap();
+    let (rgb, _) = s.transfer_function.color_opacity(t.value);
+    let got = px(
+        &with,
+        (l.color_half.x0 + l.color_half.x1) / 2,
+        t.at.floor() as u32,
+    );
+    assert!(
+        max_diff4(got, [rgb[0], rgb[1], rgb[2], 1.0]) < 1e-6,
+        "{got:?}"
+    );
+}
