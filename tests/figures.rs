@@ -5,7 +5,7 @@
 //! the edge's ray distance (the line colour where nothing is in front, the volume in front
 //! composited over it where something is: the same as a render with that depth as
 //! `depth_in`), drawn where a brute-force projection of the edges says, also with the eye
-//! inside the box; with every part off the image is the plain render bit for bit; small
+//! inside the box and for an orthographic camera; with every part off the image is the plain render bit for bit; small
 //! images leave parts out with a note; bad settings are one-line errors.
 
 mod common;
@@ -329,7 +329,6 @@ fn brute_distance(s: &Scene, lo: DVec3, hi: DVec3, col: u32, row: u32) -> f64 {
             if i & 4 == 0 { lo.z } else { hi.z },
         )
     };
-    let th = (cam_fov(s) * 0.5).to_radians().tan();
     let (w, h) = (cam.width as f64, cam.height as f64);
     for i in 0..8usize {
         for bit in [1usize, 2, 4] {
@@ -341,24 +340,31 @@ fn brute_distance(s: &Scene, lo: DVec3, hi: DVec3, col: u32, row: u32) -> f64 {
                 let q = a + (b - a) * (k as f64 / 10_000.0);
                 let v = q - cam.eye;
                 let z = v.dot(cam.forward);
-                if z <= 1e-9 {
-                    continue;
-                }
-                let x = v.dot(cam.right) / (z * th * w / h);
-                let y = v.dot(cam.up) / (z * th);
+                let (x, y) = match cam.projection {
+                    tetcast::camera::Projection::Perspective { fov_y_deg } => {
+                        if z <= 1e-9 {
+                            continue;
+                        }
+                        let th = (fov_y_deg * 0.5).to_radians().tan();
+                        (
+                            v.dot(cam.right) / (z * th * w / h),
+                            v.dot(cam.up) / (z * th),
+                        )
+                    }
+                    tetcast::camera::Projection::Orthographic { height } => {
+                        if z < 0.0 {
+                            continue;
+                        }
+                        let hh = 0.5 * height;
+                        (v.dot(cam.right) / (hh * w / h), v.dot(cam.up) / hh)
+                    }
+                };
                 let sp = DVec2::new(0.5 * (x + 1.0) * w, 0.5 * (1.0 - y) * h);
                 best = best.min((sp - p).length());
             }
         }
     }
     best
-}
-
-fn cam_fov(s: &Scene) -> f64 {
-    match s.camera.projection {
-        tetcast::camera::Projection::Perspective { fov_y_deg } => fov_y_deg,
-        _ => unreachable!(),
-    }
 }
 
 #[test]
@@ -376,7 +382,8 @@ fn outline_pixels_match_a_brute_force_projection_also_from_inside_the_box() {
     );
     let (w, h) = (64u32, 48u32);
     let mut checked = 0;
-    for cam in [CAMERA.to_string(), inside] {
+    let ortho = r#"{"projection": "orthographic", "eye": [2.5, -1.5, 1.2], "target": [0, 0, 0], "up": [0, 0, 1], "height": 3.2}"#;
+    for cam in [CAMERA.to_string(), inside, ortho.to_string()] {
         let s = scene(w, h, &cam, r#","outline": {"width": 2}"#);
         let lines = OutlineLines::new(&BoundingBox { min: lo, max: hi }, &s.camera, [1.0; 3], 2.0);
         let occ = Occluders::none().with_outline(Some(&lines));
