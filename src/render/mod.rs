@@ -175,10 +175,64 @@ pub struct FigureData {
     pub label: Option<String>,
 }
 
+impl FigureData {
+    /// What the figure of `scene` needs of `mesh` (nothing when the scene has no figure).
+    pub fn of_mesh(mesh: &Mesh, scene: &Scene) -> FigureData {
+        if scene.figure == crate::scene::figure::Figure::default() {
+            return FigureData::default();
+        }
+        let (min, max) = mesh.bounds();
+        let components = mesh.field(&scene.field).ok().map(|f| f.components);
+        FigureData {
+            bounds: Some(BoundingBox { min, max }),
+            label: Some(overlay::field_label(
+                &scene.field,
+                scene.component,
+                components,
+            )),
+        }
+    }
+}
+
 /// Render with a prepared tracer (reuse it across frames when only the camera changes). A
 /// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
-/// scene's field.
+/// scene's field. The scene's figure is drawn: the outline of the mesh's box by the rays,
+/// the legend, axes and title on the finished image ([`overlay::apply`]).
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+    let figure = FigureData::of_mesh(tracer.mesh(), scene);
+    prepare_frame_with(
+        tracer,
+        scene,
+        opts,
+        &FrameOverrides::default(),
+        &figure,
+        |frame, scene| drive(frame, scene, opts, &figure),
+    )
+}
+
+/// The frame of `scene` on `tracer` as [`render_with`] prepares it (transfer function
+/// fitted to the field's range, the Riemann step checked, gradients, occluders), handed to
+/// `f` with the fitted scene. `max_grad` replaces the gradients' largest magnitude (a
+/// distributed render uses the largest over all ranks).
+pub(crate) fn prepare_frame<R>(
+    tracer: &Tracer,
+    scene: &Scene,
+    opts: &RenderOptions,
+    over: &FrameOverrides,
+    f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
+) -> Result<R> {
+    prepare_frame_with(tracer, scene, opts, over, &FigureData::default(), f)
+}
+
+/// [`prepare_frame`] with the figure's data (the outline's box becomes an occluder).
+fn prepare_frame_with<R>(
+    tracer: &Tracer,
+    scene: &Scene,
+    opts: &RenderOptions,
+    over: &FrameOverrides,
+    figure: &FigureData,
+    f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
+) -> Result<R> {
     let range = scene.fit.as_ref().and_then(|_| {
         tracer
             .mesh()
@@ -194,10 +248,11 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
     let compositing = scene.compositing();
     let grads = match (compositing.needs_gradients(), tracer.scalars()) {
         (false, _) => None,
-        (true, Scalars::Point(s)) => Some(Gradients::compute(
+        (true, Scalars::Point(s)) => Some(Gradients::compute_adding(
             tracer.mesh(),
             s,
             compositing.smooth_gradients(),
+            over.vertex_sums,
         )),
         (true, Scalars::Cell(_)) => {
             return Err(Error::Field(format!(
@@ -215,30 +270,39 @@ pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Resu
         ),
         Sampling::Full => None,
     };
-    let figure = if scene.figure == crate::scene::figure::Figure::default() {
-        FigureData::default()
-    } else {
-        let mesh = tracer.mesh();
-        let (min, max) = mesh.bounds();
-        let components = mesh.field(&scene.field).ok().map(|f| f.components);
-        FigureData {
-            bounds: Some(BoundingBox { min, max }),
-            label: Some(overlay::field_label(
-                &scene.field,
-                scene.component,
-                components,
-            )),
-        }
-    };
-    render_source_in(
+    frame_source(
         tracer,
-        &figure,
+        figure,
         bound.as_ref().map(|b| b as &dyn GradientField),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
         &compositing,
         opts,
+        over.max_grad,
+        f,
     )
+}
+
+/// What a distributed render changes in a rank's frame: the gradients' largest magnitude
+/// over all ranks, and the other ranks' gradient sums at vertices on piece boundaries.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct FrameOverrides<'a> {
+    /// Replaces the gradients' largest magnitude.
+    pub max_grad: Option<f64>,
+    /// Added to the vertices' gradient sums (see [`Gradients::compute_adding`]).
+    pub vertex_sums: &'a [crate::mesh::gradient::AddedSum],
+}
+
+/// The largest gradient magnitude of point scalars `s` on `mesh` (vertex gradients when
+/// `smooth`), as a frame's gradient-modulated shading uses it.
+pub(crate) fn max_gradient(
+    mesh: &Mesh,
+    s: &[f64],
+    smooth: bool,
+    extra: &[crate::mesh::gradient::AddedSum],
+) -> f64 {
+    let g = Gradients::compute_adding(mesh, s, smooth, extra);
+    MeshGradients::new(mesh, &g).max_magnitude()
 }
 
 /// Render any [`RaySource`] (tet walker or grid marcher) with `compositing` over the
@@ -253,8 +317,15 @@ pub fn render_source<Src: RaySource>(
     compositing: &Compositing,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
-    let figure = FigureData::default();
-    render_source_in(src, &figure, grads, regions, scene, compositing, opts)
+    render_source_in(
+        src,
+        &FigureData::default(),
+        grads,
+        regions,
+        scene,
+        compositing,
+        opts,
+    )
 }
 
 /// [`render_source`] with what the scene's figure needs of the data (`figure`): the
@@ -270,6 +341,55 @@ pub fn render_source_in<Src: RaySource>(
     compositing: &Compositing,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
+    frame_source(
+        src,
+        figure,
+        grads,
+        regions,
+        scene,
+        compositing,
+        opts,
+        None,
+        |frame, scene| drive(frame, scene, opts, figure),
+    )
+}
+
+/// The frame's image driver: the tile loop, or adaptive sampling; then the figure's
+/// overlay.
+fn drive<Src: RaySource>(
+    frame: &Frame<'_, Src>,
+    scene: &Scene,
+    opts: &RenderOptions,
+    figure: &FigureData,
+) -> Result<RenderOutput> {
+    let mut out = match &scene.sampling {
+        Sampling::Full => render_tiles(frame, opts),
+        Sampling::Adaptive(a) => render_adaptive(frame, a, opts),
+    }?;
+    if scene.figure.has_overlay() {
+        let label = figure
+            .label
+            .clone()
+            .unwrap_or_else(|| overlay::field_label(&scene.field, scene.component, None));
+        overlay::apply(&mut out.image, scene, &label);
+    }
+    Ok(out)
+}
+
+/// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`; `figure`
+/// gives the outline's box (an occluder).
+#[allow(clippy::too_many_arguments)]
+fn frame_source<Src: RaySource, R>(
+    src: &Src,
+    figure: &FigureData,
+    grads: Option<&dyn GradientField>,
+    regions: Option<&[u32]>,
+    scene: &Scene,
+    compositing: &Compositing,
+    opts: &RenderOptions,
+    max_grad: Option<f64>,
+    f: impl FnOnce(&Frame<'_, Src>, &Scene) -> Result<R>,
+) -> Result<R> {
     if grads.is_none() && compositing.needs_gradients() {
         return Err(Error::Unsupported(
             "shading and isosurfaces need gradients of the field".into(),
@@ -280,7 +400,7 @@ pub fn render_source_in<Src: RaySource>(
         compositing,
         tf: &scene.transfer_function,
         grads,
-        max_grad: grads.map_or(0.0, |g| g.max_magnitude()),
+        max_grad: max_grad.unwrap_or_else(|| grads.map_or(0.0, |g| g.max_magnitude())),
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
         clip: &scene.clipping,
         samples_per_pixel: scene.samples_per_pixel,
@@ -320,16 +440,5 @@ pub fn render_source_in<Src: RaySource>(
         regions,
         values: compositing.has_values(),
     };
-    let mut out = match &scene.sampling {
-        Sampling::Full => render_tiles(&frame, opts),
-        Sampling::Adaptive(a) => render_adaptive(&frame, a, opts),
-    }?;
-    if scene.figure.has_overlay() {
-        let label = figure
-            .label
-            .clone()
-            .unwrap_or_else(|| overlay::field_label(&scene.field, scene.component, None));
-        overlay::apply(&mut out.image, scene, &label);
-    }
-    Ok(out)
+    f(&frame, scene)
 }
