@@ -894,10 +894,10 @@ fn posed(a: &RenderArgs, f: &Framed, extra_azimuth: f64) -> Result<Scene> {
     if a.camera.changes() || view.is_some() || extra_azimuth != 0.0 {
         let look = a.camera.apply(base, view, extra_azimuth)?;
         scene.camera = look.camera()?;
-        if a.camera.print() {
+        if a.camera.print() && !super::distributed::not_root() {
             outln!("{}", super::camera::camera_json(&look));
         }
-    } else if a.camera.print() {
+    } else if a.camera.print() && !super::distributed::not_root() {
         outln!("{}", super::camera::camera_json(&base));
     }
     Ok(scene)
@@ -939,6 +939,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         return Err(Error::Unsupported(
             "started by mpirun with several ranks, but this tetcast was built without the `mpi` feature (cargo build --release --features mpi); every rank would write the same outputs".into(),
         ));
+    }
+    if world.is_some_and(|w| w.rank() != 0) {
+        super::distributed::set_not_root();
     }
     let r = run_in(a, world);
     if let (Some(w), Err(e)) = (world, &r) {
