@@ -115,11 +115,105 @@ pub struct RenderArgs {
     /// stratified over the pixel and averaged (anti-aliased edges, N times the rays).
     #[arg(long, value_name = "N", value_parser = parse_spp)]
     spp: Option<u32>,
+    /// With --spp (or the scene's "samples_per_pixel"): box (the rays over the pixel, equal
+    /// weights) or tent (over the pixel and half its neighbours, weighted towards the
+    /// centre: smoother edges); replaces the scene's "pixel_filter".
+    #[arg(long, value_name = "box|tent", value_parser = parse_filter)]
+    pixel_filter: Option<tetcast::camera::PixelFilter>,
     /// Write .png outputs with 16 bits per channel (straight RGBA over the background).
     #[arg(long)]
     png16: bool,
+    /// Draw a colour legend (scalar bar) of the transfer function, titled TITLE (default:
+    /// the scene's legend title, else the field's name); at the scene's legend position,
+    /// else at the right.
+    #[arg(long, value_name = "TITLE", num_args = 0..=1, default_missing_value = "")]
+    legend: Option<String>,
+    /// Draw the data's bounding box (12 lines, hidden where the volume in front is opaque).
+    #[arg(long)]
+    outline: bool,
+    /// Draw an axes triad (X red, Y green, Z blue) in a corner.
+    #[arg(long)]
+    axes: bool,
+    /// A clip plane keeping the side `(p − origin)·normal ≥ 0`: OX,OY,OZ,NX,NY,NZ (origin,
+    /// then normal); repeatable (up to 6 with the scene's), added to the scene's planes.
+    #[arg(long, value_name = "OX,OY,OZ,NX,NY,NZ", value_parser = parse_clip, allow_hyphen_values = true)]
+    clip: Vec<tetcast::scene::ClipPlane>,
+    /// A crop box keeping `min ≤ p ≤ max`: X0,Y0,Z0,X1,Y1,Z1 (replaces the scene's).
+    #[arg(long, value_name = "X0,Y0,Z0,X1,Y1,Z1", value_parser = parse_crop, allow_hyphen_values = true)]
+    crop: Option<tetcast::scene::CropBox>,
+    /// Draw the cut face of the clip planes and crop box in the transfer function's colour.
+    #[arg(long)]
+    cap: bool,
+    /// A title at the top of the image; for a series `{time}` (or `{time:.3}`) and `{step}`
+    /// are replaced by each step's time and position, for --orbit `{frame}` by the frame's.
+    #[arg(long, value_name = "TEXT")]
+    title: Option<String>,
     #[command(flatten)]
     camera: CameraArgs,
+}
+
+/// Six finite numbers separated by commas.
+fn six(s: &str, what: &str) -> std::result::Result<[f64; 6], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 6 {
+        return Err(format!(
+            "'{}': expected {what} (six numbers separated by commas)",
+            tetcast::base::text::short(s)
+        ));
+    }
+    let mut out = [0.0; 6];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{}' is not a number", tetcast::base::text::short(p)))?;
+        if !(v.is_finite() && v.abs() <= tetcast::base::ray::COORD_MAX) {
+            return Err(format!(
+                "{}: give finite coordinates",
+                tetcast::base::text::num(v)
+            ));
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+fn parse_clip(s: &str) -> std::result::Result<tetcast::scene::ClipPlane, String> {
+    let v = six(s, "OX,OY,OZ,NX,NY,NZ")?;
+    let normal = glam::DVec3::new(v[3], v[4], v[5]);
+    if normal == glam::DVec3::ZERO {
+        return Err("the normal is zero".into());
+    }
+    Ok(tetcast::scene::ClipPlane {
+        origin: glam::DVec3::new(v[0], v[1], v[2]),
+        normal,
+    })
+}
+
+fn parse_crop(s: &str) -> std::result::Result<tetcast::scene::CropBox, String> {
+    let v = six(s, "X0,Y0,Z0,X1,Y1,Z1")?;
+    if let Some(a) = (0..3).find(|&a| v[a] >= v[a + 3]) {
+        return Err(format!(
+            "the minimum {} must be below the maximum {} on axis {a}",
+            tetcast::base::text::num(v[a]),
+            tetcast::base::text::num(v[a + 3])
+        ));
+    }
+    Ok(tetcast::scene::CropBox {
+        min: glam::DVec3::new(v[0], v[1], v[2]),
+        max: glam::DVec3::new(v[3], v[4], v[5]),
+    })
+}
+
+fn parse_filter(s: &str) -> std::result::Result<tetcast::camera::PixelFilter, String> {
+    match s {
+        "box" => Ok(tetcast::camera::PixelFilter::Box),
+        "tent" => Ok(tetcast::camera::PixelFilter::Tent),
+        _ => Err(format!(
+            "'{}': give box or tent",
+            tetcast::base::text::short(s)
+        )),
+    }
 }
 
 fn parse_spp(s: &str) -> std::result::Result<u32, String> {
@@ -577,9 +671,20 @@ fn render_frame(
                     );
                 }
             }
-            let out = d.output.ok_or_else(|| {
+            let mut out = d.output.ok_or_else(|| {
                 Error::Unsupported("rank 0 received no image from the distributed render".into())
             })?;
+            // The legend, axes and title on rank 0's image (of the transfer function fitted
+            // as the ranks fitted it); the outline is not an occluder of the fragments.
+            if scene.figure.has_overlay() {
+                let fitted = scene.fitted(range)?;
+                let label =
+                    tetcast::render::overlay::field_label(&scene.field, scene.component, None);
+                tetcast::render::overlay::apply(&mut out.image, &fitted, &label);
+            }
+            if scene.figure.outline.is_some() && !a.quiet {
+                super::note("tetcast: note: a distributed render does not draw the outline".into());
+            }
             (out, bounds, range)
         }
         Data::Mesh(m) => (
@@ -678,12 +783,103 @@ fn frame_scene(
     if let Some(n) = a.spp {
         scene.samples_per_pixel = n;
     }
+    if let Some(f) = a.pixel_filter {
+        scene.pixel_filter = f;
+    }
     sampling_override(&mut scene, a.adaptive, a.progressive);
+    figure_override(&mut scene, a)?;
+    clip_override(&mut scene, a)?;
     Ok(Framed {
         scene,
         look,
         from_file: file_scene.is_some(),
     })
+}
+
+/// `--legend`, `--outline`, `--axes` and `--title` on the scene's figure (checked by the
+/// scene's rules).
+fn figure_override(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
+    use tetcast::scene::figure::{Legend, Outline};
+    let f = &mut scene.figure;
+    if let Some(t) = &a.legend {
+        let l = f.legend.get_or_insert_with(Legend::default);
+        if !t.is_empty() {
+            l.title = Some(t.clone());
+        }
+    }
+    if a.outline && f.outline.is_none() {
+        f.outline = Some(Outline::default());
+    }
+    f.axes |= a.axes;
+    if let Some(t) = &a.title {
+        f.title = Some(t.clone());
+    }
+    tetcast::scene::figure::check(f).map_err(|e| match e {
+        Error::Scene {
+            message, location, ..
+        } => Error::Unsupported(format!(
+            "--{}: {message}",
+            match location {
+                tetcast::Location::JsonPath(p) if p.starts_with("legend") => "legend",
+                _ => "title",
+            }
+        )),
+        other => other,
+    })
+}
+
+/// The number of frames of a scene file's `camera_path` (its last key's frame + 1), read
+/// without checking the rest; `None` when it has none or cannot be read (the scene's own
+/// checks then say why).
+fn peek_path_frames(path: &Path) -> Option<usize> {
+    let meta = std::fs::metadata(path).ok()?;
+    // Only regular files (a pipe would be consumed), of a size the budget allows.
+    if !meta.is_file() || tetcast::budget::check(String::new, meta.len() as u128).is_err() {
+        return None;
+    }
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let last = v.get("camera_path")?.get("keys")?.as_array()?.last()?;
+    let f = last.get("frame")?.as_u64()?;
+    usize::try_from(f).ok()?.checked_add(1)
+}
+
+/// Say which parts of the figure the image is too small for (unless --quiet).
+fn figure_notes(a: &RenderArgs, scene: &Scene) {
+    if a.quiet {
+        return;
+    }
+    for n in tetcast::render::overlay::notes(scene) {
+        super::note(format!("tetcast: note: {n}"));
+    }
+}
+
+/// `--clip`, `--crop` and `--cap` on the scene's clipping (checked by the scene's rules).
+fn clip_override(scene: &mut Scene, a: &RenderArgs) -> Result<()> {
+    let c = &mut scene.clipping;
+    c.planes.extend(a.clip.iter().copied());
+    if let Some(b) = a.crop {
+        c.crop_box = Some(b);
+    }
+    c.cap |= a.cap;
+    // The parsers checked each value: what is left is the number of planes and a cap
+    // with nothing to cut.
+    tetcast::scene::check_clipping(c).map_err(|e| match e {
+        Error::Scene { message, .. } if message.contains("\"cap\" needs") => Error::Unsupported(
+            "--cap needs --clip or --crop (or the scene's \"clip_planes\" or \"crop_box\"): there is no cut face to draw".into(),
+        ),
+        Error::Scene { message, .. } => Error::Unsupported(format!("--clip: {message}")),
+        other => other,
+    })
+}
+
+/// The scene's title with `{time}`, `{step}` and `{frame}` replaced (see
+/// [`tetcast::scene::figure::substitute`]).
+fn titled(mut scene: Scene, time: Option<f64>, step: Option<usize>, frame: Option<usize>) -> Scene {
+    if let Some(t) = &scene.figure.title {
+        scene.figure.title = Some(tetcast::scene::figure::substitute(t, time, step, frame));
+    }
+    scene
 }
 
 /// The scene of one frame: the camera options applied, and `extra_azimuth` (degrees, an
@@ -768,7 +964,27 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
         a.depth.as_ref(),
     ];
     let patterned = outputs.iter().flatten().any(|p| has_pattern(p));
-    let plan = a.camera.plan(&a.output)?;
+    let mut plan = a.camera.plan(&a.output)?;
+    // A scene's camera path renders its frames as an orbit does (peeked at here; the scene
+    // is checked in full below).
+    let path_frames = a.scene.as_deref().and_then(peek_path_frames);
+    if let Some(n) = path_frames {
+        let refuse = |what: &str| {
+            Err(Error::Unsupported(format!(
+                "{what} with a scene's \"camera_path\" (which sets every frame's camera, {n} frames): leave one out"
+            )))
+        };
+        if plan.orbit.is_some() {
+            return refuse("--orbit");
+        }
+        if a.camera.changes() || a.view.is_some() {
+            return refuse("camera options (--eye, --azimuth, --view, …)");
+        }
+        if a.steps.is_some() {
+            return refuse("--steps");
+        }
+        plan.orbit = Some(n);
+    }
     if plan.orbit.is_some() && a.steps.is_some() {
         return Err(Error::Unsupported(
             "--orbit with --steps: an orbit turns about one step (--time-step N, default the last); render the steps and the orbit separately".into(),
@@ -810,8 +1026,13 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
         }
         for (flag, p) in named {
             if let Some(p) = p.filter(|p| !has_pattern(p)) {
+                let what = if path_frames.is_some() {
+                    "the scene's camera_path".to_string()
+                } else {
+                    format!("--orbit {n}")
+                };
                 return Err(Error::Unsupported(format!(
-                    "--orbit {n} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
+                    "{what} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
                     tetcast::base::text::show_path(p),
                     if flag == "-o" { ", or an animation (.gif, .apng, .mp4)" } else { "" }
                 )));
@@ -929,6 +1150,7 @@ fn run_frames(
     let tiles = (n == 1).then_some(&tiles as &(dyn Fn(u64, u64) + Sync));
     let grid;
     let mesh;
+    let mut step_of: Option<(f64, usize)> = None;
     let cells;
     let (data, framed) = if let Some(w) = world {
         cells = super::distributed::read_share(a, w)?;
@@ -964,6 +1186,9 @@ fn run_frames(
         };
         let raw = super::read_raw(&a.mesh, a.weld, a.quiet, &opts)?;
         let step_note = raw.time_step.clone();
+        step_of = step_note
+            .as_ref()
+            .map(|s| (s.times.get(s.index).copied().unwrap_or(0.0), s.index));
         mesh = super::build_mesh(raw, &a.mesh, a.quiet)?;
         if !a.quiet {
             if let Some(s) = &step_note {
@@ -991,6 +1216,7 @@ fn run_frames(
         (Data::Mesh(&mesh), framed)
     };
     let load_s = t0.elapsed().as_secs_f64();
+    figure_notes(a, &framed.scene);
     let (w, h) = (framed.scene.width(), framed.scene.height());
     let mut kept = Frames {
         width: w,
@@ -1005,11 +1231,24 @@ fn run_frames(
         if n > 1 {
             progress.set(k as u64, n as u64, "frames");
         }
-        let extra = match plan.orbit {
-            Some(_) => k as f64 * 360.0 / n as f64,
-            None => 0.0,
+        let extra = match (plan.orbit, &framed.scene.camera_path) {
+            (Some(_), None) => k as f64 * 360.0 / n as f64,
+            _ => 0.0,
         };
-        let scene = posed(a, &framed, extra)?;
+        let posed_scene = match &framed.scene.camera_path {
+            Some(path) => {
+                let mut s = framed.scene.clone();
+                s.camera = path.camera_at(k, &s.camera)?;
+                s
+            }
+            None => posed(a, &framed, extra)?,
+        };
+        let scene = titled(
+            posed_scene,
+            step_of.map(|s| s.0),
+            step_of.map(|s| s.1),
+            plan.orbit.map(|_| k),
+        );
         let out = render_frame(a, data, &scene, p, &inputs, tiles)?;
         if plan.animation.is_some() {
             kept.rgba.push(out.image.to_rgba8(scene.background));
@@ -1130,6 +1369,10 @@ fn run_series(
                 s
             }
         };
+        if k == 0 {
+            figure_notes(a, &sc);
+        }
+        let sc = titled(sc, series.times().get(i).copied(), Some(i), None);
         if plan.animation.is_some() && kept.is_none() {
             super::camera::check_frames_memory(sel.len(), sc.width(), sc.height())?;
             kept = Some(Frames {

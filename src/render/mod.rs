@@ -5,7 +5,9 @@
 //! - [`tiles`]: the tile driver (every pixel centre, in parallel over tiles);
 //! - [`render`] / [`render_with`] (tet meshes) and [`render_volume`] (regular grids): a
 //!   whole frame, with the checks it needs first ([`checks`]);
-//! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing.
+//! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing;
+//! - [`overlay`]: the figure's legend, axes triad and title drawn on the finished image
+//!   (the outline is an occluder, [`occlusion::OutlineLines`]).
 
 pub mod adaptive;
 pub mod checks;
@@ -13,6 +15,7 @@ pub mod diagnose;
 pub mod frame;
 mod gradients;
 pub mod occlusion;
+pub mod overlay;
 pub mod shade;
 pub mod tiles;
 pub mod volume;
@@ -23,8 +26,10 @@ pub use adaptive::{render_adaptive, Refinement};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
-pub use occlusion::{DepthImage, Occluders, Occlusion};
-pub use shade::{shade_pixel, shade_ray, shade_sample, sub_pixel, RayProbe, SubPixel};
+pub use occlusion::{BoundingBox, DepthImage, Occluders, Occlusion, OutlineLines};
+pub use shade::{
+    shade_pixel, shade_ray, shade_sample, sub_pixel, sub_pixel_filtered, RayProbe, SubPixel,
+};
 pub use tiles::{render_tiles, TILE};
 pub use volume::render_volume;
 
@@ -160,16 +165,48 @@ pub fn frame_tracer<'a>(
     Ok(tracer.with_camera(camera))
 }
 
+/// What a figure needs to know of the data beyond the scene: the box its outline draws and
+/// the legend's default title.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FigureData {
+    /// The data's bounding box (`None`: no outline).
+    pub bounds: Option<BoundingBox>,
+    /// The legend's default title ([`overlay::field_label`]); `None`: the field's name.
+    pub label: Option<String>,
+}
+
+impl FigureData {
+    /// What the figure of `scene` needs of `mesh` (nothing when the scene has no figure).
+    pub fn of_mesh(mesh: &Mesh, scene: &Scene) -> FigureData {
+        if scene.figure == crate::scene::figure::Figure::default() {
+            return FigureData::default();
+        }
+        let (min, max) = mesh.bounds();
+        let components = mesh.field(&scene.field).ok().map(|f| f.components);
+        FigureData {
+            bounds: Some(BoundingBox { min, max }),
+            label: Some(overlay::field_label(
+                &scene.field,
+                scene.component,
+                components,
+            )),
+        }
+    }
+}
+
 /// Render with a prepared tracer (reuse it across frames when only the camera changes). A
 /// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
-/// scene's field.
+/// scene's field. The scene's figure is drawn: the outline of the mesh's box by the rays,
+/// the legend, axes and title on the finished image ([`overlay::apply`]).
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
-    prepare_frame(
+    let figure = FigureData::of_mesh(tracer.mesh(), scene);
+    prepare_frame_with(
         tracer,
         scene,
         opts,
         &FrameOverrides::default(),
-        |frame, scene| drive(frame, scene, opts),
+        &figure,
+        |frame, scene| drive(frame, scene, opts, &figure),
     )
 }
 
@@ -182,6 +219,18 @@ pub(crate) fn prepare_frame<R>(
     scene: &Scene,
     opts: &RenderOptions,
     over: &FrameOverrides,
+    f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
+) -> Result<R> {
+    prepare_frame_with(tracer, scene, opts, over, &FigureData::default(), f)
+}
+
+/// [`prepare_frame`] with the figure's data (the outline's box becomes an occluder).
+fn prepare_frame_with<R>(
+    tracer: &Tracer,
+    scene: &Scene,
+    opts: &RenderOptions,
+    over: &FrameOverrides,
+    figure: &FigureData,
     f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
 ) -> Result<R> {
     let range = scene.fit.as_ref().and_then(|_| {
@@ -223,6 +272,7 @@ pub(crate) fn prepare_frame<R>(
     };
     frame_source(
         tracer,
+        figure,
         bound.as_ref().map(|b| b as &dyn GradientField),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
@@ -267,34 +317,71 @@ pub fn render_source<Src: RaySource>(
     compositing: &Compositing,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
+    render_source_in(
+        src,
+        &FigureData::default(),
+        grads,
+        regions,
+        scene,
+        compositing,
+        opts,
+    )
+}
+
+/// [`render_source`] with what the scene's figure needs of the data (`figure`): the
+/// outline of its box is drawn by the rays (an occluder), and the legend, axes and title of
+/// the scene's figure on the finished image ([`overlay::apply`]; the refinement callback's
+/// images are without them).
+pub fn render_source_in<Src: RaySource>(
+    src: &Src,
+    figure: &FigureData,
+    grads: Option<&dyn GradientField>,
+    regions: Option<&[u32]>,
+    scene: &Scene,
+    compositing: &Compositing,
+    opts: &RenderOptions,
+) -> Result<RenderOutput> {
     frame_source(
         src,
+        figure,
         grads,
         regions,
         scene,
         compositing,
         opts,
         None,
-        |frame, scene| drive(frame, scene, opts),
+        |frame, scene| drive(frame, scene, opts, figure),
     )
 }
 
-/// The frame's image driver: the tile loop, or adaptive sampling.
+/// The frame's image driver: the tile loop, or adaptive sampling; then the figure's
+/// overlay.
 fn drive<Src: RaySource>(
     frame: &Frame<'_, Src>,
     scene: &Scene,
     opts: &RenderOptions,
+    figure: &FigureData,
 ) -> Result<RenderOutput> {
-    match &scene.sampling {
+    let mut out = match &scene.sampling {
         Sampling::Full => render_tiles(frame, opts),
         Sampling::Adaptive(a) => render_adaptive(frame, a, opts),
+    }?;
+    if scene.figure.has_overlay() {
+        let label = figure
+            .label
+            .clone()
+            .unwrap_or_else(|| overlay::field_label(&scene.field, scene.component, None));
+        overlay::apply(&mut out.image, scene, &label);
     }
+    Ok(out)
 }
 
-/// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`.
+/// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`; `figure`
+/// gives the outline's box (an occluder).
 #[allow(clippy::too_many_arguments)]
 fn frame_source<Src: RaySource, R>(
     src: &Src,
+    figure: &FigureData,
     grads: Option<&dyn GradientField>,
     regions: Option<&[u32]>,
     scene: &Scene,
@@ -317,6 +404,7 @@ fn frame_source<Src: RaySource, R>(
         depth_threshold: opts.depth.then_some(scene.depth_threshold),
         clip: &scene.clipping,
         samples_per_pixel: scene.samples_per_pixel,
+        pixel_filter: scene.pixel_filter,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {
@@ -331,7 +419,19 @@ fn frame_source<Src: RaySource, R>(
         }
     }
     let surface_shading = scene.shading.clone().unwrap_or_default();
-    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in);
+    let outline = match (&scene.figure.outline, &figure.bounds) {
+        (Some(o), Some(b)) => Some(OutlineLines::new(
+            b,
+            &scene.camera,
+            o.color
+                .unwrap_or_else(|| crate::scene::figure::contrast_color(scene.background)),
+            o.width
+                .unwrap_or_else(|| (scene.width().min(scene.height()) as f64 / 400.0).max(1.0)),
+        )),
+        _ => None,
+    };
+    let occluders = Occluders::new(&scene.surfaces, &surface_shading, opts.depth_in)
+        .with_outline(outline.as_ref());
     let frame = Frame {
         src,
         camera: &scene.camera,

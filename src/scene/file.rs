@@ -66,6 +66,181 @@ struct SceneFile {
     cap: Option<bool>,
     #[serde(default)]
     samples_per_pixel: Option<u32>,
+    #[serde(default)]
+    pixel_filter: Option<PixelFilterName>,
+    #[serde(default)]
+    camera_path: Option<CameraPathFile>,
+    /// `true` or a [`LegendFile`].
+    #[serde(default)]
+    legend: Option<serde_json::Value>,
+    /// `true` or an [`OutlineFile`].
+    #[serde(default)]
+    outline: Option<serde_json::Value>,
+    #[serde(default)]
+    axes: Option<bool>,
+    #[serde(default)]
+    title: Option<String>,
+}
+
+/// `camera_path`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraPathFile {
+    #[serde(default)]
+    interpolation: Option<PathInterpolationName>,
+    keys: Vec<CameraKeyFile>,
+}
+
+/// One entry of `camera_path.keys`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraKeyFile {
+    frame: usize,
+    eye: [f64; 3],
+    target: [f64; 3],
+    up: [f64; 3],
+    #[serde(default)]
+    fov_y_deg: Option<f64>,
+    #[serde(default)]
+    height: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum PathInterpolationName {
+    Spline,
+    Linear,
+}
+
+/// `camera_path` (checked by the builder; coordinates finite here).
+fn camera_path(f: &CameraPathFile) -> Result<super::camera_path::CameraPath> {
+    use super::camera_path::{CameraKey, CameraPath, PathInterpolation, MAX_KEYS};
+    if f.keys.len() > MAX_KEYS {
+        return Err(Error::scene(
+            "camera_path.keys",
+            format!("{} keys: give 2 to {MAX_KEYS}", f.keys.len()),
+        ));
+    }
+    let mut keys = Vec::with_capacity(f.keys.len());
+    for (i, k) in f.keys.iter().enumerate() {
+        let at = |name: &str| format!("camera_path.keys[{i}].{name}");
+        keys.push(CameraKey {
+            frame: k.frame,
+            eye: finite3(k.eye, &at("eye"))?,
+            target: finite3(k.target, &at("target"))?,
+            up: finite3(k.up, &at("up"))?,
+            fov_y_deg: k.fov_y_deg,
+            height: k.height,
+        });
+    }
+    Ok(CameraPath {
+        keys,
+        interpolation: match f.interpolation {
+            None | Some(PathInterpolationName::Spline) => PathInterpolation::Spline,
+            Some(PathInterpolationName::Linear) => PathInterpolation::Linear,
+        },
+    })
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum PixelFilterName {
+    Box,
+    Tent,
+}
+
+/// `legend` as an object.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LegendFile {
+    #[serde(default)]
+    position: Option<LegendPositionName>,
+    #[serde(default)]
+    title: Option<String>,
+    #[serde(default)]
+    ticks: Option<u32>,
+    #[serde(default)]
+    format: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum LegendPositionName {
+    Right,
+    Left,
+    Top,
+    Bottom,
+}
+
+/// `outline` as an object.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutlineFile {
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    width: Option<f64>,
+}
+
+/// A key that is `true`/`false` or an object of settings: `None` for `false`, the
+/// defaults for `true`, else the object (its errors at `key`).
+fn flag_or<T: serde::de::DeserializeOwned + Default>(
+    v: &Option<serde_json::Value>,
+    key: &str,
+) -> Result<Option<T>> {
+    match v {
+        None | Some(serde_json::Value::Bool(false)) => Ok(None),
+        Some(serde_json::Value::Bool(true)) => Ok(Some(T::default())),
+        Some(o @ serde_json::Value::Object(_)) => {
+            let t: T = serde_path_to_error::deserialize(o.clone()).map_err(|e| {
+                let at = e.path().to_string();
+                let path = if at == "." {
+                    key.to_string()
+                } else {
+                    format!("{key}.{}", one_line(&at))
+                };
+                let msg = friendly(&path, &one_line(&e.into_inner().to_string()));
+                Error::scene(path, msg)
+            })?;
+            Ok(Some(t))
+        }
+        Some(_) => Err(Error::scene(key, "expected true, false or an object")),
+    }
+}
+
+/// `legend`, `outline`, `axes` and `title`.
+fn figure(f: &SceneFile) -> Result<super::figure::Figure> {
+    use super::figure::{Figure, Legend, LegendPosition, Outline, TickFormat};
+    let legend = flag_or::<LegendFile>(&f.legend, "legend")?
+        .map(|l| -> Result<Legend> {
+            Ok(Legend {
+                position: match l.position {
+                    None | Some(LegendPositionName::Right) => LegendPosition::Right,
+                    Some(LegendPositionName::Left) => LegendPosition::Left,
+                    Some(LegendPositionName::Top) => LegendPosition::Top,
+                    Some(LegendPositionName::Bottom) => LegendPosition::Bottom,
+                },
+                title: l.title,
+                ticks: l.ticks,
+                format: match &l.format {
+                    None => TickFormat::Auto,
+                    Some(s) => {
+                        TickFormat::parse(s).map_err(|m| Error::scene("legend.format", m))?
+                    }
+                },
+            })
+        })
+        .transpose()?;
+    let outline = flag_or::<OutlineFile>(&f.outline, "outline")?.map(|o| Outline {
+        color: o.color,
+        width: o.width,
+    });
+    Ok(Figure {
+        legend,
+        outline,
+        axes: f.axes.unwrap_or(false),
+        title: f.title.clone(),
+    })
 }
 
 /// One entry of `clip_planes`.
@@ -810,6 +985,8 @@ impl SceneFile {
                 })?,
             },
         };
+        let fig = figure(&self)?;
+        let path = self.camera_path.as_ref().map(camera_path).transpose()?;
         let mut b = Scene::builder(camera, self.field, tf)
             .component(component)
             .mode(mode)
@@ -854,6 +1031,10 @@ impl SceneFile {
         });
         if let Some(n) = self.samples_per_pixel {
             b = b.samples_per_pixel(n);
+        }
+        b = b.figure(fig).camera_path(path);
+        if let Some(PixelFilterName::Tent) = self.pixel_filter {
+            b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }
         let mut scene = b.build()?;
         scene.fit = fit;

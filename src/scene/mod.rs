@@ -17,6 +17,8 @@
 //! ```
 
 pub mod auto;
+pub mod camera_path;
+pub mod figure;
 pub mod file;
 pub mod fit;
 
@@ -163,6 +165,13 @@ pub struct Scene {
     /// Rays per pixel, a square m² from 1 (default) to [`MAX_SAMPLES_PER_PIXEL`]:
     /// stratified, averaged with a box filter (anti-aliasing).
     pub samples_per_pixel: u32,
+    /// Where a pixel's several rays go and how they are weighted (box by default).
+    pub pixel_filter: crate::base::camera::PixelFilter,
+    /// Legend, outline, axes triad and title (none by default; see [`figure`]).
+    pub figure: figure::Figure,
+    /// Key frames of the camera for an animation (`None` by default; see
+    /// [`camera_path`]); a single render uses `camera`.
+    pub camera_path: Option<camera_path::CameraPath>,
 }
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
@@ -227,6 +236,9 @@ impl Scene {
                 surfaces: Vec::new(),
                 clipping: Clipping::default(),
                 samples_per_pixel: 1,
+                pixel_filter: crate::base::camera::PixelFilter::Box,
+                figure: figure::Figure::default(),
+                camera_path: None,
             },
         }
     }
@@ -385,6 +397,24 @@ impl SceneBuilder {
         self
     }
 
+    /// The pixel filter of several rays per pixel (box or tent).
+    pub fn pixel_filter(mut self, f: crate::base::camera::PixelFilter) -> Self {
+        self.scene.pixel_filter = f;
+        self
+    }
+
+    /// Key frames of the camera (see [`camera_path::CameraPath`]).
+    pub fn camera_path(mut self, p: Option<camera_path::CameraPath>) -> Self {
+        self.scene.camera_path = p;
+        self
+    }
+
+    /// Legend, outline, axes triad and title (see [`figure::Figure`]).
+    pub fn figure(mut self, f: figure::Figure) -> Self {
+        self.scene.figure = f;
+        self
+    }
+
     /// Opaque surfaces (rays stop at the first one they hit).
     pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
         self.scene.surfaces = s;
@@ -495,6 +525,10 @@ fn check_options(s: &Scene) -> Result<()> {
     }
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
+    figure::check(&s.figure)?;
+    if let Some(p) = &s.camera_path {
+        camera_path::check(p, &s.camera)?;
+    }
     let n = s.samples_per_pixel;
     let m = (n as f64).sqrt().round() as u32;
     if !(1..=MAX_SAMPLES_PER_PIXEL).contains(&n) || m * m != n {
@@ -508,7 +542,7 @@ fn check_options(s: &Scene) -> Result<()> {
 
 /// Clip planes (finite, non-zero normals, at most [`MAX_CLIP_PLANES`]), the crop box
 /// (finite, `min < max` on every axis) and the cap (needs something to cut).
-fn check_clipping(c: &Clipping) -> Result<()> {
+pub fn check_clipping(c: &Clipping) -> Result<()> {
     if c.planes.len() > MAX_CLIP_PLANES {
         return Err(Error::scene(
             "clip_planes",
