@@ -23,6 +23,15 @@ pub struct Image {
     pub pixels: Vec<[f32; 4]>,
 }
 
+/// A float channel written beside R, G, B, A by [`Image::encode_exr_with`].
+#[derive(Debug, Clone, Copy)]
+pub struct ExrChannel<'a> {
+    /// The channel's name ("Z" for depth, by the OpenEXR convention).
+    pub name: &'a str,
+    /// One value per pixel, row-major, row 0 at the top.
+    pub values: &'a [f32],
+}
+
 /// An image file format, chosen from the file's extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ImageFormat {
@@ -196,6 +205,47 @@ impl Image {
                     .map_err(fail)?
             }
         }
+        Ok(buf)
+    }
+
+    /// OpenEXR bytes of the image as [`ImageFormat::Exr`] writes it (float R, G, B, A over
+    /// `background`) with `extra` float channels beside them (one value per pixel, row 0 at
+    /// the top, NaN kept): the mode's values, the depth. A channel of the wrong length is an
+    /// error.
+    pub fn encode_exr_with(&self, background: [f64; 4], extra: &[ExrChannel]) -> Result<Vec<u8>> {
+        use exr::prelude::{
+            AnyChannel, AnyChannels, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec,
+            WritableImage,
+        };
+        let n = self.pixels.len();
+        if let Some(c) = extra.iter().find(|c| c.values.len() != n) {
+            return Err(Error::Unsupported(format!(
+                "the EXR channel {} has {} values for {n} pixels",
+                c.name,
+                c.values.len()
+            )));
+        }
+        let comp = self.composited(background);
+        let mut channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+        for (k, name) in ["R", "G", "B", "A"].iter().enumerate() {
+            let v: Vec<f32> = comp.iter().map(|p| p[k] as f32).collect();
+            channels.push(AnyChannel::new(*name, FlatSamples::F32(v)));
+        }
+        for c in extra {
+            channels.push(AnyChannel::new(c.name, FlatSamples::F32(c.values.to_vec())));
+        }
+        let size = (self.width as usize, self.height as usize);
+        let layer = Layer::new(
+            size,
+            LayerAttributes::default(),
+            Encoding::FAST_LOSSLESS,
+            AnyChannels::sort(channels),
+        );
+        let mut buf = Vec::new();
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_buffered(std::io::Cursor::new(&mut buf))
+            .map_err(|e| Error::Unsupported(format!("encoding the EXR image: {e}")))?;
         Ok(buf)
     }
 

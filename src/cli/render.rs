@@ -123,6 +123,10 @@ pub struct RenderArgs {
     /// Write .png outputs with 16 bits per channel (straight RGBA over the background).
     #[arg(long)]
     png16: bool,
+    /// With an .exr output: also store the depth (channel "Z": the ray distance, or the
+    /// view-space depth with --depth-view-z) and the mode's values (channel "values") in it.
+    #[arg(long)]
+    exr_channels: bool,
     /// Draw a colour legend (scalar bar) of the transfer function, titled TITLE (default:
     /// the scene's legend title, else the field's name); at the scene's legend position,
     /// else at the right.
@@ -574,6 +578,7 @@ fn render_frame(
             tetcast::image::ImageFormat::Png if a.png16 => tetcast::image::ImageFormat::Png16,
             other => other,
         });
+    let exr_extra = a.exr_channels && format == Some(tetcast::image::ImageFormat::Exr);
     let mut outs = Outputs::new(a.force);
     for p in inputs {
         outs.input(p);
@@ -632,7 +637,7 @@ fn render_frame(
     let opts = RenderOptions {
         progress,
         cancel: None,
-        depth: paths.depth.is_some(),
+        depth: paths.depth.is_some() || exr_extra,
         refined: a
             .progressive
             .then_some(&write_round as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
@@ -711,17 +716,8 @@ fn render_frame(
             super::note(format!("tetcast: warning: {w}"));
         }
     }
-    if let (Some(id), Some(format)) = (out_id, format) {
-        outs.write(id, &out.image.encode(format, scene.background)?)?;
-    }
-    if let Some(id) = raw_id {
-        outs.write(id, &out.image.npy_bytes())?;
-    }
-    let shape = [scene.height() as usize, scene.width() as usize];
-    if let (Some(id), Some(v)) = (values_id, &out.values) {
-        outs.write(id, &tetcast::image::npy_bytes_f32(&shape, v))?;
-    }
-    if let (Some(id), Some(d)) = (depth_id, &out.depth) {
+    // The depth as written: ray distances, or view-space depth with --depth-view-z.
+    let depth_out = out.depth.as_ref().map(|d| {
         let mut d = d.clone();
         if a.depth_view_z {
             let cam = &scene.camera;
@@ -732,7 +728,38 @@ fn render_frame(
                 }
             }
         }
-        outs.write(id, &tetcast::image::npy_bytes_f32(&shape, &d))?;
+        d
+    });
+    if let (Some(id), Some(format)) = (out_id, format) {
+        let bytes = if exr_extra {
+            let mut ch = Vec::new();
+            if let Some(d) = &depth_out {
+                ch.push(tetcast::image::ExrChannel {
+                    name: "Z",
+                    values: d,
+                });
+            }
+            if let Some(v) = &out.values {
+                ch.push(tetcast::image::ExrChannel {
+                    name: "values",
+                    values: v,
+                });
+            }
+            out.image.encode_exr_with(scene.background, &ch)?
+        } else {
+            out.image.encode(format, scene.background)?
+        };
+        outs.write(id, &bytes)?;
+    }
+    if let Some(id) = raw_id {
+        outs.write(id, &out.image.npy_bytes())?;
+    }
+    let shape = [scene.height() as usize, scene.width() as usize];
+    if let (Some(id), Some(v)) = (values_id, &out.values) {
+        outs.write(id, &tetcast::image::npy_bytes_f32(&shape, v))?;
+    }
+    if let (Some(id), Some(d)) = (depth_id, &depth_out) {
+        outs.write(id, &tetcast::image::npy_bytes_f32(&shape, d))?;
     }
     outs.commit()?;
     Ok(out)
@@ -1012,6 +1039,16 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
     // Output formats and the scene file are checked before anything is read.
     if !plan.output_is_animation {
         tetcast::image::ImageFormat::from_path(&a.output)?;
+    }
+    if a.exr_channels
+        && (plan.output_is_animation
+            || tetcast::image::ImageFormat::from_path(&a.output)?
+                != tetcast::image::ImageFormat::Exr)
+    {
+        return Err(Error::Unsupported(format!(
+            "--exr-channels stores depth and values in an .exr output; -o {} is not one",
+            tetcast::base::text::show_path(&a.output)
+        )));
     }
     let frames = if series_mode {
         None
