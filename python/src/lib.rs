@@ -769,8 +769,10 @@ impl tetcast::distributed::Communicator for PyComm {
     }
     fn exchange(&self, send: Vec<Vec<f64>>) -> Result<Vec<Vec<f64>>, Error> {
         Python::attach(|py| -> PyResult<Vec<Vec<f64>>> {
-            let parts: Vec<Bound<'_, PyArray1<f64>>> =
-                send.into_iter().map(|v| PyArray1::from_vec(py, v)).collect();
+            let parts: Vec<Bound<'_, PyArray1<f64>>> = send
+                .into_iter()
+                .map(|v| PyArray1::from_vec(py, v))
+                .collect();
             let got = self.obj.bind(py).call_method1("alltoall", (parts,))?;
             let got: Vec<Bound<'_, PyAny>> = got.extract()?;
             got.iter().map(words_of).collect()
