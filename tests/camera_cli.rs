@@ -377,7 +377,7 @@ fn a_series_animates_its_steps() {
     let f = std::fs::File::open(d.path("s.gif")).unwrap();
     let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(f)).unwrap();
     assert_eq!(dec.into_frames().collect_frames().unwrap().len(), 3);
-    // An orbit of a series turns about one step; with --steps it is refused.
+    // An orbit of a series without --steps turns about one step.
     let out = run(&[
         "render",
         &pvd,
@@ -391,19 +391,42 @@ fn a_series_animates_its_steps() {
     ]);
     expect_ok(&out);
     assert!(d.path("o_1.png").exists() && !d.path("o_2.png").exists());
+    // With --steps the camera turns 360/N degrees per step while the steps run: frame k
+    // (step k) is the orbit's frame k of that step (the steps are the same mesh here).
     let out = run(&[
         "render",
         &pvd,
         "--scene",
         &base,
+        "--quiet",
         "--orbit",
-        "2",
+        "3",
         "--steps",
-        "0:2",
+        "0:3",
         "-o",
         &d.arg("x_%d.png"),
     ]);
-    expect_error(&out, &["--orbit", "--steps"]);
+    expect_ok(&out);
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &base,
+        "--quiet",
+        "--orbit",
+        "3",
+        "-o",
+        &d.arg("y_%d.png"),
+    ]);
+    expect_ok(&out);
+    for k in 0..3 {
+        let x = png_rgba(&d.path(&format!("x_{k}.png")));
+        let y = png_rgba(&d.path(&format!("y_{k}.png")));
+        assert!(x == y, "series frame {k} differs from orbit frame {k}");
+    }
+    let a = png_rgba(&d.path("x_0.png"));
+    let b = png_rgba(&d.path("x_1.png"));
+    assert!(a != b, "the camera turned between steps");
 }
 
 #[test]

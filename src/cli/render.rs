@@ -1012,16 +1012,14 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
         }
         plan.orbit = Some(n);
     }
-    if plan.orbit.is_some() && a.steps.is_some() {
-        return Err(Error::Unsupported(
-            "--orbit with --steps: an orbit turns about one step (--time-step N, default the last); render the steps and the orbit separately".into(),
-        ));
-    }
+    // `--orbit N` with `--steps`: the camera turns 360/N degrees per step while time runs.
+    let orbit_series = plan.orbit.is_some() && a.steps.is_some() && path_frames.is_none();
     // A series is rendered frame by frame when the outputs are patterns, steps are chosen
     // or the frames make an animation; otherwise one step (--time-step, default the last)
     // is rendered, in one frame or in the frames of an orbit. A grid has no steps: an
     // animation of it is one frame unless it orbits.
-    let frames_mode = plan.orbit.is_some() || (grid_input && plan.animation.is_some());
+    let frames_mode =
+        (plan.orbit.is_some() && !orbit_series) || (grid_input && plan.animation.is_some());
     let series_mode = !frames_mode && (a.steps.is_some() || patterned || plan.animation.is_some());
     if world.is_some() {
         super::distributed::check_args(
@@ -1305,14 +1303,35 @@ fn run_frames(
 /// The scene of every frame of a series, from its step 0: the camera frames that step's
 /// bounds and a colour map without a `range` is fitted to that step's field range, so colours
 /// mean the same in every frame.
-fn series_scene(a: &RenderArgs, file_scene: &Option<FileScene>, step0: &Mesh) -> Result<Scene> {
-    let f = frame_scene(a, file_scene, &mesh_summary(step0))?;
-    let s = posed(a, &f, 0.0)?;
+fn series_scene(
+    a: &RenderArgs,
+    file_scene: &Option<FileScene>,
+    step0: &Mesh,
+) -> Result<SeriesScene> {
+    let framed = frame_scene(a, file_scene, &mesh_summary(step0))?;
     let range = step0
-        .field(&s.field)
+        .field(&framed.scene.field)
         .ok()
-        .and_then(|f| f.range(s.component));
-    Ok(s.fitted(range)?.into_owned())
+        .and_then(|f| f.range(framed.scene.component));
+    let s = SeriesScene { framed, range };
+    s.at(a, 0.0)?; // the camera options' errors now, before any step is rendered
+    Ok(s)
+}
+
+/// A series' scene as its step 0 fixes it: the frame before the camera options, and the
+/// field's range on step 0.
+struct SeriesScene {
+    framed: Framed,
+    range: Option<(f64, f64)>,
+}
+
+impl SeriesScene {
+    /// The scene of a frame turned by `extra_azimuth` degrees (`--orbit` over the steps).
+    fn at(&self, a: &RenderArgs, extra_azimuth: f64) -> Result<Scene> {
+        Ok(posed(a, &self.framed, extra_azimuth)?
+            .fitted(self.range)?
+            .into_owned())
+    }
 }
 
 /// Render the selected steps of a series, one frame each.
@@ -1375,7 +1394,7 @@ fn run_series(
     });
     // Step 0 of the series fixes the scene whichever steps are selected, so that a frame is
     // the same in every selection (a re-render of some frames matches the others).
-    let mut scene: Option<Scene> = None;
+    let mut scene: Option<SeriesScene> = None;
     if sel.first().is_some_and(|&i| i != 0) {
         let (mesh, _) = meshes.next(series.read(0)?)?;
         scene = Some(series_scene(a, &file_scene, mesh)?);
@@ -1398,12 +1417,16 @@ fn run_series(
             StepBuild::FieldsSwapped => swapped += 1,
         }
         let t2 = std::time::Instant::now();
+        if scene.is_none() {
+            scene = Some(series_scene(a, &file_scene, mesh)?);
+        }
+        let turn = plan.orbit.map_or(0.0, |n| k as f64 * 360.0 / n as f64);
         let sc = match &scene {
-            Some(s) => s.clone(),
+            Some(s) => s.at(a, turn)?,
             None => {
-                let s = series_scene(a, &file_scene, mesh)?;
-                scene = Some(s.clone());
-                s
+                return Err(Error::Unsupported(
+                    "internal: no scene for the series".into(),
+                ))
             }
         };
         if k == 0 {
