@@ -12,8 +12,10 @@ if ! command -v mpirun >/dev/null || ! command -v mpicc >/dev/null \
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openmpi-bin libopenmpi-dev libclang-dev >/dev/null
 fi
-cargo clippy --features mpi --all-targets -- -D warnings
-cargo test --release --features mpi --test mpi --test distributed
+# The feature's code (the library's mpi module, the CLI's MPI start, tests/mpi.rs); the
+# rest was linted and tested without the feature by .ci/run.
+cargo clippy --features mpi --lib --bins --test mpi -- -D warnings
+cargo test --release --features mpi --test mpi
 # The Python module with mpi4py (python/ci.sh made the venv and installed the module).
 VENV=target/pyvenv
 if [ -x "$VENV/bin/python" ]; then
