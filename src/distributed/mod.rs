@@ -110,7 +110,7 @@ pub fn render_fragments(
     };
     let over = crate::render::FrameOverrides {
         max_grad: opts.max_grad,
-        vertex_sums: &[],
+        ..Default::default()
     };
     crate::render::prepare_frame(&tracer, scene, &ro, &over, |frame, _| {
         fragments_of(frame, opts.report_end)
@@ -302,34 +302,43 @@ pub fn render_distributed<C: Communicator + ?Sized>(
     let r = comm.max(&[-lo, hi])?;
     let range = (-r[0] <= r[1]).then_some((-r[0], r[1]));
     let scene = agree(comm, scene.fitted(range).map(|s| s.into_owned()))?;
-    // Smooth (vertex) gradients on piece boundaries: the other ranks' tets around each
-    // boundary vertex are added, so that the gradients are the whole mesh's.
+    // The gradients, once: smooth (vertex) gradients on piece boundaries get the other
+    // ranks' tets around each boundary vertex, so that they are the whole mesh's; the
+    // largest magnitude is taken over all ranks (gradient-modulated shading).
     let compositing = scene.compositing();
-    let added = if compositing.needs_gradients() && compositing.smooth_gradients() {
+    let grads = if compositing.needs_gradients() {
         let mine = match local {
-            Some(m) => boundary_sums(m, &scene),
-            None => Ok(Vec::new()),
+            Some(m) => local_gradients(m, &scene),
+            None => Ok(None),
         };
-        let mine = agree(comm, mine)?;
-        let got = comm.exchange(vec![mine; comm.size()])?;
-        match local {
-            Some(m) => matching_sums(m, &got, comm.rank()),
-            None => Vec::new(),
+        let mut mine = agree(comm, mine)?;
+        if compositing.smooth_gradients() {
+            let words = match (local, &mine) {
+                (Some(m), Some(p)) => boundary_words(m, &p.sums),
+                _ => Vec::new(),
+            };
+            let got = comm.exchange(vec![words; comm.size()])?;
+            if let (Some(m), Some(p)) = (local, mine.as_mut()) {
+                p.added = matching_sums(m, &got, comm.rank());
+            }
         }
-    } else {
-        Vec::new()
-    };
-    // The largest gradient over all ranks, for gradient-modulated shading.
-    let max_grad = if compositing.needs_gradients() {
-        let g = match local {
-            Some(m) => local_max_gradient(m, &scene, &added),
-            None => Ok(0.0),
+        let g = mine.map(|p| {
+            let smooth = compositing.smooth_gradients();
+            crate::mesh::gradient::Gradients::from_sums(p.cells, smooth.then_some(p.sums), &p.added)
+        });
+        let local_max = match (local, &g) {
+            (Some(m), Some(g)) => {
+                use crate::integrate::composite::GradientField;
+                crate::mesh::gradient::MeshGradients::new(m, g).max_magnitude()
+            }
+            _ => 0.0,
         };
-        let g = agree(comm, g)?;
-        Some(comm.max(&[g])?[0])
+        let max = comm.max(&[local_max])?[0];
+        Some((g, max))
     } else {
         None
     };
+    let max_grad = grads.as_ref().map(|(_, m)| *m);
     // The rank that reports occluders: the first one with cells.
     let reporter = lowest_rank_with_cells(comm, local.is_some())?;
     let job = Job {
@@ -354,7 +363,8 @@ pub fn render_distributed<C: Communicator + ?Sized>(
         let tracer = crate::render::frame_tracer(m, s.scalars(), &scene.camera)?;
         let over = crate::render::FrameOverrides {
             max_grad,
-            vertex_sums: &added,
+            gradients: grads.as_ref().and_then(|(g, _)| g.as_ref()),
+            ..Default::default()
         };
         crate::render::prepare_frame(&tracer, &scene, &ro, &over, |frame, _| {
             entered = true;
@@ -655,14 +665,37 @@ fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> Vec<f
 /// Words per boundary-vertex record: `x, y, z, Σ|V|∇s (3), Σ|V|`.
 const SUM_WORDS: usize = 7;
 
-/// This rank's gradient sums at the vertices of its boundary faces, as words.
-fn boundary_sums(mesh: &Mesh, scene: &Scene) -> Result<Vec<f64>> {
+/// A rank's gradients before the boundary exchange: per tet, the vertices' sums, and what
+/// the other ranks add.
+struct LocalGradients {
+    cells: Vec<glam::DVec3>,
+    sums: Vec<crate::mesh::gradient::VertexSum>,
+    added: Vec<crate::mesh::gradient::AddedSum>,
+}
+
+/// This rank's per-tet gradients and vertex sums of the scene's field (`None` for a cell
+/// field: the frame then reports that shading needs a point field).
+fn local_gradients(mesh: &Mesh, scene: &Scene) -> Result<Option<LocalGradients>> {
+    use crate::mesh::gradient::Gradients;
     let s = crate::render::scene_scalars(mesh, scene)?;
     let crate::traverse::Scalars::Point(v) = s.scalars() else {
-        return Ok(Vec::new());
+        return Ok(None);
     };
-    let cells = crate::mesh::gradient::Gradients::cells(mesh, v);
-    let sums = crate::mesh::gradient::Gradients::vertex_sums(mesh, &cells);
+    let cells = Gradients::cells(mesh, v);
+    let sums = if scene.compositing().smooth_gradients() {
+        Gradients::vertex_sums(mesh, &cells)
+    } else {
+        Vec::new()
+    };
+    Ok(Some(LocalGradients {
+        cells,
+        sums,
+        added: Vec::new(),
+    }))
+}
+
+/// The sums at the vertices of this rank's boundary faces, as words (see [`SUM_WORDS`]).
+fn boundary_words(mesh: &Mesh, sums: &[crate::mesh::gradient::VertexSum]) -> Vec<f64> {
     let mut on_boundary = vec![false; mesh.points().len()];
     for f in &mesh.adjacency().boundary {
         let t = mesh.tets()[f.tet() as usize];
@@ -672,9 +705,8 @@ fn boundary_sums(mesh: &Mesh, scene: &Scene) -> Result<Vec<f64>> {
     }
     let mut out = Vec::new();
     for (i, b) in on_boundary.iter().enumerate() {
-        if *b {
+        if let (true, Some(x)) = (*b, sums.get(i)) {
             let p = mesh.points()[i];
-            let x = sums[i];
             out.extend_from_slice(&[
                 p.x,
                 p.y,
@@ -686,7 +718,7 @@ fn boundary_sums(mesh: &Mesh, scene: &Scene) -> Result<Vec<f64>> {
             ]);
         }
     }
-    Ok(out)
+    out
 }
 
 /// The other ranks' sums at this rank's boundary vertices (matched by their coordinates,
@@ -719,24 +751,6 @@ fn matching_sums(mesh: &Mesh, got: &[Vec<f64>], me: usize) -> Vec<crate::mesh::g
         }
     }
     out
-}
-
-/// The largest gradient magnitude of this rank's cells, as a render would compute it.
-fn local_max_gradient(
-    mesh: &Mesh,
-    scene: &Scene,
-    added: &[crate::mesh::gradient::AddedSum],
-) -> Result<f64> {
-    let s = crate::render::scene_scalars(mesh, scene)?;
-    match s.scalars() {
-        crate::traverse::Scalars::Point(v) => Ok(crate::render::max_gradient(
-            mesh,
-            v,
-            scene.compositing().smooth_gradients(),
-            added,
-        )),
-        crate::traverse::Scalars::Cell(_) => Ok(0.0),
-    }
 }
 
 /// Rows `[start, end)` of band `q` of `n` over `h` rows (as even as integers allow).

@@ -24,7 +24,7 @@ pub struct VertexSum {
     pub weight: f64,
 }
 
-/// Sums to add to one vertex's own (see [`Gradients::compute_adding`]).
+/// Sums to add to one vertex's own (see [`Gradients::from_sums`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AddedSum {
     /// The vertex.
@@ -64,7 +64,9 @@ pub fn barycentric(p: [DVec3; 4], x: DVec3) -> Option<[f64; 4]> {
 impl Gradients {
     /// Compute per-tet gradients of `s` (one value per point), and vertex gradients if `smooth`.
     pub fn compute(mesh: &Mesh, s: &[f64], smooth: bool) -> Gradients {
-        Self::compute_adding(mesh, s, smooth, &[])
+        let cell = Self::cells(mesh, s);
+        let sums = smooth.then(|| Self::vertex_sums(mesh, &cell));
+        Self::from_sums(cell, sums, &[])
     }
 
     /// The per-tet gradients of `s` (one value per point).
@@ -94,13 +96,16 @@ impl Gradients {
         sums
     }
 
-    /// [`Gradients::compute`] with `extra` sums added to the vertices' own before the
-    /// division: the tets of other ranks around a vertex on a piece boundary (a distributed
-    /// render), so that its gradient is the whole mesh's.
-    pub fn compute_adding(mesh: &Mesh, s: &[f64], smooth: bool, extra: &[AddedSum]) -> Gradients {
-        let cell = Self::cells(mesh, s);
-        let vertex = smooth.then(|| {
-            let mut sums = Self::vertex_sums(mesh, &cell);
+    /// The gradients of per-tet gradients `cell` and, when given, the vertices' sums
+    /// ([`Gradients::vertex_sums`] of `cell`) with `extra` sums added before the division:
+    /// the tets of other ranks around a vertex on a piece boundary (a distributed render),
+    /// so that its gradient is the whole mesh's. `sums: None`: no vertex gradients.
+    pub fn from_sums(
+        cell: Vec<DVec3>,
+        sums: Option<Vec<VertexSum>>,
+        extra: &[AddedSum],
+    ) -> Gradients {
+        let vertex = sums.map(|mut sums| {
             for a in extra {
                 if let Some(s) = sums.get_mut(a.vertex as usize) {
                     s.weighted += a.sum.weighted;

@@ -200,37 +200,24 @@ impl FigureData {
 /// the legend, axes and title on the finished image ([`overlay::apply`]).
 pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
     let figure = FigureData::of_mesh(tracer.mesh(), scene);
-    prepare_frame_with(
-        tracer,
-        scene,
-        opts,
-        &FrameOverrides::default(),
-        &figure,
-        |frame, scene| drive(frame, scene, opts, &figure),
-    )
+    let over = FrameOverrides {
+        figure: Some(&figure),
+        ..Default::default()
+    };
+    prepare_frame(tracer, scene, opts, &over, |frame, scene| {
+        drive(frame, scene, opts, &figure)
+    })
 }
 
 /// The frame of `scene` on `tracer` as [`render_with`] prepares it (transfer function
-/// fitted to the field's range, the Riemann step checked, gradients, occluders), handed to
-/// `f` with the fitted scene. `max_grad` replaces the gradients' largest magnitude (a
-/// distributed render uses the largest over all ranks).
+/// fitted to the field's range, the Riemann step checked, gradients, occluders, the
+/// outline's box as an occluder), handed to `f` with the fitted scene; `over` replaces
+/// what a distributed render computes over all ranks.
 pub(crate) fn prepare_frame<R>(
     tracer: &Tracer,
     scene: &Scene,
     opts: &RenderOptions,
     over: &FrameOverrides,
-    f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
-) -> Result<R> {
-    prepare_frame_with(tracer, scene, opts, over, &FigureData::default(), f)
-}
-
-/// [`prepare_frame`] with the figure's data (the outline's box becomes an occluder).
-fn prepare_frame_with<R>(
-    tracer: &Tracer,
-    scene: &Scene,
-    opts: &RenderOptions,
-    over: &FrameOverrides,
-    figure: &FigureData,
     f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
 ) -> Result<R> {
     let range = scene.fit.as_ref().and_then(|_| {
@@ -246,14 +233,16 @@ fn prepare_frame_with<R>(
         check_riemann_step(step, lo, hi, &scene.camera)?;
     }
     let compositing = scene.compositing();
+    let computed;
     let grads = match (compositing.needs_gradients(), tracer.scalars()) {
         (false, _) => None,
-        (true, Scalars::Point(s)) => Some(Gradients::compute_adding(
-            tracer.mesh(),
-            s,
-            compositing.smooth_gradients(),
-            over.vertex_sums,
-        )),
+        (true, Scalars::Point(s)) => match over.gradients {
+            Some(g) => Some(g),
+            None => {
+                computed = Gradients::compute(tracer.mesh(), s, compositing.smooth_gradients());
+                Some(&computed)
+            }
+        },
         (true, Scalars::Cell(_)) => {
             return Err(Error::Field(format!(
                 "field '{}' is a cell field (constant per tet): isosurfaces and shading need a point field",
@@ -261,7 +250,7 @@ fn prepare_frame_with<R>(
             )))
         }
     };
-    let bound = grads.as_ref().map(|g| MeshGradients::new(tracer.mesh(), g));
+    let bound = grads.map(|g| MeshGradients::new(tracer.mesh(), g));
     let regions = match scene.sampling {
         Sampling::Adaptive(_) => Some(
             tracer
@@ -270,9 +259,10 @@ fn prepare_frame_with<R>(
         ),
         Sampling::Full => None,
     };
+    let no_figure = FigureData::default();
     frame_source(
         tracer,
-        figure,
+        over.figure.unwrap_or(&no_figure),
         bound.as_ref().map(|b| b as &dyn GradientField),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
@@ -283,26 +273,17 @@ fn prepare_frame_with<R>(
     )
 }
 
-/// What a distributed render changes in a rank's frame: the gradients' largest magnitude
-/// over all ranks, and the other ranks' gradient sums at vertices on piece boundaries.
+/// What a caller puts into a frame instead of what [`prepare_frame`] would compute or
+/// leave out: the figure's data (the outline), and for a distributed render the gradients
+/// (vertex gradients completed across ranks) and their largest magnitude over all ranks.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct FrameOverrides<'a> {
+    /// The figure's data (`None`: no outline).
+    pub figure: Option<&'a FigureData>,
     /// Replaces the gradients' largest magnitude.
     pub max_grad: Option<f64>,
-    /// Added to the vertices' gradient sums (see [`Gradients::compute_adding`]).
-    pub vertex_sums: &'a [crate::mesh::gradient::AddedSum],
-}
-
-/// The largest gradient magnitude of point scalars `s` on `mesh` (vertex gradients when
-/// `smooth`), as a frame's gradient-modulated shading uses it.
-pub(crate) fn max_gradient(
-    mesh: &Mesh,
-    s: &[f64],
-    smooth: bool,
-    extra: &[crate::mesh::gradient::AddedSum],
-) -> f64 {
-    let g = Gradients::compute_adding(mesh, s, smooth, extra);
-    MeshGradients::new(mesh, &g).max_magnitude()
+    /// The gradients to use (`None`: computed from the frame's scalars).
+    pub gradients: Option<&'a Gradients>,
 }
 
 /// Render any [`RaySource`] (tet walker or grid marcher) with `compositing` over the
