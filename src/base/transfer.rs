@@ -35,6 +35,24 @@ pub struct Knot {
     pub alpha: f64,
 }
 
+/// A scalar range `[lo, hi)` on which a transfer function's extinction is zero (see
+/// [`TransferFunction::transparent_ranges`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransparentRange {
+    /// Lowest scalar of the range (may be −∞).
+    pub lo: f64,
+    /// First scalar above it, excluded (may be +∞).
+    pub hi: f64,
+}
+
+impl TransparentRange {
+    /// Whether every scalar in `[min, max]` lies in the range.
+    #[inline]
+    pub fn holds(&self, min: f64, max: f64) -> bool {
+        self.lo <= min && max < self.hi
+    }
+}
+
 /// A piecewise-linear transfer function in (rgb, κ). Knots are sorted by `s`; two knots
 /// with the same `s` make a step.
 #[derive(Debug, Clone, PartialEq)]
@@ -430,6 +448,32 @@ impl TransferFunction {
     #[inline]
     pub fn lin_right(&self, s: f64) -> usize {
         self.knots.partition_point(|k| k.s <= s)
+    }
+
+    /// The scalar ranges where the extinction is zero, sorted and disjoint: each
+    /// `[lo, hi)` is a maximal run of pieces with κ = 0 at both ends (so throughout, κ being
+    /// linear in a piece and clamped at 0). A segment whose scalars all lie in one range
+    /// absorbs and emits nothing. `hi` is excluded: at a knot the value is the right limit,
+    /// which may be a step up. Infinite extensions count only when constant.
+    pub fn transparent_ranges(&self) -> Vec<TransparentRange> {
+        let zero_at = |l: &Lin, s: f64| {
+            if s.is_infinite() {
+                l.dk == 0.0 && l.k0 <= 0.0
+            } else {
+                l.at(s).1 == 0.0
+            }
+        };
+        let mut out: Vec<TransparentRange> = Vec::new();
+        for l in &self.lins {
+            if !(l.lo < l.hi && zero_at(l, l.lo) && zero_at(l, l.hi)) {
+                continue;
+            }
+            match out.last_mut() {
+                Some(r) if r.hi == l.lo => r.hi = l.hi,
+                _ => out.push(TransparentRange { lo: l.lo, hi: l.hi }),
+            }
+        }
+        out
     }
 
     /// [`Self::lin_right`], trying `hint` first (along a ray the scalar changes little, so the

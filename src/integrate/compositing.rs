@@ -265,6 +265,9 @@ pub struct PixelSetup<'a> {
     pub samples_per_pixel: u32,
     /// Where those rays go and how they are weighted (box or tent).
     pub pixel_filter: crate::base::camera::PixelFilter,
+    /// Cells the exact DVR integrator skips (transparent over their scalar range; `None`:
+    /// none known).
+    pub transparent: Option<&'a super::skip::TransparentCells>,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -294,6 +297,7 @@ impl<'a> PixelSetup<'a> {
     pub fn dvr(&self, early_termination: f64) -> super::ExactDvr<'a> {
         let mut s = super::ExactDvr::new(self.tf, early_termination);
         s.depth = self.probe();
+        s.transparent = self.transparent;
         s
     }
 

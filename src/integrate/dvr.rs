@@ -16,6 +16,7 @@
 //! Reference: P. L. Williams, N. Max, "A volume density optical model", 1992 VolVis;
 //! N. Max, "Optical models for direct volume rendering", IEEE TVCG 1(2), 1995.
 
+use super::skip::TransparentCells;
 use super::{Accum, Flow, Segment, SegmentSink};
 use crate::base::transfer::TransferFunction;
 
@@ -32,10 +33,18 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
     let em = expm1_neg(tau);
     let (o, t) = (-em, 1.0 + em);
     if ca == cb {
-        return (ca.map(|c| c * o), t);
+        return ([ca[0] * o, ca[1] * o, ca[2] * o], t);
     }
     let (p, q) = pq(a, b, tau, o, ka.max(kb) * h);
-    ([0, 1, 2].map(|k| ca[k] * p + cb[k] * q), t)
+    // Written out rather than `[0, 1, 2].map(..)`, which the inliner may leave as a call.
+    (
+        [
+            ca[0] * p + cb[0] * q,
+            ca[1] * p + cb[1] * q,
+            ca[2] * p + cb[2] * q,
+        ],
+        t,
+    )
 }
 
 /// `exp(−x) − 1` for `x ≥ 0`: a Taylor polynomial below 0.125 (degree 10, truncation below
@@ -44,67 +53,114 @@ pub fn integrate_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> 
 pub fn expm1_neg(x: f64) -> f64 {
     if x < 0.125 {
         let y = -x;
-        // Horner form of Σ_{n=1..10} yⁿ/n!.
-        let mut p = 1.0 / 3_628_800.0;
-        p = p * y + 1.0 / 362_880.0;
-        p = p * y + 1.0 / 40_320.0;
-        p = p * y + 1.0 / 5_040.0;
-        p = p * y + 1.0 / 720.0;
-        p = p * y + 1.0 / 120.0;
-        p = p * y + 1.0 / 24.0;
-        p = p * y + 1.0 / 6.0;
-        p = p * y + 0.5;
-        p = p * y + 1.0;
-        p * y
+        // Σ_{n=1..10} yⁿ/n! = y·Σ_{n=0..9} yⁿ/(n+1)!, the inner sum in Estrin's scheme (pairs,
+        // then y², y⁴, y⁸): 4 dependent multiply-adds instead of Horner's 10.
+        const C: [f64; 10] = [
+            1.0,
+            0.5,
+            1.0 / 6.0,
+            1.0 / 24.0,
+            1.0 / 120.0,
+            1.0 / 720.0,
+            1.0 / 5_040.0,
+            1.0 / 40_320.0,
+            1.0 / 362_880.0,
+            1.0 / 3_628_800.0,
+        ];
+        let y2 = y * y;
+        let y4 = y2 * y2;
+        let y8 = y4 * y4;
+        let a0 = C[0] + C[1] * y;
+        let a1 = C[2] + C[3] * y;
+        let a2 = C[4] + C[5] * y;
+        let a3 = C[6] + C[7] * y;
+        let a4 = C[8] + C[9] * y;
+        let b0 = a0 + a1 * y2;
+        let b1 = a2 + a3 * y2;
+        (b0 + b1 * y4 + a4 * y8) * y
     } else {
         (-x).exp_m1()
     }
 }
 
-/// Below this optical depth `P` comes from its moment series (truncation error < τ⁷/5040).
+/// Below this optical depth `P` comes from its moment series (truncation error < τ⁷/5040,
+/// at most 2e-11 at τ = 0.1).
 pub const SERIES_TAU: f64 = 0.1;
 
-/// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`.
+/// Below this optical depth the series stops after `n = 4` (truncation error < τ⁵/120,
+/// at most 2e-11 here, the same bound as the full series at [`SERIES_TAU`]).
+pub const SHORT_SERIES_TAU: f64 = 0.019;
+
+/// `P` of the module docs for `E(x) = a x + b x²` from its moment series, truncated after
+/// the term `n = N` (4 or 6):
+/// `P = ∫₀¹ (1 − e^{−E}) dx = Σ_{n≥1} (−1)^{n+1} m_n / n!`,
+/// `m_n = ∫₀¹ (a x + b x²)^n dx = Σ_j C(n, j) a^{n−j} b^j / (n + j + 1)`, `0 ≤ E ≤ τ`.
+/// An alternating series of decreasing terms for `τ < 1`: the truncation error is below
+/// the first term left out, `τ^{N+1}/(N+1)!`. Regrouped as `P = Σ_j b^j Q_j(a)`, each
+/// `Q_j` in Horner form with the coefficients `(−1)^{n+1} C(n, j) / (n! (n + j + 1))`,
+/// `n = j + k`; the `N = 4` polynomials are the `N = 6` ones cut after `n = 4`.
 #[inline(always)]
-fn pq(a: f64, b: f64, tau: f64, opacity: f64, m: f64) -> (f64, f64) {
-    if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
-        // P = ∫₀¹ (1 − e^{−E}) dx = Σ_{n≥1} (−1)^{n+1} m_n / n!,
-        // m_n = ∫₀¹ (a x + b x²)^n dx = Σ_j C(n, j) a^{n−j} b^j / (n + j + 1); 0 ≤ E ≤ τ.
-        // Truncated after n = 6 and regrouped as P = Σ_j b^j Q_j(a), each Q_j in Horner form
-        // with the coefficients (−1)^{n+1} C(n, j) / (n! (n + j + 1)), n = j + k.
+fn series_p<const N: usize>(a: f64, b: f64) -> f64 {
+    if N == 4 {
         let q0 = a
             * (0.5
                 + a * (-0.16666666666666666
-                    + a * (0.041666666666666664
-                        + a * (-0.008333333333333333
-                            + a * (0.001388888888888889 + a * -0.0001984126984126984)))));
-        let q1 = 0.3333333333333333
-            + a * (-0.25
-                + a * (0.1
-                    + a * (-0.027777777777777776
-                        + a * (0.005952380952380952 + a * -0.0010416666666666667))));
-        let q2 = -0.1
-            + a * (0.08333333333333333
-                + a * (-0.03571428571428571
-                    + a * (0.010416666666666666 + a * -0.0023148148148148147)));
-        let q3 = 0.023809523809523808
-            + a * (-0.020833333333333332 + a * (0.009259259259259259 + a * -0.002777777777777778));
-        let q4 = -0.004629629629629629 + a * (0.004166666666666667 + a * -0.001893939393939394);
-        let q5 = 0.0007575757575757576 + a * -0.0006944444444444445;
-        let q6 = -0.00010683760683760684;
-        let p = q0 + b * (q1 + b * (q2 + b * (q3 + b * (q4 + b * (q5 + b * q6)))));
-        let q = opacity - p;
-        return (p, q.max(0.0));
+                    + a * (0.041666666666666664 + a * -0.008333333333333333)));
+        let q1 = 0.3333333333333333 + a * (-0.25 + a * (0.1 + a * -0.027777777777777776));
+        let q2 = -0.1 + a * (0.08333333333333333 + a * -0.03571428571428571);
+        let q3 = 0.023809523809523808 + a * -0.020833333333333332;
+        let q4 = -0.004629629629629629;
+        return q0 + b * (q1 + b * (q2 + b * (q3 + b * q4)));
     }
+    let q0 = a
+        * (0.5
+            + a * (-0.16666666666666666
+                + a * (0.041666666666666664
+                    + a * (-0.008333333333333333
+                        + a * (0.001388888888888889 + a * -0.0001984126984126984)))));
+    let q1 = 0.3333333333333333
+        + a * (-0.25
+            + a * (0.1
+                + a * (-0.027777777777777776
+                    + a * (0.005952380952380952 + a * -0.0010416666666666667))));
+    let q2 = -0.1
+        + a * (0.08333333333333333
+            + a * (-0.03571428571428571 + a * (0.010416666666666666 + a * -0.0023148148148148147)));
+    let q3 = 0.023809523809523808
+        + a * (-0.020833333333333332 + a * (0.009259259259259259 + a * -0.002777777777777778));
+    let q4 = -0.004629629629629629 + a * (0.004166666666666667 + a * -0.001893939393939394);
+    let q5 = 0.0007575757575757576 + a * -0.0006944444444444445;
+    let q6 = -0.00010683760683760684;
+    q0 + b * (q1 + b * (q2 + b * (q3 + b * (q4 + b * (q5 + b * q6)))))
+}
+
+/// `P` and `Q` of the module docs for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`,
+/// `opacity = 1 − e^{−τ}`. Only `P` is computed; `Q = opacity − P` (its absolute error is
+/// then a rounding of `opacity`, about 1e-16, which is what the colour needs).
+#[inline(always)]
+fn pq(a: f64, b: f64, tau: f64, opacity: f64, m: f64) -> (f64, f64) {
+    let p = if tau <= SHORT_SERIES_TAU && m <= 2.0 * SHORT_SERIES_TAU {
+        series_p::<4>(a, b)
+    } else if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
+        series_p::<6>(a, b)
+    } else {
+        quadrature_p(a, b, m)
+    };
+    (p, (opacity - p).max(0.0))
+}
+
+/// `P` by 3-point Gauss–Legendre on sub-intervals of optical depth ≤ 0.25 (relative error
+/// about 1e-10).
+#[inline(never)]
+fn quadrature_p(a: f64, b: f64, m: f64) -> f64 {
     let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
     let w = 1.0 / n as f64;
-    let et = (-tau).exp();
-    let (mut p, mut q) = (0.0, 0.0);
+    let mut p = 0.0;
     for j in 0..n {
         let x0 = j as f64 * w;
         let e0 = a * x0 + b * x0 * x0;
         if e0 > 46.0 {
-            // e^{-E} < 1e-20 from here on: P gains the rest of the width, Q nothing.
+            // e^{-E} < 1e-20 from here on: P gains the rest of the width.
             p += 1.0 - x0;
             break;
         }
@@ -112,17 +168,9 @@ fn pq(a: f64, b: f64, tau: f64, opacity: f64, m: f64) -> (f64, f64) {
             let x = x0 + GL_X[k] * w;
             let e = a * x + b * x * x;
             p += GL_W[k] * w * -(-e).exp_m1();
-            let d = (tau - e).max(0.0);
-            q += GL_W[k]
-                * w
-                * if d < 30.0 {
-                    et * d.exp_m1()
-                } else {
-                    (-e).exp() - et
-                };
         }
     }
-    (p, q)
+    p
 }
 
 /// Records the ray distance where the accumulated opacity first reaches a threshold.
@@ -181,6 +229,8 @@ pub struct ExactDvr<'a> {
     pub acc: Accum,
     /// Optional depth output.
     pub depth: Option<DepthProbe>,
+    /// Cells whose segments are dropped unseen (transparent over their scalar range).
+    pub transparent: Option<&'a TransparentCells>,
     hint: usize,
 }
 
@@ -192,6 +242,7 @@ impl<'a> ExactDvr<'a> {
             early_termination,
             acc: Accum::default(),
             depth: None,
+            transparent: None,
             hint: 0,
         }
     }
@@ -386,6 +437,9 @@ impl ExactDvr<'_> {
 impl SegmentSink for ExactDvr<'_> {
     #[inline(always)]
     fn segment(&mut self, seg: &Segment) -> Flow {
+        if self.transparent.is_some_and(|m| m.contains(seg.cell)) {
+            return Flow::Continue;
+        }
         match self.single_piece(seg) {
             Some(p) => self.piece(&p),
             None => self.split_segment(seg),
@@ -448,6 +502,9 @@ mod tests {
             (0.1, 0.5, 1.5),
             (0.02, 4.9, 0.1),
             (0.101, 1.0, 0.99),
+            (0.018, 1.0, 1.0),
+            (0.01, 0.0, 3.7),
+            (0.019, 2.0, 0.0),
         ] {
             let (ca, cb) = ([1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
             let (c, _) = integrate_piece(h, ka, kb, ca, cb);
@@ -459,6 +516,25 @@ mod tests {
                     "{h} {ka} {kb}: {c:?} vs {rc:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn short_series_within_its_bound() {
+        // At and below the short series' threshold, cutting after n = 4 moves P by less
+        // than the stated bound τ⁵/120 ≤ 2e-11.
+        for &(a, b) in &[
+            (0.019, 0.0),
+            (0.0, 0.019),
+            (0.038, -0.019),
+            (0.01, 0.009),
+            (0.002, 0.0001),
+        ] {
+            let tau: f64 = a + b;
+            let (p4, p6) = (series_p::<4>(a, b), series_p::<6>(a, b));
+            let bound = tau.powi(5) / 120.0;
+            assert!((p4 - p6).abs() <= bound, "{a} {b}: {p4} vs {p6}");
+            assert!(bound <= 2.1e-11);
         }
     }
 

@@ -6,7 +6,8 @@
 //! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one);
 //! - [`composite::Composite`]: shaded DVR and transparent isosurfaces (first hit);
 //! - [`mip::Mip`], [`average::Average`], [`average::Xray`]: single-value modes;
-//! - [`back_to_front::BackToFront`]: back-to-front compositing (equivalence check).
+//! - [`back_to_front::BackToFront`]: back-to-front compositing (equivalence check);
+//! - [`skip::TransparentCells`]: the cells the exact integrator may skip.
 
 pub mod average;
 pub mod back_to_front;
@@ -18,6 +19,7 @@ pub mod mip;
 pub mod riemann;
 pub mod segment;
 pub mod shading;
+pub mod skip;
 
 pub use compositing::{Compositing, PixelIntegrator, PixelValue};
 pub use dvr::ExactDvr;
@@ -48,10 +50,11 @@ impl Accum {
     /// already accumulated (front to back): `C += T·c`, `T *= t`.
     #[inline(always)]
     pub fn add(&mut self, c: [f64; 3], t: f64) {
-        for (acc, x) in self.color.iter_mut().zip(c) {
-            *acc += self.transmittance * x;
-        }
-        self.transmittance *= t;
+        let tr = self.transmittance;
+        self.color[0] += tr * c[0];
+        self.color[1] += tr * c[1];
+        self.color[2] += tr * c[2];
+        self.transmittance = tr * t;
     }
     /// Accumulated opacity `1 − T`.
     #[inline]

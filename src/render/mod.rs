@@ -377,6 +377,13 @@ fn frame_source<Src: RaySource, R>(
         ));
     }
     check_image_memory(scene.width(), scene.height())?;
+    // Empty-space skipping: only the exact DVR integrator uses it (the other schemes see
+    // every segment, and the surfaces' volume is shaded).
+    let tf = &scene.transfer_function;
+    let transparent = match compositing {
+        Compositing::Dvr { .. } => src.transparent_cells(&tf.transparent_ranges()),
+        _ => None,
+    };
     let setup = PixelSetup {
         compositing,
         tf: &scene.transfer_function,
@@ -386,6 +393,7 @@ fn frame_source<Src: RaySource, R>(
         clip: &scene.clipping,
         samples_per_pixel: scene.samples_per_pixel,
         pixel_filter: scene.pixel_filter,
+        transparent: transparent.as_ref(),
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

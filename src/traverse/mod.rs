@@ -30,6 +30,8 @@ pub mod walk;
 pub use crate::base::ray::Ray;
 pub use tracer::{EntryStrategy, Scalars, TraceScratch, TraceStats, Tracer};
 
+use crate::base::transfer::TransparentRange;
+use crate::integrate::skip::TransparentCells;
 use crate::integrate::SegmentSink;
 
 /// Anything that turns a ray into segments pushed front to back into a sink: the tet walker
@@ -46,6 +48,13 @@ pub trait RaySource: Sync {
         scratch: &mut Self::Scratch,
         stats: &mut TraceStats,
     );
+    /// The cells (numbered as in this source's segments) whose whole scalar range lies in
+    /// one of `ranges`, for the exact integrator to skip; `None` when there are none or the
+    /// source does not know its cells' ranges (the default).
+    fn transparent_cells(&self, ranges: &[TransparentRange]) -> Option<TransparentCells> {
+        let _ = ranges;
+        None
+    }
 }
 
 impl RaySource for Tracer<'_> {
@@ -58,5 +67,22 @@ impl RaySource for Tracer<'_> {
         stats: &mut TraceStats,
     ) {
         self.trace(ray, sink, scratch, stats)
+    }
+    fn transparent_cells(&self, ranges: &[TransparentRange]) -> Option<TransparentCells> {
+        let mesh = self.mesh();
+        let tets = mesh.tets();
+        match self.scalars() {
+            Scalars::Point(s) => TransparentCells::build(tets.len(), ranges, |c| {
+                let v = tets[c].map(|i| s[i as usize]);
+                if v.iter().any(|x| x.is_nan()) {
+                    return (f64::NAN, f64::NAN);
+                }
+                (
+                    v[0].min(v[1]).min(v[2].min(v[3])),
+                    v[0].max(v[1]).max(v[2].max(v[3])),
+                )
+            }),
+            Scalars::Cell(s) => TransparentCells::build(tets.len(), ranges, |c| (s[c], s[c])),
+        }
     }
 }

@@ -3,7 +3,8 @@
 //! Where the passes start is an [`EntryStrategy`], chosen per ray from what the tracer
 //! knows (the frame's tile lists, convexity, whether the origin may be inside):
 //! - [`EntryStrategy::TileList`]: the ray's tile lists its candidate faces; all are tested
-//!   and the entering crossings walked in `(t, face)` order;
+//!   and the entering crossings walked in `(t, face)` order (on a convex mesh the previous
+//!   ray's entry face is tried first: when the ray enters through it, it is the only entry);
 //! - [`EntryStrategy::Convex`]: a convex mesh is entered at most once; the previous ray's
 //!   entry face is tried first, then the BVH;
 //! - [`EntryStrategy::Stream`]: entries from the BVH one at a time, closest first, each beyond
@@ -22,7 +23,7 @@ use super::bvh::{BoundaryBvh, EntryQuery};
 use super::crossing::{face_crossing, FaceHit};
 use super::frame::RayFrame;
 use super::raster::EntryRaster;
-use super::walk::PassEnd;
+use super::walk::{PassArgs, PassEnd};
 use crate::base::error::{Error, Result};
 use crate::base::ray::Ray;
 use crate::integrate::{Flow, Segment, SegmentSink};
@@ -131,6 +132,52 @@ struct Passes<'f, 's, S> {
     sink: &'s mut S,
     steps: u64,
     any: bool,
+    /// Passes walked.
+    passes: u64,
+}
+
+impl<'f, 's, S: SegmentSink> Passes<'f, 's, S> {
+    /// The state before the first pass of `ray` (steps bounded by the tet count).
+    fn new(frame: &'f RayFrame, ray: &Ray, sink: &'s mut S, tets: usize) -> Self {
+        Passes {
+            frame,
+            t_max: ray.t_max,
+            sink,
+            steps: tets as u64 + 8,
+            any: false,
+            passes: 0,
+        }
+    }
+
+    /// The walk of pass `start`, counted.
+    fn args<'x>(&'x mut self, start: &'x PassStart, stats: &mut TraceStats) -> PassArgs<'x, S> {
+        stats.passes += 1;
+        self.passes += 1;
+        PassArgs {
+            frame: self.frame,
+            hit: &start.hit,
+            t_floor: start.t_floor,
+            t_max: self.t_max,
+            sink: self.sink,
+            steps_left: &mut self.steps,
+        }
+    }
+
+    /// End a pass that ended as `end`.
+    fn end(&mut self, end: PassEnd) -> PassEnd {
+        self.any |= end.hit;
+        self.sink.pass_end();
+        end
+    }
+
+    /// The ray's counters, once its passes are walked (`started_inside`: it started in
+    /// the origin's tet, already counted as a hit).
+    fn count(&self, started_inside: bool, stats: &mut TraceStats) {
+        if self.any && !started_inside {
+            stats.rays_hit += 1;
+        }
+        stats.reentries += self.passes.saturating_sub(1);
+    }
 }
 
 /// Traces rays through a mesh with one choice of scalar.
@@ -257,36 +304,14 @@ impl<'a> Tracer<'a> {
         stats: &mut TraceStats,
     ) {
         stats.rays += 1;
-        let passes_before = stats.passes;
         let frame = RayFrame::new(ray);
-        let mut w = Passes {
-            frame: &frame,
-            t_max: ray.t_max,
-            sink,
-            steps: self.mesh.num_tets() as u64 + 8,
-            any: false,
-        };
+        let mut w = Passes::new(&frame, ray, sink, self.mesh.num_tets());
         let mut started_inside = false;
         match self.strategy(ray) {
-            EntryStrategy::TileList(cands) => {
+            s @ (EntryStrategy::TileList(_) | EntryStrategy::Convex) => {
                 let hits = &mut scratch.hits;
-                hits.clear();
-                for &f in cands {
-                    if let Some(h) = face_crossing(&frame, self.mesh.points(), self.mesh.tets(), f)
-                    {
-                        if h.entering && h.t >= 0.0 && h.t <= ray.t_max {
-                            hits.push(h);
-                        }
-                    }
-                }
-                stats.faces_tested += cands.len() as u64;
-                hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.face.cmp(&b.face)));
-                self.walk_sorted(hits, |_, _| true, &mut w, stats);
-            }
-            EntryStrategy::Convex => {
-                if let Some(hit) = self.convex_entry(&frame, ray.t_max, scratch, stats) {
-                    self.pass(&mut w, PassStart { hit, t_floor: 0.0 }, stats);
-                }
+                self.entries(s, &frame, ray.t_max, hits, &mut scratch.last_entry, stats);
+                self.walk_sorted(hits, |_, _| true, f64::NEG_INFINITY, &mut w, stats);
             }
             EntryStrategy::Stream => {
                 let q = EntryQuery {
@@ -318,11 +343,49 @@ impl<'a> Tracer<'a> {
             }
             EntryStrategy::Line => self.line(scratch, &mut w, stats),
         }
-        if w.any && !started_inside {
-            stats.rays_hit += 1;
+        w.count(started_inside, stats);
+    }
+
+    /// The entries of a ray whose strategy finds them up front (`TileList` or `Convex`)
+    /// into `hits`, sorted by `(t, face)`: the tile's entering crossings at
+    /// `0 ≤ t ≤ t_max`, or a convex mesh's single entry.
+    fn entries(
+        &self,
+        strategy: EntryStrategy,
+        frame: &RayFrame,
+        t_max: f64,
+        hits: &mut Vec<FaceHit>,
+        last_entry: &mut Option<FaceRef>,
+        stats: &mut TraceStats,
+    ) {
+        hits.clear();
+        match strategy {
+            EntryStrategy::TileList(cands) => {
+                let convex = self.mesh.is_convex();
+                if convex {
+                    if let Some(h) = self.hinted_entry(frame, t_max, *last_entry, stats) {
+                        hits.push(h);
+                        return;
+                    }
+                }
+                for &f in cands {
+                    if let Some(h) = face_crossing(frame, self.mesh.points(), self.mesh.tets(), f) {
+                        if h.entering && h.t >= 0.0 && h.t <= t_max {
+                            hits.push(h);
+                        }
+                    }
+                }
+                stats.faces_tested += cands.len() as u64;
+                hits.sort_unstable_by(|a, b| a.t.total_cmp(&b.t).then(a.face.cmp(&b.face)));
+                if let (true, Some(h)) = (convex, hits.first()) {
+                    *last_entry = Some(h.face);
+                }
+            }
+            EntryStrategy::Convex => {
+                hits.extend(self.convex_entry(frame, t_max, last_entry, stats));
+            }
+            _ => {}
         }
-        let passes = stats.passes - passes_before;
-        stats.reentries += passes.saturating_sub(1);
     }
 
     /// Walk one pass and end it.
@@ -332,31 +395,20 @@ impl<'a> Tracer<'a> {
         start: PassStart,
         stats: &mut TraceStats,
     ) -> PassEnd {
-        stats.passes += 1;
-        let end = self.walk(
-            w.frame,
-            &start.hit,
-            start.t_floor,
-            w.t_max,
-            w.sink,
-            stats,
-            &mut w.steps,
-        );
-        w.any |= end.hit;
-        w.sink.pass_end();
-        end
+        let end = self.walk(w.args(&start, stats), stats);
+        w.end(end)
     }
 
     /// Walk the sorted entries `hits` for which `keep(index, hit)` holds, in order, each
-    /// pass starting no earlier than the end of the passes before.
+    /// pass starting no earlier than the end of the passes before (and `t_done`).
     fn walk_sorted<S: SegmentSink>(
         &self,
         hits: &[FaceHit],
         keep: impl Fn(usize, &FaceHit) -> bool,
+        mut t_done: f64,
         w: &mut Passes<'_, '_, S>,
         stats: &mut TraceStats,
     ) {
-        let mut t_done = f64::NEG_INFINITY;
         for (i, h) in hits.iter().enumerate() {
             if !keep(i, h) {
                 continue;
@@ -374,40 +426,48 @@ impl<'a> Tracer<'a> {
     }
 
     /// The single entry of a convex mesh: the previous ray's entry face when the ray
-    /// enters through it at `0 ≤ t ≤ t_max` (the exact crossing test makes any entering
-    /// crossing *the* entry), else the BVH's first entry.
+    /// enters through it ([`Self::hinted_entry`]), else the BVH's first entry.
     fn convex_entry(
         &self,
         frame: &RayFrame,
         t_max: f64,
-        scratch: &mut TraceScratch,
+        last_entry: &mut Option<FaceRef>,
         stats: &mut TraceStats,
     ) -> Option<FaceHit> {
         let mesh = self.mesh;
-        let hinted = scratch
-            .last_entry
-            .and_then(|f| face_crossing(frame, mesh.points(), mesh.tets(), f))
-            .filter(|h| h.entering && h.t >= 0.0 && h.t <= t_max);
-        let h = match hinted {
-            Some(h) => {
-                stats.faces_tested += 1;
-                Some(h)
-            }
-            None => {
+        let h = self
+            .hinted_entry(frame, t_max, *last_entry, stats)
+            .or_else(|| {
                 let q = EntryQuery {
                     t_lo: 0.0,
                     t_hi: t_max,
                     after: None,
                 };
                 let e = self.bvh.first_entry(frame, mesh.points(), mesh.tets(), &q);
-                stats.faces_tested += e.tested as u64 + scratch.last_entry.is_some() as u64;
+                stats.faces_tested += e.tested as u64;
                 e.hit
-            }
-        };
+            });
         if let Some(h) = h {
-            scratch.last_entry = Some(h.face);
+            *last_entry = Some(h.face);
         }
         h
+    }
+
+    /// On a convex mesh, the entry through face `last` (the previous ray's entry) when the
+    /// ray enters through it at `0 ≤ t ≤ t_max`: the exact crossing test makes any entering
+    /// crossing *the* entry, and neighbouring rays mostly share it.
+    fn hinted_entry(
+        &self,
+        frame: &RayFrame,
+        t_max: f64,
+        last: Option<FaceRef>,
+        stats: &mut TraceStats,
+    ) -> Option<FaceHit> {
+        let mesh = self.mesh;
+        let f = last?;
+        stats.faces_tested += 1;
+        face_crossing(frame, mesh.points(), mesh.tets(), f)
+            .filter(|h| h.entering && h.t >= 0.0 && h.t <= t_max)
     }
 
     /// Walk entries found one at a time by the BVH from `q` on; each next entry lies beyond
@@ -485,7 +545,7 @@ impl<'a> Tracer<'a> {
         let keep = |i: usize, h: &FaceHit| {
             h.entering && (h.t >= 0.0 || Some(i) == straddle) && h.t <= t_max
         };
-        self.walk_sorted(hits, keep, w, stats);
+        self.walk_sorted(hits, keep, f64::NEG_INFINITY, w, stats);
     }
 
     /// Start in tet `ot.tet`, which strictly contains the ray origin: the perturbed ray
@@ -521,6 +581,7 @@ impl<'a> Tracer<'a> {
             return None;
         }
         stats.passes += 1;
+        w.passes += 1;
         stats.origin_starts += 1;
         let l = FACE_VERTS[exit.face.face()];
         let lambda = ot.lambda;
@@ -559,7 +620,15 @@ impl<'a> Tracer<'a> {
         let mut t_end = exit.t;
         if nb != BOUNDARY {
             let h = exit.seen_from(FaceRef(nb), &ids, mesh.tets())?;
-            let end = self.walk(frame, &h, exit.t, t_max, sink, stats, &mut w.steps);
+            let a = PassArgs {
+                frame,
+                hit: &h,
+                t_floor: exit.t,
+                t_max,
+                sink,
+                steps_left: &mut w.steps,
+            };
+            let end = self.walk(a, stats);
             t_end = end.t_end;
             if end.flow == Flow::Stop {
                 sink.pass_end();

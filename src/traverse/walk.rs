@@ -21,8 +21,24 @@ pub struct PassEnd {
     pub hit: bool,
 }
 
+/// One pass to walk: where it starts, its limits, and where its segments go.
+pub(super) struct PassArgs<'a, S> {
+    /// The ray's projection frame.
+    pub frame: &'a RayFrame,
+    /// The boundary entry the pass starts from.
+    pub hit: &'a FaceHit,
+    /// Segments end no earlier than `max(t_floor, 0)`.
+    pub t_floor: f64,
+    /// The far limit.
+    pub t_max: f64,
+    /// The sink of the ray's segments.
+    pub sink: &'a mut S,
+    /// The steps the ray may still take (decremented).
+    pub steps_left: &'a mut u64,
+}
+
 impl Tracer<'_> {
-    /// Walk one pass from boundary entry `h`, producing segments with
+    /// Walk one pass from boundary entry `a.hit`, producing segments with
     /// `max(t_floor, 0) ≤ t ≤ t_max` (the one crossing `t_max` clipped there, after which
     /// the ray stops).
     ///
@@ -33,196 +49,297 @@ impl Tracer<'_> {
     /// face opposite `v0` iff `q2 < 0 < q1`, opposite `v1` iff `q0 < 0 < q2`, opposite `v2`
     /// iff `q1 < 0 < q0` (exactly one holds; Platis & Theoharis 2003 use the same decision
     /// with Plücker coordinates).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn walk<S: SegmentSink>(
-        &self,
-        frame: &RayFrame,
-        h: &FaceHit,
-        t_floor: f64,
-        t_max: f64,
-        sink: &mut S,
-        stats: &mut TraceStats,
-        steps_left: &mut u64,
-    ) -> PassEnd {
+    pub(super) fn walk<S: SegmentSink>(&self, a: PassArgs<S>, stats: &mut TraceStats) -> PassEnd {
         // One loop per kind of field, so that the step does not test it.
-        let (flow, t_end, hit) = match self.scalars() {
-            Scalars::Point(s) => {
-                self.walk_with::<S, false>(frame, h, t_floor, t_max, sink, stats, steps_left, s)
-            }
-            Scalars::Cell(c) => {
-                self.walk_with::<S, true>(frame, h, t_floor, t_max, sink, stats, steps_left, c)
-            }
-        };
-        PassEnd { flow, t_end, hit }
+        match self.scalars() {
+            Scalars::Point(s) => self.walk_with::<S, false>(a, stats, s),
+            Scalars::Cell(c) => self.walk_with::<S, true>(a, stats, c),
+        }
     }
 
-    /// [`Self::walk`] for point scalars (`CELL == false`, `values` per point) or cell
-    /// scalars (`values` per tet).
-    #[allow(clippy::too_many_arguments)]
+    /// The mesh arrays one step reads (`values` per point, or per tet when `CELL`).
+    fn walk_mesh<'m, const CELL: bool>(&'m self, values: &'m [f64]) -> WalkMesh<'m, CELL> {
+        let mesh = self.mesh();
+        WalkMesh {
+            points: mesh.points(),
+            tets: mesh.tets(),
+            nbrs: &mesh.adjacency().neighbors,
+            values,
+        }
+    }
+
+    /// [`Self::walk`] for point scalars (`CELL == false`) or cell scalars.
     fn walk_with<S: SegmentSink, const CELL: bool>(
         &self,
-        frame: &RayFrame,
-        h: &FaceHit,
-        t_floor: f64,
-        t_max: f64,
-        sink: &mut S,
+        a: PassArgs<S>,
         stats: &mut TraceStats,
-        steps_left: &mut u64,
         values: &[f64],
-    ) -> (Flow, f64, bool) {
-        let mesh = self.mesh();
-        let points = mesh.points();
-        let tets = mesh.tets();
-        let nbrs = &mesh.adjacency().neighbors;
-        let point_s: &[f64] = if CELL { &[] } else { values };
-        let cell_s = |t: u32| values.get(t as usize).copied().unwrap_or(0.0);
-        let sval = |id: u32| point_s.get(id as usize).copied().unwrap_or(0.0);
-        let mut tet = h.face.tet();
-        let mut fin = h.face.face();
-        let ids = tets[tet as usize];
+    ) -> PassEnd {
+        let m = self.walk_mesh::<CELL>(values);
+        let mut st = WalkState::start(&m, a.hit, a.t_floor, *a.steps_left);
+        let end = st.run(&m, a.frame, a.t_max, a.sink);
+        st.finish(a.steps_left, stats, end)
+    }
+}
+
+/// The arrays a walk step reads.
+struct WalkMesh<'m, const CELL: bool> {
+    points: &'m [glam::DVec3],
+    tets: &'m [[u32; 4]],
+    nbrs: &'m [[u32; 4]],
+    /// Scalars per point, or per tet when `CELL`.
+    values: &'m [f64],
+}
+
+impl<const CELL: bool> WalkMesh<'_, CELL> {
+    #[inline(always)]
+    fn point_scalar(&self, id: u32) -> f64 {
+        if CELL {
+            0.0
+        } else {
+            self.values.get(id as usize).copied().unwrap_or(0.0)
+        }
+    }
+    #[inline(always)]
+    fn cell_scalar(&self, t: u32) -> f64 {
+        self.values.get(t as usize).copied().unwrap_or(0.0)
+    }
+}
+
+/// How a step ended the pass: the flow and the distance where it ended.
+#[derive(Clone, Copy)]
+struct StepEnd {
+    flow: Flow,
+    t_end: f64,
+}
+
+/// A pass's walk between two steps: the current tet and the face it was entered through
+/// (its vertices in the cyclic order of sign `sigma` and the raw orientations of its
+/// edges), where the current segment starts, and the counters (kept here, in registers or
+/// the stack, and written back once).
+struct WalkState {
+    tet: u32,
+    fin: usize,
+    v: [FaceVertex; 3],
+    raw: [f64; 3],
+    sigma: i8,
+    t_in: f64,
+    s_in: f64,
+    any: bool,
+    steps: u64,
+    degenerate_resolved: u64,
+    crossings: u64,
+    lost: u64,
+}
+
+impl WalkState {
+    /// The state at boundary entry `h`, segments starting no earlier than `t_floor`.
+    #[inline(always)]
+    fn start<const CELL: bool>(m: &WalkMesh<CELL>, h: &FaceHit, t_floor: f64, steps: u64) -> Self {
+        let tet = h.face.tet();
+        let fin = h.face.face();
+        let ids = m.tets[tet as usize];
         let l = FACE_VERTS[fin];
-        let mut v = [0, 1, 2].map(|k| FaceVertex {
+        let v = [0, 1, 2].map(|k| FaceVertex {
             id: ids[l[k]],
             p: h.proj[k],
-            s: sval(ids[l[k]]),
+            s: m.point_scalar(ids[l[k]]),
         });
-        let mut raw = h.raw;
-        let sigma = h.sign;
-        let mut t_in = h.t.max(t_floor);
-        let mut s_in = if CELL {
-            cell_s(tet)
+        let s_in = if CELL {
+            m.cell_scalar(tet)
         } else {
             h.bary[0] * v[0].s + h.bary[1] * v[1].s + h.bary[2] * v[2].s
         };
-        let mut any = false;
-        // Counters live in registers during the walk and are written back once.
-        let mut steps = *steps_left;
-        let mut degenerate_resolved = 0u64;
-        let mut crossings = 0u64;
-        let mut lost = 0u64;
-        let result = loop {
-            if steps == 0 {
-                lost += 1;
-                break (Flow::Stop, t_in, any);
+        WalkState {
+            tet,
+            fin,
+            v,
+            raw: h.raw,
+            sigma: h.sign,
+            t_in: h.t.max(t_floor),
+            s_in,
+            any: false,
+            steps,
+            degenerate_resolved: 0,
+            crossings: 0,
+            lost: 0,
+        }
+    }
+
+    /// Steps until the pass ends.
+    #[inline(always)]
+    fn run<S: SegmentSink, const CELL: bool>(
+        &mut self,
+        m: &WalkMesh<CELL>,
+        frame: &RayFrame,
+        t_max: f64,
+        sink: &mut S,
+    ) -> StepEnd {
+        loop {
+            if let Some(e) = self.step(m, frame, t_max, sink) {
+                return e;
             }
-            steps -= 1;
-            let ids = tets[tet as usize];
-            let wid = ids[fin];
-            let wp = frame.project(points[wid as usize]);
-            let w = FaceVertex {
-                id: wid,
-                p: wp,
-                s: sval(wid),
-            };
-            // Directed edges w -> v_i.
-            let mut rw = [0.0; 3];
-            let mut q = [0i8; 3];
-            for k in 0..3 {
-                let e = orient_edge([wp[0], wp[1]], [v[k].p[0], v[k].p[1]]);
-                degenerate_resolved += e.perturbed as u64;
-                rw[k] = e.value;
-                q[k] = e.sign * sigma;
-            }
-            // Exit face opposite v[k]: the new face in cyclic order (v[k+1], v[k+2], w) with
-            // edges v[k+1]→v[k+2] (old), v[k+2]→w = −(w→v[k+2]), w→v[k+1].
-            // Branch-free: which face is the exit is unpredictable from step to step.
-            let code = ((q[2] < 0) & (q[1] > 0)) as u32
-                | (((q[0] < 0) & (q[2] > 0)) as u32) << 1
-                | (((q[1] < 0) & (q[0] > 0)) as u32) << 2;
-            if code == 0 {
-                lost += 1;
-                break (Flow::Stop, t_in, any);
-            }
-            let k = code.trailing_zeros() as usize;
-            const NEXT: [usize; 3] = [1, 2, 0];
-            const PREV: [usize; 3] = [2, 0, 1];
-            let (k1, k2) = (NEXT[k], PREV[k]);
-            // The exit face in the cyclic order (w, v[k1], v[k2]): w takes v[k]'s place.
-            // Its edges: w→v[k1] (rw[k1]), v[k1]→v[k2] (raw[k1]), v[k2]→w (−rw[k2]).
-            let vk_id = v[k].id;
-            v[k] = w;
-            raw[k] = rw[k1];
-            raw[k2] = -rw[k2];
-            // Barycentric weight of vertex i is the raw orientation of the opposite edge
-            // (unnormalised here: one division for the distance and the scalar together).
-            let sg = sigma as f64;
-            let (i0, i1, i2) = (k, k1, k2);
-            let w = [
-                (sg * raw[k1]).max(0.0),
-                (sg * raw[k2]).max(0.0),
-                (sg * raw[k]).max(0.0),
-            ];
-            let sum = w[0] + w[1] + w[2];
-            let (t_face, s_face) = if sum > 0.0 && sum.is_finite() {
-                let inv = 1.0 / sum;
-                (
-                    (w[0] * v[i0].p[2] + w[1] * v[i1].p[2] + w[2] * v[i2].p[2]) * inv,
-                    (w[0] * v[i0].s + w[1] * v[i1].s + w[2] * v[i2].s) * inv,
-                )
-            } else {
-                (
-                    (v[i0].p[2] + v[i1].p[2] + v[i2].p[2]) / 3.0,
-                    (v[i0].s + v[i1].s + v[i2].s) / 3.0,
-                )
-            };
-            let t_out = t_face.max(t_in);
-            let (s0, s1) = if CELL {
-                (cell_s(tet), cell_s(tet))
-            } else {
-                (s_in, s_face)
-            };
-            crossings += 1;
-            if t_out >= 0.0 {
-                let mut seg = Segment {
-                    t0: t_in,
-                    t1: t_out,
-                    s0,
-                    s1,
-                    cell: tet,
-                };
-                if seg.t0 < 0.0 {
-                    seg.s0 = seg.scalar_at(0.0);
-                    seg.t0 = 0.0;
-                }
-                if t_out >= t_max {
-                    // The far limit: clip, and the ray ends here (no segment starts at or
-                    // beyond it).
-                    if seg.t0 < t_max {
-                        seg.s1 = seg.scalar_at(t_max);
-                        seg.t1 = t_max;
-                        any = true;
-                        sink.segment(&seg);
-                    }
-                    break (Flow::Stop, t_max, any);
-                }
-                any = true;
-                if sink.segment(&seg) == Flow::Stop {
-                    break (Flow::Stop, t_out, any);
-                }
-            }
-            // Local index of the exit face = local index of the vertex opposite it (v[k]).
-            let f = (ids[1] == vk_id) as usize
-                | ((ids[2] == vk_id) as usize) << 1
-                | ((ids[3] == vk_id) as usize * 3);
-            if ids[f] != vk_id {
-                lost += 1;
-                break (Flow::Stop, t_out, any);
-            }
-            let nb = nbrs[tet as usize][f];
-            if nb == BOUNDARY {
-                break (Flow::Continue, t_out, any);
-            }
-            let next = FaceRef(nb);
-            tet = next.tet();
-            fin = next.face();
-            t_in = t_out;
-            s_in = s1;
+        }
+    }
+
+    /// Write the counters back and say how the pass ended.
+    #[inline(always)]
+    fn finish(&self, steps_left: &mut u64, stats: &mut TraceStats, e: StepEnd) -> PassEnd {
+        *steps_left = self.steps;
+        stats.degenerate_resolved += self.degenerate_resolved;
+        stats.crossings += self.crossings;
+        stats.lost_rays += self.lost;
+        PassEnd {
+            flow: e.flow,
+            t_end: e.t_end,
+            hit: self.any,
+        }
+    }
+
+    /// Cross the current tet: find the exit face, push the segment, move to the neighbour.
+    /// `Some` when the pass ends (boundary, far limit, the sink's stop, or a failure).
+    #[inline(always)]
+    fn step<S: SegmentSink, const CELL: bool>(
+        &mut self,
+        m: &WalkMesh<CELL>,
+        frame: &RayFrame,
+        t_max: f64,
+        sink: &mut S,
+    ) -> Option<StepEnd> {
+        let stop = |t_end| {
+            Some(StepEnd {
+                flow: Flow::Stop,
+                t_end,
+            })
         };
-        *steps_left = steps;
-        stats.degenerate_resolved += degenerate_resolved;
-        stats.crossings += crossings;
-        stats.lost_rays += lost;
-        result
+        if self.steps == 0 {
+            self.lost += 1;
+            return stop(self.t_in);
+        }
+        self.steps -= 1;
+        let tet = self.tet;
+        let ids = m.tets[tet as usize];
+        // Loaded here, before the exit face is known, so that a cache miss on it overlaps
+        // the projection and the orientations.
+        let nrow = m.nbrs[tet as usize];
+        let wid = ids[self.fin];
+        let wp = frame.project(m.points[wid as usize]);
+        let w = FaceVertex {
+            id: wid,
+            p: wp,
+            s: m.point_scalar(wid),
+        };
+        let sigma = self.sigma;
+        let v = &mut self.v;
+        let raw = &mut self.raw;
+        // Directed edges w -> v_i.
+        let mut rw = [0.0; 3];
+        let mut q = [0i8; 3];
+        for k in 0..3 {
+            let e = orient_edge([wp[0], wp[1]], [v[k].p[0], v[k].p[1]]);
+            self.degenerate_resolved += e.perturbed as u64;
+            rw[k] = e.value;
+            q[k] = e.sign * sigma;
+        }
+        // Exit face opposite v[k]: the new face in cyclic order (v[k+1], v[k+2], w) with
+        // edges v[k+1]→v[k+2] (old), v[k+2]→w = −(w→v[k+2]), w→v[k+1].
+        // Branch-free: which face is the exit is unpredictable from step to step.
+        let code = ((q[2] < 0) & (q[1] > 0)) as u32
+            | (((q[0] < 0) & (q[2] > 0)) as u32) << 1
+            | (((q[1] < 0) & (q[0] > 0)) as u32) << 2;
+        if code == 0 {
+            self.lost += 1;
+            return stop(self.t_in);
+        }
+        let k = code.trailing_zeros() as usize;
+        const NEXT: [usize; 3] = [1, 2, 0];
+        const PREV: [usize; 3] = [2, 0, 1];
+        let (k1, k2) = (NEXT[k], PREV[k]);
+        // The exit face in the cyclic order (w, v[k1], v[k2]): w takes v[k]'s place.
+        // Its edges: w→v[k1] (rw[k1]), v[k1]→v[k2] (raw[k1]), v[k2]→w (−rw[k2]).
+        let vk_id = v[k].id;
+        v[k] = w;
+        raw[k] = rw[k1];
+        raw[k2] = -rw[k2];
+        // Barycentric weight of vertex i is the raw orientation of the opposite edge
+        // (unnormalised here: one division for the distance and the scalar together).
+        let sg = sigma as f64;
+        let (i0, i1, i2) = (k, k1, k2);
+        let wt = [
+            (sg * raw[k1]).max(0.0),
+            (sg * raw[k2]).max(0.0),
+            (sg * raw[k]).max(0.0),
+        ];
+        let sum = wt[0] + wt[1] + wt[2];
+        let (t_face, s_face) = if sum > 0.0 && sum.is_finite() {
+            let inv = 1.0 / sum;
+            (
+                (wt[0] * v[i0].p[2] + wt[1] * v[i1].p[2] + wt[2] * v[i2].p[2]) * inv,
+                (wt[0] * v[i0].s + wt[1] * v[i1].s + wt[2] * v[i2].s) * inv,
+            )
+        } else {
+            (
+                (v[i0].p[2] + v[i1].p[2] + v[i2].p[2]) / 3.0,
+                (v[i0].s + v[i1].s + v[i2].s) / 3.0,
+            )
+        };
+        let t_in = self.t_in;
+        let t_out = t_face.max(t_in);
+        let (s0, s1) = if CELL {
+            (m.cell_scalar(tet), m.cell_scalar(tet))
+        } else {
+            (self.s_in, s_face)
+        };
+        self.crossings += 1;
+        if t_out >= 0.0 {
+            let mut seg = Segment {
+                t0: t_in,
+                t1: t_out,
+                s0,
+                s1,
+                cell: tet,
+            };
+            if seg.t0 < 0.0 {
+                seg.s0 = seg.scalar_at(0.0);
+                seg.t0 = 0.0;
+            }
+            if t_out >= t_max {
+                // The far limit: clip, and the ray ends here (no segment starts at or
+                // beyond it).
+                if seg.t0 < t_max {
+                    seg.s1 = seg.scalar_at(t_max);
+                    seg.t1 = t_max;
+                    self.any = true;
+                    sink.segment(&seg);
+                }
+                return stop(t_max);
+            }
+            self.any = true;
+            if sink.segment(&seg) == Flow::Stop {
+                return stop(t_out);
+            }
+        }
+        // Local index of the exit face = local index of the vertex opposite it (v[k]).
+        let f = (ids[1] == vk_id) as usize
+            | ((ids[2] == vk_id) as usize) << 1
+            | ((ids[3] == vk_id) as usize * 3);
+        if ids[f] != vk_id {
+            self.lost += 1;
+            return stop(t_out);
+        }
+        let nb = nrow[f];
+        if nb == BOUNDARY {
+            return Some(StepEnd {
+                flow: Flow::Continue,
+                t_end: t_out,
+            });
+        }
+        let next = FaceRef(nb);
+        self.tet = next.tet();
+        self.fin = next.face();
+        self.t_in = t_out;
+        self.s_in = s1;
+        None
     }
 }
 
