@@ -1,6 +1,8 @@
 //! The walk of one pass: from an entry face, tet to tet through face adjacency, pushing
 //! segments, until the ray leaves through a boundary face, reaches its far limit, or the
-//! sink says stop.
+//! sink says stop. One step is `WalkState::step` and a pass the loop over it: a state
+//! machine, so that a driver may also step several walks in turn (two rays in lock-step
+//! were measured, and did not pay: `docs/performance.md`, "performance II").
 
 use super::crossing::FaceHit;
 use super::frame::RayFrame;
@@ -57,17 +59,6 @@ impl Tracer<'_> {
         }
     }
 
-    /// The mesh arrays one step reads (`values` per point, or per tet when `CELL`).
-    fn walk_mesh<'m, const CELL: bool>(&'m self, values: &'m [f64]) -> WalkMesh<'m, CELL> {
-        let mesh = self.mesh();
-        WalkMesh {
-            points: mesh.points(),
-            tets: mesh.tets(),
-            nbrs: &mesh.adjacency().neighbors,
-            values,
-        }
-    }
-
     /// [`Self::walk`] for point scalars (`CELL == false`) or cell scalars.
     fn walk_with<S: SegmentSink, const CELL: bool>(
         &self,
@@ -75,9 +66,19 @@ impl Tracer<'_> {
         stats: &mut TraceStats,
         values: &[f64],
     ) -> PassEnd {
-        let m = self.walk_mesh::<CELL>(values);
+        let mesh = self.mesh();
+        let m = WalkMesh::<CELL> {
+            points: mesh.points(),
+            tets: mesh.tets(),
+            nbrs: &mesh.adjacency().neighbors,
+            values,
+        };
         let mut st = WalkState::start(&m, a.hit, a.t_floor, *a.steps_left);
-        let end = st.run(&m, a.frame, a.t_max, a.sink);
+        let end = loop {
+            if let Some(e) = st.step(&m, a.frame, a.t_max, a.sink) {
+                break e;
+            }
+        };
         st.finish(a.steps_left, stats, end)
     }
 }
@@ -163,22 +164,6 @@ impl WalkState {
             degenerate_resolved: 0,
             crossings: 0,
             lost: 0,
-        }
-    }
-
-    /// Steps until the pass ends.
-    #[inline(always)]
-    fn run<S: SegmentSink, const CELL: bool>(
-        &mut self,
-        m: &WalkMesh<CELL>,
-        frame: &RayFrame,
-        t_max: f64,
-        sink: &mut S,
-    ) -> StepEnd {
-        loop {
-            if let Some(e) = self.step(m, frame, t_max, sink) {
-                return e;
-            }
         }
     }
 
