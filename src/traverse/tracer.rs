@@ -149,27 +149,6 @@ impl<'f, 's, S: SegmentSink> Passes<'f, 's, S> {
         }
     }
 
-    /// The walk of pass `start`, counted.
-    fn args<'x>(&'x mut self, start: &'x PassStart, stats: &mut TraceStats) -> PassArgs<'x, S> {
-        stats.passes += 1;
-        self.passes += 1;
-        PassArgs {
-            frame: self.frame,
-            hit: &start.hit,
-            t_floor: start.t_floor,
-            t_max: self.t_max,
-            sink: self.sink,
-            steps_left: &mut self.steps,
-        }
-    }
-
-    /// End a pass that ended as `end`.
-    fn end(&mut self, end: PassEnd) -> PassEnd {
-        self.any |= end.hit;
-        self.sink.pass_end();
-        end
-    }
-
     /// The ray's counters, once its passes are walked (`started_inside`: it started in
     /// the origin's tet, already counted as a hit).
     fn count(&self, started_inside: bool, stats: &mut TraceStats) {
@@ -311,7 +290,7 @@ impl<'a> Tracer<'a> {
             s @ (EntryStrategy::TileList(_) | EntryStrategy::Convex) => {
                 let hits = &mut scratch.hits;
                 self.entries(s, &frame, ray.t_max, hits, &mut scratch.last_entry, stats);
-                self.walk_sorted(hits, |_, _| true, f64::NEG_INFINITY, &mut w, stats);
+                self.walk_sorted(hits, |_, _| true, &mut w, stats);
             }
             EntryStrategy::Stream => {
                 let q = EntryQuery {
@@ -395,20 +374,32 @@ impl<'a> Tracer<'a> {
         start: PassStart,
         stats: &mut TraceStats,
     ) -> PassEnd {
-        let end = self.walk(w.args(&start, stats), stats);
-        w.end(end)
+        stats.passes += 1;
+        w.passes += 1;
+        let a = PassArgs {
+            frame: w.frame,
+            hit: &start.hit,
+            t_floor: start.t_floor,
+            t_max: w.t_max,
+            sink: w.sink,
+            steps_left: &mut w.steps,
+        };
+        let end = self.walk(a, stats);
+        w.any |= end.hit;
+        w.sink.pass_end();
+        end
     }
 
     /// Walk the sorted entries `hits` for which `keep(index, hit)` holds, in order, each
-    /// pass starting no earlier than the end of the passes before (and `t_done`).
+    /// pass starting no earlier than the end of the passes before.
     fn walk_sorted<S: SegmentSink>(
         &self,
         hits: &[FaceHit],
         keep: impl Fn(usize, &FaceHit) -> bool,
-        mut t_done: f64,
         w: &mut Passes<'_, '_, S>,
         stats: &mut TraceStats,
     ) {
+        let mut t_done = f64::NEG_INFINITY;
         for (i, h) in hits.iter().enumerate() {
             if !keep(i, h) {
                 continue;
@@ -545,7 +536,7 @@ impl<'a> Tracer<'a> {
         let keep = |i: usize, h: &FaceHit| {
             h.entering && (h.t >= 0.0 || Some(i) == straddle) && h.t <= t_max
         };
-        self.walk_sorted(hits, keep, f64::NEG_INFINITY, w, stats);
+        self.walk_sorted(hits, keep, w, stats);
     }
 
     /// Start in tet `ot.tet`, which strictly contains the ray origin: the perturbed ray
