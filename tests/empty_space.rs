@@ -6,6 +6,7 @@
 
 mod common;
 
+use common::images::max_channel_diff;
 use common::*;
 use glam::DVec3;
 use tetcast::integrate::SegmentSink;
@@ -107,13 +108,7 @@ fn skipping_changes_nothing() {
             let with = render_source(&tracer, None, None, &sc, &sc.compositing(), &opts).unwrap();
             let without =
                 render_source(&NoSkip(&tracer), None, None, &sc, &sc.compositing(), &opts).unwrap();
-            let d = with
-                .image
-                .pixels
-                .iter()
-                .zip(&without.image.pixels)
-                .flat_map(|(x, y)| (0..4).map(move |i| (x[i] - y[i]).abs()))
-                .fold(0.0f32, f32::max);
+            let d = max_channel_diff(&with.image, &without.image);
             assert!(d <= 1e-12, "field {field}, camera {cam}: differs by {d}");
             let covered = without.image.pixels.iter().filter(|p| p[3] > 0.01).count();
             assert!(
