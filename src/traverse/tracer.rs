@@ -288,8 +288,20 @@ impl<'a> Tracer<'a> {
         let mut started_inside = false;
         match self.strategy(ray) {
             s @ (EntryStrategy::TileList(_) | EntryStrategy::Convex) => {
+                // The tile's candidates, or none: a convex mesh's single entry from the BVH.
+                let tile = match s {
+                    EntryStrategy::TileList(c) => Some(c),
+                    _ => None,
+                };
                 let hits = &mut scratch.hits;
-                self.entries(s, &frame, ray.t_max, hits, &mut scratch.last_entry, stats);
+                self.entries(
+                    tile,
+                    &frame,
+                    ray.t_max,
+                    hits,
+                    &mut scratch.last_entry,
+                    stats,
+                );
                 self.walk_sorted(hits, |_, _| true, &mut w, stats);
             }
             EntryStrategy::Stream => {
@@ -325,12 +337,13 @@ impl<'a> Tracer<'a> {
         w.count(started_inside, stats);
     }
 
-    /// The entries of a ray whose strategy finds them up front (`TileList` or `Convex`)
-    /// into `hits`, sorted by `(t, face)`: the tile's entering crossings at
-    /// `0 ≤ t ≤ t_max`, or a convex mesh's single entry.
+    /// The entries of a ray whose strategy finds them up front into `hits`, sorted by
+    /// `(t, face)`: the entering crossings at `0 ≤ t ≤ t_max` among the faces of its
+    /// tile (`Some`: [`EntryStrategy::TileList`]), or a convex mesh's single entry (`None`:
+    /// [`EntryStrategy::Convex`]).
     fn entries(
         &self,
-        strategy: EntryStrategy,
+        tile: Option<&[FaceRef]>,
         frame: &RayFrame,
         t_max: f64,
         hits: &mut Vec<FaceHit>,
@@ -338,8 +351,8 @@ impl<'a> Tracer<'a> {
         stats: &mut TraceStats,
     ) {
         hits.clear();
-        match strategy {
-            EntryStrategy::TileList(cands) => {
+        match tile {
+            Some(cands) => {
                 let convex = self.mesh.is_convex();
                 if convex {
                     if let Some(h) = self.hinted_entry(frame, t_max, *last_entry, stats) {
@@ -360,10 +373,7 @@ impl<'a> Tracer<'a> {
                     *last_entry = Some(h.face);
                 }
             }
-            EntryStrategy::Convex => {
-                hits.extend(self.convex_entry(frame, t_max, last_entry, stats));
-            }
-            _ => {}
+            None => hits.extend(self.convex_entry(frame, t_max, last_entry, stats)),
         }
     }
 
