@@ -868,3 +868,132 @@ fn a_camera_path_holds_its_keys_and_moves_between_them() {
         );
     }
 }
+
+/// The sphere with a transfer function whose top 5 % is an opaque magenta, the rest a
+/// faint blue-green ramp: a colour few pixels have, far from all the others.
+fn rare_colour_scene(d: &Scratch) -> String {
+    std::fs::write(
+        d.path("rare.json"),
+        format!(
+            r#"{{"image": {{"width": 48, "height": 40}}, "camera": {CAMERA}, "field": "f",
+  "transfer_function": {{
+    "color": [[0.0, 0.0, 0.2, 0.3], [0.99, 0.1, 0.9, 0.6], [1.0, 1.0, 0.0, 1.0], [1.06, 1.0, 0.0, 1.0]],
+    "opacity": [[0.0, 0.05], [0.99, 0.3], [1.0, 1.0], [1.06, 1.0]],
+    "unit_distance": 0.35}},
+  "background": [1, 1, 1, 1]}}"#
+        ),
+    )
+    .unwrap();
+    d.arg("rare.json")
+}
+
+#[test]
+fn gif_frames_show_every_pixel_the_png_frames_show() {
+    use image::AnimationDecoder;
+    let d = Scratch::new("camcli-gif-rare");
+    let scene = rare_colour_scene(&d);
+    expect_ok(&render(&scene, &["--orbit", "6", "-o", &d.arg("o.gif")]));
+    expect_ok(&render(&scene, &["--orbit", "6", "-o", &d.arg("f_%d.png")]));
+    let f = std::fs::File::open(d.path("o.gif")).unwrap();
+    let gif = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(f))
+        .unwrap()
+        .into_frames()
+        .collect_frames()
+        .unwrap();
+    assert_eq!(gif.len(), 6);
+    let mut magenta = 0;
+    for (k, g) in gif.iter().enumerate() {
+        let png = image::open(d.path(&format!("f_{k}.png")))
+            .unwrap()
+            .to_rgba8();
+        let mut worst = 0u8;
+        for (a, b) in g.buffer().pixels().zip(png.pixels()) {
+            let e = (0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap();
+            worst = worst.max(e);
+            magenta += usize::from(b[0] > 200 && b[1] < 60 && b[2] > 200);
+        }
+        // Within the palette's error: 256 colours over this frame's colours.
+        assert!(worst <= 16, "frame {k}: a pixel is off by {worst} of 255");
+    }
+    assert!(
+        magenta > 0,
+        "the scene shows no magenta pixel: it tests nothing"
+    );
+    // The scene is a hard one: the image crate's sampled NeuQuant palette misses by more.
+    let mut worst = 0u8;
+    for k in 0..6 {
+        let png = image::open(d.path(&format!("f_{k}.png")))
+            .unwrap()
+            .to_rgba8();
+        let mut buf = Vec::new();
+        {
+            let mut enc = image::codecs::gif::GifEncoder::new_with_speed(&mut buf, 10);
+            enc.encode_frame(image::Frame::new(png.clone())).unwrap();
+        }
+        let dec = image::codecs::gif::GifDecoder::new(std::io::Cursor::new(buf)).unwrap();
+        let fr = dec.into_frames().collect_frames().unwrap();
+        for (a, b) in fr[0].buffer().pixels().zip(png.pixels()) {
+            worst = worst.max((0..3).map(|c| a[c].abs_diff(b[c])).max().unwrap());
+        }
+    }
+    assert!(
+        worst > 16,
+        "NeuQuant is off by {worst} only: the scene tests nothing"
+    );
+}
+
+#[test]
+fn an_interrupted_mp4_encode_leaves_no_frame_behind() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = Scratch::new("camcli-mp4-int");
+    let base = write_scene(&d, "base.json", 8, 6, CAMERA);
+    let bin = d.dir("bin");
+    let tmp = d.dir("tmp");
+    // An ffmpeg that takes its time.
+    std::fs::write(bin.join("ffmpeg"), "#!/bin/sh\nexec sleep 5\n").unwrap();
+    std::fs::set_permissions(bin.join("ffmpeg"), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let mut child = Command::new(BIN)
+        .args([
+            "render",
+            &repo(MESH),
+            "--scene",
+            &base,
+            "--quiet",
+            "--orbit",
+            "3",
+        ])
+        .arg("-o")
+        .arg(d.path("o.mp4"))
+        .env("PATH", format!("{}:/usr/bin:/bin", bin.display()))
+        .env("TMPDIR", &tmp)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the frames are in the temporary directory (ffmpeg is then running).
+    let mut seen = false;
+    for _ in 0..3000 {
+        let dirs = common::bin::list_dir(&tmp);
+        if dirs
+            .iter()
+            .any(|n| common::bin::list_dir(&tmp.join(n)).len() >= 3)
+        {
+            seen = true;
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(seen, "no temporary frames appeared");
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert_eq!(child.wait().unwrap().code(), Some(128 + 2));
+    assert!(
+        common::bin::list_dir(&tmp).is_empty(),
+        "left behind: {:?}",
+        common::bin::list_dir(&tmp)
+    );
+    assert!(!d.path("o.mp4").exists());
+}

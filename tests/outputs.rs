@@ -363,3 +363,154 @@ fn transparent_backgrounds_store_straight_colour() {
     }
     assert!(checked > 20, "too few visible pixels ({checked})");
 }
+
+/// A one-entry ParaView colour map.
+const COLORMAP: &str = r#"[{"Name": "two", "RGBPoints": [0, 0, 0, 1, 1, 1, 0, 0]}]"#;
+
+/// Every file a command reads is an input, declared or not: a colour map, a scene's
+/// transfer-function file, a surface and its material library, a depth image.
+#[test]
+fn files_read_but_not_named_as_inputs_are_inputs_too() {
+    let d = Scratch::new("outputs-read");
+    std::fs::write(d.path("cm.json"), COLORMAP).unwrap();
+    std::fs::write(
+        d.path("tf.json"),
+        r#"{"image": {"width": 16, "height": 16},
+            "camera": {"eye": [3, -2, 2], "target": [0, 0, 0], "up": [0, 0, 1], "fov_y_deg": 40},
+            "field": "f",
+            "transfer_function": {"file": "cm.json", "range": [0, 1.1], "opacity_ramp": [0, 0.6]},
+            "surfaces": [{"path": "tri.obj"}]}"#,
+    )
+    .unwrap();
+    std::fs::write(d.path("tri.mtl"), "newmtl red\nKd 1 0 0\n").unwrap();
+    std::fs::write(
+        d.path("tri.obj"),
+        "mtllib tri.mtl\nusemtl red\nv 2 2 2\nv 2.1 2 2\nv 2 2.1 2\nf 1 2 3\n",
+    )
+    .unwrap();
+    let originals: Vec<(String, Vec<u8>)> = ["cm.json", "tf.json", "tri.mtl", "tri.obj"]
+        .iter()
+        .map(|n| (n.to_string(), std::fs::read(d.path(n)).unwrap()))
+        .collect();
+    let m = repo(MESH);
+    let scene = d.arg("tf.json");
+    let base = ["render", m.as_str(), "--scene", &scene, "--quiet"];
+    // A good render first: the scene is valid, so a refusal below is the output rule.
+    let png = d.arg("ok.png");
+    expect_ok(&run(&[&base[..], &["-o", &png]].concat()));
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--raw".into(), d.arg("cm.json")], "cm.json"),
+        (vec!["--depth".into(), d.arg("tri.mtl")], "tri.mtl"),
+        (vec!["--raw".into(), d.arg("tri.obj")], "tri.obj"),
+    ];
+    for (extra, name) in &cases {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(["-o", &png]);
+        args.extend(extra.iter().map(|s| s.as_str()));
+        let out = run(&args);
+        expect_error(&out, &[name, "is an input of this command"]);
+    }
+    // `scene` reads the colour map it is given.
+    let out = run(&[
+        "scene",
+        &m,
+        "--colormap",
+        &d.arg("cm.json"),
+        "-o",
+        &d.arg("cm.json"),
+    ]);
+    expect_error(&out, &["cm.json", "is an input of this command"]);
+    // A hard link to a file read is the same file.
+    std::fs::hard_link(d.path("tri.mtl"), d.path("link.mtl")).unwrap();
+    let out = run(&[&base[..], &["-o", &png, "--raw", &d.arg("link.mtl")]].concat());
+    expect_error(&out, &["link.mtl", "is an input of this command"]);
+    for (n, bytes) in &originals {
+        assert_eq!(&std::fs::read(d.path(n)).unwrap(), bytes, "{n} changed");
+    }
+    no_temporaries(&d);
+}
+
+/// Names a command derives itself (a `.pvtu`'s pieces, `compare`'s sibling images) are
+/// never written through a symbolic link, and nothing else is written either.
+#[test]
+fn implied_outputs_never_follow_links() {
+    let d = Scratch::new("outputs-implied");
+    let outside = d.dir("outside");
+    std::fs::write(outside.join("precious"), "keep me").unwrap();
+    let inside = d.dir("out");
+    std::os::unix::fs::symlink(outside.join("precious"), inside.join("m_1.vtu")).unwrap();
+    let out = run(&[
+        "generate",
+        "--tets",
+        "600",
+        "--pieces",
+        "2",
+        "-o",
+        &inside.join("m.pvtu").to_string_lossy(),
+    ]);
+    expect_error(&out, &["m_1.vtu", "symbolic link"]);
+    assert_eq!(
+        std::fs::read_to_string(outside.join("precious")).unwrap(),
+        "keep me"
+    );
+    assert_eq!(common::bin::list_dir(&inside), ["m_1.vtu"]);
+    // The named output itself may be a link (the user chose it): its target is replaced.
+    std::fs::remove_file(inside.join("m_1.vtu")).unwrap();
+    std::os::unix::fs::symlink(outside.join("precious"), inside.join("named.pvtu")).unwrap();
+    let out = run(&[
+        "generate",
+        "--tets",
+        "600",
+        "--pieces",
+        "2",
+        "-o",
+        &inside.join("named.pvtu").to_string_lossy(),
+    ]);
+    expect_ok(&out);
+    assert!(std::fs::read_to_string(outside.join("precious"))
+        .unwrap()
+        .contains("PUnstructuredGrid"));
+    // compare's `_tet` image beside its output.
+    std::os::unix::fs::symlink(outside.join("precious"), d.path("c_tet.png")).unwrap();
+    let before = std::fs::read(outside.join("precious")).unwrap();
+    let out = run(&[
+        "compare",
+        &repo(MESH),
+        "--scene",
+        &repo(SCENE),
+        "--size",
+        "8x8",
+        "--grid",
+        "8",
+        "-o",
+        &d.arg("c.png"),
+    ]);
+    expect_error(&out, &["c_tet.png", "symbolic link"]);
+    assert_eq!(std::fs::read(outside.join("precious")).unwrap(), before);
+    assert!(!d.path("c.png").exists());
+}
+
+/// A run that fails after making the directories of its frames removes them again (while
+/// they hold nothing), and so does one that is interrupted.
+#[test]
+fn a_failed_run_leaves_no_directory_it_made() {
+    let d = Scratch::new("outputs-dirs");
+    let frames = d.arg("new/deeper/f_%02d.png");
+    // The frames collide with their own raw outputs: refused after the directories exist.
+    let out = render(&["--orbit", "3", "-o", &frames, "--raw", &frames]);
+    expect_error(&out, &["f_00.png", "another output"]);
+    assert!(!d.path("new").exists(), "{:?}", d.entries());
+    // A directory that existed before stays.
+    std::fs::create_dir(d.path("old")).unwrap();
+    let frames = d.arg("old/sub/f_%02d.png");
+    let out = render(&["--orbit", "2", "-o", &frames, "--raw", &frames]);
+    expect_error(&out, &["f_00.png", "another output"]);
+    assert_eq!(d.entries(), ["old"]);
+    assert!(common::bin::list_dir(&d.path("old")).is_empty());
+    // A good run keeps them, with its frames.
+    expect_ok(&render(&["--orbit", "2", "-o", &frames]));
+    assert_eq!(
+        common::bin::list_dir(&d.path("old/sub")),
+        ["f_00.png", "f_01.png"]
+    );
+}

@@ -9,7 +9,8 @@
 //! - [`orbit`]: moving a camera (azimuth, elevation, zoom about its target);
 //! - [`transfer`]: transfer functions, scalar → colour and extinction;
 //! - [`colormap`]: colour maps (ParaView's presets and colour-map JSON) → transfer-function points;
-//! - [`image`]: float images and their encodings.
+//! - [`image`]: float images and their encodings;
+//! - [`palette`]: 256-colour palettes of 8-bit images with a bound on every pixel's error.
 
 pub mod budget;
 pub mod camera;
@@ -18,6 +19,7 @@ pub mod colormap;
 pub mod error;
 pub mod image;
 pub mod orbit;
+pub mod palette;
 pub mod ray;
 pub mod text;
 pub mod transfer;

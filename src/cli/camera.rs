@@ -527,21 +527,36 @@ pub(crate) fn encode(anim: &Animation, frames: Frames) -> Result<Vec<u8>> {
     }
 }
 
+/// An animated GIF: each frame with its own palette ([`tetcast::base::palette::quantize`]),
+/// so that a colour only a few pixels have (a field's maximum) is kept.
 fn encode_gif(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
-    use image::codecs::gif::{GifEncoder, Repeat};
+    let (w, h) = (
+        u16::try_from(frames.width).map_err(|_| "GIF frames are at most 65535 pixels wide")?,
+        u16::try_from(frames.height).map_err(|_| "GIF frames are at most 65535 pixels high")?,
+    );
     let mut buf = Vec::new();
     {
-        let mut enc = GifEncoder::new_with_speed(&mut buf, 10);
-        enc.set_repeat(Repeat::Infinite)
+        let mut enc = gif::Encoder::new(&mut buf, w, h, &[]).map_err(|e| e.to_string())?;
+        enc.set_repeat(gif::Repeat::Infinite)
             .map_err(|e| e.to_string())?;
         // GIF delays are whole hundredths of a second (at least 1).
-        let cs = (100.0 / fps).round().max(1.0) as u32;
-        let delay = image::Delay::from_numer_denom_ms(cs * 10, 1);
+        let delay = (100.0 / fps).round().clamp(1.0, u16::MAX as f64) as u16;
         for f in frames.rgba {
-            let img = image::RgbaImage::from_raw(frames.width, frames.height, f)
-                .ok_or("a frame of the wrong size")?;
-            enc.encode_frame(image::Frame::from_parts(img, 0, 0, delay))
-                .map_err(|e| e.to_string())?;
+            if f.len() != frames.width as usize * frames.height as usize * 4 {
+                return Err("a frame of the wrong size".into());
+            }
+            let p = tetcast::base::palette::quantize(&f, 256);
+            let frame = gif::Frame {
+                width: w,
+                height: h,
+                delay,
+                dispose: gif::DisposalMethod::Background,
+                transparent: p.transparent,
+                palette: Some(p.colors.iter().flatten().copied().collect()),
+                buffer: std::borrow::Cow::Owned(p.indices),
+                ..gif::Frame::default()
+            };
+            enc.write_frame(&frame).map_err(|e| e.to_string())?;
         }
     }
     Ok(buf)
@@ -573,54 +588,26 @@ fn encode_apng(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String>
     Ok(buf)
 }
 
-/// A fresh directory of this process under the system's temporary directory (made with
-/// `mkdir`, which fails when the name exists), removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new() -> std::result::Result<TempDir, String> {
-        let base = std::env::temp_dir();
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
-        for k in 0..100u32 {
-            let p = base.join(format!(
-                "tetcast-frames-{}-{nanos:08x}-{k}",
-                std::process::id()
-            ));
-            match std::fs::create_dir(&p) {
-                Ok(()) => return Ok(TempDir(p)),
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                Err(e) => return Err(format!("cannot make a temporary directory ({e})")),
-            }
-        }
-        Err("cannot find a free temporary directory name".into())
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 fn encode_mp4(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
     let ffmpeg = find_ffmpeg().ok_or("ffmpeg is not on the PATH")?;
-    let dir = TempDir::new()?;
+    // Registered for the signal cleanup: an interrupted encode leaves no frame behind.
+    let dir = tetcast::io::output::TempDir::new("tetcast-frames").map_err(|e| e.to_string())?;
     for (k, f) in frames.rgba.into_iter().enumerate() {
         let img = image::RgbaImage::from_raw(frames.width, frames.height, f)
             .ok_or("a frame of the wrong size")?;
-        img.save_with_format(dir.0.join(format!("f_{k:06}.png")), image::ImageFormat::Png)
-            .map_err(|e| e.to_string())?;
+        img.save_with_format(
+            dir.path().join(format!("f_{k:06}.png")),
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| e.to_string())?;
     }
-    let out = dir.0.join("out.mp4");
+    let out = dir.path().join("out.mp4");
     let res = std::process::Command::new(ffmpeg)
         .arg("-nostdin")
         .args(["-loglevel", "error", "-y", "-framerate"])
         .arg(format!("{fps}"))
         .arg("-i")
-        .arg(dir.0.join("f_%06d.png"))
+        .arg(dir.path().join("f_%06d.png"))
         // yuv420p (what players expect) needs even sides.
         .args([
             "-vf",

@@ -147,14 +147,14 @@ fn plan(a: &CompareArgs, sweep: &[usize]) -> Result<Planned> {
     };
     if let Some(o) = &a.output {
         tetcast::image::ImageFormat::from_path(o)?;
-        p.tet = Some(p.outs.add(&sibling(o, "_tet"))?);
+        p.tet = Some(p.outs.add_implied(&sibling(o, "_tet"))?);
         if sweep.is_empty() {
-            p.grid = Some(p.outs.add(&sibling(o, "_grid"))?);
+            p.grid = Some(p.outs.add_implied(&sibling(o, "_grid"))?);
             p.diff = Some(p.outs.add(o)?);
         }
         for n in sweep {
-            let g = p.outs.add(&sibling(o, &format!("_grid_N{n}")))?;
-            let d = p.outs.add(&sibling(o, &format!("_N{n}")))?;
+            let g = p.outs.add_implied(&sibling(o, &format!("_grid_N{n}")))?;
+            let d = p.outs.add_implied(&sibling(o, &format!("_N{n}")))?;
             p.sweep.push((g, d));
         }
     }

@@ -92,7 +92,7 @@ fn write_pieces(
     let files = pvtu_files(&a.output, &pieces)?;
     let mut ids = Vec::with_capacity(files.len());
     for f in &files[..files.len() - 1] {
-        ids.push(outs.add(&f.path)?);
+        ids.push(outs.add_implied(&f.path)?);
     }
     ids.push(id);
     for (f, id) in files.iter().zip(ids) {

@@ -189,6 +189,8 @@ pub fn run() -> i32 {
     };
     tetcast::budget::set_max_memory(cli.max_memory);
     install_signal_cleanup();
+    // Every file a command reads is an input that none of its outputs may replace.
+    tetcast::io::output::record_reads();
     let res = match cli.command {
         Command::Render(a) => render::run(*a),
         Command::Info(a) => info::run(a),

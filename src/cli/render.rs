@@ -1113,21 +1113,14 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
     }
 }
 
-/// Make the directories of every frame's outputs (frames/f_%04d.png).
-fn make_dirs(frames: &[FramePaths], animation: Option<&Animation>) -> Result<()> {
+/// Make the directories of every frame's outputs (frames/f_%04d.png); they go again,
+/// while empty, unless the run succeeds ([`tetcast::io::output::MadeDirs::keep`]).
+fn make_dirs(
+    frames: &[FramePaths],
+    animation: Option<&Animation>,
+) -> Result<tetcast::io::output::MadeDirs> {
     let anim = animation.map(|x| x.path.as_path());
-    for p in frames.iter().flat_map(|f| f.all()).chain(anim) {
-        if let Some(d) = p
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty() && !d.exists())
-        {
-            std::fs::create_dir_all(d).map_err(|e| Error::Io {
-                path: d.to_path_buf(),
-                source: e,
-            })?;
-        }
-    }
-    Ok(())
+    tetcast::io::output::make_parent_dirs(frames.iter().flat_map(|f| f.all()).chain(anim))
 }
 
 /// Encode the kept frames and write the animation (checked with the other outputs before
@@ -1161,9 +1154,11 @@ fn run_frames(
     let paths: Vec<FramePaths> = (0..n)
         .map(|k| FramePaths::of(a, plan, k))
         .collect::<Result<_>>()?;
-    if plan.orbit.is_some() {
-        make_dirs(&paths, plan.animation.as_ref())?;
-    }
+    let dirs = if plan.orbit.is_some() {
+        make_dirs(&paths, plan.animation.as_ref())?
+    } else {
+        tetcast::io::output::MadeDirs::default()
+    };
     let root = world.is_none_or(|w| w.rank() == 0);
     // Every frame's outputs are checked now: not inputs, not each other, nor the animation.
     if root {
@@ -1297,6 +1292,7 @@ fn run_frames(
     if let (true, true, Some(out)) = (a.stats, root, &last) {
         print_stats(load_s, out);
     }
+    dirs.keep();
     Ok(())
 }
 
@@ -1360,7 +1356,7 @@ fn run_series(
         .map(|&i| FramePaths::of(a, plan, i))
         .collect::<Result<_>>()?;
     // Frames go to directories made as needed (frames/f_%04d.png).
-    make_dirs(&frames, plan.animation.as_ref())?;
+    let dirs = make_dirs(&frames, plan.animation.as_ref())?;
     {
         let mut outs = Outputs::new(a.force);
         for p in &inputs {
@@ -1477,5 +1473,6 @@ fn run_series(
             render_s / n
         ));
     }
+    dirs.keep();
     Ok(())
 }

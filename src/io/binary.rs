@@ -538,6 +538,7 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
     };
     let f = std::fs::File::open(path).map_err(io)?;
     let meta = f.metadata().map_err(io)?;
+    super::output::note_read_meta(path, &meta);
     if meta.is_dir() {
         return Err(Error::parse(
             path,

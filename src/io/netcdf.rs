@@ -491,6 +491,7 @@ impl NcFile {
         };
         let mut f = std::fs::File::open(path).map_err(io)?;
         let meta = f.metadata().map_err(io)?;
+        super::output::note_read_meta(path, &meta);
         if meta.is_dir() {
             return Err(Error::parse(
                 path,

@@ -363,6 +363,7 @@ fn data_source<'a>(
         || format!("the NRRD data file of {} bytes", size),
         size as u128,
     )?;
+    super::output::note_read(&dp);
     let data = std::fs::read(&dp).map_err(|e| Error::Io {
         path: dp.clone(),
         source: e,

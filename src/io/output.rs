@@ -20,6 +20,16 @@
 //!   removes its temporary files, and [`remove_staged_files`] (called by the CLI's signal
 //!   handler on SIGINT, SIGTERM and SIGHUP) removes those of the whole process.
 //!
+//! - every file the process has read is an input too, once [`record_reads`] is on (the CLI
+//!   turns it on first thing): colour maps, scene files, surfaces and their `.mtl`
+//!   libraries, depth images, pieces and steps are refused as outputs without being
+//!   declared one by one, when the output is planned and again just before it is renamed
+//!   into place;
+//! - an output whose name the command derives itself ([`Outputs::add_implied`]: the pieces
+//!   of a `.pvtu`, `compare`'s sibling images) is never written through a symbolic link;
+//! - directories made for outputs ([`make_parent_dirs`]) and scratch directories
+//!   ([`TempDir`]) go again when the command fails or is interrupted: nothing partial stays.
+//!
 //! Two processes writing the same output both succeed, each placing one complete file; the
 //! later rename wins.
 
@@ -34,28 +44,221 @@ use crate::base::error::{Error, Result};
 /// Temporary files of this process not yet renamed into place.
 static STAGED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
-/// Remove every temporary output file of this process that was not committed (for signal
-/// handlers: safe to call from any thread; returns how many were removed).
+/// Directories this process made that go if it fails or is interrupted, in the order made.
+static DIRS: Mutex<Vec<MadeDir>> = Mutex::new(Vec::new());
+
+/// A directory registered for cleanup.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct MadeDir {
+    path: PathBuf,
+    /// A scratch directory ([`TempDir`]): removed with everything in it. Otherwise a
+    /// directory made for outputs: removed only while empty, so complete outputs stay.
+    scratch: bool,
+}
+
+/// Files read by this process (device and inode → the path it was read as); `None` until
+/// [`record_reads`].
+static READS: Mutex<Option<std::collections::HashMap<(u64, u64), PathBuf>>> = Mutex::new(None);
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Remove every temporary output file of this process that was not committed, then the
+/// directories it made for outputs that are still empty and its scratch directories (for
+/// signal handlers: safe to call from any thread; returns how many files and directories
+/// were removed).
 pub fn remove_staged_files() -> usize {
-    let list = match STAGED.lock() {
-        Ok(mut l) => std::mem::take(&mut *l),
-        Err(p) => std::mem::take(&mut *p.into_inner()),
-    };
-    list.iter()
+    let files = std::mem::take(&mut *lock(&STAGED));
+    let dirs = std::mem::take(&mut *lock(&DIRS));
+    let mut n = files
+        .iter()
         .filter(|p| std::fs::remove_file(p).is_ok())
-        .count()
+        .count();
+    // Newest first: a directory made inside another goes before it.
+    for d in dirs.iter().rev() {
+        let gone = if d.scratch {
+            std::fs::remove_dir_all(&d.path)
+        } else {
+            std::fs::remove_dir(&d.path)
+        };
+        n += usize::from(gone.is_ok());
+    }
+    n
+}
+
+/// From now on, note every file the library reads (by device and inode), so that no
+/// output of this process can replace it (see the module documentation). For programs
+/// whose every output must leave their inputs alone, as the CLI; idempotent.
+pub fn record_reads() {
+    lock(&READS).get_or_insert_with(Default::default);
+}
+
+/// Note that the file at `path` is an input of this process (a no-op unless
+/// [`record_reads`] is on, or when the file does not exist). Readers call it for every
+/// file they open; a program reading files by other means calls it too.
+pub fn note_read(path: &Path) {
+    if let Ok(m) = std::fs::metadata(path) {
+        note_read_meta(path, &m);
+    }
+}
+
+/// [`note_read`] with the metadata of the opened file (no second look-up by name).
+pub(crate) fn note_read_meta(path: &Path, m: &Metadata) {
+    if let Some(log) = lock(&READS).as_mut() {
+        log.entry((m.dev(), m.ino()))
+            .or_insert_with(|| path.to_path_buf());
+    }
+}
+
+/// The path a file of identity `id` was read as, if this process read it.
+fn read_as(id: &Identity) -> Option<PathBuf> {
+    let Identity::Inode(dev, ino) = id else {
+        return None;
+    };
+    lock(&READS).as_ref()?.get(&(*dev, *ino)).cloned()
 }
 
 fn register(p: &Path) {
-    if let Ok(mut l) = STAGED.lock() {
-        l.push(p.to_path_buf());
-    }
+    lock(&STAGED).push(p.to_path_buf());
 }
 
 fn unregister(p: &Path) {
-    if let Ok(mut l) = STAGED.lock() {
-        l.retain(|q| q != p);
+    lock(&STAGED).retain(|q| q != p);
+}
+
+fn register_dir(d: &MadeDir) {
+    lock(&DIRS).push(d.clone());
+}
+
+fn unregister_dir(d: &MadeDir) {
+    lock(&DIRS).retain(|q| q != d);
+}
+
+/// A scratch directory of this process: made with mode `0700` under the system's temporary
+/// directory with a random name (`mkdir` fails on an existing name, so nothing planted
+/// there is used), removed with its contents when dropped or when the process is
+/// interrupted ([`remove_staged_files`]).
+#[derive(Debug)]
+pub struct TempDir {
+    dir: MadeDir,
+}
+
+impl TempDir {
+    /// A new, empty directory named `<prefix>-<pid>-<random>` in `std::env::temp_dir()`.
+    pub fn new(prefix: &str) -> Result<TempDir> {
+        use std::os::unix::fs::DirBuilderExt;
+        let base = std::env::temp_dir();
+        for _ in 0..64 {
+            let path = base.join(format!(
+                "{prefix}-{}-{:016x}",
+                std::process::id(),
+                random_u64()
+            ));
+            let dir = MadeDir {
+                path,
+                scratch: true,
+            };
+            // Registered before it exists, so that an interruption in between leaves nothing.
+            register_dir(&dir);
+            match std::fs::DirBuilder::new().mode(0o700).create(&dir.path) {
+                Ok(()) => return Ok(TempDir { dir }),
+                Err(e) => {
+                    unregister_dir(&dir);
+                    if e.kind() != std::io::ErrorKind::AlreadyExists {
+                        return Err(io_err(&base, e));
+                    }
+                }
+            }
+        }
+        Err(err(
+            &base,
+            "could not find a free name for a temporary directory",
+        ))
     }
+
+    /// Where it is.
+    pub fn path(&self) -> &Path {
+        &self.dir.path
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir.path);
+        unregister_dir(&self.dir);
+    }
+}
+
+/// The directories [`make_parent_dirs`] made. Dropped without [`MadeDirs::keep`] (the
+/// command failed), it removes those that are still empty, newest first; the process's
+/// signal cleanup does the same.
+#[derive(Debug, Default)]
+#[must_use = "dropping it removes the directories it made"]
+pub struct MadeDirs {
+    dirs: Vec<MadeDir>,
+}
+
+impl MadeDirs {
+    /// How many directories were made.
+    pub fn len(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// Whether none was made.
+    pub fn is_empty(&self) -> bool {
+        self.dirs.is_empty()
+    }
+
+    /// The command succeeded: the directories stay.
+    pub fn keep(mut self) {
+        for d in std::mem::take(&mut self.dirs) {
+            unregister_dir(&d);
+        }
+    }
+}
+
+impl Drop for MadeDirs {
+    fn drop(&mut self) {
+        for d in self.dirs.iter().rev() {
+            let _ = std::fs::remove_dir(&d.path);
+            unregister_dir(d);
+        }
+    }
+}
+
+/// Make the missing parent directories of `paths` (`frames/run1/f_0001.png` makes `frames`
+/// and `frames/run1` where they do not exist), one level at a time, each registered for
+/// removal if the command fails or is interrupted.
+pub fn make_parent_dirs<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<MadeDirs> {
+    let mut made = MadeDirs::default();
+    for p in paths {
+        let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) else {
+            continue;
+        };
+        // The missing ancestors, outermost first.
+        let missing: Vec<&Path> = parent
+            .ancestors()
+            .take_while(|d| !d.as_os_str().is_empty() && std::fs::symlink_metadata(d).is_err())
+            .collect();
+        for d in missing.into_iter().rev() {
+            let dir = MadeDir {
+                path: d.to_path_buf(),
+                scratch: false,
+            };
+            register_dir(&dir);
+            match std::fs::create_dir(d) {
+                Ok(()) => made.dirs.push(dir),
+                Err(e) => {
+                    unregister_dir(&dir);
+                    if e.kind() != std::io::ErrorKind::AlreadyExists {
+                        return Err(io_err(d, e));
+                    }
+                }
+            }
+        }
+    }
+    Ok(made)
 }
 
 /// What identifies a file: device and inode when it exists, else its canonical path.
@@ -115,6 +318,16 @@ fn err(path: &Path, message: impl Into<String>) -> Error {
         path: path.to_path_buf(),
         message: message.into(),
     }
+}
+
+fn input_err(path: &Path, input: &Path) -> Error {
+    err(
+        path,
+        format!(
+            "is an input of this command ({}); refusing to overwrite it",
+            crate::base::text::show_path(input)
+        ),
+    )
 }
 
 fn io_err(path: &Path, e: std::io::Error) -> Error {
@@ -254,14 +467,14 @@ impl Outputs {
             Err(e) => return Err(err(path, format!("cannot inspect it ({e})"))),
         };
         let id = identity(path, meta.as_ref());
-        if let Some((inp, _)) = self.inputs.iter().find(|(_, i)| *i == id) {
-            return Err(err(
-                path,
-                format!(
-                    "is an input of this command ({}); refusing to overwrite it",
-                    crate::base::text::show_path(inp)
-                ),
-            ));
+        let input = self
+            .inputs
+            .iter()
+            .find(|(_, i)| *i == id)
+            .map(|(p, _)| p.clone())
+            .or_else(|| read_as(&id));
+        if let Some(inp) = input {
+            return Err(input_err(path, &inp));
         }
         let null = meta.as_ref().is_some_and(is_null_device);
         if !null {
@@ -339,6 +552,19 @@ impl Outputs {
         Ok(OutputId(self.outputs.len() - 1))
     }
 
+    /// Plan an output whose name the command derived (a `.pvtu`'s pieces beside it,
+    /// `compare`'s `_tet` and `_grid` images): as [`Outputs::add`], and a symbolic link at
+    /// that name is refused, so that a link planted there cannot send the write elsewhere.
+    pub fn add_implied(&mut self, path: &Path) -> Result<OutputId> {
+        if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(err(
+                path,
+                "is a symbolic link; this command names that file itself and never writes through a link (remove the link or choose another output name)",
+            ));
+        }
+        self.add(path)
+    }
+
     /// Write the whole content of output `id` (into its temporary file, flushed to disk; a
     /// stream's bytes are kept until [`Outputs::commit`]).
     pub fn write(&mut self, id: OutputId, bytes: &[u8]) -> Result<()> {
@@ -374,6 +600,16 @@ impl Outputs {
                     given,
                     "planned but never written (nothing was changed)",
                 ));
+            }
+        }
+        // A file read since the output was planned (a depth image, a surface's material
+        // library) is as much an input as one declared.
+        for (given, _, t) in &self.outputs {
+            if let Target::File { path, .. } = t {
+                let now = std::fs::metadata(path).ok();
+                if let Some(inp) = now.and_then(|m| read_as(&identity(path, Some(&m)))) {
+                    return Err(input_err(given, &inp));
+                }
             }
         }
         for (given, _, t) in self.outputs.iter_mut() {
@@ -418,10 +654,14 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     o.commit()
 }
 
-/// Write several files all-or-nothing (TetGen's `.node` and `.ele`).
+/// Write several files all-or-nothing whose names the caller derived (TetGen's `.node` and
+/// `.ele` from one base name), each planned as by [`Outputs::add_implied`].
 pub fn write_files(files: &[(&Path, &[u8])]) -> Result<()> {
     let mut o = Outputs::new(false);
-    let ids: Vec<OutputId> = files.iter().map(|(p, _)| o.add(p)).collect::<Result<_>>()?;
+    let ids: Vec<OutputId> = files
+        .iter()
+        .map(|(p, _)| o.add_implied(p))
+        .collect::<Result<_>>()?;
     for (id, (_, b)) in ids.into_iter().zip(files) {
         o.write(id, b)?;
     }

@@ -795,6 +795,7 @@ pub fn load_colormap_file(p: &Path) -> std::result::Result<colormap::ColorMap, S
             colormap::MAX_JSON_BYTES
         ));
     }
+    crate::io::output::note_read(p);
     let text = std::fs::read_to_string(p).map_err(|e| format!("{shown}: {e}"))?;
     colormap::from_paraview_json(&text, None).map_err(|m| format!("{shown}: {m}"))
 }
