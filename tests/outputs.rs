@@ -439,16 +439,11 @@ fn implied_outputs_never_follow_links() {
     std::fs::write(outside.join("precious"), "keep me").unwrap();
     let inside = d.dir("out");
     std::os::unix::fs::symlink(outside.join("precious"), inside.join("m_1.vtu")).unwrap();
-    let out = run(&[
-        "generate",
-        "--tets",
-        "600",
-        "--pieces",
-        "2",
-        "-o",
-        &inside.join("m.pvtu").to_string_lossy(),
-    ]);
-    expect_error(&out, &["m_1.vtu", "symbolic link"]);
+    let pieces = |name: &str| {
+        let o = inside.join(name).to_string_lossy().into_owned();
+        run(&["generate", "--tets", "600", "--pieces", "2", "-o", &o])
+    };
+    expect_error(&pieces("m.pvtu"), &["m_1.vtu", "symbolic link"]);
     assert_eq!(
         std::fs::read_to_string(outside.join("precious")).unwrap(),
         "keep me"
@@ -457,16 +452,7 @@ fn implied_outputs_never_follow_links() {
     // The named output itself may be a link (the user chose it): its target is replaced.
     std::fs::remove_file(inside.join("m_1.vtu")).unwrap();
     std::os::unix::fs::symlink(outside.join("precious"), inside.join("named.pvtu")).unwrap();
-    let out = run(&[
-        "generate",
-        "--tets",
-        "600",
-        "--pieces",
-        "2",
-        "-o",
-        &inside.join("named.pvtu").to_string_lossy(),
-    ]);
-    expect_ok(&out);
+    expect_ok(&pieces("named.pvtu"));
     assert!(std::fs::read_to_string(outside.join("precious"))
         .unwrap()
         .contains("PUnstructuredGrid"));
