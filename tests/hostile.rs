@@ -1,7 +1,7 @@
 //! Hostile and careless input: every size an input controls is checked against a budget
 //! before it is allocated or looped over, nothing hangs, every message is one short,
 //! printable line, and renders that show nothing say why. Each case is one of the attacks
-//! or mistakes that were found to break the tool (see the README's robustness table).
+//! or mistakes that were found to break the tool (see the robustness table in `docs/testing.md`).
 
 mod common;
 

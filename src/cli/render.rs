@@ -59,7 +59,7 @@ pub struct RenderArgs {
     depth_view_z: bool,
     /// Another renderer's opaque pass: float32 .npy (H, W) of ray distances where rays end
     /// (row 0 at the top; NaN or inf: no limit), the image's size. The image is then the
-    /// volume in front of it (see the README for converting a z-buffer).
+    /// volume in front of it (see `docs/guide.md` for converting a z-buffer).
     #[arg(long, value_name = "D.npy")]
     depth_in: Option<PathBuf>,
     /// Override the image size, e.g. 1024x768 (at most 32768 per side).
