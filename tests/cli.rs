@@ -157,6 +157,7 @@ fn info_reports_the_mesh() {
         "components  2",
         "boundary    692 faces",
         "field       f (point, 1 comp.)",
+        "conformity  0 non-conforming interior faces",
         "all topological invariants hold",
     ] {
         assert!(s.contains(want), "missing '{want}' in:\n{s}");
@@ -165,6 +166,56 @@ fn info_reports_the_mesh() {
     assert!(out.status.success(), "{}", stderr(&out));
     let s = stdout(&out);
     assert!(s.contains("3 inverted (re-oriented)"), "{s}");
+}
+
+/// A legacy VTK file of the two-block box whose shared face is split along crossed
+/// diagonals (4 unmatched faces), with the point field `f`.
+fn write_crossed_diagonals(path: &std::path::Path) {
+    let m = common::nonconforming::two_blocks_crossed_diagonals(1);
+    let mut t =
+        String::from("# vtk DataFile Version 3.0\ncrossed\nASCII\nDATASET UNSTRUCTURED_GRID\n");
+    t += &format!("POINTS {} double\n", m.pts.len());
+    for p in &m.pts {
+        t += &format!("{} {} {}\n", p[0], p[1], p[2]);
+    }
+    t += &format!("CELLS {} {}\n", m.tets.len(), 5 * m.tets.len());
+    for c in &m.tets {
+        t += &format!("4 {} {} {} {}\n", c[0], c[1], c[2], c[3]);
+    }
+    t += &format!("CELL_TYPES {}\n", m.tets.len());
+    t += &"10\n".repeat(m.tets.len());
+    t += &format!(
+        "POINT_DATA {}\nSCALARS f double 1\nLOOKUP_TABLE default\n",
+        m.pts.len()
+    );
+    for p in &m.pts {
+        t += &format!("{}\n", p[0] + p[1]);
+    }
+    std::fs::write(path, t).unwrap();
+}
+
+#[test]
+fn non_conforming_mesh_is_noted_by_render_and_info() {
+    let d = Scratch::new("cli-nonconforming");
+    let vtk = d.path("crossed.vtk");
+    write_crossed_diagonals(&vtk);
+    let vtk = vtk.to_str().unwrap().to_string();
+    let png = d.arg("crossed.png");
+    let out = run(&["render", &vtk, "-o", &png, "--size", "32x24", "--stats"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let e = stderr(&out);
+    assert!(
+        e.contains("note: ") && e.contains("4 interior faces are not shared by their neighbours"),
+        "{e}"
+    );
+    assert!(stdout(&out).contains(" 0 lost rays"), "{}", stdout(&out));
+    let out = run(&["info", &vtk]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let s = stdout(&out);
+    assert!(
+        s.contains("conformity  4 non-conforming interior faces"),
+        "{s}"
+    );
 }
 
 #[test]

@@ -138,3 +138,62 @@ fn radius_ratio_histogram() {
         (1, 1, 0.0)
     );
 }
+
+/// The non-conforming faces found on `pts`/`tets`: the report's count, checked against the
+/// list.
+fn nonconforming(pts: &[[f64; 3]], tets: &[[u32; 4]]) -> usize {
+    let m = Mesh::from_arrays(pts, tets).unwrap();
+    let n = m.report().nonconforming_faces;
+    assert_eq!(m.nonconforming_faces().len(), n);
+    if n > 0 {
+        assert!(
+            !m.is_convex(),
+            "a mesh with non-conforming faces is not convex"
+        );
+        assert_eq!(m.report().notes().len(), 1);
+    } else {
+        assert!(m.report().notes().is_empty());
+    }
+    n
+}
+
+#[test]
+fn non_conforming_faces_are_counted_exactly() {
+    use common::nonconforming::*;
+    for m in [
+        two_blocks_crossed_diagonals(1),
+        two_blocks_crossed_diagonals(3),
+        t_junction(),
+        relayered_grid(4, 0.2, 11),
+        relayered_grid(5, 0.0, 3),
+    ] {
+        assert_eq!(nonconforming(&m.pts, &m.tets), m.unmatched);
+    }
+    assert_eq!(two_blocks_crossed_diagonals(1).unmatched, 4);
+    // Slightly bent unmatched faces (within the plane tolerance) still count.
+    let bent = relayered_grid_bent(4, 0.003, 5);
+    assert_eq!(nonconforming(&bent.pts, &bent.tets), bent.unmatched);
+}
+
+#[test]
+fn conforming_meshes_have_no_non_conforming_faces() {
+    let (pts, tets) = kuhn_grid((4, 3, 2), 0.5, DVec3::ZERO, |_, _, _| true);
+    assert_eq!(nonconforming(&pts, &tets), 0);
+    let (mut pts, tets) = kuhn_grid((5, 4, 3), 0.25, DVec3::ZERO, |_, _, _| true);
+    jitter(
+        &mut pts,
+        DVec3::ZERO,
+        DVec3::new(1.25, 1.0, 0.75),
+        0.25,
+        0.3,
+        7,
+    );
+    assert_eq!(nonconforming(&pts, &tets), 0);
+    let h = holed_grid();
+    assert_eq!(nonconforming(&h.pts, &h.tets), 0);
+    // Faces meeting at an edge or across a gap wider than the tolerance do not count.
+    let (pts, tets) = kuhn_grid((5, 2, 2), 0.5, DVec3::ZERO, |i, _, _| i != 2);
+    assert_eq!(nonconforming(&pts, &tets), 0);
+    let (pts, tets) = delaunay_prisms(30, 3, 0.3, 4);
+    assert_eq!(nonconforming(&pts, &tets), 0);
+}

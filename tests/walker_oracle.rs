@@ -365,3 +365,214 @@ fn delaunay_prism_mesh_with_eye_on_vertices() {
         );
     }
 }
+
+/// A non-conforming mesh with the linear field (continuous across the unmatched faces, so
+/// that a ray inside their plane has one value whichever side it takes).
+fn nonconforming_case(m: &nonconforming::NonConforming) -> Case {
+    Case {
+        field: lin_field(&m.pts),
+        pts: m.pts.clone(),
+        tets: m.tets.clone(),
+        cell: false,
+    }
+}
+
+/// Full frames of a two-block box [0, 2] × [0, 1]² against the oracle: rays perpendicular
+/// to the unmatched faces at x = 1 (pixel centres on their vertices and diagonals), oblique
+/// perspective rays in both directions, and rays inside the plane x = 1.
+fn check_two_blocks(m: &nonconforming::NonConforming, what: &str) {
+    check_two_blocks_moved(m, glam::DMat3::IDENTITY, what);
+}
+
+fn check_two_blocks_moved(m: &nonconforming::NonConforming, rot: glam::DMat3, what: &str) {
+    let mv = |p: [f64; 3]| (rot * DVec3::from_array(p)).to_array();
+    let pts: Vec<[f64; 3]> = m.pts.iter().map(|&p| mv(p)).collect();
+    let case = Case {
+        field: lin_field(&pts),
+        pts,
+        tets: m.tets.clone(),
+        cell: false,
+    };
+    let ortho = |e, t, u, h| ortho(mv(e), mv(t), mv(u), h);
+    let persp = |e, t, u, h| persp(mv(e), mv(t), mv(u), h);
+    let x = [0.0, 0.0, 1.0];
+    let cams = [
+        (ortho([-3.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 0.875), (7, 7)),
+        (ortho([5.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 0.875), (7, 7)),
+        (ortho([-3.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 1.3), (48, 40)),
+        (ortho([1.0, -3.0, 0.5], [1.0, 0.0, 0.5], x, 0.875), (7, 7)),
+        (persp([-1.5, -1.2, 1.8], [1.0, 0.5, 0.5], x, 45.0), (48, 40)),
+        (persp([3.6, 1.9, -1.1], [1.0, 0.5, 0.5], x, 45.0), (48, 40)),
+        (
+            persp([1.0, 0.5, 4.0], [1.0, 0.5, 0.5], [0.0, 1.0, 0.0], 40.0),
+            (33, 31),
+        ),
+    ];
+    for (i, (cam, size)) in cams.into_iter().enumerate() {
+        // Rays inside the plane x = 1 of a rotated (rounded) mesh graze faces that are bent
+        // by rounding; measure zero, left out there.
+        if (i == 3 || i == 6) && rot != glam::DMat3::IDENTITY {
+            continue;
+        }
+        let ((max, cov), st) = check_stats(&case, &cam, size, 1e-3, what);
+        eprintln!(
+            "{what} {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays",
+            st.passes, st.rays
+        );
+    }
+}
+
+#[test]
+fn unmatched_diagonals_are_crossed_like_shared_faces() {
+    for n in [1, 2] {
+        check_two_blocks(
+            &nonconforming::two_blocks_crossed_diagonals(n),
+            "crossed diagonals",
+        );
+    }
+}
+
+#[test]
+fn t_junction_is_crossed_like_a_shared_face() {
+    check_two_blocks(&nonconforming::t_junction(), "t-junction");
+}
+
+/// A non-conforming mesh with the linear field (continuous across the unmatched faces, so
+/// that a ray inside their plane has one value whichever side it takes).
+fn nonconforming_case(m: &nonconforming::NonConforming) -> Case {
+    Case {
+        field: lin_field(&m.pts),
+        pts: m.pts.clone(),
+        tets: m.tets.clone(),
+        cell: false,
+    }
+}
+
+/// Full frames of a two-block box [0, 2] × [0, 1]² against the oracle: rays perpendicular
+/// to the unmatched faces at x = 1 (pixel centres on their vertices and diagonals), oblique
+/// perspective rays in both directions, and rays inside the plane x = 1.
+fn check_two_blocks(m: &nonconforming::NonConforming, what: &str) {
+    check_two_blocks_moved(m, glam::DMat3::IDENTITY, what);
+}
+
+fn check_two_blocks_moved(m: &nonconforming::NonConforming, rot: glam::DMat3, what: &str) {
+    let mv = |p: [f64; 3]| (rot * DVec3::from_array(p)).to_array();
+    let pts: Vec<[f64; 3]> = m.pts.iter().map(|&p| mv(p)).collect();
+    let case = Case {
+        field: lin_field(&pts),
+        pts,
+        tets: m.tets.clone(),
+        cell: false,
+    };
+    let ortho = |e, t, u, h| ortho(mv(e), mv(t), mv(u), h);
+    let persp = |e, t, u, h| persp(mv(e), mv(t), mv(u), h);
+    let x = [0.0, 0.0, 1.0];
+    let cams = [
+        (ortho([-3.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 0.875), (7, 7)),
+        (ortho([5.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 0.875), (7, 7)),
+        (ortho([-3.0, 0.5, 0.5], [1.0, 0.5, 0.5], x, 1.3), (48, 40)),
+        (ortho([1.0, -3.0, 0.5], [1.0, 0.0, 0.5], x, 0.875), (7, 7)),
+        (persp([-1.5, -1.2, 1.8], [1.0, 0.5, 0.5], x, 45.0), (48, 40)),
+        (persp([3.6, 1.9, -1.1], [1.0, 0.5, 0.5], x, 45.0), (48, 40)),
+        (
+            persp([1.0, 0.5, 4.0], [1.0, 0.5, 0.5], [0.0, 1.0, 0.0], 40.0),
+            (33, 31),
+        ),
+    ];
+    for (i, (cam, size)) in cams.into_iter().enumerate() {
+        // Rays inside the plane x = 1 of a rotated (rounded) mesh graze faces that are bent
+        // by rounding; measure zero, left out there.
+        if (i == 3 || i == 6) && rot != glam::DMat3::IDENTITY {
+            continue;
+        }
+        let ((max, cov), st) = check_stats(&case, &cam, size, 1e-3, what);
+        eprintln!(
+            "{what} {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays",
+            st.passes, st.rays
+        );
+    }
+}
+
+#[test]
+fn unmatched_diagonals_are_crossed_like_shared_faces() {
+    for n in [1, 2] {
+        check_two_blocks(
+            &nonconforming::two_blocks_crossed_diagonals(n),
+            "crossed diagonals",
+        );
+    }
+}
+
+#[test]
+fn t_junction_is_crossed_like_a_shared_face() {
+    check_two_blocks(&nonconforming::t_junction(), "t-junction");
+}
+
+#[test]
+fn rotated_unmatched_faces_are_crossed_like_shared_faces() {
+    let rot = glam::DMat3::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7);
+    check_two_blocks_moved(&nonconforming::t_junction(), rot, "rotated t-junction");
+    for n in [1, 3] {
+        check_two_blocks_moved(
+            &nonconforming::two_blocks_crossed_diagonals(n),
+            rot,
+            "rotated crossed diagonals",
+        );
+    }
+}
+
+#[test]
+fn relayered_grid_is_crossed_like_a_conforming_one() {
+    let case = nonconforming_case(&nonconforming::relayered_grid(4, 0.2, 11));
+    let x = [0.0, 0.0, 1.0];
+    for (cam, size) in [
+        (ortho([-3.0, 0.5, 0.5], [0.0, 0.5, 0.5], x, 0.875), (7, 7)),
+        (
+            ortho([0.375, 0.5, 3.0], [0.375, 0.5, 0.0], [0.0, 1.0, 0.0], 0.625),
+            (5, 5),
+        ),
+        (persp([-1.8, -1.1, 1.4], [0.5, 0.5, 0.5], x, 40.0), (48, 40)),
+        (persp([2.4, 1.7, -0.9], [0.5, 0.5, 0.5], x, 40.0), (48, 40)),
+    ] {
+        let ((max, cov), st) = check_stats(&case, &cam, size, 1e-3, "relayered");
+        eprintln!(
+            "relayered {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays",
+            st.passes, st.rays
+        );
+    }
+}
+
+#[test]
+fn bent_unmatched_faces_are_crossed_like_shared_faces() {
+    // The unmatched faces on x = 1/4, 1/2 bent apart: where the two sides overlap, the face
+    // behind an exit lies in front of it; the ray must still go on in the cell behind.
+    let case = nonconforming_case(&nonconforming::relayered_grid_bent(4, 0.02, 5));
+    let x = [0.0, 0.0, 1.0];
+    for (cam, size) in [
+        (
+            ortho([-3.0, 0.45, 0.55], [0.0, 0.45, 0.55], x, 0.9),
+            (24, 20),
+        ),
+        (persp([-1.8, -1.1, 1.4], [0.5, 0.5, 0.5], x, 40.0), (48, 40)),
+        (persp([2.4, 1.7, -0.9], [0.5, 0.5, 0.5], x, 40.0), (48, 40)),
+    ] {
+        let ((max, cov), st) = check_stats(&case, &cam, size, 1e-3, "bent");
+        assert!(st.reentries > 0, "bent {cam}: no ray re-entered");
+        // The same frame with every entry from the BVH stream (no tile lists).
+        let mut mesh = Mesh::from_arrays(&case.pts, &case.tets).unwrap();
+        mesh.add_point_field("s", 1, &case.field).unwrap();
+        let tf = test_tf();
+        let scene = Scene::from_json_str(&scene_json(size.0, size.1, &cam, "s", &tf, "")).unwrap();
+        let tracer =
+            tetcast::traverse::Tracer::new(&mesh, tetcast::traverse::Scalars::Point(&case.field))
+                .unwrap();
+        let out = tetcast::render::render_with(&tracer, &scene, &RenderOptions::default()).unwrap();
+        assert_eq!(out.stats.lost_rays, 0);
+        let d = max_oracle_diff(&out.image, &scene, &case.pts, &case.tets, &case.field, &tf);
+        assert!(d <= 1e-3, "bent {cam}, BVH stream: max diff {d:e}");
+        eprintln!(
+            "bent {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays",
+            st.passes, st.rays
+        );
+    }
+}

@@ -284,6 +284,10 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     for w in r.warnings() {
         outln!("warning     {w}");
     }
+    outln!(
+        "conformity  {} non-conforming interior faces",
+        r.nonconforming_faces
+    );
     let pts = mesh.points().len() * 24;
     let tets = mesh.num_tets() * 16;
     let adj = mesh.num_tets() * 16 + mesh.adjacency().boundary.len() * 4;

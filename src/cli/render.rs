@@ -1246,6 +1246,10 @@ fn run_frames(
                     tetcast::base::text::show_path(&a.mesh)
                 ));
             }
+            for n in mesh.report().notes() {
+                let path = tetcast::base::text::show_path(&a.mesh);
+                super::note(format!("tetcast: note: {path}: {n}"));
+            }
         }
         let framed = frame_scene(a, &file_scene, &mesh_summary(&mesh))?;
         (Data::Mesh(&mesh), framed)

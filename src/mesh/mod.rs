@@ -7,6 +7,7 @@
 //! [`MeshReport`]; the walk passes through them correctly.
 
 pub mod cells;
+pub mod conformity;
 mod convexity;
 pub mod field;
 pub mod generate;
@@ -90,6 +91,13 @@ pub struct MeshReport {
     pub validate_s: f64,
     /// Seconds spent building the face adjacency.
     pub adjacency_s: f64,
+    /// Boundary faces lying against another boundary face (see [`conformity`]): interior
+    /// faces that the cells on their two sides split differently (a non-conforming mesh).
+    /// Rays leave the mesh through each and re-enter through the face behind it, as
+    /// through a gap; 0 on a conforming mesh.
+    pub nonconforming_faces: usize,
+    /// Seconds spent looking for non-conforming faces.
+    pub conformity_s: f64,
     /// Seconds spent testing convexity.
     pub convexity_s: f64,
     /// Seconds spent putting points and tets in Morton order
@@ -123,6 +131,19 @@ impl MeshReport {
             w.push(format!("{} points are used by no tet", self.unused_points));
         }
         w
+    }
+
+    /// Remarks on what the mesh is that change nothing in how it renders (empty when there
+    /// are none): its non-conforming faces.
+    pub fn notes(&self) -> Vec<String> {
+        let mut n = Vec::new();
+        if self.nonconforming_faces > 0 {
+            n.push(format!(
+                "{} interior faces are not shared by their neighbours (non-conforming mesh: the cells on either side split them differently); rays cross them as gaps",
+                self.nonconforming_faces
+            ));
+        }
+        n
     }
 }
 
@@ -551,13 +572,19 @@ impl Mesh {
         report.adjacency_s = t1.elapsed().as_secs_f64();
 
         let bounds = geometry::bounds(&points);
+        let tc = Instant::now();
+        report.nonconforming_faces =
+            conformity::nonconforming_faces(&points, &tets, &adjacency.boundary).len();
+        report.conformity_s = tc.elapsed().as_secs_f64();
         let t2 = Instant::now();
         // Exactly flat tets have no geometric orientation: the one given to them (from their
         // neighbours, in an order that depends on the storage order) decides which way their
         // boundary faces point, so the convexity test would depend on it. Such meshes, and
         // folded ones, take the general entry search (found by the fuzzer comparing plain and
-        // Morton-ordered builds).
+        // Morton-ordered builds). Boundary faces inside the mesh (non-conforming faces) make
+        // rays leave and re-enter: not convex, whatever its outer surface.
         let convex = report.zero_volume == 0
+            && report.nonconforming_faces == 0
             && report.inconsistent_faces == 0
             && convexity::is_convex(&points, &tets, &adjacency);
         report.convexity_s = t2.elapsed().as_secs_f64();
@@ -611,6 +638,14 @@ impl Mesh {
     /// boundary surface): rays enter it at most once.
     pub fn is_convex(&self) -> bool {
         self.convex
+    }
+    /// The boundary faces that lie against another boundary face, in the order of
+    /// [`Adjacency::boundary`]: interior faces split differently by the cells on their two
+    /// sides (see [`conformity`] for the convention and tolerances). Recomputed on each call
+    /// (`O(n log n)` in the boundary faces); [`MeshReport::nonconforming_faces`] has their
+    /// number.
+    pub fn nonconforming_faces(&self) -> Vec<FaceRef> {
+        conformity::nonconforming_faces(&self.points, &self.tets, &self.adjacency.boundary)
     }
     /// The number of connected components (through shared faces).
     pub fn num_components(&self) -> usize {

@@ -170,6 +170,10 @@ pub struct Tracer<'a> {
     hi: DVec3,
     /// Rounding slack for "the next entry lies beyond the last exit" (world units).
     slack: f64,
+    /// The mesh has boundary faces lying against each other (non-conforming faces): a
+    /// ray may re-enter behind such a face before the point where it left (the two sides'
+    /// faces bent apart), so the stream of entries does not skip ahead to the exit.
+    reenter_behind: bool,
     origin_tet: Option<OriginTet>,
     /// Boundary faces binned by image tile for the frame's camera.
     raster: Option<std::sync::Arc<EntryRaster>>,
@@ -198,6 +202,7 @@ impl<'a> Tracer<'a> {
             lo: lo - DVec3::splat(m),
             hi: hi + DVec3::splat(m),
             slack: 1e-9 * (hi - lo).length(),
+            reenter_behind: mesh.report().nonconforming_faces > 0,
             origin_tet: None,
             raster: None,
         })
@@ -310,7 +315,7 @@ impl<'a> Tracer<'a> {
                     t_hi: ray.t_max,
                     after: None,
                 };
-                self.stream(q, &mut w, stats);
+                self.stream(q, f64::NEG_INFINITY, &mut w, stats);
             }
             EntryStrategy::OriginTet => {
                 let done = self
@@ -319,13 +324,19 @@ impl<'a> Tracer<'a> {
                 match done {
                     Some(None) => {}
                     Some(Some(t_end)) => {
-                        // Re-entries beyond the end of this pass.
+                        // Re-entries beyond the end of this pass (or anywhere ahead of the
+                        // origin where faces lie against each other).
+                        let t_lo = if self.reenter_behind {
+                            0.0
+                        } else {
+                            t_end - self.slack
+                        };
                         let q = EntryQuery {
-                            t_lo: t_end - self.slack,
+                            t_lo,
                             t_hi: ray.t_max,
                             after: None,
                         };
-                        self.stream(q, &mut w, stats);
+                        self.stream(q, t_end, &mut w, stats);
                     }
                     None => self.line(scratch, &mut w, stats),
                 }
@@ -471,12 +482,17 @@ impl<'a> Tracer<'a> {
             .filter(|h| h.entering && h.t >= 0.0 && h.t <= t_max)
     }
 
-    /// Walk entries found one at a time by the BVH from `q` on; each next entry lies beyond
+    /// Walk entries found one at a time by the BVH from `q` on; on a mesh with
+    /// non-conforming faces each pass starts no earlier than `t_done` and the end of the
+    /// passes before. Each next entry lies beyond
     /// the previous pass's end (up to rounding: a small slack, plus the strict `(t, face)`
-    /// order, which also guarantees termination).
+    /// order, which also guarantees termination); on a mesh with non-conforming faces only
+    /// beyond the previous entry in `(t, face)` order, as the tile lists' entries are walked
+    /// ([`Self::walk_sorted`]): the face behind an exit may lie in front of it.
     fn stream<S: SegmentSink>(
         &self,
         mut q: EntryQuery,
+        mut t_done: f64,
         w: &mut Passes<'_, '_, S>,
         stats: &mut TraceStats,
     ) {
@@ -487,19 +503,21 @@ impl<'a> Tracer<'a> {
                 .first_entry(w.frame, mesh.points(), mesh.tets(), &q);
             stats.faces_tested += e.tested as u64;
             let Some(h) = e.hit else { break };
-            let end = self.pass(
-                w,
-                PassStart {
-                    hit: h,
-                    t_floor: 0.0,
-                },
-                stats,
-            );
+            // On a conforming mesh the entry lies beyond the passes before (up to the slack),
+            // and the pass starts where it enters, as it always has.
+            let t_floor = if self.reenter_behind { t_done } else { 0.0 };
+            let end = self.pass(w, PassStart { hit: h, t_floor }, stats);
             if end.flow == Flow::Stop {
                 break;
             }
+            t_done = t_done.max(end.t_end);
+            let t_lo = if self.reenter_behind {
+                h.t
+            } else {
+                end.t_end - self.slack
+            };
             q = EntryQuery {
-                t_lo: end.t_end - self.slack,
+                t_lo,
                 t_hi: q.t_hi,
                 after: Some((h.t, h.face)),
             };

@@ -15,6 +15,7 @@ pub mod bin;
 pub mod catalogue;
 pub mod exodus;
 pub mod images;
+pub mod nonconforming;
 pub mod readers;
 pub mod vtk_nodes;
 

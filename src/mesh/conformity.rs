@@ -1,0 +1,250 @@
+//! Non-conforming interior faces: boundary faces (no neighbour through shared vertices)
+//! that lie against another boundary face, as where neighbouring cells split their common
+//! face differently (a square along the other diagonal, one big triangle against several
+//! small ones). Rays leave the mesh through such a face and re-enter through the face
+//! behind it.
+//!
+//! Two boundary faces `f` and `g` lie against each other when
+//! - their outward unit normals are opposite within [`NORMAL_DOT`] (`n_f · n_g ≤ −0.99`,
+//!   about 8°),
+//! - each face's vertices lie within `PLANE_TOL × L` of the other's plane, `L` the longest
+//!   edge of the two faces (so faces coplanar up to rounding, or slightly bent ones, count;
+//!   an open gap wider than that does not), and
+//! - their projections onto `f`'s plane overlap in area by more than [`AREA_TOL`] of the
+//!   smaller face's area (faces that only touch along an edge or at a vertex do not count).
+//!
+//! The search is `O(n log n)` in the boundary faces: a box tree over the faces' boxes
+//! (inflated by the plane tolerance), queried once per face in parallel.
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use super::topology::{FaceRef, FACE_VERTS};
+
+/// Largest distance from a face's vertices to the other face's plane, relative to the
+/// longest edge of the two faces.
+pub const PLANE_TOL: f64 = 1e-2;
+
+/// Largest `n_f · n_g` of the two outward unit normals (opposite within about 8°).
+pub const NORMAL_DOT: f64 = -0.99;
+
+/// Smallest overlap area, relative to the smaller face's area.
+pub const AREA_TOL: f64 = 1e-6;
+
+/// Faces per leaf of the box tree.
+const LEAF: usize = 8;
+
+/// One boundary face's geometry.
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    p: [DVec3; 3],
+    /// Outward unit normal (NaN for a face of zero area).
+    n: DVec3,
+    /// Longest edge.
+    len: f64,
+    area: f64,
+    /// Box inflated by `PLANE_TOL × len`.
+    lo: DVec3,
+    hi: DVec3,
+}
+
+impl Tri {
+    fn new(p: [DVec3; 3]) -> Tri {
+        let c = (p[1] - p[0]).cross(p[2] - p[0]);
+        let area = 0.5 * c.length();
+        let len = (p[1] - p[0])
+            .length()
+            .max((p[2] - p[1]).length())
+            .max((p[0] - p[2]).length());
+        let m = DVec3::splat(PLANE_TOL * len);
+        Tri {
+            p,
+            n: c / c.length(),
+            len,
+            area,
+            lo: p[0].min(p[1]).min(p[2]) - m,
+            hi: p[0].max(p[1]).max(p[2]) + m,
+        }
+    }
+
+    fn usable(&self) -> bool {
+        self.area > 0.0 && self.n.is_finite() && self.len.is_finite()
+    }
+}
+
+/// A node of the box tree: its box and either two children or a range of faces.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: DVec3,
+    hi: DVec3,
+    /// Leaf: first index into the tree's face order; interior: the right child.
+    index: u32,
+    /// Faces in a leaf, 0 for an interior node (its left child follows it).
+    count: u32,
+}
+
+/// A bounding-box tree over face boxes (median split on the longest centroid axis).
+struct BoxTree {
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+}
+
+impl BoxTree {
+    fn build(tris: &[Tri]) -> BoxTree {
+        let mut order: Vec<u32> = (0..tris.len() as u32)
+            .filter(|&i| tris[i as usize].usable())
+            .collect();
+        let mut nodes = Vec::with_capacity(2 * order.len() / LEAF + 1);
+        if !order.is_empty() {
+            Self::split(tris, &mut order, 0, &mut nodes);
+        }
+        BoxTree { nodes, order }
+    }
+
+    fn split(tris: &[Tri], items: &mut [u32], offset: usize, nodes: &mut Vec<Node>) {
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        let (mut clo, mut chi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for &i in items.iter() {
+            let t = &tris[i as usize];
+            lo = lo.min(t.lo);
+            hi = hi.max(t.hi);
+            let c = (t.lo + t.hi) * 0.5;
+            clo = clo.min(c);
+            chi = chi.max(c);
+        }
+        let me = nodes.len();
+        nodes.push(Node {
+            lo,
+            hi,
+            index: offset as u32,
+            count: items.len() as u32,
+        });
+        if items.len() <= LEAF {
+            return;
+        }
+        let ext = chi - clo;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        let mid = items.len() / 2;
+        let key = |i: &u32| {
+            let t = &tris[*i as usize];
+            t.lo[axis] + t.hi[axis]
+        };
+        items.select_nth_unstable_by(mid, |a, b| key(a).total_cmp(&key(b)));
+        let (left, right) = items.split_at_mut(mid);
+        Self::split(tris, left, offset, nodes);
+        let r = nodes.len();
+        Self::split(tris, right, offset + mid, nodes);
+        nodes[me].index = r as u32;
+        nodes[me].count = 0;
+    }
+
+    /// Call `visit` with every face whose box overlaps `[lo, hi]` until it returns true;
+    /// true when it did.
+    fn any_overlapping(&self, lo: DVec3, hi: DVec3, mut visit: impl FnMut(u32) -> bool) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let mut stack = vec![0u32];
+        while let Some(ni) = stack.pop() {
+            let n = &self.nodes[ni as usize];
+            if n.lo.cmpgt(hi).any() || n.hi.cmplt(lo).any() {
+                continue;
+            }
+            if n.count > 0 {
+                let first = n.index as usize;
+                for &f in &self.order[first..first + n.count as usize] {
+                    if visit(f) {
+                        return true;
+                    }
+                }
+            } else {
+                stack.push(n.index);
+                stack.push(ni + 1);
+            }
+        }
+        false
+    }
+}
+
+/// True when faces `f` and `g` lie against each other (see the module documentation).
+fn against(f: &Tri, g: &Tri) -> bool {
+    if f.n.dot(g.n) > NORMAL_DOT {
+        return false;
+    }
+    let tol = PLANE_TOL * f.len.max(g.len);
+    let near = |a: &Tri, b: &Tri| b.p.iter().all(|&q| a.n.dot(q - a.p[0]).abs() <= tol);
+    if !(near(f, g) && near(g, f)) {
+        return false;
+    }
+    // Overlap in f's plane: f counter-clockwise in the basis (u, v), v = n × u.
+    let u = (f.p[1] - f.p[0]).normalize();
+    let v = f.n.cross(u);
+    let to2 = |q: DVec3| DVec2::new(u.dot(q - f.p[0]), v.dot(q - f.p[0]));
+    let a = f.p.map(to2);
+    let mut poly: Vec<DVec2> = g.p.iter().map(|&q| to2(q)).collect();
+    for k in 0..3 {
+        poly = clip_half_plane(&poly, a[k], a[(k + 1) % 3]);
+        if poly.len() < 3 {
+            return false;
+        }
+    }
+    polygon_area(&poly) > AREA_TOL * f.area.min(g.area)
+}
+
+/// The part of polygon `poly` on the left of the directed line `a → b`.
+fn clip_half_plane(poly: &[DVec2], a: DVec2, b: DVec2) -> Vec<DVec2> {
+    let side = |p: DVec2| (b - a).perp_dot(p - a);
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for i in 0..poly.len() {
+        let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (sp, sq) = (side(p), side(q));
+        if sp >= 0.0 {
+            out.push(p);
+        }
+        if (sp >= 0.0) != (sq >= 0.0) {
+            out.push(p + (q - p) * (sp / (sp - sq)));
+        }
+    }
+    out
+}
+
+/// Unsigned area of a simple polygon.
+fn polygon_area(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    let twice: f64 = (0..n).map(|i| poly[i].perp_dot(poly[(i + 1) % n])).sum();
+    0.5 * twice.abs()
+}
+
+/// The boundary faces of `tets` (listed in `boundary`, oriented outwards as the mesh
+/// stores them) that lie against another boundary face, in the order of `boundary`.
+pub fn nonconforming_faces(
+    points: &[DVec3],
+    tets: &[[u32; 4]],
+    boundary: &[FaceRef],
+) -> Vec<FaceRef> {
+    let tris: Vec<Tri> = boundary
+        .par_iter()
+        .map(|b| {
+            let t = &tets[b.tet() as usize];
+            Tri::new(FACE_VERTS[b.face()].map(|k| points[t[k] as usize]))
+        })
+        .collect();
+    let tree = BoxTree::build(&tris);
+    (0..tris.len())
+        .into_par_iter()
+        .filter(|&i| {
+            let f = &tris[i];
+            f.usable()
+                && tree.any_overlapping(f.lo, f.hi, |j| {
+                    j as usize != i && against(f, &tris[j as usize])
+                })
+        })
+        .map(|i| boundary[i])
+        .collect()
+}
