@@ -18,7 +18,10 @@ use std::sync::{Condvar, Mutex};
 use std::time::Duration;
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
-use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyIsADirectoryError, PyKeyboardInterrupt, PyOSError,
+    PyPermissionError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
@@ -35,9 +38,21 @@ use tetcast::{Error, Mesh};
 /// A library error as a Python exception with the library's one-line message.
 fn py_err(e: Error) -> PyErr {
     match e {
-        Error::Io { .. } | Error::Output { .. } => PyOSError::new_err(e.to_string()),
+        Error::Io { ref source, .. } => os_err(source.kind(), e.to_string()),
+        Error::Output { .. } => PyOSError::new_err(e.to_string()),
         Error::Cancelled => PyKeyboardInterrupt::new_err("cancelled"),
         other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// The `OSError` subclass Python raises for an operating system error of `kind` (a
+/// directory given for a file: `IsADirectoryError`), with `msg`.
+fn os_err(kind: std::io::ErrorKind, msg: String) -> PyErr {
+    match kind {
+        std::io::ErrorKind::IsADirectory => PyIsADirectoryError::new_err(msg),
+        std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+        std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(msg),
+        _ => PyOSError::new_err(msg),
     }
 }
 

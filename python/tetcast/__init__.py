@@ -238,7 +238,7 @@ class Mesh:
     def default_scene(
         self,
         field: Optional[str] = None,
-        size: Optional[Tuple[int, int]] = None,
+        size: Union[None, int, Tuple[int, int]] = None,
         view: Optional[str] = None,
         colormap: Optional[str] = None,
     ) -> Dict[str, Any]:
@@ -246,9 +246,9 @@ class Mesh:
         view framing the bounds (``view``: "iso", "+x", "-x", "+y", "-y", "+z", "-z"), the
         first point field (or ``field``), a colour map over its range (``colormap``: a
         preset name, see :func:`colormaps`, or a ParaView .json file) with an opacity
-        ramp, ``size`` = (width, height), default 512 x 512."""
+        ramp, ``size`` = (width, height) or one int for a square image, default 512 x 512."""
         if size is not None:
-            size = (int(size[0]), int(size[1]))
+            size = _image_size(size)
             if min(size) < 1 or max(size) > MAX_IMAGE_SIDE:
                 raise ValueError(
                     f"size {size[0]}x{size[1]}: give 1 to {MAX_IMAGE_SIDE} pixels per side"
@@ -321,6 +321,29 @@ class Mesh:
     def __repr__(self) -> str:
         names = ", ".join(f["name"] for f in self.fields) or "no fields"
         return f"<tetcast.Mesh {self.num_points} points, {self.num_tets} tets, fields: {names}>"
+
+
+def _image_size(size: Any) -> Tuple[int, int]:
+    """``size`` as (width, height): an int is a square image; else two ints."""
+    if isinstance(size, (int, _np.integer)) and not isinstance(size, bool):
+        return (int(size), int(size))
+    if isinstance(size, (str, bytes)):
+        parts = None
+    else:
+        try:
+            parts = list(size)
+        except TypeError:
+            parts = None
+    if parts is None or len(parts) != 2:
+        raise TypeError(
+            f"size: expected [width, height] or one int for a square image, got {size!r}"
+        )
+    try:
+        return (int(parts[0]), int(parts[1]))
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"size: expected [width, height] as two ints, got {size!r}"
+        ) from None
 
 
 def read(path: Union[str, "_os.PathLike[str]"], time_step: Optional[int] = None) -> Mesh:

@@ -54,7 +54,7 @@ class Mesh:
     def default_scene(
         self,
         field: Optional[str] = None,
-        size: Optional[Tuple[int, int]] = None,
+        size: Union[None, int, Tuple[int, int]] = None,
         view: Optional[str] = None,
         colormap: Optional[str] = None,
     ) -> Dict[str, Any]:

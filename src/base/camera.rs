@@ -64,6 +64,8 @@ pub struct Camera {
     pub height: u32,
     /// `tan(fov/2)` for perspective (1 for orthographic), computed once.
     tan_half: f64,
+    /// The point looked at, as given.
+    target: DVec3,
 }
 
 impl Camera {
@@ -165,7 +167,26 @@ impl Camera {
             width,
             height,
             tan_half,
+            target,
         })
+    }
+
+    /// The point the camera looks at, as given to [`Camera::new`] (messages name it; the
+    /// rays depend only on its direction from the eye).
+    pub fn target(&self) -> DVec3 {
+        self.target
+    }
+
+    /// The same camera (eye, target, up, projection) for an image of `width × height`.
+    pub fn with_size(&self, width: u32, height: u32) -> Result<Camera> {
+        Camera::new(
+            self.eye,
+            self.target,
+            self.up,
+            self.projection,
+            width,
+            height,
+        )
     }
 
     /// The ray through normalised image coordinates `x, y ∈ [−1, 1]` (x right, y up).

@@ -215,6 +215,59 @@ fn normalize(s: &str) -> String {
         .collect()
 }
 
+/// The largest magnitude of a value a colour map can be spread over (its points' `x` and
+/// the range it is fitted to).
+pub const MAX_MAP_VALUE: f64 = 1e300;
+
+/// The message for a colour map name that is no preset: the nearest preset or alias when
+/// one is close (edit distance of the normalized names, at most a third of the name's
+/// length, and at least 1 allowed), else the list of presets.
+pub fn unknown_preset_message(name: &str) -> String {
+    let shown = crate::base::text::q(name);
+    match nearest_preset(name) {
+        Some(near) => format!(
+            "unknown colour map {shown}; did you mean {}?",
+            crate::base::text::q(near)
+        ),
+        None => format!("unknown colour map {shown}; known: {}", PRESETS.join(", ")),
+    }
+}
+
+/// The preset name or alias nearest to `name` (see [`unknown_preset_message`]), if close.
+pub fn nearest_preset(name: &str) -> Option<&'static str> {
+    let key = normalize(name);
+    if key.is_empty() {
+        return None;
+    }
+    let allowed = (key.chars().count() / 3).max(1);
+    let names = PRESETS
+        .iter()
+        .map(|p| (normalize(p), *p))
+        .chain(ALIASES.iter().map(|(a, _)| (a.to_string(), *a)));
+    names
+        .map(|(norm, shown)| (edit_distance(&key, &norm), shown))
+        .filter(|(d, _)| *d <= allowed)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, shown)| shown)
+}
+
+/// Levenshtein distance between `a` and `b` (insertions, deletions and substitutions of
+/// one character each cost 1).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let substitute = diagonal + usize::from(ca != *cb);
+            diagonal = row[j + 1];
+            row[j + 1] = substitute.min(row[j] + 1).min(diagonal + 1);
+        }
+    }
+    row[b.len()]
+}
+
 /// The preset called `name` (matched case-insensitively, ignoring spaces and punctuation;
 /// aliases: see [`PRESETS`]), with `x` in [0, 1] and [`Domain::Unit`]; `None` if there is
 /// no such preset.

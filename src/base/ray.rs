@@ -9,6 +9,23 @@ pub const COORD_MAX: f64 = 2.037035976334486e90;
 /// values the products inside the exact predicates could underflow.
 pub const COORD_MIN: f64 = 4.909093465297727e-91;
 
+/// What is wrong with coordinate `x` of a point given as input, if anything: not finite,
+/// or outside ±[`COORD_MAX`] (the message says the limit, as the camera's does).
+pub fn coordinate_problem(x: f64) -> Option<String> {
+    if !x.is_finite() {
+        return Some(format!(
+            "coordinate {} is not a finite number",
+            crate::base::text::num(x)
+        ));
+    }
+    (x.abs() > COORD_MAX).then(|| {
+        format!(
+            "coordinate {} is outside the supported range ±{COORD_MAX:e}",
+            crate::base::text::num(x)
+        )
+    })
+}
+
 /// A ray: origin, unit direction and far limit in world coordinates. Distances `t` are world
 /// units from the origin; a ray covers `0 ≤ t ≤ t_max`.
 #[derive(Debug, Clone, Copy, PartialEq)]

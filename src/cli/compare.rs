@@ -50,7 +50,7 @@ pub struct CompareArgs {
     #[arg(long, value_parser = super::render::parse_size)]
     size: Option<(u32, u32)>,
     /// Override the scene's field.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_field)]
     field: Option<String>,
     /// Also write the resampled grid as VTK XML ImageData (.vti) for ParaView.
     #[arg(long, conflicts_with = "sweep")]

@@ -39,7 +39,14 @@ pub(crate) fn expand(pattern: &str, index: usize) -> Result<String, String> {
                 tetcast::base::text::q(pattern)
             ));
         }
-        let w: usize = width.parse().unwrap_or(0).min(32);
+        let w = pattern_width(&width).ok_or_else(|| {
+            format!(
+                "{}: the width of %{}{}d is more than {MAX_WIDTH}",
+                tetcast::base::text::q(pattern),
+                if zero { "0" } else { "" },
+                tetcast::base::text::short(&width),
+            )
+        })?;
         if zero {
             out.push_str(&format!("{index:0w$}"));
         } else {
@@ -47,6 +54,18 @@ pub(crate) fn expand(pattern: &str, index: usize) -> Result<String, String> {
         }
     }
     Ok(out)
+}
+
+/// Widest field a `%Nd` in an output name may ask for.
+const MAX_WIDTH: usize = 32;
+
+/// The width of a `%Nd` from its digits (0 when there are none); `None` above
+/// [`MAX_WIDTH`], however many digits.
+fn pattern_width(digits: &str) -> Option<usize> {
+    if digits.is_empty() {
+        return Some(0);
+    }
+    digits.parse::<usize>().ok().filter(|&w| w <= MAX_WIDTH)
 }
 
 /// The path of frame `index` for an output given as `p`.
@@ -157,6 +176,11 @@ mod tests {
         assert_eq!(expand("f_%d_%3d.png", 12).unwrap(), "f_12_ 12.png");
         assert_eq!(expand("100%%_%d", 1).unwrap(), "100%_1");
         assert!(expand("f_%s.png", 1).is_err());
+        assert_eq!(expand("f_%032d", 1).unwrap().len(), 2 + 32);
+        for wide in ["f_%33d.png", "f_%099999999999999999999d.png", "f_%99999999999999999999d"] {
+            let e = expand(wide, 1).unwrap_err();
+            assert!(e.contains("more than 32"), "{e}");
+        }
         assert!(has_pattern(Path::new("a/f_%04d.png")));
         assert!(!has_pattern(Path::new("a/f.png")));
         assert!(!has_pattern(Path::new("a/100%%.png")));

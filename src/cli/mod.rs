@@ -85,6 +85,27 @@ pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
     Ok(n)
 }
 
+/// `--field NAME`: any name but the empty one.
+pub(crate) fn parse_field(s: &str) -> Result<String, String> {
+    if s.is_empty() {
+        return Err("the field name is empty: give the name of a field of the data".into());
+    }
+    Ok(s.to_string())
+}
+
+/// `--colormap NAME`: a ParaView colour-map `.json` (read later) or a preset's name; an
+/// unknown preset suggests the nearest one.
+pub(crate) fn parse_colormap(s: &str) -> Result<String, String> {
+    match tetcast::scene::auto::ColormapChoice::parse(s) {
+        tetcast::scene::auto::ColormapChoice::Preset(p)
+            if tetcast::base::colormap::preset(&p).is_none() =>
+        {
+            Err(tetcast::base::colormap::unknown_preset_message(&p))
+        }
+        _ => Ok(s.to_string()),
+    }
+}
+
 /// Use `threads` worker threads (all cores when `None`). The pool is built once.
 pub(crate) fn use_threads(threads: Option<usize>) {
     if let Some(t) = threads {

@@ -66,7 +66,7 @@ pub struct RenderArgs {
     #[arg(long, value_parser = parse_size)]
     size: Option<(u32, u32)>,
     /// Override the scene's field.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_field)]
     field: Option<String>,
     /// The view: iso (three-quarter, the default), +x, -x, +y, -y, +z, -z (the direction
     /// the camera looks in). With --scene, it replaces the scene camera's direction and up,
@@ -75,7 +75,7 @@ pub struct RenderArgs {
     view: Option<View>,
     /// Colour map: a preset name ("Viridis (matplotlib)", "Cool to Warm", …) or a ParaView
     /// colour-map .json; replaces the scene's colours (its opacities are kept).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_colormap)]
     colormap: Option<String>,
     /// For files with several time steps: the step to render (0-based position; default
     /// the last).
@@ -171,11 +171,8 @@ fn six(s: &str, what: &str) -> std::result::Result<[f64; 6], String> {
             .trim()
             .parse()
             .map_err(|_| format!("'{}' is not a number", tetcast::base::text::short(p)))?;
-        if !(v.is_finite() && v.abs() <= tetcast::base::ray::COORD_MAX) {
-            return Err(format!(
-                "{}: give finite coordinates",
-                tetcast::base::text::num(v)
-            ));
+        if let Some(problem) = tetcast::base::ray::coordinate_problem(v) {
+            return Err(problem);
         }
         *o = v;
     }
@@ -303,10 +300,10 @@ pub(crate) fn load_scene(
 ) -> Result<Scene> {
     let mut scene = Scene::from_file(path)?;
     if let Some((w, h)) = size {
-        let c = scene.camera;
-        scene.camera =
-            tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)
-                .map_err(|e| e.with_scene_path(path))?;
+        scene.camera = scene
+            .camera
+            .with_size(w, h)
+            .map_err(|e| e.with_scene_path(path))?;
     }
     if let Some(f) = field {
         scene.field = f;
@@ -399,9 +396,8 @@ pub(crate) fn auto_scene(
 fn colormap_preset(p: &str) -> Result<tetcast::base::colormap::ColorMap> {
     tetcast::base::colormap::preset(p).ok_or_else(|| {
         Error::Unsupported(format!(
-            "--colormap: unknown colour map {}; known: {}",
-            tetcast::base::text::q(p),
-            tetcast::base::colormap::PRESETS.join(", ")
+            "--colormap: {}",
+            tetcast::base::colormap::unknown_preset_message(p)
         ))
     })
 }

@@ -11,7 +11,7 @@ pub struct SceneArgs {
     /// Mesh, series or regular grid (as `render` takes).
     mesh: PathBuf,
     /// The field (default: the first point field, else the first cell field).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_field)]
     field: Option<String>,
     /// Image size, e.g. 1024x768 (default 512x512).
     #[arg(long, value_parser = super::render::parse_size)]
@@ -20,7 +20,7 @@ pub struct SceneArgs {
     #[arg(long, value_parser = View::parse, allow_hyphen_values = true)]
     view: Option<View>,
     /// Colour map: a preset name or a ParaView colour-map .json.
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_colormap)]
     colormap: Option<String>,
     /// For files with several time steps: the step whose range is used (default the last).
     #[arg(long, value_name = "N")]

@@ -31,6 +31,7 @@ fn ext_of(path: &Path) -> Option<String> {
 /// ([`crate::io::vti`]), `.nrrd`/`.nhdr` ([`crate::io::nrrd`]), `.vtk` `STRUCTURED_POINTS`
 /// ([`super::vtk_points`]).
 pub fn read_grid(path: &Path) -> Result<GridData> {
+    super::refuse_directory(path)?;
     match ext_of(path).as_deref() {
         Some("vti") => super::vti::read_vti(path),
         Some("nrrd" | "nhdr") => super::nrrd::read_nrrd(path),

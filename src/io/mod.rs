@@ -104,6 +104,7 @@ pub fn read_mesh(path: &Path) -> Result<RawMesh> {
 /// work). Otherwise the error ([`Error::Parse`] with [`Location::None`]) lists the supported
 /// extensions. `opts.time_step` picks the step of files holding several.
 pub fn read_mesh_with(path: &Path, opts: &ReadOptions) -> Result<RawMesh> {
+    refuse_directory(path)?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -135,6 +136,18 @@ pub fn read_mesh_with(path: &Path, opts: &ReadOptions) -> Result<RawMesh> {
             format!("unknown mesh file type; supported: {SUPPORTED}"),
         )),
     }
+}
+
+/// A directory given where a file is read is the operating system's kind of error
+/// ([`std::io::ErrorKind::IsADirectory`], "is a directory"), whatever its name ends in.
+pub fn refuse_directory(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
+        });
+    }
+    Ok(())
 }
 
 /// The mesh formats [`read_mesh_with`] takes, for messages.

@@ -59,7 +59,7 @@ pub fn empty_image_diagnosis(
         return Some(format!(
             "no ray hit the data: the camera at {} looking at {} does not see the bounds {} – {}; {where_}",
             fmt_v(cam.eye),
-            fmt_v(cam.eye + cam.forward),
+            fmt_v(cam.target()),
             fmt_v(lo),
             fmt_v(hi)
         ));

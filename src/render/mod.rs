@@ -110,28 +110,15 @@ impl SceneScalars {
     }
 }
 
-/// The scalar values a scene selects from a mesh (its field and component). NaN or infinite
-/// values are an error naming the field unless the transfer function has a NaN colour; then
-/// they are all NaN.
+/// The scalar values a scene selects from a mesh (its field and component), under the NaN
+/// rule ([`check_non_finite`]): NaN or infinite values are an error naming the field unless
+/// the scene sets `transfer_function.nan_color`; then they are all NaN, drawn in that
+/// colour. Every render of a mesh (the command line with or without a scene, a series'
+/// steps, a distributed render, the Python and C bindings) takes its scalars from here.
 pub fn scene_scalars(mesh: &Mesh, scene: &Scene) -> Result<SceneScalars> {
     let f = mesh.field(&scene.field)?;
     let mut v = f.scalars(scene.component)?;
-    let bad = v.iter().filter(|x| !x.is_finite()).count();
-    if bad > 0 {
-        if scene.transfer_function.nan_style().is_none() {
-            let at = match f.non_finite {
-                Some(nf) => format!(
-                    "first at {} {} component {}",
-                    f.association, nf.first_tuple, nf.first_component
-                ),
-                None => String::new(),
-            };
-            return Err(Error::Field(format!(
-                "{} field '{}' has {bad} NaN or infinite values ({at}); set \"transfer_function.nan_color\" in the scene to draw them, or render another field",
-                f.association,
-                crate::base::text::short(&f.name)
-            )));
-        }
+    if check_non_finite(f, &v, &scene.transfer_function)? {
         v.iter_mut()
             .filter(|x| !x.is_finite())
             .for_each(|x| *x = f64::NAN);
@@ -140,6 +127,37 @@ pub fn scene_scalars(mesh: &Mesh, scene: &Scene) -> Result<SceneScalars> {
         association: f.association,
         values: v,
     })
+}
+
+/// The NaN rule for the `values` selected from field `f`: `Ok(false)` when all are finite;
+/// `Ok(true)` when some are not and `tf` draws NaN (it has a NaN colour, which only the
+/// scene's `transfer_function.nan_color` gives: a colour map's own NaN colour, of a preset
+/// or of a ParaView file, does not); otherwise an error naming the field, the count and the
+/// first such value, and `nan_color`.
+pub fn check_non_finite(
+    f: &crate::mesh::Field,
+    values: &[f64],
+    tf: &crate::base::transfer::TransferFunction,
+) -> Result<bool> {
+    let bad = values.iter().filter(|x| !x.is_finite()).count();
+    if bad == 0 {
+        return Ok(false);
+    }
+    if tf.nan_style().is_some() {
+        return Ok(true);
+    }
+    let at = match f.non_finite {
+        Some(nf) => format!(
+            " (first at {} {} component {})",
+            f.association, nf.first_tuple, nf.first_component
+        ),
+        None => String::new(),
+    };
+    Err(Error::Field(format!(
+        "{} field '{}' has {bad} NaN or infinite values{at}; set \"transfer_function.nan_color\" in the scene to draw them (a colour map's own NaN colour is not used), or render another field",
+        f.association,
+        crate::base::text::short(&f.name)
+    )))
 }
 
 /// Render `scene` on `mesh`.

@@ -141,6 +141,12 @@ pub fn choose_field<'a>(
     asked: Option<&str>,
 ) -> Result<Option<&'a FieldSummary>> {
     if let Some(name) = asked {
+        if name.is_empty() {
+            return Err(Error::Field(format!(
+                "the field name is empty; the data has {}",
+                field_list(data)
+            )));
+        }
         return match data.fields.iter().find(|f| f.name == name) {
             Some(f) => Ok(Some(f)),
             None if name == CONSTANT_FIELD => Ok(None),
@@ -192,6 +198,8 @@ pub fn default_scene_json(data: &DataSummary, opts: &AutoOptions) -> Result<Stri
         Some(f) => (f.name.clone(), f.range.unwrap_or((0.0, 1.0))),
         None => (CONSTANT_FIELD.to_string(), (0.0, 1.0)),
     };
+    // The range written into the scene is the data's: a range too wide is the field's fault.
+    crate::scene::fit::check_data_range(&name, range)?;
     let (w, h) = opts.size.unwrap_or((DEFAULT_SIZE, DEFAULT_SIZE));
     let center = (lo + hi) * 0.5;
     let diag = (hi - lo).length().max(f64::MIN_POSITIVE.sqrt());
@@ -213,11 +221,9 @@ pub fn default_scene_json(data: &DataSummary, opts: &AutoOptions) -> Result<Stri
         None => tf["preset"] = json!(DEFAULT_COLORMAP),
         Some(ColormapChoice::Preset(p)) => {
             if crate::base::colormap::preset(p).is_none() {
-                return Err(Error::Unsupported(format!(
-                    "unknown colour map {}; known: {}",
-                    q(p),
-                    crate::base::colormap::PRESETS.join(", ")
-                )));
+                return Err(Error::Unsupported(
+                    crate::base::colormap::unknown_preset_message(p),
+                ));
             }
             tf["preset"] = json!(p)
         }

@@ -716,11 +716,7 @@ fn fitted_tf(
         (Some(name), None) => colormap::preset(name).ok_or_else(|| {
             Error::scene(
                 "transfer_function.preset",
-                format!(
-                    "unknown colour map {}; known: {}",
-                    crate::base::text::q(name),
-                    colormap::PRESETS.join(", ")
-                ),
+                colormap::unknown_preset_message(name),
             )
         })?,
         (None, Some(f)) => {
@@ -761,7 +757,8 @@ fn fitted_tf(
         }
         (None, None) => FitOpacity::Map,
     };
-    let nan = nan.or(map.nan_color.map(|c| (c, 1.0)));
+    // Only the scene's own `nan_color` draws NaN (see `crate::render::scene_scalars`): a
+    // preset's or a file's NaN colour does not.
     let fit = TfFit {
         map,
         range,

@@ -84,6 +84,25 @@ impl TfFit {
     }
 }
 
+/// Checks that a colour map can be spread over `range`, the values of field `field`: an
+/// error names the field, its value furthest out and the supported range
+/// (±[`crate::base::colormap::MAX_MAP_VALUE`]), since the range came from the data, not
+/// from the scene.
+pub fn check_data_range(field: &str, range: (f64, f64)) -> Result<()> {
+    let max = crate::base::colormap::MAX_MAP_VALUE;
+    let (lo, hi) = range;
+    let worst = if lo.abs() > hi.abs() { lo } else { hi };
+    if worst.is_finite() && worst.abs() <= max {
+        return Ok(());
+    }
+    Err(Error::Field(format!(
+        "field {} has the value {}, outside the range a colour map spans (±{}); give the scene a \"transfer_function.range\" or control points (\"points\")",
+        crate::base::text::q(field),
+        num(worst),
+        num(max)
+    )))
+}
+
 /// The opacity ramp when none is given: transparent at the low end, opaque at the high.
 pub const DEFAULT_RAMP: [f64; 2] = [0.0, 1.0];
 

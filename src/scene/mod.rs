@@ -245,11 +245,15 @@ impl Scene {
 
     /// This scene with its transfer function fitted to `data`, the rendered field's range
     /// (see [`Scene::fit`]); borrowed unchanged when there is nothing to fit. Isosurfaces
-    /// that were given no colour take the fitted transfer function's.
+    /// that were given no colour take the fitted transfer function's. A range of the data
+    /// that a colour map cannot span is an error naming the field ([`fit::check_data_range`]).
     pub fn fitted(&self, data: Option<(f64, f64)>) -> Result<std::borrow::Cow<'_, Scene>> {
         let Some(f) = &self.fit else {
             return Ok(std::borrow::Cow::Borrowed(self));
         };
+        if let (None, Some(r)) = (f.range, data) {
+            fit::check_data_range(&self.field, r)?;
+        }
         let mut s = self.clone();
         s.transfer_function = f.transfer_function(data, "transfer_function")?;
         for (iso, &from_tf) in s.isosurfaces.iter_mut().zip(&f.iso_colors_from_tf) {
@@ -433,6 +437,12 @@ impl SceneBuilder {
 
 /// Ranges of the scalar options and of every isosurface, light and colour.
 fn check_options(s: &Scene) -> Result<()> {
+    if s.field.is_empty() {
+        return Err(Error::scene(
+            "field",
+            "the field name is empty: give the name of a field of the data",
+        ));
+    }
     for (i, x) in s.background.iter().enumerate() {
         if !(0.0..=1.0).contains(x) {
             return Err(Error::scene(
@@ -549,16 +559,19 @@ pub fn check_clipping(c: &Clipping) -> Result<()> {
             format!("{} planes; at most {MAX_CLIP_PLANES}", c.planes.len()),
         ));
     }
-    let finite =
-        |v: glam::DVec3| v.is_finite() && v.abs().max_element() <= crate::base::ray::COORD_MAX;
+    let problem = |v: glam::DVec3| {
+        v.to_array()
+            .into_iter()
+            .find_map(crate::base::ray::coordinate_problem)
+    };
     for (i, p) in c.planes.iter().enumerate() {
-        if !finite(p.origin) {
-            return Err(Error::scene(
-                format!("clip_planes[{i}].origin"),
-                "coordinates must be finite numbers",
-            ));
+        if let Some(m) = problem(p.origin) {
+            return Err(Error::scene(format!("clip_planes[{i}].origin"), m));
         }
-        if !finite(p.normal) || p.normal == glam::DVec3::ZERO {
+        if let Some(m) = problem(p.normal) {
+            return Err(Error::scene(format!("clip_planes[{i}].normal"), m));
+        }
+        if p.normal == glam::DVec3::ZERO {
             return Err(Error::scene(
                 format!("clip_planes[{i}].normal"),
                 "must be a finite, non-zero vector",
@@ -567,11 +580,8 @@ pub fn check_clipping(c: &Clipping) -> Result<()> {
     }
     if let Some(b) = &c.crop_box {
         for (k, v) in [("min", b.min), ("max", b.max)] {
-            if !finite(v) {
-                return Err(Error::scene(
-                    format!("crop_box.{k}"),
-                    "coordinates must be finite numbers",
-                ));
+            if let Some(m) = problem(v) {
+                return Err(Error::scene(format!("crop_box.{k}"), m));
             }
         }
         if let Some(a) = (0..3).find(|&a| b.min[a] >= b.max[a]) {
