@@ -258,3 +258,30 @@ def test_to_png(tmp_path):
         "unknown image type; the extension must be .png, .jpg/.jpeg, .tif/.tiff or .exr"
     )
     assert not (tmp_path / "b.bmp").exists()
+
+
+def test_default_scene_size_empty_field_and_the_nan_rule():
+    pts, tets = cube_tets(2)
+    m = tetcast.Mesh(pts, tets)
+    m.add_point_field("f", pts[:, 2])
+    # One int is a square image; anything but [width, height] says so.
+    assert m.default_scene(size=48)["image"] == {"width": 48, "height": 48}
+    assert m.default_scene(size=np.int64(20))["image"] == {"width": 20, "height": 20}
+    assert m.default_scene(size=[40, 30])["image"] == {"width": 40, "height": 30}
+    for bad in ["512", (1, 2, 3), 5.5, ("a", 3)]:
+        assert "[width, height]" in err(TypeError, lambda: m.default_scene(size=bad))
+    # An empty field name is refused, in the default scene and in a scene.
+    assert "field name is empty" in err(ValueError, lambda: m.default_scene(field=""))
+    assert "at field: the field name is empty" in err(
+        ValueError, lambda: m.render(scene_for("", size=8))
+    )
+    # NaN values: an error naming the field and nan_color with a preset (which has a NaN
+    # colour of its own) and with the default scene; the scene's nan_color draws them.
+    g = pts[:, 2].copy()
+    g[0] = np.nan
+    m.add_point_field("g", g)
+    for scene in [scene_for("g", size=8), m.default_scene(field="g", size=8)]:
+        e = err(ValueError, lambda: m.render(scene))
+        assert "field 'g' has 1 NaN or infinite values" in e and "nan_color" in e, e
+    img = m.render(scene_for("g", size=8, nan_color=[1, 0, 0]))
+    assert img[..., 3].max() > 0

@@ -56,6 +56,12 @@ def test_read_errors(tmp_path):
     with pytest.raises(ValueError) as e:
         tetcast.read(bad)
     assert str(e.value).startswith(f"{bad}")
+    # A directory is the operating system's error, whatever its name ends in.
+    for d in [tmp_path, tmp_path / "dir.vtu"]:
+        d.mkdir(exist_ok=True)
+        with pytest.raises(IsADirectoryError) as e:
+            tetcast.read(d)
+        assert str(e.value) == f"{d}: is a directory"
     with pytest.raises(ValueError) as e:
         tetcast.read(tmp_path / "x.txt")
     assert "unknown mesh file type" in str(e.value)
