@@ -428,7 +428,11 @@ fn preset_scene(preset: &str, extra_tf: &str) -> String {
 
 /// The base scene in `mode` (with an isovalue for iso).
 fn scene_in_mode(base: &str, mode: &str) -> Vec<u8> {
-    let iso = if mode == "iso" { r#""isovalue": 0.3, "# } else { "" };
+    let iso = if mode == "iso" {
+        r#""isovalue": 0.3, "#
+    } else {
+        ""
+    };
     edit(
         base,
         r#""image""#,
@@ -438,8 +442,7 @@ fn scene_in_mode(base: &str, mode: &str) -> Vec<u8> {
 
 /// A ParaView colour-map file that declares a NaN colour (as every map ParaView exports
 /// does).
-const MAP_WITH_NAN_COLOR: &str =
-    r#"[{"Name": "mine", "ColorSpace": "RGB", "NanColor": [0, 1, 0], "RGBPoints": [0, 0, 0, 1, 1, 1, 0, 0]}]"#;
+const MAP_WITH_NAN_COLOR: &str = r#"[{"Name": "mine", "ColorSpace": "RGB", "NanColor": [0, 1, 0], "RGBPoints": [0, 0, 0, 1, 1, 1, 0, 0]}]"#;
 
 #[test]
 fn nan_values_are_an_error_on_every_path_unless_the_scene_sets_nan_color() {
@@ -467,7 +470,11 @@ fn nan_values_are_an_error_on_every_path_unless_the_scene_sets_nan_color() {
         ("points".into(), SCENE.as_bytes().to_vec()),
         (
             "file".into(),
-            edit(SCENE, r#""points": [[0, 0, 0, 1, 0], [1, 1, 0, 0, 0.8]]"#, r#""file": "map.json""#),
+            edit(
+                SCENE,
+                r#""points": [[0, 0, 0, 1, 0], [1, 1, 0, 0, 0.8]]"#,
+                r#""file": "map.json""#,
+            ),
         ),
     ];
     for mode in ["mip", "average", "xray", "iso"] {
@@ -478,8 +485,14 @@ fn nan_values_are_an_error_on_every_path_unless_the_scene_sets_nan_color() {
     let mesh_arg = arg(&mesh);
     let mut runs: Vec<(String, Vec<String>)> = vec![
         ("auto".into(), vec![]),
-        ("auto --colormap viridis".into(), vec!["--colormap".into(), "viridis".into()]),
-        ("auto --colormap map.json".into(), vec!["--colormap".into(), arg(&dir.join("map.json"))]),
+        (
+            "auto --colormap viridis".into(),
+            vec!["--colormap".into(), "viridis".into()],
+        ),
+        (
+            "auto --colormap map.json".into(),
+            vec!["--colormap".into(), arg(&dir.join("map.json"))],
+        ),
     ];
     for (name, text) in &scenes {
         let p = dir.join(format!("{name}.json"));
@@ -488,7 +501,12 @@ fn nan_values_are_an_error_on_every_path_unless_the_scene_sets_nan_color() {
     }
     runs.push((
         "scene preset --colormap \"Cool to Warm\"".into(),
-        vec!["--scene".into(), arg(&dir.join("preset.json")), "--colormap".into(), "Cool to Warm".into()],
+        vec![
+            "--scene".into(),
+            arg(&dir.join("preset.json")),
+            "--colormap".into(),
+            "Cool to Warm".into(),
+        ],
     ));
     let mut failures = Vec::new();
     for (name, extra) in &runs {
@@ -524,7 +542,11 @@ fn the_scenes_nan_color_draws_nan_in_that_colour() {
     let mesh = dir.join("nan.vtu");
     std::fs::write(&mesh, edit(TET_VTU, "0 1 0.5 0.25", "0 nan 0.5 0.25")).expect("write");
     let scene = dir.join("red.json");
-    std::fs::write(&scene, preset_scene("viridis", r#", "nan_color": [1, 0, 0]"#)).expect("write");
+    std::fs::write(
+        &scene,
+        preset_scene("viridis", r#", "nan_color": [1, 0, 0]"#),
+    )
+    .expect("write");
     let raw = dir.join("red.npy");
     let out = run(&[
         "render",
@@ -537,7 +559,12 @@ fn the_scenes_nan_color_draws_nan_in_that_colour() {
         "--raw",
         raw.to_str().unwrap_or(""),
     ]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // Every value of the one tet is interpolated from the NaN vertex: the whole tet is the
     // NaN colour, premultiplied (red = alpha, no green or blue).
     let px = common::images::npy_f32(&std::fs::read(&raw).expect("the .npy was written"));
@@ -561,7 +588,8 @@ fn a_distributed_render_follows_the_nan_rule() {
         [0.0, 0.0, 1.0],
     ];
     let mut m = tetcast::Mesh::from_arrays(&p, &[[0, 1, 2, 3]]).unwrap();
-    m.add_point_field("f", 1, &[0.0, f64::NAN, 0.5, 0.25]).unwrap();
+    m.add_point_field("f", 1, &[0.0, f64::NAN, 0.5, 0.25])
+        .unwrap();
     let scene = tetcast::scene::Scene::from_json_str(&preset_scene("viridis", "")).unwrap();
     let outs = LocalRanks::run(2, |c| {
         render_distributed(
@@ -596,10 +624,17 @@ fn messages_name_what_was_given() {
         arg(&p)
     };
     let typo = scene_file("typo", preset_scene("viridiss", "").into_bytes());
-    let empty_field = scene_file("empty_field", edit(SCENE, r#""field": "f""#, r#""field": """#));
+    let empty_field = scene_file(
+        "empty_field",
+        edit(SCENE, r#""field": "f""#, r#""field": """#),
+    );
     let far_crop = scene_file(
         "far_crop",
-        edit(SCENE, r#""field": "f""#, r#""crop_box": {"min": [0, 0, 0], "max": [1e308, 1, 1]}, "field": "f""#),
+        edit(
+            SCENE,
+            r#""field": "f""#,
+            r#""crop_box": {"min": [0, 0, 0], "max": [1e308, 1, 1]}, "field": "f""#,
+        ),
     );
     let preset = scene_file("preset", preset_scene("viridis", "").into_bytes());
     let (m, h) = (arg(&mesh), arg(&huge));
@@ -607,37 +642,65 @@ fn messages_name_what_was_given() {
     let a_dir = format!("{}/", arg(&scratch.dir("a_directory")));
     let limit = "outside the supported range ±2.037035976334486e90";
     let cases: Vec<(&str, Vec<&str>, Vec<&str>)> = vec![
-        ("--colormap typo", vec!["render", &m, "--colormap", "viridiss", "-o", &png], vec![
-            "unknown colour map \"viridiss\"; did you mean \"viridis\"?",
-        ]),
-        ("scene preset typo", vec!["render", &m, "--scene", &typo, "-o", &png], vec![
-            "typo.json",
-            "at transfer_function.preset",
-            "did you mean \"viridis\"?",
-        ]),
-        ("--field \"\"", vec!["render", &m, "--field", "", "-o", &png], vec!["field name is empty"]),
-        ("scene field \"\"", vec!["render", &m, "--scene", &empty_field, "-o", &png], vec![
-            "empty_field.json",
-            "at field",
-            "field name is empty",
-        ]),
-        ("render a directory", vec!["render", &a_dir, "-o", &png], vec!["a_directory/: is a directory"]),
-        ("--crop 1e308", vec!["render", &m, "--crop", "1e308,0,0,1e309,1,1", "-o", &png], vec![
-            "--crop", "1e308", limit,
-        ]),
-        ("scene crop_box 1e308", vec!["render", &m, "--scene", &far_crop, "-o", &png], vec![
-            "at crop_box.max", "1e308", limit,
-        ]),
-        ("huge values, auto", vec!["render", &h, "-o", &png], vec![
-            "field \"f\"", "1e305", "±1e300",
-        ]),
-        ("huge values, preset", vec!["render", &h, "--scene", &preset, "-o", &png], vec![
-            "field \"f\"", "1e305", "±1e300",
-        ]),
-        ("%Nd overflow", vec!["render", &m, "-o", "f_%99999999999999999999d.png"], vec![
-            "f_%99999999999999999999d.png", "more than 32",
-        ]),
-        ("%Nd above 32", vec!["render", &m, "-o", "f_%033d.png"], vec!["f_%033d.png", "more than 32"]),
+        (
+            "--colormap typo",
+            vec!["render", &m, "--colormap", "viridiss", "-o", &png],
+            vec!["unknown colour map \"viridiss\"; did you mean \"viridis\"?"],
+        ),
+        (
+            "scene preset typo",
+            vec!["render", &m, "--scene", &typo, "-o", &png],
+            vec![
+                "typo.json",
+                "at transfer_function.preset",
+                "did you mean \"viridis\"?",
+            ],
+        ),
+        (
+            "--field \"\"",
+            vec!["render", &m, "--field", "", "-o", &png],
+            vec!["field name is empty"],
+        ),
+        (
+            "scene field \"\"",
+            vec!["render", &m, "--scene", &empty_field, "-o", &png],
+            vec!["empty_field.json", "at field", "field name is empty"],
+        ),
+        (
+            "render a directory",
+            vec!["render", &a_dir, "-o", &png],
+            vec!["a_directory/: is a directory"],
+        ),
+        (
+            "--crop 1e308",
+            vec!["render", &m, "--crop", "1e308,0,0,1e309,1,1", "-o", &png],
+            vec!["--crop", "1e308", limit],
+        ),
+        (
+            "scene crop_box 1e308",
+            vec!["render", &m, "--scene", &far_crop, "-o", &png],
+            vec!["at crop_box.max", "1e308", limit],
+        ),
+        (
+            "huge values, auto",
+            vec!["render", &h, "-o", &png],
+            vec!["field \"f\"", "1e305", "±1e300"],
+        ),
+        (
+            "huge values, preset",
+            vec!["render", &h, "--scene", &preset, "-o", &png],
+            vec!["field \"f\"", "1e305", "±1e300"],
+        ),
+        (
+            "%Nd overflow",
+            vec!["render", &m, "-o", "f_%99999999999999999999d.png"],
+            vec!["f_%99999999999999999999d.png", "more than 32"],
+        ),
+        (
+            "%Nd above 32",
+            vec!["render", &m, "-o", "f_%033d.png"],
+            vec!["f_%033d.png", "more than 32"],
+        ),
     ];
     let mut failures = Vec::new();
     for (name, args, fragments) in &cases {
@@ -653,7 +716,11 @@ fn messages_name_what_was_given() {
             Err(e) => failures.push(format!("[{name}] {e}")),
         }
     }
-    if list_dir(&dir).iter().any(|f| f.ends_with(".png")) || list_dir(common::bin::root()).iter().any(|f| f.starts_with("f_")) {
+    if list_dir(&dir).iter().any(|f| f.ends_with(".png"))
+        || list_dir(common::bin::root())
+            .iter()
+            .any(|f| f.starts_with("f_"))
+    {
         failures.push("a failed render wrote an image".into());
     }
     assert_no_failures(failures);
@@ -669,7 +736,11 @@ fn the_no_hit_warning_names_the_target_given() {
     let scene = dir.join("away.json");
     std::fs::write(
         &scene,
-        edit(SCENE, r#""eye": [3, 0.5, 0.4], "target": [0.25, 0.25, 0.25]"#, r#""eye": [30, 0.5, 0.4], "target": [40, 0.25, 0.25]"#),
+        edit(
+            SCENE,
+            r#""eye": [3, 0.5, 0.4], "target": [0.25, 0.25, 0.25]"#,
+            r#""eye": [30, 0.5, 0.4], "target": [40, 0.25, 0.25]"#,
+        ),
     )
     .expect("write");
     for size in [None, Some("9x9")] {

@@ -137,7 +137,7 @@ def test_non_finite_field_renders_only_with_nan_colour():
     m = tetcast.Mesh(p, t)
     m.add_point_field("f", [0.0, np.nan, 0.5, 1.0])
     s = scene_for("f", size=8)
-    # Explicit points (a preset brings its NaN colour).
+    # Explicit points (with a preset, see test_default_scene_size_empty_field_and_the_nan_rule).
     s["transfer_function"] = {"points": [[0, 0, 0, 1, 0], [1, 1, 0, 0, 0.8]]}
     assert err(ValueError, lambda: m.render(s)).startswith(
         "point field 'f' has 1 NaN or infinite values (first at point 1 component 0)"

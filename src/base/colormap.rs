@@ -160,7 +160,8 @@ pub struct ColorMap {
     pub rgb: Vec<ColorPoint>,
     /// The opacity points, sorted by `x`, if the map has any.
     pub opacity: Option<Vec<OpacityPoint>>,
-    /// The colour of NaN values, if the map gives one.
+    /// The colour of NaN values, if the map gives one (a render draws NaN only in the
+    /// scene's `nan_color`, not in this).
     pub nan_color: Option<[f64; 3]>,
 }
 

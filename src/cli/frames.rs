@@ -177,7 +177,11 @@ mod tests {
         assert_eq!(expand("100%%_%d", 1).unwrap(), "100%_1");
         assert!(expand("f_%s.png", 1).is_err());
         assert_eq!(expand("f_%032d", 1).unwrap().len(), 2 + 32);
-        for wide in ["f_%33d.png", "f_%099999999999999999999d.png", "f_%99999999999999999999d"] {
+        for wide in [
+            "f_%33d.png",
+            "f_%099999999999999999999d.png",
+            "f_%99999999999999999999d",
+        ] {
             let e = expand(wide, 1).unwrap_err();
             assert!(e.contains("more than 32"), "{e}");
         }

@@ -35,7 +35,8 @@ pub struct TfFit {
     pub unit_distance: f64,
     /// The opacity model.
     pub model: OpacityModel,
-    /// NaN colour and opacity, if any.
+    /// The scene's `nan_color` (colour and opacity), if it sets one; the map's own NaN
+    /// colour is not used (see [`crate::render::check_non_finite`]).
     pub nan_color: Option<([f64; 3], f64)>,
     /// Which isosurfaces take their colour from the transfer function (those given none).
     pub iso_colors_from_tf: Vec<bool>,
