@@ -35,7 +35,8 @@ pub struct TfFit {
     pub unit_distance: f64,
     /// The opacity model.
     pub model: OpacityModel,
-    /// NaN colour and opacity, if any.
+    /// The scene's `nan_color` (colour and opacity), if it sets one; the map's own NaN
+    /// colour is not used (see [`crate::render::check_non_finite`]).
     pub nan_color: Option<([f64; 3], f64)>,
     /// Which isosurfaces take their colour from the transfer function (those given none).
     pub iso_colors_from_tf: Vec<bool>,
@@ -82,6 +83,25 @@ impl TfFit {
             ),
         }
     }
+}
+
+/// Checks that a colour map can be spread over `range`, the values of field `field`: an
+/// error names the field, its value furthest out and the supported range
+/// (±[`crate::base::colormap::MAX_MAP_VALUE`]), since the range came from the data, not
+/// from the scene.
+pub fn check_data_range(field: &str, range: (f64, f64)) -> Result<()> {
+    let max = crate::base::colormap::MAX_MAP_VALUE;
+    let (lo, hi) = range;
+    let worst = if lo.abs() > hi.abs() { lo } else { hi };
+    if worst.is_finite() && worst.abs() <= max {
+        return Ok(());
+    }
+    Err(Error::Field(format!(
+        "field {} has the value {}, outside the range a colour map spans (±{}); give the scene a \"transfer_function.range\" or control points (\"points\")",
+        crate::base::text::q(field),
+        num(worst),
+        num(max)
+    )))
 }
 
 /// The opacity ramp when none is given: transparent at the low end, opaque at the high.
