@@ -640,7 +640,7 @@ fn messages_name_what_was_given() {
     let (m, h) = (arg(&mesh), arg(&huge));
     let png = arg(&dir.join("out.png"));
     let a_dir = format!("{}/", arg(&scratch.dir("a_directory")));
-    let limit = "outside the supported range ±2.037035976334486e90";
+    let limit = "outside the supported range ±2.037e90";
     let cases: Vec<(&str, Vec<&str>, Vec<&str>)> = vec![
         (
             "--colormap typo",

@@ -101,7 +101,7 @@ impl Camera {
                 return Err(Error::scene(
                     format!("camera.{name}"),
                     format!(
-                        "coordinate {} is outside the supported range ±{:e} (where the walk's exact tests hold)",
+                        "coordinate {} is outside the supported range ±{:.3e} (where the walk's exact tests hold)",
                         crate::base::text::num(v.abs().max_element()),
                         COORD_MAX
                     ),

@@ -20,7 +20,7 @@ pub fn coordinate_problem(x: f64) -> Option<String> {
     }
     (x.abs() > COORD_MAX).then(|| {
         format!(
-            "coordinate {} is outside the supported range ±{COORD_MAX:e}",
+            "coordinate {} is outside the supported range ±{COORD_MAX:.3e}",
             crate::base::text::num(x)
         )
     })

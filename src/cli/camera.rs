@@ -88,7 +88,7 @@ fn parse_point(s: &str) -> std::result::Result<DVec3, String> {
     let m = v.abs().max_element();
     if m > tetcast::base::ray::COORD_MAX {
         return Err(format!(
-            "coordinate {} is outside the supported range ±{:e}",
+            "coordinate {} is outside the supported range ±{:.3e}",
             num(m),
             tetcast::base::ray::COORD_MAX
         ));
