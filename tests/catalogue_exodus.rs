@@ -155,3 +155,46 @@ fn a_good_exodus_file_renders() {
     expect_ok(&out);
     assert!(s.path("out.png").is_file());
 }
+
+/// The sample model with a text attribute of `bytes` bytes on `coordx` (a long header).
+fn with_long_attribute(bytes: usize) -> Vec<u8> {
+    let mut nc = sample().to_nc();
+    nc.var_mut("coordx")
+        .attrs
+        .push(("note".into(), "x".repeat(bytes)));
+    nc.to_bytes()
+}
+
+#[test]
+fn a_long_header_costs_linear_work() {
+    // The header is walked once and its variables looked up in hash maps: twice the
+    // header, about twice the work (bytes walked and read, lookups). The netCDF reader used
+    // before parsed the header again for every 1 KiB (quadratic: 52 s for 4 MB).
+    let read = |b: &[u8]| {
+        let (m, w) = tetcast::io::work::measure(|| {
+            tetcast::io::exodus::parse_exodus(
+                b,
+                std::path::Path::new("long.exo"),
+                &Default::default(),
+            )
+        });
+        (m.unwrap(), w)
+    };
+    let (small, w1) = read(&with_long_attribute(200_000));
+    let (large, w2) = read(&with_long_attribute(400_000));
+    assert_eq!(small.points.len(), 9);
+    assert_eq!(large.cells.len(), small.cells.len());
+    let ratio = w2 as f64 / w1 as f64;
+    assert!(ratio <= 2.2, "work {w1} then {w2}: ratio {ratio:.2}");
+}
+
+#[test]
+fn an_eight_megabyte_attribute_finishes() {
+    // 52 s for a 4 MB attribute before (quadratic; 8 MB: about 200 s); the watchdog of
+    // `run` bounds it.
+    let s = Scratch::new("catalogue-exodus-long");
+    std::fs::write(s.path("long.exo"), with_long_attribute(8 << 20)).unwrap();
+    let out = run(&["info", &s.arg("long.exo")]);
+    expect_ok(&out);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("field       temp (point, 1 comp.)"));
+}

@@ -117,3 +117,54 @@ fn msh_errors() {
     ];
     assert_no_failures(run_mesh_cases("msh", cases));
 }
+
+/// `TET_MSH` (one view "f") followed by `views` more `$NodeData` sections named "f", all
+/// of time step 0: every one starts a view of its own ("f (2)", "f (3)", …).
+fn many_views(views: usize) -> String {
+    let mut s = TET_MSH.to_string();
+    for k in 0..views {
+        s += &format!(
+            "$NodeData\n1\n\"f\"\n1\n0.0\n3\n0\n1\n4\n1 {k}\n2 1.0\n3 0.5\n4 0.25\n$EndNodeData\n"
+        );
+    }
+    s
+}
+
+/// The work (lookups and bytes read, `tetcast::io::work`) of parsing `text`.
+fn msh_work(text: &str) -> (tetcast::io::RawMesh, u64) {
+    let (m, w) = tetcast::io::work::measure(|| {
+        tetcast::io::gmsh::parse_msh(text.as_bytes(), std::path::Path::new("v.msh"))
+    });
+    (m.unwrap(), w)
+}
+
+#[test]
+fn views_of_one_name_cost_linear_work() {
+    // Grouping sections into views looked through every view, and naming the k-th
+    // "f (k)" tried every suffix against every view: cubic in the number of sections. Now
+    // each section is a few hash probes: twice the views, about twice the work (quadratic
+    // would be 4 times, cubic 8).
+    let (small, w1) = msh_work(&many_views(1000));
+    let (large, w2) = msh_work(&many_views(2000));
+    assert_eq!(small.point_fields.len(), 1001);
+    assert_eq!(large.point_fields.len(), 2001);
+    let names: Vec<&str> = large.point_fields[..3]
+        .iter()
+        .map(|f| f.name.as_str())
+        .collect();
+    assert_eq!(names, ["f", "f (2)", "f (3)"]);
+    assert_eq!(large.point_fields[2000].name, "f (2001)");
+    assert_eq!(large.point_fields[2000].values[0], 1999.0);
+    let ratio = w2 as f64 / w1 as f64;
+    assert!(ratio <= 2.2, "work {w1} then {w2}: ratio {ratio:.2}");
+}
+
+#[test]
+fn eight_thousand_views_finish() {
+    // 8000 views took 100 s or more before (4000: 25 s); the watchdog of `run` bounds it.
+    let s = common::bin::Scratch::new("msh-many-views");
+    std::fs::write(s.path("v.msh"), many_views(8000)).unwrap();
+    let out = common::bin::run(&["info", &s.arg("v.msh")]);
+    common::bin::expect_ok(&out);
+    assert!(common::bin::stdout(&out).contains("field       f (8001) (point, 1 comp.)"));
+}

@@ -22,6 +22,73 @@ pub struct InfoArgs {
     weld: Option<f64>,
 }
 
+/// A number as `info` prints times, coordinates and bounds: rounded to 7 significant
+/// digits (about `f32` precision), then in the shortest form that gives that back
+/// (`0.3`, not `0.30000000000000004`; `1e300`, not 301 digits).
+pub(crate) fn sig(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return tetcast::base::text::num(x);
+    }
+    let rounded: f64 = format!("{x:.6e}").parse().unwrap_or(x);
+    tetcast::base::text::num(rounded)
+}
+
+/// A point as `(x, y, z)` with [`sig`].
+fn point(p: [f64; 3]) -> String {
+    format!("({}, {}, {})", sig(p[0]), sig(p[1]), sig(p[2]))
+}
+
+/// Bounds as `[x0, x1] x [y0, y1] x [z0, z1]` with [`sig`].
+fn bounds(lo: [f64; 3], hi: [f64; 3]) -> String {
+    format!(
+        "[{}, {}] x [{}, {}] x [{}, {}]",
+        sig(lo[0]),
+        sig(hi[0]),
+        sig(lo[1]),
+        sig(hi[1]),
+        sig(lo[2]),
+        sig(hi[2])
+    )
+}
+
+/// Steps of a series listed one a line: the first [`LIST_HEAD`], then a count of the rest.
+const LIST_HEAD: usize = 10;
+
+/// Files listed on a step's line: the first [`FILES_HEAD`], then a count of the rest.
+const FILES_HEAD: usize = 3;
+
+/// `items` joined by `, `: the first `head`, then `… and N more` when there are more.
+fn summarise(items: impl ExactSizeIterator<Item = String>, head: usize) -> String {
+    let n = items.len();
+    let mut shown: Vec<String> = items.take(head).collect();
+    if n > head {
+        shown.push(format!("… and {} more", n - head));
+    }
+    shown.join(", ")
+}
+
+/// The steps of a `.pvd` series: a count, then the first steps one a line (each with its
+/// first files and a count of its parts), then how many are left out.
+fn print_series(entries: &[tetcast::io::collection::CollectionStep]) {
+    let parts: usize = entries.iter().map(|e| e.files.len()).sum();
+    outln!("series      {} steps, {parts} files", entries.len());
+    for (i, e) in entries.iter().enumerate().take(LIST_HEAD) {
+        let files = summarise(
+            e.files.iter().map(|f| tetcast::base::text::show_path(f)),
+            FILES_HEAD,
+        );
+        let count = if e.files.len() > 1 {
+            format!(" ({} parts)", e.files.len())
+        } else {
+            String::new()
+        };
+        outln!("  step {i:<5} t = {:<12} {files}{count}", sig(e.time));
+    }
+    if entries.len() > LIST_HEAD {
+        outln!("  … and {} more steps", entries.len() - LIST_HEAD);
+    }
+}
+
 fn print_quality(q: &tetcast::mesh::quality::QualityReport) {
     use tetcast::mesh::quality::RATIO_BINS;
     outln!("check       {} points, {} tets", q.points, q.tets);
@@ -97,17 +164,9 @@ fn grid_info(a: &InfoArgs) -> tetcast::Result<()> {
         "grid        {nx} x {ny} x {nz} points ({} cells)",
         (nx - 1) * (ny - 1) * (nz - 1)
     );
-    outln!("origin      ({:.6}, {:.6}, {:.6})", o.x, o.y, o.z);
-    outln!("spacing     ({:.6}, {:.6}, {:.6})", sp.x, sp.y, sp.z);
-    outln!(
-        "bounds      [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
-        lo.x,
-        hi.x,
-        lo.y,
-        hi.y,
-        lo.z,
-        hi.z
-    );
+    outln!("origin      {}", point(o.to_array()));
+    outln!("spacing     {}", point(sp.to_array()));
+    outln!("bounds      {}", bounds(lo.to_array(), hi.to_array()));
     let summary = super::render::grid_summary(&g);
     for (arr, f) in g.arrays.iter().zip(&summary.fields) {
         let (r0, r1) = f.range.unwrap_or((f64::NAN, f64::NAN));
@@ -155,20 +214,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let mut raw = tetcast::io::read_mesh_with(&a.mesh, &opts)?;
     let steps = raw.time_step.clone();
     if tetcast::io::collection::is_pvd(&a.mesh) {
-        let entries = tetcast::io::collection::read_pvd(&a.mesh)?;
-        outln!("series      {} steps", entries.len());
-        for (i, e) in entries.iter().enumerate() {
-            let files: Vec<String> = e
-                .files
-                .iter()
-                .map(|f| tetcast::base::text::show_path(f))
-                .collect();
-            outln!(
-                "  step {i:<5} t = {:<12} {}",
-                tetcast::base::text::num(e.time),
-                files.join(", ")
-            );
-        }
+        print_series(&tetcast::io::collection::read_pvd(&a.mesh)?);
     }
     if let Some(eps) = a.weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps)?;
@@ -196,19 +242,12 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let (lo, hi) = mesh.bounds();
     outln!("file        {}", tetcast::base::text::show_path(&a.mesh));
     if let Some(s) = &steps {
-        let times: Vec<String> = s
-            .times
-            .iter()
-            .take(20)
-            .map(|t| tetcast::base::text::num(*t))
-            .collect();
         outln!(
-            "time steps  {} (t = {}{}); fields of step {} (t = {})",
+            "time steps  {} (t = {}); fields of step {} (t = {})",
             s.times.len(),
-            times.join(", "),
-            if s.times.len() > 20 { ", …" } else { "" },
+            summarise(s.times.iter().map(|&t| sig(t)), LIST_HEAD),
             s.index,
-            tetcast::base::text::num(s.times.get(s.index).copied().unwrap_or(0.0))
+            sig(s.times.get(s.index).copied().unwrap_or(0.0))
         );
     } else if let Some(i) = a.time_step.filter(|&i| i > 0) {
         return Err(tetcast::Error::Unsupported(format!(
@@ -242,15 +281,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     outln!("tets        {}", mesh.num_tets());
     outln!("boundary    {} faces", mesh.adjacency().boundary.len());
     outln!("components  {}", mesh.num_components());
-    outln!(
-        "bounds      [{:.6}, {:.6}] x [{:.6}, {:.6}] x [{:.6}, {:.6}]",
-        lo.x,
-        hi.x,
-        lo.y,
-        hi.y,
-        lo.z,
-        hi.z
-    );
+    outln!("bounds      {}", bounds(lo.to_array(), hi.to_array()));
     outln!(
         "volume      total {:.6e}, per tet min {:.3e} max {:.3e}",
         r.total_volume,

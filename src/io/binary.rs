@@ -558,6 +558,7 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
         )?;
         let mut v = Vec::with_capacity(meta.len() as usize);
         (&f).read_to_end(&mut v).map_err(io)?;
+        super::work::add(v.len() as u64);
         return Ok(v);
     }
     let cap = MAX_STREAM_INPUT.min(crate::base::budget::max_memory());

@@ -17,8 +17,12 @@
 //!
 //! Referenced files are resolved against the referencing file's directory and must lie in
 //! it or below it (as NRRD's detached data), be regular files, and be at most
-//! [`MAX_PIECES`] per file.
+//! [`MAX_PIECES`] per file. A file named twice as a piece of one `.pvtu`, or as a part of
+//! one `.pvd` step, is an error naming both places (the same file compared by its
+//! canonical path): merged, its cells would be there twice. Different steps of a `.pvd`
+//! may name the same file (a mesh that does not change).
 
+use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -38,6 +42,25 @@ const DUPLICATE_CELL: u8 = 1;
 /// `name`, given in `path`, as a path: relative to `path`'s directory, inside it, a
 /// regular file. `loc` places the reference in `path` for messages.
 pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result<PathBuf> {
+    resolve(path, name, loc, &mut None).map(|r| r.path)
+}
+
+/// A file another file names: the path to open and its canonical path (for telling
+/// whether two names are the same file).
+struct Referenced {
+    path: PathBuf,
+    real: PathBuf,
+}
+
+/// [`referenced_file`] with the canonical path; `real_dir` keeps the canonical directory
+/// of `path` from one call to the next (`None` at first), so that a file naming many
+/// files has its directory resolved once.
+fn resolve(
+    path: &Path,
+    name: &str,
+    loc: &Location,
+    real_dir: &mut Option<PathBuf>,
+) -> Result<Referenced> {
     let perr = |m: String| Error::parse(path, loc.clone(), m);
     if name.is_empty() {
         return Err(perr("an empty file name".into()));
@@ -68,8 +91,12 @@ pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result
         }
     }
     let p = dir.join(name);
-    let (real, real_dir) = match (p.canonicalize(), dir.canonicalize()) {
-        (Ok(r), Ok(d)) => (r, d),
+    let known_dir = match real_dir.take() {
+        Some(d) => Ok(d),
+        None => dir.canonicalize(),
+    };
+    let (real, real_dir) = match (p.canonicalize(), known_dir) {
+        (Ok(r), Ok(d)) => (r, real_dir.insert(d)),
         (Err(e), _) | (_, Err(e)) => {
             return Err(perr(format!(
                 "{} ({}): {}",
@@ -79,11 +106,11 @@ pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result
             )))
         }
     };
-    if !real.starts_with(&real_dir) {
+    if !real.starts_with(&*real_dir) {
         return Err(outside());
     }
     match std::fs::metadata(&real) {
-        Ok(m) if m.is_file() => Ok(p),
+        Ok(m) if m.is_file() => Ok(Referenced { path: p, real }),
         Ok(_) => Err(perr(format!("{} is not a regular file", q(name)))),
         Err(e) => Err(Error::Io { path: p, source: e }),
     }
@@ -124,6 +151,45 @@ fn read_text(path: &Path) -> Result<String> {
         return Err(Error::parse(path, Location::None, "empty file"));
     }
     Ok(super::text::check_utf8(&bytes, 0, path)?.to_string())
+}
+
+/// The files already named by the pieces of a `.pvtu` (or the parts of a `.pvd` step):
+/// a second mention of one is an error naming both.
+#[derive(Default)]
+struct Distinct {
+    /// Canonical path → the 0-based position of the entry that named it first.
+    first: HashMap<PathBuf, usize>,
+}
+
+impl Distinct {
+    /// Records entry `i` naming `file`; `what` (`"piece"`, `"part"`) and `src` (the name
+    /// as written) are for the message.
+    fn add(
+        &mut self,
+        file: &Referenced,
+        i: usize,
+        what: &str,
+        src: &str,
+        path: &Path,
+        loc: &Location,
+    ) -> Result<()> {
+        super::work::step();
+        match self.first.entry(file.real.clone()) {
+            Entry::Vacant(v) => {
+                v.insert(i);
+                Ok(())
+            }
+            Entry::Occupied(o) => Err(Error::parse(
+                path,
+                loc.clone(),
+                format!(
+                    "{what} {i} names {}, the file of {what} {} already; each {what} must be a file of its own (merged, its cells would be there twice)",
+                    q(src),
+                    o.get()
+                ),
+            )),
+        }
+    }
 }
 
 /// The arrays a `<PPointData>` / `<PCellData>` section declares: name and components.
@@ -185,6 +251,8 @@ pub fn pvtu_pieces(path: &Path) -> Result<Vec<PvtuPiece>> {
         ));
     };
     let mut out = Vec::new();
+    let mut distinct = Distinct::default();
+    let mut real_dir = None;
     for (i, node) in grid
         .children()
         .filter(|c| c.has_tag_name("Piece"))
@@ -201,9 +269,13 @@ pub fn pvtu_pieces(path: &Path) -> Result<Vec<PvtuPiece>> {
         let src = node.attribute("Source").ok_or_else(|| {
             Error::parse(path, loc.clone(), "a <Piece> without a Source attribute")
         })?;
-        let file = referenced_file(path, src, &loc)?;
-        let cells = header_cells(&file);
-        out.push(PvtuPiece { file, cells });
+        let file = resolve(path, src, &loc, &mut real_dir)?;
+        distinct.add(&file, i, "piece", src, path, &loc)?;
+        let cells = header_cells(&file.path);
+        out.push(PvtuPiece {
+            file: file.path,
+            cells,
+        });
     }
     Ok(out)
 }
@@ -264,15 +336,21 @@ pub fn read_pvtu_pieces(path: &Path, keep: impl Fn(usize) -> bool) -> Result<Raw
     let point_decl = declared(grid, "PPointData");
     let cell_decl = declared(grid, "PCellData");
     let mut merger = Merger::default();
+    let mut distinct = Distinct::default();
+    let mut real_dir = None;
     for (i, node) in sources {
-        if !keep(i) {
-            continue;
-        }
         let loc = Location::Element(format!("Piece {i}"));
         let src = node.attribute("Source").ok_or_else(|| {
             Error::parse(path, loc.clone(), "a <Piece> without a Source attribute")
         })?;
-        let file = referenced_file(path, src, &loc)?;
+        // Every piece is checked (not only the kept ones), so that every rank of a
+        // distributed read sees the same error.
+        let file = resolve(path, src, &loc, &mut real_dir)?;
+        distinct.add(&file, i, "piece", src, path, &loc)?;
+        if !keep(i) {
+            continue;
+        }
+        let file = file.path;
         let piece = super::vtu::read_vtu(&file)?;
         let piece = drop_ghost_cells(piece);
         check_arrays(path, &loc, &file, &piece, &point_decl, &cell_decl)?;
@@ -323,8 +401,10 @@ fn check_arrays(
         (cell_decl, &piece.cell_fields, "cell"),
     ] {
         let Some(decl) = decl else { continue };
+        let by_name = first_by_name(fields);
         for d in decl {
-            match fields.iter().find(|f| f.name == d.name) {
+            super::work::step();
+            match by_name.get(d.name.as_str()).copied() {
                 Some(f) if f.components == d.components => {}
                 Some(f) => {
                     return Err(Error::parse(
@@ -354,6 +434,16 @@ fn check_arrays(
         }
     }
     Ok(())
+}
+
+/// The first field of each name.
+fn first_by_name(fields: &[RawField]) -> HashMap<&str, &RawField> {
+    let mut m = HashMap::with_capacity(fields.len());
+    for f in fields {
+        super::work::step();
+        m.entry(f.name.as_str()).or_insert(f);
+    }
+    m
 }
 
 /// Merges pieces: exactly equal points become one, cells are renumbered, fields kept when
@@ -451,11 +541,14 @@ fn merge_fields(
         }
         return;
     }
+    let mut by_key: HashMap<(&str, usize), &RawField> = HashMap::with_capacity(new.len());
+    for f in &new {
+        super::work::step();
+        by_key.entry((f.name.as_str(), f.components)).or_insert(f);
+    }
     for h in have.iter_mut() {
-        match new
-            .iter()
-            .find(|f| f.name == h.name && f.components == h.components)
-        {
+        super::work::step();
+        match by_key.get(&(h.name.as_str(), h.components)).copied() {
             Some(f) => {
                 let v = take(&f.values, f.components);
                 h.values.extend(v);
@@ -544,7 +637,10 @@ pub fn read_pvd(path: &Path) -> Result<Vec<CollectionStep>> {
             )
         })?;
     let mut steps: Vec<CollectionStep> = Vec::new();
-    let mut keys: Vec<String> = Vec::new();
+    // The step of each (non-empty) timestep text, and the files of each step.
+    let mut step_of: HashMap<String, usize> = HashMap::new();
+    let mut parts: Vec<Distinct> = Vec::new();
+    let mut real_dir = None;
     for (i, ds) in coll
         .children()
         .filter(|c| c.has_tag_name("DataSet"))
@@ -558,20 +654,20 @@ pub fn read_pvd(path: &Path) -> Result<Vec<CollectionStep>> {
             ));
         }
         let loc = Location::Element(format!("Collection / DataSet {i}"));
-        let file = ds.attribute("file").ok_or_else(|| {
+        let src = ds.attribute("file").ok_or_else(|| {
             Error::parse(path, loc.clone(), "a <DataSet> without a file attribute")
         })?;
-        if is_pvd(Path::new(file)) {
+        if is_pvd(Path::new(src)) {
             return Err(Error::parse(
                 path,
                 loc,
                 format!(
                     "{}: a collection inside a collection is not supported",
-                    q(file)
+                    q(src)
                 ),
             ));
         }
-        let file = referenced_file(path, file, &loc)?;
+        let file = resolve(path, src, &loc, &mut real_dir)?;
         let key = ds.attribute("timestep").unwrap_or("").trim().to_string();
         let time = if key.is_empty() {
             steps.len() as f64
@@ -587,16 +683,30 @@ pub fn read_pvd(path: &Path) -> Result<Vec<CollectionStep>> {
                     )
                 })?
         };
-        match keys.iter().position(|k| !key.is_empty() && *k == key) {
-            Some(s) => steps[s].files.push(file),
+        super::work::step();
+        let known = if key.is_empty() {
+            None
+        } else {
+            step_of.get(&key).copied()
+        };
+        let s = match known {
+            Some(s) => s,
             None => {
-                keys.push(key);
+                let s = steps.len();
+                if !key.is_empty() {
+                    step_of.insert(key, s);
+                }
                 steps.push(CollectionStep {
                     time,
-                    files: vec![file],
+                    files: Vec::new(),
                 });
+                parts.push(Distinct::default());
+                s
             }
-        }
+        };
+        let part = steps[s].files.len();
+        parts[s].add(&file, part, "part", src, path, &loc)?;
+        steps[s].files.push(file.path);
     }
     if steps.is_empty() {
         return Err(Error::parse(
@@ -640,18 +750,22 @@ pub fn referenced_files(path: &Path) -> Vec<PathBuf> {
         ("Piece", "Source")
     };
     let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for n in doc
         .descendants()
         .filter(|n| n.has_tag_name(tag))
         .take(MAX_PIECES)
     {
-        if let Some(f) = n.attribute(attr) {
-            if let Ok(p) = referenced_file(path, f, &Location::None) {
-                if is_pvd(&p) {
-                    continue; // refused by the reader; never followed (no cycles)
-                }
-                out.extend(super::input_files(&p));
+        let Some(f) = n.attribute(attr) else { continue };
+        super::work::step();
+        if !seen.insert(f) {
+            continue; // the same name again (a step's mesh reused): listed already
+        }
+        if let Ok(p) = referenced_file(path, f, &Location::None) {
+            if is_pvd(&p) {
+                continue; // refused by the reader; never followed (no cycles)
             }
+            out.extend(super::input_files(&p));
         }
     }
     out

@@ -518,6 +518,65 @@ fn nodal_variables(nc: &mut NcFile, n_nodes: usize, step: usize) -> Result<Vec<R
     Ok(out)
 }
 
+/// A kept block and where its cells start among the kept cells.
+struct KeptBlock<'b> {
+    block: &'b Block,
+    start: usize,
+}
+
+/// `vals_elem_var{v}eb{b}` as (v, b), both 1-based, when `name` is exactly that.
+fn elem_var_name(name: &str) -> Option<(usize, usize)> {
+    let rest = name.strip_prefix("vals_elem_var")?;
+    let (v, b) = rest.split_once("eb")?;
+    let (v, b) = (v.parse::<usize>().ok()?, b.parse::<usize>().ok()?);
+    (format!("vals_elem_var{v}eb{b}") == name).then_some((v, b))
+}
+
+/// For each element variable (0-based), the kept blocks holding it, in block order: from
+/// the truth table, else from the `vals_elem_var{v}eb{b}` variables present. Linear in
+/// the table or in the variables.
+fn holders<'b>(
+    nc: &NcFile,
+    kept: &[KeptBlock<'b>],
+    table: Option<&[i64]>,
+    n: usize,
+) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new(); n];
+    match table {
+        Some(t) => {
+            for (k, kb) in kept.iter().enumerate() {
+                for (v, slot) in out.iter_mut().enumerate() {
+                    super::work::step();
+                    if t[(kb.block.index - 1) * n + v] != 0 {
+                        slot.push(k);
+                    }
+                }
+            }
+        }
+        None => {
+            let by_index: std::collections::HashMap<usize, usize> = kept
+                .iter()
+                .enumerate()
+                .map(|(k, kb)| (kb.block.index, k))
+                .collect();
+            for name in nc.var_names() {
+                super::work::step();
+                let Some((v, b)) = elem_var_name(&name) else {
+                    continue;
+                };
+                if let (Some(slot), Some(&k)) = (out.get_mut(v.wrapping_sub(1)), by_index.get(&b)) {
+                    slot.push(k);
+                }
+            }
+            for slot in &mut out {
+                slot.sort_unstable();
+                slot.dedup();
+            }
+        }
+    }
+    out
+}
+
 fn element_variables(
     nc: &mut NcFile,
     blocks: &[Block],
@@ -543,66 +602,70 @@ fn element_variables(
     } else {
         None
     };
-    if names.is_none() && table.is_none() && n > nc.var_names().len() {
+    if names.is_none() && table.is_none() && n > nc.num_vars() {
         return Err(file_err(
             nc,
             format!(
                 "num_elem_var is {n}, but the file has only {} variables and no name_elem_var",
-                nc.var_names().len()
+                nc.num_vars()
             ),
         ));
     }
+    let mut kept = Vec::new();
+    let mut start = 0;
+    for b in blocks.iter().filter(|b| b.kept) {
+        kept.push(KeptBlock { block: b, start });
+        start += b.elements;
+    }
+    if kept.is_empty() {
+        return Ok(Vec::new());
+    }
+    // One list per variable (with `num_el_blk` 0 the empty table bounds nothing).
+    crate::base::budget::check_items(|| format!("{n} element variables"), n as u128, 24)?;
+    let holders = holders(nc, &kept, table.as_deref(), n);
     let mut out = Vec::new();
-    for v in 0..n {
+    for (v, held) in holders.iter().enumerate() {
+        if held.is_empty() {
+            continue;
+        }
         crate::base::budget::check_items(
             || format!("element variable {}", v + 1),
             n_cells as u128,
             8,
         )?;
         let mut values = vec![f64::NAN; n_cells];
-        let mut start = 0;
-        let mut held = false;
-        for b in blocks.iter().filter(|b| b.kept) {
+        for kb in held.iter().map(|&k| &kept[k]) {
+            let b = kb.block;
             let var = format!("vals_elem_var{}eb{}", v + 1, b.index);
-            let has = match &table {
-                Some(t) => t[(b.index - 1) * n + v] != 0,
-                None => nc.has_var(&var),
-            };
-            if has {
-                if !nc.has_var(&var) {
-                    return Err(file_err(
-                        nc,
-                        format!(
-                            "elem_var_tab gives block {} element variable {} ({}), but there is no variable {var}",
-                            b.index,
-                            v + 1,
-                            q(&name_of(&names, v, "element"))
-                        ),
-                    ));
-                }
-                let s = record_shape(nc, &var)?;
-                if s != [b.elements] {
-                    return Err(nc.err(
-                        &var,
-                        format!(
-                            "expected the dimensions (time_step, num_el_in_blk{}) with {} elements",
-                            b.index, b.elements
-                        ),
-                    ));
-                }
-                let x = nc.read_record_f64(&var, step)?;
-                values[start..start + b.elements].copy_from_slice(&x);
-                held = true;
+            if !nc.has_var(&var) {
+                return Err(file_err(
+                    nc,
+                    format!(
+                        "elem_var_tab gives block {} element variable {} ({}), but there is no variable {var}",
+                        b.index,
+                        v + 1,
+                        q(&name_of(&names, v, "element"))
+                    ),
+                ));
             }
-            start += b.elements;
+            let s = record_shape(nc, &var)?;
+            if s != [b.elements] {
+                return Err(nc.err(
+                    &var,
+                    format!(
+                        "expected the dimensions (time_step, num_el_in_blk{}) with {} elements",
+                        b.index, b.elements
+                    ),
+                ));
+            }
+            let x = nc.read_record_f64(&var, step)?;
+            values[kb.start..kb.start + b.elements].copy_from_slice(&x);
         }
-        if held {
-            out.push(RawField {
-                name: name_of(&names, v, "element"),
-                components: 1,
-                values,
-            });
-        }
+        out.push(RawField {
+            name: name_of(&names, v, "element"),
+            components: 1,
+            values,
+        });
     }
     Ok(out)
 }

@@ -200,7 +200,7 @@ struct Volume {
 }
 
 /// What a data section is defined on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 enum On {
     Nodes,
     Elements,
@@ -933,36 +933,100 @@ struct View {
     sections: Vec<usize>,
 }
 
-/// Group the sections into views (see the module documentation).
+/// The views started by sections of one name and kind, and which steps each holds.
+#[derive(Default)]
+struct ViewGroup {
+    /// Positions in the list of all views, in the order they were started.
+    views: Vec<usize>,
+    /// For `(step, k)` where the group's view `k` holds `step`: a view below `k` that may
+    /// lack it (`None`: none does). Followed (and shortened) to find the latest view
+    /// without a step, so that finding it costs about one probe however many views hold
+    /// the step already.
+    below: HashMap<(i64, usize), Option<usize>>,
+}
+
+impl ViewGroup {
+    /// The latest view of the group (its position `k`) without a section of `step`.
+    fn latest_without(&mut self, step: i64) -> Option<usize> {
+        let mut at = self.views.len().checked_sub(1)?;
+        let mut passed = Vec::new();
+        let found = loop {
+            super::work::step();
+            match self.below.get(&(step, at)) {
+                None => break Some(at),
+                Some(None) => break None,
+                Some(&Some(b)) => {
+                    passed.push(at);
+                    at = b;
+                }
+            }
+        };
+        for k in passed {
+            self.below.insert((step, k), found);
+        }
+        found
+    }
+
+    /// Records that view `k` holds `step`.
+    fn hold(&mut self, k: usize, step: i64) {
+        self.below.insert((step, k), k.checked_sub(1));
+    }
+}
+
+/// Names given to views so far: each distinct, `name (2)`, `name (3)`, … for repeats.
+#[derive(Default)]
+struct ViewNames {
+    taken: std::collections::HashSet<String>,
+    /// The last suffix tried for each name.
+    suffix: HashMap<String, usize>,
+}
+
+impl ViewNames {
+    /// A name not given yet: `base`, else `base (k)` with the least free `k` from 2 (each
+    /// `k` is tried at most once per base).
+    fn give(&mut self, base: &str) -> String {
+        super::work::step();
+        let mut name = base.to_string();
+        if self.taken.contains(&name) {
+            let k = self.suffix.entry(base.to_string()).or_insert(1);
+            loop {
+                super::work::step();
+                *k += 1;
+                name = format!("{base} ({k})");
+                if !self.taken.contains(&name) {
+                    break;
+                }
+            }
+        }
+        self.taken.insert(name.clone());
+        name
+    }
+}
+
+/// Group the sections into views (see the module documentation): a section goes to the
+/// latest view of its name and kind that lacks its step, else starts a view.
 fn views(sections: &[Section]) -> Vec<View> {
     let mut views: Vec<View> = Vec::new();
+    let mut groups: HashMap<(On, &str), ViewGroup> = HashMap::new();
+    let mut names = ViewNames::default();
     for (i, s) in sections.iter().enumerate() {
-        let base_kind = |v: &View| {
-            v.on == s.on
-                && (v.name == s.name
-                    || v.name
-                        .strip_prefix(s.name.as_str())
-                        .is_some_and(|r| r.starts_with(" (")))
-        };
-        let home = views
-            .iter()
-            .rposition(|v| base_kind(v) && v.sections.iter().all(|&j| sections[j].step != s.step));
-        match home {
-            Some(h) => views[h].sections.push(i),
+        let g = groups.entry((s.on, s.name.as_str())).or_default();
+        let k = match g.latest_without(s.step) {
+            Some(k) => {
+                views[g.views[k]].sections.push(i);
+                k
+            }
             None => {
-                let mut name = s.name.clone();
-                let mut k = 1;
-                while views.iter().any(|v| v.name == name) {
-                    k += 1;
-                    name = format!("{} ({k})", s.name);
-                }
+                g.views.push(views.len());
                 views.push(View {
-                    name,
+                    name: names.give(&s.name),
                     on: s.on,
                     sections: vec![i],
                 });
+                g.views.len() - 1
             }
-        }
+        };
+        g.hold(k, s.step);
     }
     for v in &mut views {
         v.sections.sort_by_key(|&j| sections[j].step);
@@ -1076,14 +1140,17 @@ fn finish(m: Msh, opts: &ReadOptions) -> Result<RawMesh> {
         let i = opts
             .pick_step(steps.len())
             .map_err(|e| Error::parse(path, Location::None, e))?;
+        // The time of a step: that of its first section.
+        let mut first_time: HashMap<i64, Option<f64>> = HashMap::new();
+        for s in &m.sections {
+            super::work::step();
+            first_time.entry(s.step).or_insert(s.time);
+        }
         let times = steps
             .iter()
             .map(|&st| {
-                m.sections
-                    .iter()
-                    .find(|s| s.step == st)
-                    .and_then(|s| s.time)
-                    .unwrap_or(st as f64)
+                super::work::step();
+                first_time.get(&st).copied().flatten().unwrap_or(st as f64)
             })
             .collect();
         (steps[i], Some(StepInfo { index: i, times }))

@@ -40,6 +40,8 @@ pub mod vtp;
 pub mod vtu;
 mod vtu_data;
 pub mod vtu_write;
+#[doc(hidden)]
+pub mod work;
 mod xml;
 
 pub use crate::mesh::raw::{CellKind, Cells, RawField, RawMesh, StepInfo};

@@ -1,26 +1,24 @@
-//! netCDF-3 files (CDF-1 "classic" and CDF-2 "64-bit offset") for the Exodus II reader,
-//! decoded by the `netcdf3` crate after a header check of our own.
+//! netCDF-3 files (CDF-1 "classic" and CDF-2 "64-bit offset") for the Exodus II reader.
 //!
-//! The crate trusts its input: it reserves memory for every count the header claims (a
-//! 100-byte file can claim 2³¹ dimensions) and multiplies dimension lengths without
-//! checking. [`check_header`] therefore walks the whole header first, following the netCDF
-//! classic format specification (Unidata, "NetCDF File Format Specifications"): every count
-//! against the bytes left in the file, every name (UTF-8, zero padding), type, dimension id
-//! and offset, and every variable's data against the length of the file, in checked
-//! arithmetic. Only a header that passes is handed to the crate, so its allocations are
-//! bounded by the header's real size and its products by the file's length, and a bad
-//! header gets a message with its byte offset. Reads are checked against the memory budget
-//! before the crate allocates.
+//! The header walk (`parse_header`) goes through the whole header once, following the netCDF classic format
+//! specification (Unidata, "NetCDF File Format Specifications"): every count against the
+//! bytes left in the file, every name (UTF-8, zero padding, unique among the dimensions,
+//! the variables and each variable's attributes), type, dimension id and offset, and every
+//! variable's data against the length of the file, in checked arithmetic; a bad header
+//! gets a message with its byte offset. The walk keeps the dimensions and variables it
+//! found, looked up by name in hash maps, and [`NcFile`] reads the data from their offsets
+//! (big-endian values; a record variable's records `rec_size` bytes apart, `rec_size`
+//! being the sum of the record variables' padded record sizes). Opening a file reads its
+//! header in prefixes growing four-fold (64 KiB first), so it costs a few passes over the
+//! header whatever its size; reads are checked against the memory budget before anything
+//! is allocated.
 //!
 //! netCDF-4 (HDF5) and CDF-5 files are recognised by their signature and refused with a
-//! conversion hint. The crate parses the header again from the start for every 1 KiB it
-//! reads, so opening a file costs about (header size)² / 1 KiB byte steps: 1.2 s for a
-//! 1.2 MB header (20 000 variables), nothing for the usual headers of a few kB.
+//! conversion hint.
 
+use std::collections::HashMap;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
-
-use netcdf3::{DataType, DataVector, FileReader};
 
 use crate::base::text::{q, short};
 use crate::{Error, Location, Result};
@@ -72,8 +70,55 @@ fn pad4(n: u64) -> u64 {
 
 /// A dimension of the header.
 struct Dim {
+    /// The length; 0 for the unlimited (record) dimension.
     size: u64,
     name: String,
+}
+
+/// An attribute of a variable: its name, type and where its values lie in the header.
+struct Attr {
+    name: String,
+    ty: u32,
+    start: usize,
+    len: usize,
+}
+
+/// A variable of the header.
+struct Var {
+    name: String,
+    /// Offset of its entry in the header (for messages).
+    at: usize,
+    /// Its dimension ids, the record dimension first for a record variable.
+    dims: Vec<usize>,
+    ty: u32,
+    record: bool,
+    /// Bytes of data (of one record for a record variable), without padding.
+    bytes: u64,
+    /// Offset of its data (of its first record) in the file.
+    begin: u64,
+    attrs: Vec<Attr>,
+}
+
+/// What the header walk found: the summary and the dimensions and variables.
+struct Header {
+    summary: HeaderSummary,
+    dims: Vec<Dim>,
+    vars: Vec<Var>,
+    /// Bytes from one record to the next.
+    rec_size: u64,
+}
+
+/// The first two entries of a list with the same name, if any.
+fn repeated_name<'n>(names: impl Iterator<Item = &'n str>) -> Option<(usize, usize)> {
+    let mut m: HashMap<&str, usize> = HashMap::new();
+    for (i, n) in names.enumerate() {
+        super::work::step();
+        if let Some(&j) = m.get(n) {
+            return Some((j, i));
+        }
+        m.insert(n, i);
+    }
+    None
 }
 
 /// A walk through a header prefix `b` of a file of `file_len` bytes.
@@ -97,6 +142,7 @@ impl Scan<'_> {
         match end.filter(|&e| e <= self.b.len()) {
             Some(e) => {
                 let s = &self.b[self.pos..e];
+                super::work::add(n as u64);
                 self.pos = e;
                 Ok(s)
             }
@@ -196,9 +242,12 @@ impl Scan<'_> {
     }
 
     /// An attribute list.
-    fn attributes(&mut self, whose: &str) -> std::result::Result<(), HeaderError> {
+    fn attributes(&mut self, whose: &str) -> std::result::Result<Vec<Attr>, HeaderError> {
         let n = self.list(0x0C, &format!("{whose}attribute"), 12)?;
+        let mut out = Vec::with_capacity(n);
+        let mut names: HashMap<String, usize> = HashMap::with_capacity(n);
         for i in 0..n {
+            let name_at = self.pos;
             let name = self.name(&format!("the name of {whose}attribute {i}"))?;
             let what = format!("{whose}attribute {}", q(&name));
             let at = self.pos;
@@ -211,20 +260,40 @@ impl Scan<'_> {
             })?;
             let k = self.count(&format!("the number of values of {what}"), size)?;
             let bytes = k as u64 * size;
+            let start = self.pos;
             self.take(bytes as usize, &what)?;
             self.padding(bytes, &what)?;
+            super::work::step();
+            if let Some(j) = names.insert(name.clone(), i) {
+                return Err(self.bad(
+                    name_at,
+                    format!("{what} appears twice (attributes {j} and {i})"),
+                ));
+            }
+            out.push(Attr {
+                name,
+                ty: t,
+                start,
+                len: bytes as usize,
+            });
         }
-        Ok(())
+        Ok(out)
     }
 }
 
 /// Checks the netCDF-3 header at the start of `b`, a prefix of a file of `file_len` bytes
 /// (see the module documentation). [`HeaderError::NeedMore`] when `b` ends inside the
 /// header and the file is longer.
+#[cfg(test)]
 pub(crate) fn check_header(
     b: &[u8],
     file_len: u64,
 ) -> std::result::Result<HeaderSummary, HeaderError> {
+    parse_header(b, file_len).map(|h| h.summary)
+}
+
+/// Checks the header as `check_header` does, keeping the dimensions and variables.
+fn parse_header(b: &[u8], file_len: u64) -> std::result::Result<Header, HeaderError> {
     let mut s = Scan {
         b,
         pos: 0,
@@ -286,16 +355,14 @@ pub(crate) fn check_header(
             name,
         });
     }
-    s.attributes("global ")?;
-    // Variables: (name, offset of its entry, record?, bytes per record or in all, begin).
-    let n_vars = s.list(0x0B, "variable", 28)?;
-    struct Var {
-        name: String,
-        at: usize,
-        record: bool,
-        bytes: u64,
-        begin: u64,
+    if let Some((j, i)) = repeated_name(dims.iter().map(|d| d.name.as_str())) {
+        return Err(s.bad(
+            8,
+            format!("dimensions {j} and {i} are both named {}", q(&dims[i].name)),
+        ));
     }
+    s.attributes("global ")?;
+    let n_vars = s.list(0x0B, "variable", 28)?;
     let mut vars: Vec<Var> = Vec::with_capacity(n_vars);
     for i in 0..n_vars {
         let at = s.pos;
@@ -310,6 +377,7 @@ pub(crate) fn check_header(
             ));
         }
         let mut ids = Vec::with_capacity(nd);
+        let mut used = std::collections::HashSet::with_capacity(nd);
         for k in 0..nd {
             let id_at = s.pos;
             let id = s.u32("a dimension id")? as usize;
@@ -330,12 +398,13 @@ pub(crate) fn check_header(
                     ),
                 ));
             }
-            if ids.contains(&id) {
+            super::work::step();
+            if !used.insert(id) {
                 return Err(s.bad(id_at, format!("{what} uses dimension {} twice", q(&d.name))));
             }
             ids.push(id);
         }
-        s.attributes(&format!("{what}'s "))?;
+        let attrs = s.attributes(&format!("{what}'s "))?;
         let t_at = s.pos;
         let t = s.u32("a variable type")?;
         let size = type_size(t).ok_or_else(|| {
@@ -384,10 +453,19 @@ pub(crate) fn check_header(
         vars.push(Var {
             name,
             at,
+            dims: ids,
+            ty: t,
             record,
             bytes,
             begin,
+            attrs,
         });
+    }
+    if let Some((j, i)) = repeated_name(vars.iter().map(|v| v.name.as_str())) {
+        return Err(s.bad(
+            vars[i].at,
+            format!("variables {j} and {i} are both named {}", q(&vars[i].name)),
+        ));
     }
     let header_len = s.pos;
     // Data extents.
@@ -446,9 +524,14 @@ pub(crate) fn check_header(
             )));
         }
     }
-    Ok(HeaderSummary {
-        header_len,
-        num_records,
+    Ok(Header {
+        summary: HeaderSummary {
+            header_len,
+            num_records,
+        },
+        dims,
+        vars,
+        rec_size,
     })
 }
 
@@ -466,11 +549,21 @@ fn sniff(head: &[u8]) -> Option<&'static str> {
     }
 }
 
-/// A netCDF-3 file whose header passed [`check_header`].
+/// Where a netCDF file's bytes come from.
+enum Source {
+    File(std::fs::File),
+    Bytes(Vec<u8>),
+}
+
+/// A netCDF-3 file whose header passed the header walk (`parse_header`).
 pub(crate) struct NcFile {
-    reader: FileReader,
+    source: Source,
     path: PathBuf,
-    num_records: usize,
+    /// The header's bytes (attribute values are read from here).
+    head: Vec<u8>,
+    header: Header,
+    dim_index: HashMap<String, usize>,
+    var_index: HashMap<String, usize>,
 }
 
 /// A numeric array read from a variable, in the file's type.
@@ -481,9 +574,12 @@ pub(crate) enum Numbers {
     Floats(Vec<f64>),
 }
 
+/// netCDF's character type (`NC_CHAR`).
+const NC_CHAR: u32 = 2;
+
 impl NcFile {
-    /// Opens `path`: reads as much of the file as the header takes, checks it, then hands
-    /// the file to the crate.
+    /// Opens `path`: reads as much of the file as the header takes (prefixes growing
+    /// four-fold) and checks it.
     pub(crate) fn open(path: &Path) -> Result<NcFile> {
         let io = |source| Error::Io {
             path: path.to_path_buf(),
@@ -520,13 +616,13 @@ impl NcFile {
             let mut head = vec![0u8; want as usize];
             f.seek(SeekFrom::Start(0)).map_err(io)?;
             f.read_exact(&mut head).map_err(io)?;
-            match Self::check(&head, len, path) {
-                Ok(Some(sum)) => {
-                    let reader = FileReader::open(path).map_err(|e| crate_error(path, &e))?;
-                    return Self::new(reader, path, sum);
+            super::work::add(want);
+            match Self::check(&head, len, path)? {
+                Some(header) => {
+                    head.truncate(header.summary.header_len);
+                    return Ok(Self::new(Source::File(f), path, head, header));
                 }
-                Ok(None) => want = len.min(want.saturating_mul(4)),
-                Err(e) => return Err(e),
+                None => want = len.min(want.saturating_mul(4)),
             }
         }
     }
@@ -535,12 +631,9 @@ impl NcFile {
     pub(crate) fn from_bytes(bytes: &[u8], path: &Path) -> Result<NcFile> {
         let len = bytes.len() as u64;
         match Self::check(bytes, len, path)? {
-            Some(sum) => {
-                let name = path.to_string_lossy();
-                let cursor = std::io::Cursor::new(bytes.to_vec());
-                let reader = FileReader::open_seek_read(&name, Box::new(cursor))
-                    .map_err(|e| crate_error(path, &e))?;
-                Self::new(reader, path, sum)
+            Some(header) => {
+                let head = bytes[..header.summary.header_len].to_vec();
+                Ok(Self::new(Source::Bytes(bytes.to_vec()), path, head, header))
             }
             None => Err(Error::parse(
                 path,
@@ -551,7 +644,7 @@ impl NcFile {
     }
 
     /// Signature and header check of a prefix; `None`: read more.
-    fn check(head: &[u8], len: u64, path: &Path) -> Result<Option<HeaderSummary>> {
+    fn check(head: &[u8], len: u64, path: &Path) -> Result<Option<Header>> {
         if let Some(kind) = sniff(head) {
             let p = crate::base::text::show_path(path);
             return Err(Error::parse(
@@ -562,8 +655,8 @@ impl NcFile {
                 ),
             ));
         }
-        match check_header(head, len) {
-            Ok(s) => Ok(Some(s)),
+        match parse_header(head, len) {
+            Ok(h) => Ok(Some(h)),
             Err(HeaderError::NeedMore) => Ok(None),
             Err(HeaderError::Bad { at, message }) => {
                 Err(Error::parse(path, Location::Byte(at), message))
@@ -571,23 +664,28 @@ impl NcFile {
         }
     }
 
-    fn new(reader: FileReader, path: &Path, sum: HeaderSummary) -> Result<NcFile> {
-        let num_records = reader.data_set().num_records().unwrap_or(0);
-        if num_records as u64 != sum.num_records {
-            return Err(Error::parse(
-                path,
-                Location::None,
-                format!(
-                    "the netCDF reader counts {num_records} records, the header check {}",
-                    sum.num_records
-                ),
-            ));
-        }
-        Ok(NcFile {
-            reader,
+    fn new(source: Source, path: &Path, head: Vec<u8>, header: Header) -> NcFile {
+        // Names are unique (checked by the header walk).
+        let dim_index = header
+            .dims
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (d.name.clone(), i))
+            .collect();
+        let var_index = header
+            .vars
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.name.clone(), i))
+            .collect();
+        NcFile {
+            source,
             path: path.to_path_buf(),
-            num_records,
-        })
+            head,
+            header,
+            dim_index,
+            var_index,
+        }
     }
 
     /// The file's path.
@@ -604,58 +702,78 @@ impl NcFile {
         )
     }
 
+    fn get_dim(&self, name: &str) -> Option<&Dim> {
+        super::work::step();
+        self.dim_index.get(name).map(|&i| &self.header.dims[i])
+    }
+
+    fn get_var(&self, name: &str) -> Option<&Var> {
+        super::work::step();
+        self.var_index.get(name).map(|&i| &self.header.vars[i])
+    }
+
     /// The length of dimension `name` (the number of records for the unlimited one).
     pub(crate) fn dim(&self, name: &str) -> Option<usize> {
-        self.reader.data_set().dim_size(name)
+        self.get_dim(name).map(|d| {
+            if d.size == 0 {
+                self.num_records()
+            } else {
+                d.size as usize
+            }
+        })
     }
 
     /// True when `name` is the unlimited (record) dimension.
     pub(crate) fn is_unlimited(&self, name: &str) -> bool {
-        self.reader
-            .data_set()
-            .get_dim(name)
-            .is_some_and(|d| d.is_unlimited())
+        self.get_dim(name).is_some_and(|d| d.size == 0)
     }
 
     /// The number of records.
     pub(crate) fn num_records(&self) -> usize {
-        self.num_records
+        self.header.summary.num_records as usize
     }
 
     /// The names of all dimensions.
     pub(crate) fn dim_names(&self) -> Vec<String> {
-        self.reader.data_set().dim_names()
+        self.header.dims.iter().map(|d| d.name.clone()).collect()
     }
 
     /// The names of all variables.
     pub(crate) fn var_names(&self) -> Vec<String> {
-        self.reader.data_set().get_var_names()
+        self.header.vars.iter().map(|v| v.name.clone()).collect()
+    }
+
+    /// The number of variables.
+    pub(crate) fn num_vars(&self) -> usize {
+        self.header.vars.len()
     }
 
     /// True when variable `name` exists.
     pub(crate) fn has_var(&self, name: &str) -> bool {
-        self.reader.data_set().has_var(name)
+        self.get_var(name).is_some()
     }
 
     /// The dimension lengths of variable `name` without the record dimension, and whether
     /// it is a record variable; `None` when there is no such variable.
     pub(crate) fn shape(&self, name: &str) -> Option<(Vec<usize>, bool)> {
-        let v = self.reader.data_set().get_var(name)?;
-        let record = v.is_record_var();
+        let v = self.get_var(name)?;
         let dims = v
-            .get_dims()
+            .dims
             .iter()
-            .skip(usize::from(record))
-            .map(|d| d.size())
+            .skip(usize::from(v.record))
+            .map(|&d| self.header.dims[d].size as usize)
             .collect();
-        Some((dims, record))
+        Some((dims, v.record))
     }
 
     /// The text of the character attribute `attr` of variable `var`, cut at the first NUL
     /// and trimmed; `None` when it is missing or not text.
     pub(crate) fn attr_text(&self, var: &str, attr: &str) -> Option<String> {
-        let a = self.reader.data_set().get_var_attr(var, attr)?;
-        a.get_u8().map(fixed_text)
+        let a = self.get_var(var)?.attrs.iter().find(|a| a.name == attr)?;
+        if a.ty != NC_CHAR {
+            return None;
+        }
+        self.head.get(a.start..a.start + a.len).map(fixed_text)
     }
 
     /// Checks that reading `count` values of variable `name` fits the memory budget.
@@ -667,51 +785,86 @@ impl NcFile {
         )
     }
 
-    fn var_type(&self, name: &str) -> Result<DataType> {
-        self.reader
-            .data_set()
-            .var_data_type(name)
+    fn var(&self, name: &str) -> Result<&Var> {
+        self.get_var(name)
             .ok_or_else(|| self.err(name, "is missing"))
+    }
+
+    /// `len` bytes from byte `at` of the file.
+    fn bytes_at(&mut self, name: &str, at: u64, len: usize) -> Result<Vec<u8>> {
+        let short_read = |e: String| {
+            Error::parse(
+                &self.path,
+                Location::Element(format!("variable {}", short(name))),
+                format!("could not be read ({e}); the file may be truncated"),
+            )
+        };
+        super::work::add(len as u64);
+        match &mut self.source {
+            Source::File(f) => {
+                let mut b = vec![0u8; len];
+                f.seek(SeekFrom::Start(at))
+                    .and_then(|_| f.read_exact(&mut b))
+                    .map_err(|e| short_read(e.to_string()))?;
+                Ok(b)
+            }
+            Source::Bytes(all) => usize::try_from(at)
+                .ok()
+                .and_then(|a| all.get(a..a.checked_add(len)?))
+                .map(<[u8]>::to_vec)
+                .ok_or_else(|| short_read("the data ends early".into())),
+        }
+    }
+
+    /// The raw bytes of variable `name`: all its records, or record `rec` only.
+    fn raw(&mut self, name: &str, rec: Option<usize>) -> Result<(u32, Vec<u8>)> {
+        let v = self.var(name)?;
+        let (ty, record, bytes, begin) = (v.ty, v.record, v.bytes, v.begin);
+        let size = type_size(ty).unwrap_or(1);
+        let step = self.header.rec_size;
+        let n_rec = self.num_records();
+        if !record {
+            self.budget(name, (bytes / size) as usize)?;
+            return Ok((ty, self.bytes_at(name, begin, bytes as usize)?));
+        }
+        let records = match rec {
+            Some(r) if r < n_rec => r..r + 1,
+            Some(r) => {
+                return Err(self.err(
+                    name,
+                    format!("record {r} asked for, but the file has {n_rec}"),
+                ))
+            }
+            None => 0..n_rec,
+        };
+        let count = (bytes / size) as u128 * records.len() as u128;
+        self.budget(name, usize::try_from(count).unwrap_or(usize::MAX))?;
+        let mut out = Vec::with_capacity(bytes as usize * records.len());
+        for r in records {
+            let at = begin + r as u64 * step;
+            out.extend(self.bytes_at(name, at, bytes as usize)?);
+        }
+        Ok((ty, out))
     }
 
     /// Every value of variable `name` (all records of a record variable).
     pub(crate) fn read(&mut self, name: &str) -> Result<Numbers> {
-        self.var_type(name)?;
-        let count = self.reader.data_set().var_len(name).unwrap_or(0);
-        self.budget(name, count)?;
-        let v = self
-            .reader
-            .read_var(name)
-            .map_err(|e| self.read_error(name, &e))?;
-        self.numbers(name, v)
+        let (ty, b) = self.raw(name, None)?;
+        self.numbers(name, ty, &b)
     }
 
     /// Record `rec` of record variable `name`.
     pub(crate) fn read_record(&mut self, name: &str, rec: usize) -> Result<Numbers> {
-        self.var_type(name)?;
-        let count = self
-            .reader
-            .data_set()
-            .get_var(name)
-            .map_or(0, |v| v.chunk_len());
-        self.budget(name, count)?;
-        let v = self
-            .reader
-            .read_record(name, rec)
-            .map_err(|e| self.read_error(name, &e))?;
-        self.numbers(name, v)
+        let (ty, b) = self.raw(name, Some(rec))?;
+        self.numbers(name, ty, &b)
     }
 
     /// The bytes of character variable `name`.
     pub(crate) fn read_chars(&mut self, name: &str) -> Result<Vec<u8>> {
-        if self.var_type(name)? != DataType::U8 {
+        if self.var(name)?.ty != NC_CHAR {
             return Err(self.err(name, "is not a character variable"));
         }
-        let count = self.reader.data_set().var_len(name).unwrap_or(0);
-        self.budget(name, count)?;
-        self.reader
-            .read_var_u8(name)
-            .map_err(|e| self.read_error(name, &e))
+        Ok(self.raw(name, None)?.1)
     }
 
     /// Every value of numeric variable `name` as `f64`.
@@ -732,7 +885,15 @@ impl NcFile {
 
     /// The number of values of variable `name` (all records), 0 when it is missing.
     pub(crate) fn count(&self, name: &str) -> usize {
-        self.reader.data_set().var_len(name).unwrap_or(0)
+        let Some(v) = self.get_var(name) else {
+            return 0;
+        };
+        let each = (v.bytes / type_size(v.ty).unwrap_or(1)) as usize;
+        if v.record {
+            each.saturating_mul(self.num_records())
+        } else {
+            each
+        }
     }
 
     /// Every value of integer variable `name`.
@@ -745,46 +906,33 @@ impl NcFile {
         }
     }
 
-    fn numbers(&self, name: &str, v: DataVector) -> Result<Numbers> {
-        let f = |x: Vec<f64>| Ok(Numbers::Floats(x));
-        let i = |x: Vec<i64>| Ok(Numbers::Ints(x));
-        match v {
-            DataVector::I8(x) => i(x.into_iter().map(i64::from).collect()),
-            DataVector::I16(x) => i(x.into_iter().map(i64::from).collect()),
-            DataVector::I32(x) => i(x.into_iter().map(i64::from).collect()),
-            DataVector::F32(x) => f(x.into_iter().map(f64::from).collect()),
-            DataVector::F64(x) => f(x),
-            DataVector::U8(_) => Err(self.err(name, "holds characters; expected numbers")),
+    /// Big-endian values of netCDF type `ty`.
+    fn numbers(&self, name: &str, ty: u32, b: &[u8]) -> Result<Numbers> {
+        fn be<const N: usize>(b: &[u8]) -> impl Iterator<Item = [u8; N]> + '_ {
+            b.chunks_exact(N)
+                .map(|c| <[u8; N]>::try_from(c).unwrap_or([0; N]))
         }
-    }
-
-    fn read_error(&self, name: &str, e: &netcdf3::ReadError) -> Error {
-        match e {
-            netcdf3::ReadError::IOErrorKind(k) => self.err(
-                name,
-                format!(
-                    "could not be read ({}); the file may be truncated",
-                    std::io::Error::from(*k)
-                ),
+        Ok(match ty {
+            1 => Numbers::Ints(b.iter().map(|&x| i64::from(x as i8)).collect()),
+            3 => Numbers::Ints(
+                be::<2>(b)
+                    .map(|x| i64::from(i16::from_be_bytes(x)))
+                    .collect(),
             ),
-            other => self.err(
-                name,
-                format!("could not be read: {}", short(&format!("{other:?}"))),
+            4 => Numbers::Ints(
+                be::<4>(b)
+                    .map(|x| i64::from(i32::from_be_bytes(x)))
+                    .collect(),
             ),
-        }
+            5 => Numbers::Floats(
+                be::<4>(b)
+                    .map(|x| f64::from(f32::from_be_bytes(x)))
+                    .collect(),
+            ),
+            6 => Numbers::Floats(be::<8>(b).map(f64::from_be_bytes).collect()),
+            _ => return Err(self.err(name, "holds characters; expected numbers")),
+        })
     }
-}
-
-/// A netCDF error the header check did not foresee.
-fn crate_error(path: &Path, e: &netcdf3::ReadError) -> Error {
-    Error::parse(
-        path,
-        Location::None,
-        format!(
-            "the netCDF-3 reader refuses the header: {}",
-            short(&format!("{e:?}"))
-        ),
-    )
 }
 
 /// A fixed-width name: the bytes up to the first NUL, trailing blanks removed, invalid UTF-8

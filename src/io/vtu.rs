@@ -380,14 +380,24 @@ fn merge(mut pieces: Vec<RawMesh>) -> RawMesh {
         let Some(first) = pieces.first() else {
             return Vec::new();
         };
+        // Each piece's fields by (name, components), the first of each.
+        let by_key: Vec<std::collections::HashMap<(&str, usize), &RawField>> = pieces
+            .iter()
+            .map(|piece| {
+                let mut m = std::collections::HashMap::new();
+                for g in pick(piece) {
+                    super::work::step();
+                    m.entry((g.name.as_str(), g.components)).or_insert(g);
+                }
+                m
+            })
+            .collect();
         let mut kept = Vec::new();
         'fields: for f in pick(first) {
             let mut values = Vec::new();
-            for piece in &pieces {
-                match pick(piece)
-                    .iter()
-                    .find(|g| g.name == f.name && g.components == f.components)
-                {
+            for fields in &by_key {
+                super::work::step();
+                match fields.get(&(f.name.as_str(), f.components)).copied() {
                     Some(g) => values.extend_from_slice(&g.values),
                     None => continue 'fields,
                 }

@@ -82,7 +82,7 @@ pub(crate) struct Ctx<'a> {
     /// Decoded bytes and `f64` bytes charged so far.
     charged: std::cell::Cell<(u128, u128)>,
     /// Appended offsets used so far.
-    offsets: std::cell::RefCell<Vec<usize>>,
+    offsets: std::cell::RefCell<std::collections::HashSet<usize>>,
 }
 
 impl Ctx<'_> {
@@ -179,7 +179,7 @@ impl<'a> Ctx<'a> {
             appended,
             decode_limit: file_len as u128 * compressor.max_ratio() + 65536,
             charged: std::cell::Cell::new((0, 0)),
-            offsets: std::cell::RefCell::new(Vec::new()),
+            offsets: std::cell::RefCell::new(std::collections::HashSet::new()),
         })
     }
 }
@@ -419,12 +419,12 @@ fn payload<'c>(
             })?;
             {
                 let mut used = ctx.offsets.borrow_mut();
-                if used.contains(&off) {
+                super::work::step();
+                if !used.insert(off) {
                     return Err(format!(
                         "offset {off} is used by another array too; every array needs its own data"
                     ));
                 }
-                used.push(off);
             }
             let (data, enc) = match ctx.appended {
                 Appended::None => {
