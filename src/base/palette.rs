@@ -99,8 +99,8 @@ pub fn quantize(rgba: &[u8], max_colors: usize) -> Palette {
         let i = palette.len() as u8;
         for c in members {
             index_of.insert(c.rgb, i);
-            for k in 0..3 {
-                max_error = max_error.max(c.rgb[k].abs_diff(mean[k]));
+            for (v, m) in c.rgb.iter().zip(&mean) {
+                max_error = max_error.max(v.abs_diff(*m));
             }
         }
         palette.push(mean);
