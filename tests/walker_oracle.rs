@@ -464,6 +464,7 @@ fn bent_unmatched_faces_are_crossed_like_shared_faces() {
     // behind an exit lies in front of it; the ray must still go on in the cell behind.
     let case = nonconforming_case(&nonconforming::relayered_grid_bent(4, 0.02, 5));
     let x = [0.0, 0.0, 1.0];
+    let mut wrong = Vec::new();
     for (cam, size) in [
         (
             ortho([-3.0, 0.45, 0.55], [0.0, 0.45, 0.55], x, 0.9),
@@ -484,11 +485,23 @@ fn bent_unmatched_faces_are_crossed_like_shared_faces() {
                 .unwrap();
         let out = tetcast::render::render_with(&tracer, &scene, &RenderOptions::default()).unwrap();
         assert_eq!(out.stats.lost_rays, 0);
-        let d = max_oracle_diff(&out.image, &scene, &case.pts, &case.tets, &case.field, &tf);
-        assert!(d <= 1e-3, "bent {cam}, BVH stream: max diff {d:e}");
+        let (d, off) = oracle_diff(
+            &out.image,
+            &scene,
+            &case.pts,
+            &case.tets,
+            &case.field,
+            &tf,
+            1e-3,
+        );
         eprintln!(
-            "bent {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays",
+            "bent {cam}: max diff {max:e}, {cov} pixels, {} passes for {} rays; \
+             BVH stream: max diff {d:e}, {off} pixels off",
             st.passes, st.rays
         );
+        if off > 0 {
+            wrong.push(format!("{cam}: max diff {d:e}, {off} pixels off"));
+        }
     }
+    assert!(wrong.is_empty(), "bent, BVH stream: {wrong:#?}");
 }

@@ -333,7 +333,6 @@ pub fn integrate(iv: &[Interval], tf: &OracleTf, h: f64) -> [f64; 4] {
     [c[0], c[1], c[2], 1.0 - tr]
 }
 
-/// The oracle's pixel: clip, merge, integrate.
 /// Largest per-channel difference between a rendered image and the oracle (point scalars
 /// `s` on `points`/`tets`, midpoint step 2e-4) over every pixel of `scene`.
 pub fn max_oracle_diff(
@@ -344,7 +343,21 @@ pub fn max_oracle_diff(
     s: &[f64],
     tf: &OracleTf,
 ) -> f64 {
+    oracle_diff(image, scene, points, tets, s, tf, f64::INFINITY).0
+}
+
+/// [`max_oracle_diff`] and the number of pixels with a channel off by more than `tol`.
+pub fn oracle_diff(
+    image: &tetcast::base::image::Image,
+    scene: &tetcast::scene::Scene,
+    points: &[[f64; 3]],
+    tets: &[[u32; 4]],
+    s: &[f64],
+    tf: &OracleTf,
+    tol: f64,
+) -> (f64, usize) {
     let mut worst: f64 = 0.0;
+    let mut off = 0;
     for r in 0..scene.height() {
         for c in 0..scene.width() {
             let want = oracle_pixel(
@@ -357,14 +370,17 @@ pub fn max_oracle_diff(
                 2e-4,
             );
             let got = image.get(r, c);
-            for k in 0..4 {
-                worst = worst.max((f64::from(got[k]) - want[k]).abs());
-            }
+            let d = (0..4)
+                .map(|k| (f64::from(got[k]) - want[k]).abs())
+                .fold(0.0, f64::max);
+            worst = worst.max(d);
+            off += usize::from(d > tol);
         }
     }
-    worst
+    (worst, off)
 }
 
+/// The oracle's pixel: clip, merge, integrate.
 pub fn oracle_pixel(
     points: &[[f64; 3]],
     tets: &[[u32; 4]],
