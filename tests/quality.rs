@@ -197,3 +197,40 @@ fn conforming_meshes_have_no_non_conforming_faces() {
     let (pts, tets) = delaunay_prisms(30, 3, 0.3, 4);
     assert_eq!(nonconforming(&pts, &tets), 0);
 }
+
+#[test]
+fn flat_slivers_on_the_boundary_are_no_interface() {
+    // The unit cube, with a flat tet on its side x = 0: one boundary triangle of that side
+    // and a point inside the other one. The flat tet's faces lie against each other and its
+    // face over the other triangle against that triangle, within any tolerance.
+    let (mut pts, mut tets) = kuhn_grid((1, 1, 1), 1.0, DVec3::ZERO, |_, _, _| true);
+    let m = Mesh::from_arrays(&pts, &tets).unwrap();
+    let on_side: Vec<[u32; 3]> = m
+        .adjacency()
+        .boundary
+        .iter()
+        .map(|f| tetcast::mesh::FACE_VERTS[f.face()].map(|k| m.tets()[f.tet() as usize][k]))
+        .filter(|f| f.iter().all(|&v| pts[v as usize][0] == 0.0))
+        .collect();
+    assert_eq!(on_side.len(), 2);
+    let [a, b] = [on_side[0], on_side[1]];
+    let mut d = [0.0; 3];
+    for v in b {
+        for k in 0..3 {
+            d[k] += pts[v as usize][k] / 3.0;
+        }
+    }
+    pts.push(d);
+    tets.push([a[0], a[1], a[2], (pts.len() - 1) as u32]);
+    let m = Mesh::from_arrays(&pts, &tets).unwrap();
+    assert_eq!(m.report().zero_volume, 1);
+    assert_eq!(m.adjacency().boundary.len(), 12 - 1 + 3);
+    assert_eq!(nonconforming(&pts, &tets), 0);
+
+    // The same in a file: fTetWild's torus has such a sliver folded onto its surface.
+    let raw = tetcast::io::read_mesh(&common::bin::root().join("meshes/torus_tw.vtu")).unwrap();
+    let m = Mesh::from_raw(raw).unwrap();
+    assert!(m.report().near_zero_volume + m.report().zero_volume > 0);
+    let pts: Vec<[f64; 3]> = m.points().iter().map(|p| p.to_array()).collect();
+    assert_eq!(nonconforming(&pts, m.tets()), 0);
+}

@@ -13,8 +13,16 @@
 //! - their projections onto `f`'s plane overlap in area by more than [`AREA_TOL`] of the
 //!   smaller face's area (faces that only touch along an edge or at a vertex do not count).
 //!
-//! The search is `O(n log n)` in the boundary faces: a box tree over the faces' boxes
-//! (inflated by the plane tolerance), queried once per face in parallel.
+//! Faces of flat tets take no part: a tet whose fourth vertex lies within `PLANE_TOL × L`
+//! of the face's plane (`L` the face's longest edge) is flat at the tolerance, so its own
+//! faces lie against each other and against the surface it is folded onto, and a ray
+//! crosses it over no length (a zero-volume sliver on the boundary is no interface).
+//!
+//! The search is `O(n log n)` in the boundary faces: the faces are classed by the axis and
+//! sign of their normal's largest component, with a box tree per class over the faces'
+//! boxes (inflated by the plane tolerance); each face queries, in parallel, only the trees
+//! of the classes that a normal within [`NORMAL_DOT`] of its opposite can fall in (on a
+//! conforming mesh these faces lie far away, and most queries end at a tree's root).
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
@@ -42,6 +50,7 @@ struct Tri {
     n: DVec3,
     /// Longest edge.
     len: f64,
+    /// Area (0 for a face of a flat tet, which takes no part).
     area: f64,
     /// Box inflated by `PLANE_TOL × len`.
     lo: DVec3,
@@ -49,7 +58,8 @@ struct Tri {
 }
 
 impl Tri {
-    fn new(p: [DVec3; 3]) -> Tri {
+    /// The face `p` of a tet whose fourth vertex is `opposite`.
+    fn new(p: [DVec3; 3], opposite: DVec3) -> Tri {
         let c = (p[1] - p[0]).cross(p[2] - p[0]);
         let area = 0.5 * c.length();
         let len = (p[1] - p[0])
@@ -57,11 +67,14 @@ impl Tri {
             .max((p[2] - p[1]).length())
             .max((p[0] - p[2]).length());
         let m = DVec3::splat(PLANE_TOL * len);
+        let n = c / c.length();
+        // A flat tet's faces are left out (see the module documentation).
+        let flat = n.dot(opposite - p[0]).abs() <= PLANE_TOL * len;
         Tri {
             p,
-            n: c / c.length(),
+            n,
             len,
-            area,
+            area: if flat { 0.0 } else { area },
             lo: p[0].min(p[1]).min(p[2]) - m,
             hi: p[0].max(p[1]).max(p[2]) + m,
         }
@@ -69,6 +82,33 @@ impl Tri {
 
     fn usable(&self) -> bool {
         self.area > 0.0 && self.n.is_finite() && self.len.is_finite()
+    }
+
+    /// The class of normal `n`: `2 × axis + (1 if negative)` of its largest component.
+    fn class_of(n: DVec3) -> usize {
+        let a = n.abs();
+        let axis = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        2 * axis + usize::from(n[axis] < 0.0)
+    }
+
+    /// Whether a unit normal within [`NORMAL_DOT`] of `d` can fall in class `c`: its
+    /// components differ from `d`'s by at most `|d' − d| ≤ √(2 − 2 NORMAL_DOT)`, so its
+    /// signed component on `c`'s axis can be the largest only if `d`'s is within twice
+    /// that of the largest of the others.
+    fn class_near(d: DVec3, c: usize) -> bool {
+        let eps = (2.0 + 2.0 * NORMAL_DOT).sqrt();
+        let (axis, sign) = (c / 2, if c.is_multiple_of(2) { 1.0 } else { -1.0 });
+        let others = (0..3)
+            .filter(|&b| b != axis)
+            .map(|b| d[b].abs())
+            .fold(0.0, f64::max);
+        sign * d[axis] >= others - 2.0 * eps
     }
 }
 
@@ -90,9 +130,10 @@ struct BoxTree {
 }
 
 impl BoxTree {
-    fn build(tris: &[Tri]) -> BoxTree {
+    /// The tree over the usable faces for which `keep` holds.
+    fn build(tris: &[Tri], keep: impl Fn(&Tri) -> bool) -> BoxTree {
         let mut order: Vec<u32> = (0..tris.len() as u32)
-            .filter(|&i| tris[i as usize].usable())
+            .filter(|&i| tris[i as usize].usable() && keep(&tris[i as usize]))
             .collect();
         let mut nodes = Vec::with_capacity(2 * order.len() / LEAF + 1);
         if !order.is_empty() {
@@ -187,31 +228,43 @@ fn against(f: &Tri, g: &Tri) -> bool {
     let v = f.n.cross(u);
     let to2 = |q: DVec3| DVec2::new(u.dot(q - f.p[0]), v.dot(q - f.p[0]));
     let a = f.p.map(to2);
-    let mut poly: Vec<DVec2> = g.p.iter().map(|&q| to2(q)).collect();
+    // A triangle clipped by 3 half-planes: at most 6 vertices.
+    let mut poly = [DVec2::ZERO; 8];
+    let mut len = 3;
+    for (k, &q) in g.p.iter().enumerate() {
+        poly[k] = to2(q);
+    }
     for k in 0..3 {
-        poly = clip_half_plane(&poly, a[k], a[(k + 1) % 3]);
-        if poly.len() < 3 {
+        let mut out = [DVec2::ZERO; 8];
+        len = clip_half_plane(&poly[..len], a[k], a[(k + 1) % 3], &mut out);
+        poly = out;
+        if len < 3 {
             return false;
         }
     }
-    polygon_area(&poly) > AREA_TOL * f.area.min(g.area)
+    polygon_area(&poly[..len]) > AREA_TOL * f.area.min(g.area)
 }
 
-/// The part of polygon `poly` on the left of the directed line `a → b`.
-fn clip_half_plane(poly: &[DVec2], a: DVec2, b: DVec2) -> Vec<DVec2> {
+/// The part of polygon `poly` on the left of the directed line `a → b` into `out` (room
+/// for one vertex more than `poly`); returns its number of vertices.
+fn clip_half_plane(poly: &[DVec2], a: DVec2, b: DVec2, out: &mut [DVec2]) -> usize {
     let side = |p: DVec2| (b - a).perp_dot(p - a);
-    let mut out = Vec::with_capacity(poly.len() + 1);
+    let mut len = 0;
+    let mut push = |p: DVec2| {
+        out[len] = p;
+        len += 1;
+    };
     for i in 0..poly.len() {
         let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
         let (sp, sq) = (side(p), side(q));
         if sp >= 0.0 {
-            out.push(p);
+            push(p);
         }
         if (sp >= 0.0) != (sq >= 0.0) {
-            out.push(p + (q - p) * (sp / (sp - sq)));
+            push(p + (q - p) * (sp / (sp - sq)));
         }
     }
-    out
+    len
 }
 
 /// Unsigned area of a simple polygon.
@@ -232,17 +285,27 @@ pub fn nonconforming_faces(
         .par_iter()
         .map(|b| {
             let t = &tets[b.tet() as usize];
-            Tri::new(FACE_VERTS[b.face()].map(|k| points[t[k] as usize]))
+            let opposite = points[t[b.face()] as usize];
+            Tri::new(
+                FACE_VERTS[b.face()].map(|k| points[t[k] as usize]),
+                opposite,
+            )
         })
         .collect();
-    let tree = BoxTree::build(&tris);
+    let trees: Vec<BoxTree> = (0..6)
+        .into_par_iter()
+        .map(|c| BoxTree::build(&tris, |t| Tri::class_of(t.n) == c))
+        .collect();
     (0..tris.len())
         .into_par_iter()
         .filter(|&i| {
             let f = &tris[i];
             f.usable()
-                && tree.any_overlapping(f.lo, f.hi, |j| {
-                    j as usize != i && against(f, &tris[j as usize])
+                && trees.iter().enumerate().any(|(c, tree)| {
+                    Tri::class_near(-f.n, c)
+                        && tree.any_overlapping(f.lo, f.hi, |j| {
+                            j as usize != i && against(f, &tris[j as usize])
+                        })
                 })
         })
         .map(|i| boundary[i])
