@@ -234,3 +234,21 @@ fn flat_slivers_on_the_boundary_are_no_interface() {
     let pts: Vec<[f64; 3]> = m.points().iter().map(|p| p.to_array()).collect();
     assert_eq!(nonconforming(&pts, m.tets()), 0);
 }
+
+#[test]
+fn cells_that_share_no_points_have_every_interior_face_counted() {
+    // Cell-by-cell output: each tet on its own four points. Every interior face has an
+    // exact twin; the welded mesh says how many faces are interior.
+    let (pts, tets) = kuhn_grid((3, 3, 2), 0.5, DVec3::ZERO, |_, _, _| true);
+    let welded = Mesh::from_arrays(&pts, &tets).unwrap();
+    let interior = 4 * tets.len() - welded.adjacency().boundary.len();
+    let loose_pts: Vec<[f64; 3]> = tets
+        .iter()
+        .flat_map(|t| t.map(|v| pts[v as usize]))
+        .collect();
+    let loose: Vec<[u32; 4]> = (0..tets.len() as u32)
+        .map(|i| [4 * i, 4 * i + 1, 4 * i + 2, 4 * i + 3])
+        .collect();
+    assert!(interior > 0);
+    assert_eq!(nonconforming(&loose_pts, &loose), interior);
+}

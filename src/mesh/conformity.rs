@@ -18,7 +18,9 @@
 //! faces lie against each other and against the surface it is folded onto, and a ray
 //! crosses it over no length (a zero-volume sliver on the boundary is no interface).
 //!
-//! The search is `O(n log n)` in the boundary faces: the faces are classed by the axis and
+//! Faces with an exact twin (the same three vertex coordinates, opposite normals: every
+//! interior face of a mesh whose cells share no points) are settled first, one hash look-up
+//! each. For the others the search is `O(n log n)` in the boundary faces: the faces are classed by the axis and
 //! sign of their normal's largest component, with a box tree per class over the faces'
 //! boxes (inflated by the plane tolerance); each face queries, in parallel, only the trees
 //! of the classes that a normal within [`NORMAL_DOT`] of its opposite can fall in (on a
@@ -274,6 +276,38 @@ fn polygon_area(poly: &[DVec2]) -> f64 {
     0.5 * twice.abs()
 }
 
+/// Which faces have an exact twin: another usable face with the same three vertex
+/// coordinates (bit for bit) and an opposite normal, as every interior face of a mesh whose
+/// cells do not share points (cell-by-cell solver output) has. They lie against each other
+/// by definition; settling them with one hash look-up each leaves the box trees only the
+/// faces that are not so plain.
+fn exact_twins(tris: &[Tri]) -> Vec<bool> {
+    type Key = [[u64; 3]; 3];
+    let key = |t: &Tri| -> Key {
+        let mut k = t.p.map(|v| v.to_array().map(f64::to_bits));
+        k.sort_unstable();
+        k
+    };
+    let mut first: std::collections::HashMap<Key, u32> =
+        std::collections::HashMap::with_capacity(tris.len());
+    let mut twin = vec![false; tris.len()];
+    for (i, t) in tris.iter().enumerate().filter(|(_, t)| t.usable()) {
+        match first.entry(key(t)) {
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(i as u32);
+            }
+            std::collections::hash_map::Entry::Occupied(e) => {
+                let j = *e.get() as usize;
+                if t.n.dot(tris[j].n) <= NORMAL_DOT {
+                    twin[i] = true;
+                    twin[j] = true;
+                }
+            }
+        }
+    }
+    twin
+}
+
 /// The boundary faces of `tets` (listed in `boundary`, oriented outwards as the mesh
 /// stores them) that lie against another boundary face, in the order of `boundary`.
 pub fn nonconforming_faces(
@@ -292,6 +326,7 @@ pub fn nonconforming_faces(
             )
         })
         .collect();
+    let twins = exact_twins(&tris);
     let trees: Vec<BoxTree> = (0..6)
         .into_par_iter()
         .map(|c| BoxTree::build(&tris, |t| Tri::class_of(t.n) == c))
@@ -300,13 +335,14 @@ pub fn nonconforming_faces(
         .into_par_iter()
         .filter(|&i| {
             let f = &tris[i];
-            f.usable()
-                && trees.iter().enumerate().any(|(c, tree)| {
-                    Tri::class_near(-f.n, c)
-                        && tree.any_overlapping(f.lo, f.hi, |j| {
-                            j as usize != i && against(f, &tris[j as usize])
-                        })
-                })
+            twins[i]
+                || f.usable()
+                    && trees.iter().enumerate().any(|(c, tree)| {
+                        Tri::class_near(-f.n, c)
+                            && tree.any_overlapping(f.lo, f.hi, |j| {
+                                j as usize != i && against(f, &tris[j as usize])
+                            })
+                    })
         })
         .map(|i| boundary[i])
         .collect()
