@@ -767,3 +767,80 @@ fn the_tracer_refuses_scalars_of_the_wrong_length() {
     assert!(Tracer::new(&m, Scalars::Point(&[1.0; 4])).is_ok());
     let _ = DVec3::ZERO;
 }
+
+/// A `.vtu` of `cells` polyhedra in VTK 9.4's arrays where every even cell lists one face of
+/// `ids` vertex ids `refs` times (the odd cells list none): the face streams expand to about
+/// `cells / 2 × refs × ids` values, from a file of a few kB (the two long arrays are
+/// zlib-compressed zeros).
+fn polyhedron_bomb(cells: usize, refs: usize, ids: usize) -> Vec<u8> {
+    use flate2::write::ZlibEncoder;
+    let zeros = |n: usize| {
+        let len = n * 4;
+        let mut enc = ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+        enc.write_all(&vec![0u8; len]).unwrap();
+        let block = enc.finish().unwrap();
+        let mut a = Vec::new();
+        for v in [1u32, len as u32, len as u32, block.len() as u32] {
+            a.extend_from_slice(&v.to_le_bytes());
+        }
+        a.extend_from_slice(&block);
+        a
+    };
+    let mut appended = zeros(ids);
+    let refs_at = appended.len();
+    appended.extend(zeros(refs));
+    let list = |f: &dyn Fn(usize) -> String, n: usize| -> String {
+        (0..n).map(f).collect::<Vec<_>>().join(" ")
+    };
+    let types = list(&|_| "42".into(), cells);
+    let offsets = list(&|c| (4 * (c + 1)).to_string(), cells);
+    let conn = list(&|_| "0 1 2 3".into(), cells);
+    let poly_offsets = list(&|k| if k % 2 == 0 { "0".into() } else { refs.to_string() }, cells + 1);
+    let xml = format!(
+        r#"<?xml version="1.0"?>
+<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" compressor="vtkZLibDataCompressor">
+<UnstructuredGrid><Piece NumberOfPoints="4" NumberOfCells="{cells}">
+<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>
+<Cells>
+<DataArray type="Int32" Name="connectivity" format="ascii">{conn}</DataArray>
+<DataArray type="Int32" Name="offsets" format="ascii">{offsets}</DataArray>
+<DataArray type="UInt8" Name="types" format="ascii">{types}</DataArray>
+<DataArray type="Int32" Name="face_connectivity" format="appended" offset="0"/>
+<DataArray type="Int32" Name="face_offsets" format="ascii">0 {ids}</DataArray>
+<DataArray type="Int32" Name="polyhedron_to_faces" format="appended" offset="{refs_at}"/>
+<DataArray type="Int32" Name="polyhedron_offsets" format="ascii">{poly_offsets}</DataArray>
+</Cells>
+</Piece></UnstructuredGrid>
+<AppendedData encoding="raw">_"#
+    );
+    let mut bytes = xml.into_bytes();
+    bytes.extend_from_slice(&appended);
+    bytes.extend_from_slice(b"</AppendedData></VTKFile>");
+    bytes
+}
+
+#[test]
+fn polyhedron_face_streams_are_charged_before_they_are_built() {
+    // One face of 300 k ids listed 300 k times by each of 32 cells: 2.9e12 stream values
+    // (35 TB) from a file of a few kB, which aborted the process allocating.
+    let o = Scratch::new("hostile-polyhedra");
+    let bomb = polyhedron_bomb(64, 300_000, 300_000);
+    assert!(bomb.len() < 8_000, "{} bytes", bomb.len());
+    std::fs::write(o.path("bomb.vtu"), &bomb).unwrap();
+    let file = o.arg("bomb.vtu");
+    for budget in [&["--max-memory", "64M"][..], &[]] {
+        let mut args = vec!["info", file.as_str()];
+        args.extend_from_slice(budget);
+        expect_error(
+            &run_limited(&args, HANG),
+            &["bomb.vtu", "Piece 0 / Cells", "polyhedron face streams", "memory budget"],
+        );
+    }
+    // Streams that fit (1 M values, 12 MB) but whose split does not: one tet per face
+    // triangle, 998 k of them at 20 bytes.
+    std::fs::write(o.path("split.vtu"), polyhedron_bomb(1, 1000, 1000)).unwrap();
+    expect_error(
+        &run_limited(&["info", &o.arg("split.vtu"), "--max-memory", "16M"], HANG),
+        &["split.vtu", "tetrahedra", "memory budget"],
+    );
+}

@@ -1057,3 +1057,47 @@ fn progressive_rounds_end_with_the_final_image_and_can_stop_it() {
     assert_eq!(bits(&buf), bits(&full));
     unsafe { tetcast_mesh_free(m) };
 }
+
+/// A `.vtu` of `cells` polyhedra in VTK 9.4's arrays (ASCII) where every even cell lists one
+/// face of `ids` vertex ids `refs` times: the face streams expand to about
+/// `cells / 2 × refs × ids` values.
+fn polyhedron_bomb(cells: usize, refs: usize, ids: usize) -> String {
+    let list = |n: usize, f: &dyn Fn(usize) -> String| -> String {
+        (0..n).map(f).collect::<Vec<_>>().join(" ")
+    };
+    let arr = |ty: &str, name: &str, values: String| {
+        format!("<DataArray type=\"{ty}\" Name=\"{name}\" format=\"ascii\">{values}</DataArray>\n")
+    };
+    let mut xml = format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\">\n\
+         <UnstructuredGrid><Piece NumberOfPoints=\"4\" NumberOfCells=\"{cells}\">\n\
+         <Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\
+         0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>\n<Cells>\n"
+    );
+    xml += &arr("Int32", "connectivity", list(cells, &|_| "0 1 2 3".into()));
+    xml += &arr("Int32", "offsets", list(cells, &|c| (4 * c + 4).to_string()));
+    xml += &arr("UInt8", "types", list(cells, &|_| "42".into()));
+    xml += &arr("Int32", "face_connectivity", list(ids, &|_| "0".into()));
+    xml += &arr("Int32", "face_offsets", format!("0 {ids}"));
+    xml += &arr("Int32", "polyhedron_to_faces", list(refs, &|_| "0".into()));
+    let po = list(cells + 1, &|k| if k % 2 == 0 { "0".into() } else { refs.to_string() });
+    xml += &arr("Int32", "polyhedron_offsets", po);
+    xml + "</Cells>\n</Piece></UnstructuredGrid>\n</VTKFile>\n"
+}
+
+#[test]
+fn polyhedron_face_streams_over_the_budget_are_an_error_not_an_abort() {
+    // 2000 cells × 20 k faces × 20 k ids: 8e11 stream values (about 10 TB) from 170 kB.
+    let dir = std::env::temp_dir().join(format!("tetcast_c_poly_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bomb.vtu");
+    std::fs::write(&path, polyhedron_bomb(4000, 20_000, 20_000)).unwrap();
+    let mut m = null_mut();
+    let p = c(path.to_str().unwrap());
+    let (rc, msg) = failed(unsafe { tetcast_mesh_read(p.as_ptr(), &mut m) });
+    assert_eq!(rc, TETCAST_ERR_TOO_LARGE, "{msg}");
+    assert_contains(&msg, "bomb.vtu");
+    assert_contains(&msg, "polyhedron face streams");
+    assert!(m.is_null());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -276,11 +276,14 @@ pub(crate) fn build_mesh(
     Ok(mesh)
 }
 
-/// Prefix mesh and field errors with the file they came from.
+/// Prefix mesh, field and size errors with the file they came from (unless they name it).
 pub(crate) fn with_path(e: tetcast::Error, path: &std::path::Path) -> tetcast::Error {
     match e {
         tetcast::Error::Mesh(m) => tetcast::Error::Mesh(format!("{}: {m}", show_path(path))),
         tetcast::Error::Field(m) => tetcast::Error::Field(format!("{}: {m}", show_path(path))),
+        tetcast::Error::TooLarge(m) if !m.contains(&show_path(path)) => {
+            tetcast::Error::TooLarge(format!("{}: {m}", show_path(path)))
+        }
         other => other,
     }
 }

@@ -528,41 +528,41 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// unknown before it is read.
 pub const MAX_STREAM_INPUT: u64 = 2 << 30;
 
-/// Reads a whole input file: a regular file after checking its size against the memory
-/// budget, anything else (a pipe, `/dev/stdin`) up to [`MAX_STREAM_INPUT`] bytes or the
-/// budget, whichever is smaller (so `/dev/zero` fails instead of filling memory).
-pub fn read_file(path: &Path) -> Result<Vec<u8>> {
-    let io = |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let f = std::fs::File::open(path).map_err(io)?;
-    let meta = f.metadata().map_err(io)?;
+/// Reads a whole input named by the user (the mesh, grid or scene of a command line), of
+/// format `format`: a regular file after checking its size against the memory budget;
+/// anything else (a pipe, `/dev/stdin`, a device) only when its first
+/// [`super::sniff::SNIFF_BYTES`] look like `format`, then up to [`MAX_STREAM_INPUT`] bytes or
+/// the budget, whichever is smaller (so `/dev/zero` fails at once instead of filling
+/// memory).
+pub(crate) fn read_input(path: &Path, format: &super::sniff::Format) -> Result<Vec<u8>> {
+    let f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let meta = f.metadata().map_err(|e| io_error(path, e))?;
     if meta.is_dir() {
-        return Err(Error::parse(
-            path,
-            crate::Location::None,
-            "is a directory, not a file",
-        ));
+        return Err(not_a_file(path, "is a directory, not a file"));
     }
     if meta.is_file() {
-        crate::base::budget::check(
-            || {
-                format!(
-                    "reading {} ({} bytes)",
-                    crate::base::text::show_path(path),
-                    meta.len()
-                )
-            },
-            meta.len() as u128,
-        )?;
-        let mut v = Vec::with_capacity(meta.len() as usize);
-        (&f).read_to_end(&mut v).map_err(io)?;
-        return Ok(v);
+        return read_regular(path, &f, meta.len());
     }
     let cap = MAX_STREAM_INPUT.min(crate::base::budget::max_memory());
     let mut v = Vec::new();
-    f.take(cap + 1).read_to_end(&mut v).map_err(io)?;
+    (&f).take(super::sniff::SNIFF_BYTES as u64)
+        .read_to_end(&mut v)
+        .map_err(|e| io_error(path, e))?;
+    if !v.is_empty() && !(format.looks)(&v) {
+        return Err(not_a_file(
+            path,
+            &format!(
+                "does not start like {} (expected {}); it is a {}, so only its first {} bytes were read",
+                format.name,
+                format.expected,
+                file_kind(&meta),
+                v.len()
+            ),
+        ));
+    }
+    (&f).take(cap + 1 - v.len() as u64)
+        .read_to_end(&mut v)
+        .map_err(|e| io_error(path, e))?;
     if v.len() as u64 > cap {
         return Err(Error::TooLarge(format!(
             "{} is not a regular file and holds more than {} bytes; save it to a file first",
@@ -571,6 +571,75 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
         )));
     }
     Ok(v)
+}
+
+/// Reads a whole file that another input names or implies (the other file of a TetGen
+/// pair, a Medit `.sol`, an OBJ `mtllib`, a scene's surfaces, a depth image): it must be a
+/// regular file, which is checked before it is opened (opening a FIFO without a writer
+/// would wait for ever, a device would never end), and fit the memory budget.
+pub(crate) fn read_companion(path: &Path) -> Result<Vec<u8>> {
+    let meta = std::fs::metadata(path).map_err(|e| io_error(path, e))?;
+    if !meta.is_file() {
+        return Err(not_a_file(
+            path,
+            &format!(
+                "is a {}, not a regular file (files named by another input must be regular files)",
+                file_kind(&meta)
+            ),
+        ));
+    }
+    let f = std::fs::File::open(path).map_err(|e| io_error(path, e))?;
+    let meta = f.metadata().map_err(|e| io_error(path, e))?;
+    if !meta.is_file() {
+        return Err(not_a_file(path, "was replaced while it was opened"));
+    }
+    read_regular(path, &f, meta.len())
+}
+
+/// Reads the open regular file `f` of `len` bytes after checking `len` against the budget.
+fn read_regular(path: &Path, mut f: &std::fs::File, len: u64) -> Result<Vec<u8>> {
+    crate::base::budget::check(
+        || {
+            format!(
+                "reading {} ({len} bytes)",
+                crate::base::text::show_path(path)
+            )
+        },
+        len as u128,
+    )?;
+    let mut v = Vec::with_capacity(len as usize);
+    f.read_to_end(&mut v).map_err(|e| io_error(path, e))?;
+    Ok(v)
+}
+
+fn io_error(path: &Path, source: std::io::Error) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn not_a_file(path: &Path, message: &str) -> Error {
+    Error::parse(path, crate::Location::None, message)
+}
+
+/// What a file that is not a regular file is, for messages.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_dir() {
+        "directory"
+    } else if t.is_fifo() {
+        "FIFO (pipe)"
+    } else if t.is_char_device() {
+        "character device"
+    } else if t.is_block_device() {
+        "block device"
+    } else if t.is_socket() {
+        "socket"
+    } else {
+        "special file"
+    }
 }
 
 /// Formats an `f64` so that parsing it back gives the same bits (shortest round trip).

@@ -119,7 +119,7 @@ fn parse_root<'i>(head: &'i str, path: &Path, want: &str) -> Result<roxmltree::D
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    let bytes = super::binary::read_file(path)?;
+    let bytes = super::binary::read_input(path, &super::sniff::VTK_XML)?;
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Err(Error::parse(path, Location::None, "empty file"));
     }

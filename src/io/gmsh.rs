@@ -38,7 +38,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::binary::read_file;
+use super::binary::read_input;
 use super::text::Cursor;
 use super::{CellKind, Cells, RawField, RawMesh, ReadOptions, StepInfo};
 use crate::base::text::{q, short};
@@ -53,7 +53,7 @@ pub fn read_msh(path: &Path) -> Result<RawMesh> {
 
 /// Reads a Gmsh `.msh` file; `opts.time_step` picks the step of its views.
 pub fn read_msh_with(path: &Path, opts: &ReadOptions) -> Result<RawMesh> {
-    parse_msh_with(&read_file(path)?, path, opts)
+    parse_msh_with(&read_input(path, &super::sniff::GMSH)?, path, opts)
 }
 
 /// Parses the bytes of a Gmsh `.msh` file (the last time step); `path` is only used in

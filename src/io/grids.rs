@@ -10,7 +10,8 @@ use crate::grid::{GridData, Volume};
 pub fn is_grid_path(path: &Path) -> bool {
     match ext_of(path).as_deref() {
         Some("vti" | "nrrd" | "nhdr") => true,
-        Some("vtk") => {
+        // Only a regular file is peeked at: a pipe would lose what is read.
+        Some("vtk") if std::fs::metadata(path).is_ok_and(|m| m.is_file()) => {
             use std::io::Read;
             let mut head = Vec::new();
             std::fs::File::open(path)

@@ -54,7 +54,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::binary::read_file;
+use super::binary::{read_companion, read_input};
 use super::{CellKind, Cells, RawField, RawMesh};
 use crate::base::budget;
 use crate::base::text::{q, show_path};
@@ -65,11 +65,11 @@ use crate::{Error, Location, Result};
 /// Reads a Medit mesh and the solution file beside it, if any ([`solution_file`]). See the
 /// module documentation for what is read.
 pub fn read_medit(path: &Path) -> Result<RawMesh> {
-    let bytes = read_file(path)?;
+    let bytes = read_input(path, &super::sniff::MEDIT)?;
     match solution_file(path) {
         None => parse_medit(&bytes, path),
         Some(sol) => {
-            let sol_bytes = read_file(&sol)?;
+            let sol_bytes = read_companion(&sol)?;
             parse_medit_with_sol(
                 &bytes,
                 path,

@@ -19,6 +19,7 @@
 //! [`read_mesh`] picks the reader from the file name.
 
 pub(crate) mod binary;
+pub(crate) mod sniff;
 pub mod collection;
 pub mod exodus;
 pub mod gmsh;
@@ -147,6 +148,10 @@ pub const SUPPORTED: &str = ".vtu (VTK XML UnstructuredGrid), .pvtu (its paralle
 /// detached data file of a NRRD header. For callers that must not write over an input.
 pub fn input_files(path: &Path) -> Vec<std::path::PathBuf> {
     let mut out = vec![path.to_path_buf()];
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        // A pipe is not read twice (nor opened before its reader); it names no files.
+        return out;
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -489,6 +489,15 @@ impl NcFile {
             path: path.to_path_buf(),
             source,
         };
+        // Checked before opening: a FIFO without a writer would block the open.
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_dir() && !meta.is_file() {
+            return Err(Error::parse(
+                path,
+                Location::None,
+                "is not a regular file; netCDF files are read by seeking, save it to a file first",
+            ));
+        }
         let mut f = std::fs::File::open(path).map_err(io)?;
         let meta = f.metadata().map_err(io)?;
         if meta.is_dir() {

@@ -41,7 +41,7 @@ use crate::{Error, Location, Result};
 
 /// Read a `.nrrd` or `.nhdr` file (the data file of a detached header is read too).
 pub fn read_nrrd(path: &Path) -> Result<GridData> {
-    let bytes = super::binary::read_file(path)?;
+    let bytes = super::binary::read_input(path, &super::sniff::NRRD)?;
     parse_nrrd(&bytes, path)
 }
 

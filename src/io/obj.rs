@@ -23,11 +23,11 @@ const BYTES_PER_INPUT_BYTE: u128 = 48;
 
 /// Read an OBJ file (its `mtllib` files relative to it).
 pub fn read_obj(path: &Path) -> Result<TriangleMesh> {
-    let bytes = super::binary::read_file(path)?;
+    let bytes = super::binary::read_companion(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     parse_obj(&bytes, path, &|name: &str| {
         let p = dir.join(name);
-        let b = super::binary::read_file(&p)?;
+        let b = super::binary::read_companion(&p)?;
         Ok((b, p))
     })
 }

@@ -14,7 +14,7 @@ use crate::surface::{TriangleMesh, BYTES_PER_TRIANGLE, BYTES_PER_VERTEX};
 
 /// Read an STL file.
 pub fn read_stl(path: &Path) -> Result<TriangleMesh> {
-    let bytes = super::binary::read_file(path)?;
+    let bytes = super::binary::read_companion(path)?;
     parse_stl(&bytes, path)
 }
 

@@ -22,7 +22,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::binary::{fmt_f64, read_file};
+use super::binary::{fmt_f64, read_companion};
 use super::text::check_utf8;
 use super::{RawField, RawMesh};
 use crate::{Error, Location, Result};
@@ -58,8 +58,9 @@ fn append_ext(path: &Path, ext: &str) -> PathBuf {
 /// Reads a TetGen mesh given `foo.node`, `foo.ele` or `foo`. See [`parse_tetgen`].
 pub fn read_tetgen(path: &Path) -> Result<RawMesh> {
     let (node_path, ele_path) = tetgen_paths(path);
-    let node = read_file(&node_path)?;
-    let ele = read_file(&ele_path)?;
+    // Two files are needed, so neither can be a pipe: both must be regular files.
+    let node = read_companion(&node_path)?;
+    let ele = read_companion(&ele_path)?;
     parse_tetgen(&node, &ele, &node_path, &ele_path)
 }
 

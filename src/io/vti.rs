@@ -34,7 +34,7 @@ pub const MASK_NAME: &str = "vtkValidPointMask";
 
 /// Read a `.vti` file. See the module docs.
 pub fn read_vti(path: &Path) -> Result<GridData> {
-    let bytes = binary::read_file(path)?;
+    let bytes = binary::read_input(path, &super::sniff::VTK_XML)?;
     parse_vti(&bytes, path)
 }
 

@@ -18,14 +18,14 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::binary::{self, fmt_f64, read_file, write_atomic, Scalar};
+use super::binary::{self, fmt_f64, read_input, write_atomic, Scalar};
 use super::text::{check_utf8, Cursor};
 use super::{mul, triples, RawField, RawMesh};
 use crate::{Error, Location, Result};
 
 /// Reads a legacy `.vtk` file. See [`parse_vtk`].
 pub fn read_vtk(path: &Path) -> Result<RawMesh> {
-    parse_vtk(&read_file(path)?, path)
+    parse_vtk(&read_input(path, &super::sniff::VTK_LEGACY)?, path)
 }
 
 /// Decodes `%XX` escapes in names.

@@ -37,7 +37,7 @@ pub fn is_structured_points(bytes: &[u8]) -> bool {
 
 /// Read a legacy `.vtk` `STRUCTURED_POINTS` file.
 pub fn read_structured_points(path: &Path) -> Result<GridData> {
-    let bytes = crate::io::binary::read_file(path)?;
+    let bytes = crate::io::binary::read_input(path, &crate::io::sniff::VTK_LEGACY)?;
     parse_structured_points(&bytes, path)
 }
 

@@ -15,7 +15,7 @@ use crate::surface::{TriangleMesh, BYTES_PER_TRIANGLE};
 
 /// Read a `.vtp` file.
 pub fn read_vtp(path: &Path) -> Result<TriangleMesh> {
-    let bytes = super::binary::read_file(path)?;
+    let bytes = super::binary::read_companion(path)?;
     parse_vtp(&bytes, path)
 }
 

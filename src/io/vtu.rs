@@ -28,7 +28,7 @@ pub use super::vtu_write::{
 
 /// Reads a `.vtu` file. See [`parse_vtu`].
 pub fn read_vtu(path: &Path) -> Result<RawMesh> {
-    let bytes = binary::read_file(path)?;
+    let bytes = binary::read_input(path, &super::sniff::VTK_XML)?;
     parse_vtu(&bytes, path)
 }
 
@@ -284,7 +284,9 @@ fn read_fields(ctx: &Ctx, piece: Node, p: usize, section: &str, n: usize) -> Res
 /// The polyhedron face streams of a piece's cells, from VTK's `faces` + `faceoffsets`
 /// (before VTK 9.4: per cell, the end of its stream in `faces`, −1 for other cells) or
 /// `face_connectivity` + `face_offsets` + `polyhedron_to_faces` + `polyhedron_offsets` (VTK
-/// 9.4 and later).
+/// 9.4 and later). The 9.4 arrays share faces between cells, so the streams can be far longer
+/// than the file: their total length is computed and charged to the memory budget before
+/// any stream is built.
 fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<super::PolyFaces> {
     let find = |name: &str| arrays(cells).find(|a| a.attribute("Name") == Some(name));
     let whole = |node: Node, what: &str| -> Result<Vec<i64>> {
@@ -294,7 +296,6 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
     };
     let err =
         |m: String| Error::parse(ctx.path, Location::Element(format!("Piece {p} / Cells")), m);
-    let mut out = vec![Vec::new(); n_cells];
     if let (Some(f), Some(o)) = (find("faces"), find("faceoffsets")) {
         let faces = whole(f, "faces")?;
         let offs = whole(o, "faceoffsets")?;
@@ -304,6 +305,9 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
                 offs.len()
             )));
         }
+        // The streams are consecutive, disjoint ranges of `faces`: at most its length.
+        charge_streams(ctx, p, n_cells, faces.len() as u128)?;
+        let mut out = vec![Vec::new(); n_cells];
         let mut start = 0usize;
         for (c, &e) in offs.iter().enumerate() {
             if e < 0 {
@@ -331,14 +335,100 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
     ) else {
         return Err(err("polyhedra need faces + faceoffsets (or face_connectivity, face_offsets, polyhedron_to_faces and polyhedron_offsets)".into()));
     };
-    let (fc, fo, pf, po) = (
+    let tables = FaceTables::new(
         whole(fc, "face_connectivity")?,
         whole(fo, "face_offsets")?,
         whole(pf, "polyhedron_to_faces")?,
         whole(po, "polyhedron_offsets")?,
-    );
-    let span = |v: &[i64], i: usize| -> Option<(usize, usize)> {
-        // Offsets with a leading 0 (n + 1 entries) or without (n entries).
+    )
+    .map_err(err)?;
+    // Every range checked and the expanded length summed before anything is built.
+    let mut total = 0u128;
+    for c in 0..n_cells {
+        total += tables.stream_len(c).map_err(err)?;
+    }
+    charge_streams(ctx, p, n_cells, total)?;
+    let mut out = vec![Vec::new(); n_cells];
+    for (c, slot) in out.iter_mut().enumerate() {
+        let faces = tables.cell_faces(c).map_err(err)?;
+        if faces.is_empty() {
+            continue;
+        }
+        slot.push(faces.len() as i64);
+        for &f in faces {
+            let ids = tables.face(f);
+            slot.push(ids.len() as i64);
+            slot.extend_from_slice(ids);
+        }
+    }
+    Ok(out)
+}
+
+/// Bytes per value of an expanded face stream: the `i64` read here and the `u32` the cell
+/// list keeps of it.
+const STREAM_VALUE_BYTES: u128 = 8 + 4;
+
+/// Charge `values` face-stream values (and one empty stream per cell) to the memory budget.
+fn charge_streams(ctx: &Ctx, p: usize, n_cells: usize, values: u128) -> Result<()> {
+    crate::base::budget::check(
+        || {
+            format!(
+                "{}: Piece {p} / Cells: the polyhedron face streams ({values} values)",
+                crate::base::text::show_path(ctx.path)
+            )
+        },
+        values * STREAM_VALUE_BYTES + n_cells as u128 * 24,
+    )
+}
+
+/// VTK 9.4's polyhedron arrays: faces (`face_connectivity` cut by `face_offsets`) and, per
+/// cell, the faces it is made of (`polyhedron_to_faces` cut by `polyhedron_offsets`). Offsets
+/// may come with a leading 0 (one more than the items) or without. Every face number of
+/// `polyhedron_to_faces` must name a face.
+struct FaceTables {
+    face_connectivity: Vec<i64>,
+    face_offsets: Vec<i64>,
+    polyhedron_to_faces: Vec<i64>,
+    polyhedron_offsets: Vec<i64>,
+    /// `stream_prefix[j]`: the stream values that faces `polyhedron_to_faces[..j]` expand to
+    /// (each face its size and its ids), so that a cell's stream length costs no loop.
+    stream_prefix: Vec<u128>,
+}
+
+impl FaceTables {
+    /// The tables, with every face number of `polyhedron_to_faces` checked.
+    fn new(
+        face_connectivity: Vec<i64>,
+        face_offsets: Vec<i64>,
+        polyhedron_to_faces: Vec<i64>,
+        polyhedron_offsets: Vec<i64>,
+    ) -> std::result::Result<FaceTables, String> {
+        let mut stream_prefix = Vec::with_capacity(polyhedron_to_faces.len() + 1);
+        let mut sum = 0u128;
+        stream_prefix.push(sum);
+        for (j, &f) in polyhedron_to_faces.iter().enumerate() {
+            let len = usize::try_from(f)
+                .ok()
+                .and_then(|f| Self::span(&face_offsets, f))
+                .filter(|&(_, y)| y <= face_connectivity.len())
+                .map(|(x, y)| y - x)
+                .ok_or_else(|| {
+                    format!("polyhedron_to_faces value {j} is face {f}, which does not fit face_offsets")
+                })?;
+            sum += 1 + len as u128;
+            stream_prefix.push(sum);
+        }
+        Ok(FaceTables {
+            face_connectivity,
+            face_offsets,
+            polyhedron_to_faces,
+            polyhedron_offsets,
+            stream_prefix,
+        })
+    }
+
+    /// Item `i`'s range `a..b` of offsets `v` (`None`: no such item, or a decreasing range).
+    fn span(v: &[i64], i: usize) -> Option<(usize, usize)> {
         let (a, b) = if v.first() == Some(&0) && v.len() > i + 1 {
             (v[i], v[i + 1])
         } else {
@@ -346,29 +436,45 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
         };
         let (a, b) = (usize::try_from(a).ok()?, usize::try_from(b).ok()?);
         (a <= b).then_some((a, b))
-    };
-    for (c, slot) in out.iter_mut().enumerate() {
-        let Some((a, b)) = span(&po, c) else { continue };
-        let faces = pf.get(a..b).ok_or_else(|| {
-            err(format!(
-                "cell {c}: polyhedron_offsets do not fit polyhedron_to_faces"
-            ))
-        })?;
-        if faces.is_empty() {
-            continue;
-        }
-        slot.push(faces.len() as i64);
-        for &f in faces {
-            let (x, y) = usize::try_from(f)
-                .ok()
-                .and_then(|f| span(&fo, f))
-                .filter(|&(_, y)| y <= fc.len())
-                .ok_or_else(|| err(format!("cell {c}: face {f} does not fit face_offsets")))?;
-            slot.push((y - x) as i64);
-            slot.extend_from_slice(&fc[x..y]);
-        }
     }
-    Ok(out)
+
+    /// The range of `polyhedron_to_faces` holding cell `c`'s faces (empty when the offsets
+    /// give it none).
+    fn cell_range(&self, c: usize) -> std::result::Result<(usize, usize), String> {
+        let Some((a, b)) = Self::span(&self.polyhedron_offsets, c) else {
+            return Ok((0, 0));
+        };
+        if b > self.polyhedron_to_faces.len() {
+            return Err(format!(
+                "cell {c}: polyhedron_offsets do not fit polyhedron_to_faces"
+            ));
+        }
+        Ok((a, b))
+    }
+
+    /// The face numbers of cell `c` (empty when the offsets give it none).
+    fn cell_faces(&self, c: usize) -> std::result::Result<&[i64], String> {
+        let (a, b) = self.cell_range(c)?;
+        Ok(&self.polyhedron_to_faces[a..b])
+    }
+
+    /// The vertex ids of face `f`, one of `polyhedron_to_faces` (checked by [`Self::new`]).
+    fn face(&self, f: i64) -> &[i64] {
+        usize::try_from(f)
+            .ok()
+            .and_then(|f| Self::span(&self.face_offsets, f))
+            .and_then(|(x, y)| self.face_connectivity.get(x..y))
+            .unwrap_or(&[])
+    }
+
+    /// The length of cell `c`'s face stream `n_faces, (n, ids…)…` (0 for none).
+    fn stream_len(&self, c: usize) -> std::result::Result<u128, String> {
+        let (a, b) = self.cell_range(c)?;
+        if a == b {
+            return Ok(0);
+        }
+        Ok(1 + self.stream_prefix[b] - self.stream_prefix[a])
+    }
 }
 
 /// Concatenates pieces (their cells already carry global vertex ids).

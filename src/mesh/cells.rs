@@ -157,8 +157,17 @@ pub fn tetrahedralize(cells: Cells, points: &[[f64; 3]]) -> Result<Tetrahedraliz
             new_points: Vec::new(),
         });
     }
-    let mut tets = Vec::with_capacity(cells.len() * 6);
-    let mut cell_of_tet = Vec::with_capacity(cells.len() * 6);
+    // A polyhedron of a few faces with many vertices each gives many tets: the most the
+    // cells can give is charged before any is made.
+    let bound: u128 = cells.iter().map(|(k, ids)| max_tets(k, ids) as u128).sum();
+    crate::base::budget::check_items(
+        || format!("splitting {} cells into up to {bound} tetrahedra", cells.len()),
+        bound,
+        TET_BYTES,
+    )?;
+    let capacity = (cells.len() * 6).min(bound as usize);
+    let mut tets = Vec::with_capacity(capacity);
+    let mut cell_of_tet = Vec::with_capacity(capacity);
     let mut new_points = Vec::new();
     let mut unknown: Option<(usize, CellKind, usize, usize)> = None;
     let n_points = points.len() as u32;
@@ -190,6 +199,42 @@ pub fn tetrahedralize(cells: Cells, points: &[[f64; 3]]) -> Result<Tetrahedraliz
         cell_of_tet: Some(cell_of_tet),
         new_points,
     })
+}
+
+/// Bytes of one tet of a split: its 4 vertex ids and its cell.
+const TET_BYTES: u128 = 16 + 4;
+
+/// The most tets [`decompose`] makes of one cell (0 for kinds it cannot split): a fixed
+/// number per kind, and for a polyhedron one per triangle of its fanned faces.
+fn max_tets(kind: CellKind, ids: &[u32]) -> usize {
+    use vtk::*;
+    match kind.vtk_type() {
+        TETRA => 1,
+        HEXAHEDRON | VOXEL | LAGRANGE_HEXAHEDRON | BEZIER_HEXAHEDRON => 6,
+        WEDGE | QUADRATIC_LINEAR_WEDGE | LAGRANGE_WEDGE | BEZIER_WEDGE => 3,
+        PYRAMID | LAGRANGE_PYRAMID | BEZIER_PYRAMID => 2,
+        PENTAGONAL_PRISM => 16,
+        HEXAGONAL_PRISM => 20,
+        QUADRATIC_TETRA | LAGRANGE_TETRAHEDRON | BEZIER_TETRAHEDRON => 8,
+        QUADRATIC_HEXAHEDRON | TRIQUADRATIC_HEXAHEDRON | BIQUADRATIC_QUADRATIC_HEXAHEDRON => 36,
+        QUADRATIC_WEDGE | BIQUADRATIC_QUADRATIC_WEDGE => 26,
+        QUADRATIC_PYRAMID | TRIQUADRATIC_PYRAMID => 22,
+        POLYHEDRON => polyhedron_triangles(ids),
+        _ => 0,
+    }
+}
+
+/// The triangles of the faces of a polyhedron face stream `n_faces, (n, ids…)…` (a stream
+/// that does not parse counts what it holds).
+fn polyhedron_triangles(stream: &[u32]) -> usize {
+    let mut rest = stream.get(1..).unwrap_or(&[]);
+    let mut n = 0usize;
+    while let Some((&k, r)) = rest.split_first() {
+        let k = (k as usize).min(r.len());
+        n += k.saturating_sub(2);
+        rest = &r[k..];
+    }
+    n
 }
 
 /// Where one cell's tets go.

@@ -261,6 +261,17 @@ impl Mesh {
             Association::Cell => self.input.n_cells,
         };
         let report = field::check_values(&f.name, assoc, count, f.components, &f.values)?;
+        // A cell value goes to each of its cell's tets, a point value also to the points
+        // added inside cells: the field can grow well past its input size.
+        let tuples = match assoc {
+            Association::Point => self.points.len(),
+            Association::Cell => self.tets.len(),
+        };
+        crate::base::budget::check_items(
+            || format!("{assoc} field {} on {tuples} tuples", crate::base::text::q(&f.name)),
+            tuples as u128 * f.components as u128,
+            8,
+        )?;
         match assoc {
             Association::Point => {
                 if let Some(a) = &self.input.added {

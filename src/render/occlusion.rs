@@ -371,7 +371,7 @@ impl DepthImage {
 
     /// Read a `.npy` depth image (see [`DepthImage::from_npy`]).
     pub fn read(path: &std::path::Path) -> Result<DepthImage> {
-        let bytes = crate::io::binary::read_file(path)?;
+        let bytes = crate::io::binary::read_companion(path)?;
         DepthImage::from_npy(&bytes, path)
     }
 

@@ -467,7 +467,7 @@ struct TfFile {
 
 /// Read and validate a scene file; errors name the file.
 pub fn from_file(path: &Path) -> Result<Scene> {
-    let bytes = crate::io::binary::read_file(path)?;
+    let bytes = crate::io::binary::read_input(path, &crate::io::sniff::JSON_OBJECT)?;
     let text = std::str::from_utf8(&bytes).map_err(|e| {
         Error::parse(
             path,
