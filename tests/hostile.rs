@@ -482,11 +482,110 @@ fn nrrd_data_is_bounded_and_stays_beside_its_header() {
 #[test]
 fn inputs_that_are_not_files_are_read_with_a_limit() {
     let o = Scratch::new("hostile-stream");
-    std::os::unix::fs::symlink("/dev/zero", o.path("zero.vtu")).unwrap();
+    // A stream that starts like its format is read up to the limit.
+    let head = b"<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\">\n";
+    let fifo = mkfifo(&o, "endless.vtu");
+    std::thread::spawn(move || {
+        let Ok(mut f) = std::fs::OpenOptions::new().write(true).open(&fifo) else {
+            return;
+        };
+        let _ = f.write_all(head);
+        let zeros = vec![b' '; 1 << 20];
+        while f.write_all(&zeros).is_ok() {}
+    });
     expect_error(
-        &run_limited(&["info", &o.arg("zero.vtu"), "--max-memory", "64M"], HANG),
+        &run_limited(&["info", &o.arg("endless.vtu"), "--max-memory", "64M"], HANG),
         &["not a regular file", "save it to a file first"],
     );
+}
+
+/// A FIFO named `name` in `o` (no writer: opening it to read would block for ever).
+fn mkfifo(o: &Scratch, name: &str) -> std::path::PathBuf {
+    let p = o.path(name);
+    let ok = std::process::Command::new("mkfifo")
+        .arg(&p)
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "mkfifo {}", p.display());
+    p
+}
+
+#[test]
+fn files_named_by_other_files_must_be_regular_files() {
+    // Each of these blocked for ever opening a FIFO without a writer, or read a device
+    // without end.
+    let o = Scratch::new("hostile-fifo");
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
+    mkfifo(&o, "pipe.obj");
+    mkfifo(&o, "pipe.mtl");
+    std::fs::write(o.path("fifo-mtl.obj"), format!("mtllib pipe.mtl\n{quad}")).unwrap();
+    std::fs::write(o.path("zero-mtl.obj"), format!("mtllib /dev/zero\n{quad}")).unwrap();
+    let cam = r#"{"projection":"perspective","eye":[0,-4,0],"target":[0,0,0],"up":[0,0,1],"fov_y_deg":40}"#;
+    for surface in ["pipe.obj", "fifo-mtl.obj", "zero-mtl.obj"] {
+        let extra = format!(r#","surfaces":[{{"path":"{surface}"}}]"#);
+        std::fs::write(o.path("s.json"), scene_with(cam, 16, 16, &extra)).unwrap();
+        let out = run_limited(
+            &["render", &repo(MESH_5K), "--scene", &o.arg("s.json"), "-o", &o.arg("x.png")],
+            HANG,
+        );
+        let e = expect_error(&out, &["not a regular file"]);
+        assert!(e.contains("FIFO") || e.contains("character device"), "{surface}: {e}");
+    }
+    // The other file of a TetGen pair.
+    std::fs::write(o.path("m.node"), "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n").unwrap();
+    mkfifo(&o, "m.ele");
+    expect_error(
+        &run_limited(&["info", &o.arg("m.node")], HANG),
+        &["m.ele", "is a FIFO (pipe), not a regular file"],
+    );
+    // An Exodus file is read by seeking: a FIFO is refused before it is opened.
+    mkfifo(&o, "m.exo");
+    expect_error(
+        &run_limited(&["info", &o.arg("m.exo")], HANG),
+        &["m.exo", "not a regular file"],
+    );
+}
+
+#[test]
+fn devices_as_inputs_fail_on_their_first_bytes() {
+    // /dev/zero as a .msh and /dev/urandom as a .vtk were read up to 2 GB before failing.
+    let o = Scratch::new("hostile-devices");
+    let cases = [
+        ("zero.msh", "/dev/zero", "does not start like a Gmsh file"),
+        ("random.vtk", "/dev/urandom", "does not start like a legacy VTK file"),
+        ("zero.vtu", "/dev/zero", "does not start like a VTK XML file"),
+        ("random.mesh", "/dev/urandom", "does not start like a Medit file"),
+        ("zero.nrrd", "/dev/zero", "does not start like a NRRD file"),
+    ];
+    for (name, device, what) in cases {
+        std::os::unix::fs::symlink(device, o.path(name)).unwrap();
+        expect_error(
+            &run_limited(&["info", &o.arg(name)], HANG),
+            &[name, what, "character device", "only its first 65536 bytes were read"],
+        );
+    }
+    std::os::unix::fs::symlink("/dev/zero", o.path("zero.json")).unwrap();
+    expect_error(
+        &run_limited(&["render", &repo(MESH_5K), "--scene", &o.arg("zero.json"), "-o", &o.arg("x.png")], HANG),
+        &["zero.json", "does not start like a JSON scene"],
+    );
+}
+
+#[test]
+fn a_pipe_that_starts_like_its_format_is_read() {
+    // Process substitution and /dev/stdin stay inputs: the sniffed start is kept.
+    let o = Scratch::new("hostile-pipe");
+    let fifo = mkfifo(&o, "in.vtu");
+    let bytes = std::fs::read(repo(MESH_5K)).unwrap();
+    std::thread::spawn(move || {
+        if let Ok(mut f) = std::fs::OpenOptions::new().write(true).open(&fifo) {
+            let _ = f.write_all(&bytes);
+        }
+    });
+    let out = run_limited(&["info", &o.arg("in.vtu")], HANG);
+    expect_ok(&out);
+    assert!(common::bin::stdout(&out).contains("5109"), "{}", common::bin::stdout(&out));
 }
 
 #[test]
