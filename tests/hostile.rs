@@ -494,7 +494,10 @@ fn inputs_that_are_not_files_are_read_with_a_limit() {
         while f.write_all(&zeros).is_ok() {}
     });
     expect_error(
-        &run_limited(&["info", &o.arg("endless.vtu"), "--max-memory", "64M"], HANG),
+        &run_limited(
+            &["info", &o.arg("endless.vtu"), "--max-memory", "64M"],
+            HANG,
+        ),
         &["not a regular file", "save it to a file first"],
     );
 }
@@ -526,14 +529,28 @@ fn files_named_by_other_files_must_be_regular_files() {
         let extra = format!(r#","surfaces":[{{"path":"{surface}"}}]"#);
         std::fs::write(o.path("s.json"), scene_with(cam, 16, 16, &extra)).unwrap();
         let out = run_limited(
-            &["render", &repo(MESH_5K), "--scene", &o.arg("s.json"), "-o", &o.arg("x.png")],
+            &[
+                "render",
+                &repo(MESH_5K),
+                "--scene",
+                &o.arg("s.json"),
+                "-o",
+                &o.arg("x.png"),
+            ],
             HANG,
         );
         let e = expect_error(&out, &["not a regular file"]);
-        assert!(e.contains("FIFO") || e.contains("character device"), "{surface}: {e}");
+        assert!(
+            e.contains("FIFO") || e.contains("character device"),
+            "{surface}: {e}"
+        );
     }
     // The other file of a TetGen pair.
-    std::fs::write(o.path("m.node"), "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n").unwrap();
+    std::fs::write(
+        o.path("m.node"),
+        "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n",
+    )
+    .unwrap();
     mkfifo(&o, "m.ele");
     expect_error(
         &run_limited(&["info", &o.arg("m.node")], HANG),
@@ -553,21 +570,48 @@ fn devices_as_inputs_fail_on_their_first_bytes() {
     let o = Scratch::new("hostile-devices");
     let cases = [
         ("zero.msh", "/dev/zero", "does not start like a Gmsh file"),
-        ("random.vtk", "/dev/urandom", "does not start like a legacy VTK file"),
-        ("zero.vtu", "/dev/zero", "does not start like a VTK XML file"),
-        ("random.mesh", "/dev/urandom", "does not start like a Medit file"),
+        (
+            "random.vtk",
+            "/dev/urandom",
+            "does not start like a legacy VTK file",
+        ),
+        (
+            "zero.vtu",
+            "/dev/zero",
+            "does not start like a VTK XML file",
+        ),
+        (
+            "random.mesh",
+            "/dev/urandom",
+            "does not start like a Medit file",
+        ),
         ("zero.nrrd", "/dev/zero", "does not start like a NRRD file"),
     ];
     for (name, device, what) in cases {
         std::os::unix::fs::symlink(device, o.path(name)).unwrap();
         expect_error(
             &run_limited(&["info", &o.arg(name)], HANG),
-            &[name, what, "character device", "only its first 65536 bytes were read"],
+            &[
+                name,
+                what,
+                "character device",
+                "only its first 65536 bytes were read",
+            ],
         );
     }
     std::os::unix::fs::symlink("/dev/zero", o.path("zero.json")).unwrap();
     expect_error(
-        &run_limited(&["render", &repo(MESH_5K), "--scene", &o.arg("zero.json"), "-o", &o.arg("x.png")], HANG),
+        &run_limited(
+            &[
+                "render",
+                &repo(MESH_5K),
+                "--scene",
+                &o.arg("zero.json"),
+                "-o",
+                &o.arg("x.png"),
+            ],
+            HANG,
+        ),
         &["zero.json", "does not start like a JSON scene"],
     );
 }
@@ -585,7 +629,11 @@ fn a_pipe_that_starts_like_its_format_is_read() {
     });
     let out = run_limited(&["info", &o.arg("in.vtu")], HANG);
     expect_ok(&out);
-    assert!(common::bin::stdout(&out).contains("5109"), "{}", common::bin::stdout(&out));
+    assert!(
+        common::bin::stdout(&out).contains("5109"),
+        "{}",
+        common::bin::stdout(&out)
+    );
 }
 
 #[test]
@@ -894,7 +942,16 @@ fn polyhedron_bomb(cells: usize, refs: usize, ids: usize) -> Vec<u8> {
     let types = list(&|_| "42".into(), cells);
     let offsets = list(&|c| (4 * (c + 1)).to_string(), cells);
     let conn = list(&|_| "0 1 2 3".into(), cells);
-    let poly_offsets = list(&|k| if k % 2 == 0 { "0".into() } else { refs.to_string() }, cells + 1);
+    let poly_offsets = list(
+        &|k| {
+            if k % 2 == 0 {
+                "0".into()
+            } else {
+                refs.to_string()
+            }
+        },
+        cells + 1,
+    );
     let xml = format!(
         r#"<?xml version="1.0"?>
 <VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" compressor="vtkZLibDataCompressor">
@@ -932,7 +989,12 @@ fn polyhedron_face_streams_are_charged_before_they_are_built() {
         args.extend_from_slice(budget);
         expect_error(
             &run_limited(&args, HANG),
-            &["bomb.vtu", "Piece 0 / Cells", "polyhedron face streams", "memory budget"],
+            &[
+                "bomb.vtu",
+                "Piece 0 / Cells",
+                "polyhedron face streams",
+                "memory budget",
+            ],
         );
     }
     // Streams that fit (1 M values, 12 MB) but whose split does not: one tet per face

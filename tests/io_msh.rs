@@ -92,6 +92,7 @@ fn msh22_expected() -> RawMesh {
             points: 1,
             lines: 0,
             surfaces: 1,
+            ..Default::default()
         },
         ..Default::default()
     }

@@ -582,3 +582,160 @@ mod mutations {
         }
     }
 }
+
+// ---------------------------------------------------------------- ghost cells
+
+/// Piece `k` of `whole` (a grid cut at x = 0.21 into two slabs): the cells of its slab, and
+/// as ghosts (`vtkGhostType` 1) the other slab's cells within 0.1 of the cut; its points
+/// renumbered, those only ghosts use flagged as duplicate points.
+fn ghost_piece(whole: &RawMesh, k: usize) -> RawMesh {
+    let cut = 0.21;
+    let tets = whole.cells.tets().unwrap();
+    let cx = |t: &[u32; 4]| t.iter().map(|&v| whole.points[v as usize][0]).sum::<f64>() / 4.0;
+    let mut cells = Vec::new(); // (global cell, ghost)
+    for (c, t) in tets.iter().enumerate() {
+        let x = cx(t);
+        let own = (x < cut) == (k == 0);
+        if own {
+            cells.push((c, false));
+        } else if (x - cut).abs() < 0.1 {
+            cells.push((c, true));
+        }
+    }
+    let mut local = vec![u32::MAX; whole.points.len()];
+    let mut owned_point = Vec::new();
+    let mut piece = RawMesh::default();
+    let (mut f, mut cid, mut ghost) = (Vec::new(), Vec::new(), Vec::new());
+    let wf = &whole.point_fields[0].values;
+    for &(c, g) in &cells {
+        let mut t = [0u32; 4];
+        for (slot, &v) in t.iter_mut().zip(&tets[c]) {
+            if local[v as usize] == u32::MAX {
+                local[v as usize] = piece.points.len() as u32;
+                piece.points.push(whole.points[v as usize]);
+                f.push(wf[v as usize]);
+                owned_point.push(false);
+            }
+            *slot = local[v as usize];
+            if !g {
+                owned_point[*slot as usize] = true;
+            }
+        }
+        piece.cells.push(tetcast::io::CellKind::Tetra, &t);
+        cid.push(c as f64);
+        ghost.push(if g { 1.0 } else { 0.0 });
+    }
+    let point_ghost = owned_point
+        .iter()
+        .map(|&o| if o { 0.0 } else { 1.0 })
+        .collect();
+    piece.point_fields = vec![field("f", 1, f), field("vtkGhostType", 1, point_ghost)];
+    piece.cell_fields = vec![field("cid", 1, cid), field("vtkGhostType", 1, ghost)];
+    piece
+}
+
+/// The `<Piece>…</Piece>` element of an ASCII `.vtu`.
+fn piece_element(vtu: &str) -> &str {
+    let a = vtu.find("<Piece").unwrap();
+    let b = vtu.find("</Piece>").unwrap() + "</Piece>".len();
+    &vtu[a..b]
+}
+
+/// Points used by the cells of `m` that are not ghosts, and those cells.
+fn owned_counts(m: &RawMesh) -> (usize, usize) {
+    let ghost = &m.cell_fields[1].values;
+    let mut used = vec![false; m.points.len()];
+    let mut cells = 0;
+    for (t, &g) in m.cells.tets().unwrap().iter().zip(ghost) {
+        if g == 0.0 {
+            cells += 1;
+            t.iter().for_each(|&v| used[v as usize] = true);
+        }
+    }
+    (used.iter().filter(|&&u| u).count(), cells)
+}
+
+#[test]
+fn ghost_cells_are_dropped_from_every_vtk_file() {
+    let scratch = Scratch::new("vtu-ghosts");
+    let whole = grid(4);
+    let pieces = [ghost_piece(&whole, 0), ghost_piece(&whole, 1)];
+    let ghosts: usize = pieces
+        .iter()
+        .map(|p| {
+            p.cell_fields[1]
+                .values
+                .iter()
+                .filter(|&&g| g != 0.0)
+                .count()
+        })
+        .sum();
+    assert!(ghosts > 20, "{ghosts} ghosts");
+    let texts: Vec<String> = pieces
+        .iter()
+        .map(|p| String::from_utf8(vtu::to_vtu_bytes(p, VtuEncoding::Ascii)).unwrap())
+        .collect();
+    let first = &texts[0];
+    let two = format!(
+        "{}{}\n{}{}",
+        &first[..first.find("<Piece").unwrap()],
+        piece_element(&texts[0]),
+        piece_element(&texts[1]),
+        &first[first.find("</Piece>").unwrap() + "</Piece>".len()..]
+    );
+    std::fs::write(scratch.path("two.vtu"), &two).unwrap();
+
+    // Two pieces with a ghost layer: every cell once, shared points welded.
+    let m = read_mesh(&scratch.path("two.vtu")).unwrap();
+    assert_eq!(m.points.len(), whole.points.len());
+    assert_eq!(m.cells.len(), whole.cells.len());
+    assert_eq!(m.skipped.ghosts, ghosts);
+    assert!(m.cell_fields.iter().all(|f| f.name != "vtkGhostType"));
+    assert!(m.point_fields.iter().all(|f| f.name != "vtkGhostType"));
+    let mut cid: Vec<usize> = m.cell_fields[0]
+        .values
+        .iter()
+        .map(|&c| c as usize)
+        .collect();
+    cid.sort_unstable();
+    assert_eq!(cid, (0..whole.cells.len()).collect::<Vec<_>>());
+    let mesh = tetcast::Mesh::from_raw(m).unwrap();
+    assert_eq!(mesh.num_components(), 1);
+    // Same image as the one-piece mesh (max channel difference ≤ 1e-6).
+    let unsplit = tetcast::Mesh::from_raw(whole.clone()).unwrap();
+    let tf = common::test_tf();
+    let cam = r#"{"projection":"perspective","eye":[1.9,-1.9,2.1],"target":[0.2,1.0,0.6],"up":[0,0,1],"fov_y_deg":40}"#;
+    let scene =
+        tetcast::scene::Scene::from_json_str(&common::scene_json(24, 18, cam, "f", &tf, ""))
+            .unwrap();
+    let shown = common::images::assert_same_image(&mesh, &unsplit, &scene, "two pieces");
+    assert!(shown > 0.1, "the scene shows little: max alpha {shown}");
+
+    // One piece alone (.vtu, legacy .vtk): its ghosts and the points only they use go.
+    let (points, cells) = owned_counts(&pieces[0]);
+    std::fs::write(scratch.path("one.vtu"), &texts[0]).unwrap();
+    let vtk = tetcast::io::vtk_legacy::to_vtk_bytes(&pieces[0], false);
+    std::fs::write(scratch.path("one.vtk"), vtk).unwrap();
+    for name in ["one.vtu", "one.vtk"] {
+        let m = read_mesh(&scratch.path(name)).unwrap();
+        assert_eq!((m.points.len(), m.cells.len()), (points, cells), "{name}");
+        assert!(points < pieces[0].points.len(), "{name}");
+        assert_eq!(m.skipped.ghosts, pieces[0].cells.len() - cells, "{name}");
+        assert_eq!(m.cell_fields.len(), 1, "{name}");
+        // The point field follows its points.
+        for (p, v) in m.points.iter().zip(&m.point_fields[0].values) {
+            let j = whole.points.iter().position(|q| q == p).unwrap();
+            assert_eq!(*v, whole.point_fields[0].values[j], "{name}");
+        }
+        tetcast::Mesh::from_raw(m).unwrap().sanity_check().unwrap();
+    }
+
+    // `info` says how many were dropped.
+    let out = common::bin::run(&["info", &scratch.arg("two.vtu")]);
+    common::bin::expect_ok(&out);
+    let text = common::bin::stdout(&out);
+    assert!(
+        text.contains(&format!("dropped {ghosts} ghost cells (vtkGhostType)")),
+        "{text}"
+    );
+}

@@ -182,7 +182,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
         print_quality(&tetcast::mesh::quality::analyze(&raw));
     }
     let kinds = raw.cells.kind_counts();
-    let skipped = raw.skipped.describe();
+    let skipped = raw.skipped.describe_with_ghosts();
     let mesh = match tetcast::Mesh::from_raw(raw) {
         Ok(m) => m,
         Err(e) if a.check => {

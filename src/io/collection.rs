@@ -4,12 +4,11 @@
 //!
 //! **`.pvtu`.** Every `<Piece Source=…>` is read as a `.vtu` (any of its encodings), in
 //! order. Points exactly equal across pieces (the same coordinates, bit for bit) are one
-//! point; the first piece's values win there. Cells flagged as ghosts (`vtkGhostType` cell
-//! data with the DUPLICATECELL bit, 1) are dropped with their data, and the `vtkGhostType`
-//! arrays themselves are not fields. The arrays the `<PPointData>` / `<PCellData>` sections
-//! declare must be in every piece with the declared number of components (an error names
-//! the piece and the array otherwise); without declarations, the first piece's arrays are
-//! the reference.
+//! point; the first piece's values win there. Ghost cells are dropped by the `.vtu` reader
+//! ([`super::ghosts`]), and the `vtkGhostType` arrays are not fields. The arrays the
+//! `<PPointData>` / `<PCellData>` sections declare must be in every piece with the
+//! declared number of components (an error names the piece and the array otherwise);
+//! without declarations, the first piece's arrays are the reference.
 //!
 //! **`.pvd`.** `<DataSet timestep=… part=… file=…/>` entries: the steps are the distinct
 //! timesteps in file order (entries of the same timestep are parts of one mesh, merged like
@@ -31,9 +30,6 @@ use crate::{Error, Location, Result};
 
 /// Most pieces a `.pvtu` (or parts a `.pvd` step, or steps a `.pvd`) may name.
 pub const MAX_PIECES: usize = 1 << 20;
-
-/// The DUPLICATECELL bit of `vtkGhostType`.
-const DUPLICATE_CELL: u8 = 1;
 
 /// `name`, given in `path`, as a path: relative to `path`'s directory, inside it, a
 /// regular file. `loc` places the reference in `path` for messages.
@@ -148,7 +144,7 @@ fn declared(grid: Node, section: &str) -> Option<Vec<Declared>> {
                     .and_then(|v| v.trim().parse().ok())
                     .unwrap_or(1),
             })
-            .filter(|d| d.name != "vtkGhostType")
+            .filter(|d| d.name != super::ghosts::GHOST_ARRAY)
             .collect(),
     )
 }
@@ -273,41 +269,12 @@ pub fn read_pvtu_pieces(path: &Path, keep: impl Fn(usize) -> bool) -> Result<Raw
             Error::parse(path, loc.clone(), "a <Piece> without a Source attribute")
         })?;
         let file = referenced_file(path, src, &loc)?;
+        // Ghost cells are dropped by the reader.
         let piece = super::vtu::read_vtu(&file)?;
-        let piece = drop_ghost_cells(piece);
         check_arrays(path, &loc, &file, &piece, &point_decl, &cell_decl)?;
         merger.add(piece, &file)?;
     }
     Ok(merger.finish())
-}
-
-/// Remove cells whose `vtkGhostType` has the DUPLICATECELL bit, and the ghost arrays.
-fn drop_ghost_cells(mut m: RawMesh) -> RawMesh {
-    m.point_fields.retain(|f| f.name != "vtkGhostType");
-    let Some(gi) = m
-        .cell_fields
-        .iter()
-        .position(|f| f.name == "vtkGhostType" && f.components == 1)
-    else {
-        m.cell_fields.retain(|f| f.name != "vtkGhostType");
-        return m;
-    };
-    let ghost = m.cell_fields.remove(gi);
-    m.cell_fields.retain(|f| f.name != "vtkGhostType");
-    let keep: Vec<bool> = ghost
-        .values
-        .iter()
-        .map(|&v| (v as i64 as u8) & DUPLICATE_CELL == 0)
-        .collect();
-    if keep.iter().all(|&k| k) || keep.len() != m.cells.len() {
-        return m;
-    }
-    let kept: Vec<usize> = (0..keep.len()).filter(|&i| keep[i]).collect();
-    for f in m.cell_fields.iter_mut() {
-        f.values = super::keep_cells(&f.values, f.components, &kept);
-    }
-    m.cells.retain_indices(|i| keep[i]);
-    m
 }
 
 fn check_arrays(
@@ -615,7 +582,7 @@ pub fn read_step(step: &CollectionStep, opts: &super::ReadOptions) -> Result<Raw
     }
     let mut merger = Merger::default();
     for f in &step.files {
-        let part = drop_ghost_cells(super::read_mesh_with(f, opts)?);
+        let part = super::read_mesh_with(f, opts)?;
         merger.add(part, f)?;
     }
     Ok(merger.finish())

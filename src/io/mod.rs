@@ -19,9 +19,9 @@
 //! [`read_mesh`] picks the reader from the file name.
 
 pub(crate) mod binary;
-pub(crate) mod sniff;
 pub mod collection;
 pub mod exodus;
+pub mod ghosts;
 pub mod gmsh;
 pub mod grids;
 pub mod image_files;
@@ -31,6 +31,7 @@ pub mod nrrd;
 pub mod obj;
 pub mod output;
 pub mod series;
+pub(crate) mod sniff;
 pub mod stl;
 pub mod tetgen;
 pub mod text;

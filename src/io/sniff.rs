@@ -115,7 +115,9 @@ mod tests {
 
     #[test]
     fn formats_know_their_starts() {
-        assert!((VTK_XML.looks)(b"<?xml version=\"1.0\"?>\n<VTKFile type=\"x\">"));
+        assert!((VTK_XML.looks)(
+            b"<?xml version=\"1.0\"?>\n<VTKFile type=\"x\">"
+        ));
         assert!(!(VTK_XML.looks)(&[0u8; 100]));
         assert!((VTK_LEGACY.looks)(b"# vtk DataFile Version 3.0\n"));
         assert!(!(VTK_LEGACY.looks)(b"# vtk"));

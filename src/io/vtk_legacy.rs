@@ -9,7 +9,8 @@
 //! `NORMALS`, `TEXTURE_COORDINATES`, `TENSORS` (9 components), `TENSORS6`, `GLOBAL_IDS`,
 //! `PEDIGREE_IDS` and `FIELD` arrays, which all become fields; `LOOKUP_TABLE` data, dataset-level
 //! `FIELD` data, string arrays and `METADATA` blocks (after any array, also inside `FIELD`)
-//! are skipped. Names are %-decoded (`%20` is a space).
+//! are skipped. Names are %-decoded (`%20` is a space). Ghost cells (a `vtkGhostType` cell
+//! array) are dropped ([`super::ghosts`]).
 //! Types: `char`, `unsigned_char`, `short`, `unsigned_short`, `int`, `unsigned_int`, `long`,
 //! `unsigned_long` (8 bytes), `float`, `double`, `vtkIdType` (4 bytes in binary files) and
 //! `vtktype(u)int8/16/32/64`, `vtktypefloat32/64`; `bit` and string types give an error.
@@ -492,6 +493,7 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             }
         }
     }
+    super::ghosts::drop_ghosts(&mut mesh);
     Ok(mesh)
 }
 

@@ -3,15 +3,18 @@
 //! Reads what ParaView, VTK and meshio write: `VTKFile type="UnstructuredGrid"` of any
 //! `version`, `byte_order` LittleEndian or BigEndian, `header_type` UInt32 (default) or UInt64,
 //! no compressor or any of VTK's three (`vtkZLibDataCompressor`, `vtkLZ4DataCompressor`,
-//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (concatenated,
-//! vertex ids offset), DataArrays in `ascii`, `binary` (base64; header and data encoded as one
-//! stream or as two) and `appended` format (raw or base64 `AppendedData`). Every VTK cell type
-//! is read into the general cell list (`types`, `offsets`, `connectivity`; polyhedra with
-//! `faces`/`faceoffsets`); 3-D cells are split into tetrahedra when the mesh is built, 0-, 1-
+//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (merged as the
+//! pieces of a `.pvtu` are: exactly equal points welded, see [`super::collection`]),
+//! DataArrays in `ascii`, `binary` (base64; header and data encoded as one stream or as two)
+//! and `appended` format (raw or base64 `AppendedData`). Every VTK cell type is read into
+//! the general cell list (`types`, `offsets`, `connectivity`; polyhedra with
+//! `faces`/`faceoffsets` or VTK 9.4's `face_connectivity`, `face_offsets`,
+//! `polyhedron_to_faces`, `polyhedron_offsets`); 3-D cells are split into tetrahedra when the mesh is built, 0-, 1-
 //! and 2-D cells are skipped and counted. `PointData` and `CellData` arrays of any numeric type
 //! become fields (`f64`); arrays of other types (String, Bit) are skipped. Unnamed arrays are
 //! named `unnamed<k>`. With several pieces, only fields present in every piece with the same
-//! number of components are kept.
+//! number of components are kept. Ghost cells (`vtkGhostType`) are dropped, in every piece
+//! ([`super::ghosts`]).
 
 use std::path::Path;
 
@@ -69,18 +72,24 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     let ctx = Ctx::from_root(path, root, appended, bytes.len())?;
     let grid = child(root, "UnstructuredGrid")
         .ok_or_else(|| vtk_err("no <UnstructuredGrid> element".into()))?;
-    let mut pieces = Vec::new();
-    let mut base = 0usize;
-    for (p, piece) in grid
+    let pieces: Vec<Node> = grid
         .children()
         .filter(|n| n.has_tag_name("Piece"))
-        .enumerate()
-    {
-        let m = read_piece(&ctx, piece, p, base)?;
-        base += m.points.len();
-        pieces.push(m);
+        .collect();
+    if let [one] = pieces.as_slice() {
+        let mut m = read_piece(&ctx, *one, 0)?;
+        super::ghosts::drop_ghosts(&mut m);
+        return Ok(m);
     }
-    Ok(merge(pieces))
+    // Several pieces: merged like the pieces of a `.pvtu` (ghosts dropped, equal points
+    // welded).
+    let mut merger = super::collection::Merger::default();
+    for (p, piece) in pieces.into_iter().enumerate() {
+        let mut m = read_piece(&ctx, piece, p)?;
+        super::ghosts::drop_ghosts(&mut m);
+        merger.add(m, path)?;
+    }
+    Ok(merger.finish())
 }
 
 fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Option<Node<'a, 'i>> {
@@ -123,7 +132,7 @@ fn count_attr(
     }
 }
 
-fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> {
+fn read_piece(ctx: &Ctx, piece: Node, p: usize) -> Result<RawMesh> {
     let ploc = format!("Piece {p}");
     let perr = |loc: &str, m: String| Error::parse(ctx.path, Location::Element(loc.to_string()), m);
     let n_points = count_attr(ctx, piece, &ploc, "NumberOfPoints", None)?;
@@ -209,16 +218,15 @@ fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> 
         } else {
             None
         };
-        let c = super::vtk_cells(&types, &offsets, &conn, poly.as_ref(), n_points, base).map_err(
-            |e| {
+        let c =
+            super::vtk_cells(&types, &offsets, &conn, poly.as_ref(), n_points, 0).map_err(|e| {
                 let at = match e.array {
                     super::CellArray::Types => &types_loc,
                     super::CellArray::Offsets => &loc,
                     super::CellArray::Connectivity => &conn_loc,
                 };
                 perr(at, e.message)
-            },
-        )?;
+            })?;
         mesh.cells = c.cells;
         mesh.skipped = c.skipped;
         kept = c.kept;
@@ -475,53 +483,4 @@ impl FaceTables {
         }
         Ok(1 + self.stream_prefix[b] - self.stream_prefix[a])
     }
-}
-
-/// Concatenates pieces (their cells already carry global vertex ids).
-fn merge(mut pieces: Vec<RawMesh>) -> RawMesh {
-    if pieces.len() <= 1 {
-        return pieces.pop().unwrap_or_default();
-    }
-    let keep = |pick: fn(&RawMesh) -> &Vec<RawField>| -> Vec<RawField> {
-        let Some(first) = pieces.first() else {
-            return Vec::new();
-        };
-        let mut kept = Vec::new();
-        'fields: for f in pick(first) {
-            let mut values = Vec::new();
-            for piece in &pieces {
-                match pick(piece)
-                    .iter()
-                    .find(|g| g.name == f.name && g.components == f.components)
-                {
-                    Some(g) => values.extend_from_slice(&g.values),
-                    None => continue 'fields,
-                }
-            }
-            kept.push(RawField {
-                name: f.name.clone(),
-                components: f.components,
-                values,
-            });
-        }
-        kept
-    };
-    let mut out = RawMesh {
-        point_fields: keep(|m| &m.point_fields),
-        cell_fields: keep(|m| &m.cell_fields),
-        ..RawMesh::default()
-    };
-    for piece in pieces {
-        out.points.extend(piece.points);
-        out.skipped.merge(&piece.skipped);
-        match (out.cells.tets_mut(), piece.cells.tets()) {
-            (Some(a), Some(b)) => a.extend_from_slice(b),
-            _ => {
-                for (k, ids) in piece.cells.iter() {
-                    out.cells.push(k, ids);
-                }
-            }
-        }
-    }
-    out
 }

@@ -161,7 +161,12 @@ pub fn tetrahedralize(cells: Cells, points: &[[f64; 3]]) -> Result<Tetrahedraliz
     // cells can give is charged before any is made.
     let bound: u128 = cells.iter().map(|(k, ids)| max_tets(k, ids) as u128).sum();
     crate::base::budget::check_items(
-        || format!("splitting {} cells into up to {bound} tetrahedra", cells.len()),
+        || {
+            format!(
+                "splitting {} cells into up to {bound} tetrahedra",
+                cells.len()
+            )
+        },
         bound,
         TET_BYTES,
     )?;

@@ -268,7 +268,12 @@ impl Mesh {
             Association::Cell => self.tets.len(),
         };
         crate::base::budget::check_items(
-            || format!("{assoc} field {} on {tuples} tuples", crate::base::text::q(&f.name)),
+            || {
+                format!(
+                    "{assoc} field {} on {tuples} tuples",
+                    crate::base::text::q(&f.name)
+                )
+            },
             tuples as u128 * f.components as u128,
             8,
         )?;

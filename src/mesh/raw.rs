@@ -272,6 +272,61 @@ impl Cells {
     }
 }
 
+impl Cells {
+    /// Replace every vertex id `v` by `f(v)` (a polyhedron's face stream keeps its counts).
+    pub fn map_vertex_ids(&mut self, f: impl Fn(u32) -> u32) {
+        match &mut self.store {
+            Store::Tets(t) => {
+                for v in t.as_flattened_mut() {
+                    *v = f(*v);
+                }
+            }
+            Store::Mixed {
+                kinds,
+                offsets,
+                ids,
+            } => {
+                for (c, kind) in kinds.iter().enumerate() {
+                    let Some(cell) = ids.get_mut(offsets[c]..offsets[c + 1]) else {
+                        continue;
+                    };
+                    if kind.vtk_type() != POLYHEDRON {
+                        cell.iter_mut().for_each(|v| *v = f(*v));
+                        continue;
+                    }
+                    // n_faces, (n, ids…)…
+                    let mut i = 1;
+                    while i < cell.len() {
+                        let n = cell[i] as usize;
+                        let end = (i + 1).saturating_add(n).min(cell.len());
+                        cell[i + 1..end].iter_mut().for_each(|v| *v = f(*v));
+                        i = end;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// VTK's polyhedron type number (its ids are a face stream).
+const POLYHEDRON: u8 = 42;
+
+/// The vertex ids a cell of `kind` with ids `ids` uses (a polyhedron's face stream
+/// `n_faces, (n, ids…)…` holds counts too, which are left out).
+pub(crate) fn vertex_ids(kind: CellKind, ids: &[u32]) -> Box<dyn Iterator<Item = u32> + '_> {
+    if kind.vtk_type() != POLYHEDRON {
+        return Box::new(ids.iter().copied());
+    }
+    let mut out = Vec::new();
+    let mut i = 1;
+    while i < ids.len() {
+        let n = ids[i] as usize;
+        out.extend(ids.iter().skip(i + 1).take(n).copied());
+        i = i.saturating_add(n + 1);
+    }
+    Box::new(out.into_iter())
+}
+
 impl From<Vec<[u32; 4]>> for Cells {
     fn from(t: Vec<[u32; 4]>) -> Self {
         Cells::from_tets(t)
@@ -288,6 +343,9 @@ pub struct Skipped {
     pub lines: usize,
     /// 2-D cells (triangles, quads, polygons).
     pub surfaces: usize,
+    /// Ghost cells: VTK cells flagged in `vtkGhostType` as duplicates of another piece's
+    /// cells or as hidden ([`crate::io::ghosts`]).
+    pub ghosts: usize,
 }
 
 impl Skipped {
@@ -304,10 +362,26 @@ impl Skipped {
         self.points += o.points;
         self.lines += o.lines;
         self.surfaces += o.surfaces;
+        self.ghosts += o.ghosts;
     }
-    /// All of them.
+    /// All lower-dimensional cells (ghosts are not counted: they are volumes, left out
+    /// because another piece has them).
     pub fn total(&self) -> usize {
         self.points + self.lines + self.surfaces
+    }
+    /// [`Skipped::describe`] followed by the ghost cells dropped, `None` when neither.
+    pub fn describe_with_ghosts(&self) -> Option<String> {
+        let ghosts = (self.ghosts > 0).then(|| {
+            format!(
+                "dropped {} ghost cell{} (vtkGhostType)",
+                self.ghosts,
+                if self.ghosts == 1 { "" } else { "s" }
+            )
+        });
+        match (self.describe(), ghosts) {
+            (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+            (a, b) => a.or(b),
+        }
     }
     /// A line for a warning, `None` when nothing was skipped.
     pub fn describe(&self) -> Option<String> {

@@ -109,14 +109,14 @@ pub(crate) fn split_cells(
 ) -> Result<SplitCells> {
     let n_cells = cells.len();
     if n_cells == 0 {
-        if let Some(what) = skipped.describe() {
+        if let Some(what) = skipped.describe_with_ghosts() {
             return Err(Error::Mesh(format!("the mesh has no volume cells: {what}")));
         }
     }
     let n_points = points.len();
     // Vertex ids must be in range before they index anything.
     if let Some((i, (_, ids))) = cells.iter().enumerate().find(|(_, (k, ids))| {
-        *k != CellKind::Tetra && cell_ids(*k, ids).any(|v| v as usize >= n_points)
+        *k != CellKind::Tetra && super::raw::vertex_ids(*k, ids).any(|v| v as usize >= n_points)
     }) {
         return Err(Error::Mesh(format!(
             "cell {i} has a vertex id out of range (the mesh has {n_points} points): {:?}",
@@ -130,7 +130,7 @@ pub(crate) fn split_cells(
     if mixed {
         referenced = vec![false; n_points];
         for (k, ids) in cells.iter() {
-            for v in cell_ids(k, ids) {
+            for v in super::raw::vertex_ids(k, ids) {
                 referenced[v as usize] = true;
             }
             is_tet_cell.push(k == CellKind::Tetra);
@@ -191,20 +191,4 @@ pub(crate) fn split_cells(
         },
         unused_cell_nodes,
     })
-}
-
-/// The vertex ids a cell uses (a polyhedron's face stream holds counts too).
-fn cell_ids(kind: CellKind, ids: &[u32]) -> Box<dyn Iterator<Item = u32> + '_> {
-    if kind.vtk_type() != cells::vtk::POLYHEDRON {
-        return Box::new(ids.iter().copied());
-    }
-    // n_faces, (n, ids…)…: skip the counts.
-    let mut out = Vec::new();
-    let mut i = 1;
-    while i < ids.len() {
-        let n = ids[i] as usize;
-        out.extend(ids.iter().skip(i + 1).take(n).copied());
-        i += n + 1;
-    }
-    Box::new(out.into_iter())
 }
