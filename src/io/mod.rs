@@ -21,6 +21,7 @@
 pub(crate) mod binary;
 pub mod collection;
 pub mod exodus;
+pub mod ghosts;
 pub mod gmsh;
 pub mod grids;
 pub mod image_files;
@@ -30,6 +31,7 @@ pub mod nrrd;
 pub mod obj;
 pub mod output;
 pub mod series;
+pub(crate) mod sniff;
 pub mod stl;
 pub mod tetgen;
 pub mod text;
@@ -162,6 +164,10 @@ pub const SUPPORTED: &str = ".vtu (VTK XML UnstructuredGrid), .pvtu (its paralle
 /// detached data file of a NRRD header. For callers that must not write over an input.
 pub fn input_files(path: &Path) -> Vec<std::path::PathBuf> {
     let mut out = vec![path.to_path_buf()];
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        // A pipe is not read twice (nor opened before its reader); it names no files.
+        return out;
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -9,7 +9,8 @@
 //! `NORMALS`, `TEXTURE_COORDINATES`, `TENSORS` (9 components), `TENSORS6`, `GLOBAL_IDS`,
 //! `PEDIGREE_IDS` and `FIELD` arrays, which all become fields; `LOOKUP_TABLE` data, dataset-level
 //! `FIELD` data, string arrays and `METADATA` blocks (after any array, also inside `FIELD`)
-//! are skipped. Names are %-decoded (`%20` is a space).
+//! are skipped. Names are %-decoded (`%20` is a space). Ghost cells (a `vtkGhostType` cell
+//! array) are dropped ([`super::ghosts`]).
 //! Types: `char`, `unsigned_char`, `short`, `unsigned_short`, `int`, `unsigned_int`, `long`,
 //! `unsigned_long` (8 bytes), `float`, `double`, `vtkIdType` (4 bytes in binary files) and
 //! `vtktype(u)int8/16/32/64`, `vtktypefloat32/64`; `bit` and string types give an error.
@@ -18,14 +19,14 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::binary::{self, fmt_f64, read_file, write_atomic, Scalar};
+use super::binary::{self, fmt_f64, read_input, write_atomic, Scalar};
 use super::text::{check_utf8, Cursor};
 use super::{mul, triples, RawField, RawMesh};
 use crate::{Error, Location, Result};
 
 /// Reads a legacy `.vtk` file. See [`parse_vtk`].
 pub fn read_vtk(path: &Path) -> Result<RawMesh> {
-    parse_vtk(&read_file(path)?, path)
+    parse_vtk(&read_input(path, &super::sniff::VTK_LEGACY)?, path)
 }
 
 /// Decodes `%XX` escapes in names.
@@ -492,6 +493,7 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             }
         }
     }
+    super::ghosts::drop_ghosts(&mut mesh);
     Ok(mesh)
 }
 

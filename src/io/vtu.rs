@@ -3,15 +3,18 @@
 //! Reads what ParaView, VTK and meshio write: `VTKFile type="UnstructuredGrid"` of any
 //! `version`, `byte_order` LittleEndian or BigEndian, `header_type` UInt32 (default) or UInt64,
 //! no compressor or any of VTK's three (`vtkZLibDataCompressor`, `vtkLZ4DataCompressor`,
-//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (concatenated,
-//! vertex ids offset), DataArrays in `ascii`, `binary` (base64; header and data encoded as one
-//! stream or as two) and `appended` format (raw or base64 `AppendedData`). Every VTK cell type
-//! is read into the general cell list (`types`, `offsets`, `connectivity`; polyhedra with
-//! `faces`/`faceoffsets`); 3-D cells are split into tetrahedra when the mesh is built, 0-, 1-
+//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (merged as the
+//! pieces of a `.pvtu` are: exactly equal points welded, see [`super::collection`]),
+//! DataArrays in `ascii`, `binary` (base64; header and data encoded as one stream or as two)
+//! and `appended` format (raw or base64 `AppendedData`). Every VTK cell type is read into
+//! the general cell list (`types`, `offsets`, `connectivity`; polyhedra with
+//! `faces`/`faceoffsets` or VTK 9.4's `face_connectivity`, `face_offsets`,
+//! `polyhedron_to_faces`, `polyhedron_offsets`); 3-D cells are split into tetrahedra when the mesh is built, 0-, 1-
 //! and 2-D cells are skipped and counted. `PointData` and `CellData` arrays of any numeric type
 //! become fields (`f64`); arrays of other types (String, Bit) are skipped. Unnamed arrays are
 //! named `unnamed<k>`. With several pieces, only fields present in every piece with the same
-//! number of components are kept.
+//! number of components are kept. Ghost cells (`vtkGhostType`) are dropped, in every piece
+//! ([`super::ghosts`]).
 
 use std::path::Path;
 
@@ -28,7 +31,7 @@ pub use super::vtu_write::{
 
 /// Reads a `.vtu` file. See [`parse_vtu`].
 pub fn read_vtu(path: &Path) -> Result<RawMesh> {
-    let bytes = binary::read_file(path)?;
+    let bytes = binary::read_input(path, &super::sniff::VTK_XML)?;
     parse_vtu(&bytes, path)
 }
 
@@ -69,18 +72,24 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     let ctx = Ctx::from_root(path, root, appended, bytes.len())?;
     let grid = child(root, "UnstructuredGrid")
         .ok_or_else(|| vtk_err("no <UnstructuredGrid> element".into()))?;
-    let mut pieces = Vec::new();
-    let mut base = 0usize;
-    for (p, piece) in grid
+    let pieces: Vec<Node> = grid
         .children()
         .filter(|n| n.has_tag_name("Piece"))
-        .enumerate()
-    {
-        let m = read_piece(&ctx, piece, p, base)?;
-        base += m.points.len();
-        pieces.push(m);
+        .collect();
+    if let [one] = pieces.as_slice() {
+        let mut m = read_piece(&ctx, *one, 0)?;
+        super::ghosts::drop_ghosts(&mut m);
+        return Ok(m);
     }
-    Ok(merge(pieces))
+    // Several pieces: merged like the pieces of a `.pvtu` (ghosts dropped, equal points
+    // welded).
+    let mut merger = super::collection::Merger::default();
+    for (p, piece) in pieces.into_iter().enumerate() {
+        let mut m = read_piece(&ctx, piece, p)?;
+        super::ghosts::drop_ghosts(&mut m);
+        merger.add(m, path)?;
+    }
+    Ok(merger.finish())
 }
 
 fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Option<Node<'a, 'i>> {
@@ -123,7 +132,7 @@ fn count_attr(
     }
 }
 
-fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> {
+fn read_piece(ctx: &Ctx, piece: Node, p: usize) -> Result<RawMesh> {
     let ploc = format!("Piece {p}");
     let perr = |loc: &str, m: String| Error::parse(ctx.path, Location::Element(loc.to_string()), m);
     let n_points = count_attr(ctx, piece, &ploc, "NumberOfPoints", None)?;
@@ -209,16 +218,15 @@ fn read_piece(ctx: &Ctx, piece: Node, p: usize, base: usize) -> Result<RawMesh> 
         } else {
             None
         };
-        let c = super::vtk_cells(&types, &offsets, &conn, poly.as_ref(), n_points, base).map_err(
-            |e| {
+        let c =
+            super::vtk_cells(&types, &offsets, &conn, poly.as_ref(), n_points, 0).map_err(|e| {
                 let at = match e.array {
                     super::CellArray::Types => &types_loc,
                     super::CellArray::Offsets => &loc,
                     super::CellArray::Connectivity => &conn_loc,
                 };
                 perr(at, e.message)
-            },
-        )?;
+            })?;
         mesh.cells = c.cells;
         mesh.skipped = c.skipped;
         kept = c.kept;
@@ -284,7 +292,9 @@ fn read_fields(ctx: &Ctx, piece: Node, p: usize, section: &str, n: usize) -> Res
 /// The polyhedron face streams of a piece's cells, from VTK's `faces` + `faceoffsets`
 /// (before VTK 9.4: per cell, the end of its stream in `faces`, −1 for other cells) or
 /// `face_connectivity` + `face_offsets` + `polyhedron_to_faces` + `polyhedron_offsets` (VTK
-/// 9.4 and later).
+/// 9.4 and later). The 9.4 arrays share faces between cells, so the streams can be far longer
+/// than the file: their total length is computed and charged to the memory budget before
+/// any stream is built.
 fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<super::PolyFaces> {
     let find = |name: &str| arrays(cells).find(|a| a.attribute("Name") == Some(name));
     let whole = |node: Node, what: &str| -> Result<Vec<i64>> {
@@ -294,7 +304,6 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
     };
     let err =
         |m: String| Error::parse(ctx.path, Location::Element(format!("Piece {p} / Cells")), m);
-    let mut out = vec![Vec::new(); n_cells];
     if let (Some(f), Some(o)) = (find("faces"), find("faceoffsets")) {
         let faces = whole(f, "faces")?;
         let offs = whole(o, "faceoffsets")?;
@@ -304,6 +313,9 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
                 offs.len()
             )));
         }
+        // The streams are consecutive, disjoint ranges of `faces`: at most its length.
+        charge_streams(ctx, p, n_cells, faces.len() as u128)?;
+        let mut out = vec![Vec::new(); n_cells];
         let mut start = 0usize;
         for (c, &e) in offs.iter().enumerate() {
             if e < 0 {
@@ -331,14 +343,100 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
     ) else {
         return Err(err("polyhedra need faces + faceoffsets (or face_connectivity, face_offsets, polyhedron_to_faces and polyhedron_offsets)".into()));
     };
-    let (fc, fo, pf, po) = (
+    let tables = FaceTables::new(
         whole(fc, "face_connectivity")?,
         whole(fo, "face_offsets")?,
         whole(pf, "polyhedron_to_faces")?,
         whole(po, "polyhedron_offsets")?,
-    );
-    let span = |v: &[i64], i: usize| -> Option<(usize, usize)> {
-        // Offsets with a leading 0 (n + 1 entries) or without (n entries).
+    )
+    .map_err(err)?;
+    // Every range checked and the expanded length summed before anything is built.
+    let mut total = 0u128;
+    for c in 0..n_cells {
+        total += tables.stream_len(c).map_err(err)?;
+    }
+    charge_streams(ctx, p, n_cells, total)?;
+    let mut out = vec![Vec::new(); n_cells];
+    for (c, slot) in out.iter_mut().enumerate() {
+        let faces = tables.cell_faces(c).map_err(err)?;
+        if faces.is_empty() {
+            continue;
+        }
+        slot.push(faces.len() as i64);
+        for &f in faces {
+            let ids = tables.face(f);
+            slot.push(ids.len() as i64);
+            slot.extend_from_slice(ids);
+        }
+    }
+    Ok(out)
+}
+
+/// Bytes per value of an expanded face stream: the `i64` read here and the `u32` the cell
+/// list keeps of it.
+const STREAM_VALUE_BYTES: u128 = 8 + 4;
+
+/// Charge `values` face-stream values (and one empty stream per cell) to the memory budget.
+fn charge_streams(ctx: &Ctx, p: usize, n_cells: usize, values: u128) -> Result<()> {
+    crate::base::budget::check(
+        || {
+            format!(
+                "{}: Piece {p} / Cells: the polyhedron face streams ({values} values)",
+                crate::base::text::show_path(ctx.path)
+            )
+        },
+        values * STREAM_VALUE_BYTES + n_cells as u128 * 24,
+    )
+}
+
+/// VTK 9.4's polyhedron arrays: faces (`face_connectivity` cut by `face_offsets`) and, per
+/// cell, the faces it is made of (`polyhedron_to_faces` cut by `polyhedron_offsets`). Offsets
+/// may come with a leading 0 (one more than the items) or without. Every face number of
+/// `polyhedron_to_faces` must name a face.
+struct FaceTables {
+    face_connectivity: Vec<i64>,
+    face_offsets: Vec<i64>,
+    polyhedron_to_faces: Vec<i64>,
+    polyhedron_offsets: Vec<i64>,
+    /// `stream_prefix[j]`: the stream values that faces `polyhedron_to_faces[..j]` expand to
+    /// (each face its size and its ids), so that a cell's stream length costs no loop.
+    stream_prefix: Vec<u128>,
+}
+
+impl FaceTables {
+    /// The tables, with every face number of `polyhedron_to_faces` checked.
+    fn new(
+        face_connectivity: Vec<i64>,
+        face_offsets: Vec<i64>,
+        polyhedron_to_faces: Vec<i64>,
+        polyhedron_offsets: Vec<i64>,
+    ) -> std::result::Result<FaceTables, String> {
+        let mut stream_prefix = Vec::with_capacity(polyhedron_to_faces.len() + 1);
+        let mut sum = 0u128;
+        stream_prefix.push(sum);
+        for (j, &f) in polyhedron_to_faces.iter().enumerate() {
+            let len = usize::try_from(f)
+                .ok()
+                .and_then(|f| Self::span(&face_offsets, f))
+                .filter(|&(_, y)| y <= face_connectivity.len())
+                .map(|(x, y)| y - x)
+                .ok_or_else(|| {
+                    format!("polyhedron_to_faces value {j} is face {f}, which does not fit face_offsets")
+                })?;
+            sum += 1 + len as u128;
+            stream_prefix.push(sum);
+        }
+        Ok(FaceTables {
+            face_connectivity,
+            face_offsets,
+            polyhedron_to_faces,
+            polyhedron_offsets,
+            stream_prefix,
+        })
+    }
+
+    /// Item `i`'s range `a..b` of offsets `v` (`None`: no such item, or a decreasing range).
+    fn span(v: &[i64], i: usize) -> Option<(usize, usize)> {
         let (a, b) = if v.first() == Some(&0) && v.len() > i + 1 {
             (v[i], v[i + 1])
         } else {
@@ -346,86 +444,43 @@ fn polyhedron_faces(ctx: &Ctx, cells: Node, p: usize, n_cells: usize) -> Result<
         };
         let (a, b) = (usize::try_from(a).ok()?, usize::try_from(b).ok()?);
         (a <= b).then_some((a, b))
-    };
-    for (c, slot) in out.iter_mut().enumerate() {
-        let Some((a, b)) = span(&po, c) else { continue };
-        let faces = pf.get(a..b).ok_or_else(|| {
-            err(format!(
-                "cell {c}: polyhedron_offsets do not fit polyhedron_to_faces"
-            ))
-        })?;
-        if faces.is_empty() {
-            continue;
-        }
-        slot.push(faces.len() as i64);
-        for &f in faces {
-            let (x, y) = usize::try_from(f)
-                .ok()
-                .and_then(|f| span(&fo, f))
-                .filter(|&(_, y)| y <= fc.len())
-                .ok_or_else(|| err(format!("cell {c}: face {f} does not fit face_offsets")))?;
-            slot.push((y - x) as i64);
-            slot.extend_from_slice(&fc[x..y]);
-        }
     }
-    Ok(out)
-}
 
-/// Concatenates pieces (their cells already carry global vertex ids).
-fn merge(mut pieces: Vec<RawMesh>) -> RawMesh {
-    if pieces.len() <= 1 {
-        return pieces.pop().unwrap_or_default();
-    }
-    let keep = |pick: fn(&RawMesh) -> &Vec<RawField>| -> Vec<RawField> {
-        let Some(first) = pieces.first() else {
-            return Vec::new();
+    /// The range of `polyhedron_to_faces` holding cell `c`'s faces (empty when the offsets
+    /// give it none).
+    fn cell_range(&self, c: usize) -> std::result::Result<(usize, usize), String> {
+        let Some((a, b)) = Self::span(&self.polyhedron_offsets, c) else {
+            return Ok((0, 0));
         };
-        // Each piece's fields by (name, components), the first of each.
-        let by_key: Vec<std::collections::HashMap<(&str, usize), &RawField>> = pieces
-            .iter()
-            .map(|piece| {
-                let mut m = std::collections::HashMap::new();
-                for g in pick(piece) {
-                    super::work::step();
-                    m.entry((g.name.as_str(), g.components)).or_insert(g);
-                }
-                m
-            })
-            .collect();
-        let mut kept = Vec::new();
-        'fields: for f in pick(first) {
-            let mut values = Vec::new();
-            for fields in &by_key {
-                super::work::step();
-                match fields.get(&(f.name.as_str(), f.components)).copied() {
-                    Some(g) => values.extend_from_slice(&g.values),
-                    None => continue 'fields,
-                }
-            }
-            kept.push(RawField {
-                name: f.name.clone(),
-                components: f.components,
-                values,
-            });
+        if b > self.polyhedron_to_faces.len() {
+            return Err(format!(
+                "cell {c}: polyhedron_offsets do not fit polyhedron_to_faces"
+            ));
         }
-        kept
-    };
-    let mut out = RawMesh {
-        point_fields: keep(|m| &m.point_fields),
-        cell_fields: keep(|m| &m.cell_fields),
-        ..RawMesh::default()
-    };
-    for piece in pieces {
-        out.points.extend(piece.points);
-        out.skipped.merge(&piece.skipped);
-        match (out.cells.tets_mut(), piece.cells.tets()) {
-            (Some(a), Some(b)) => a.extend_from_slice(b),
-            _ => {
-                for (k, ids) in piece.cells.iter() {
-                    out.cells.push(k, ids);
-                }
-            }
-        }
+        Ok((a, b))
     }
-    out
+
+    /// The face numbers of cell `c` (empty when the offsets give it none).
+    fn cell_faces(&self, c: usize) -> std::result::Result<&[i64], String> {
+        let (a, b) = self.cell_range(c)?;
+        Ok(&self.polyhedron_to_faces[a..b])
+    }
+
+    /// The vertex ids of face `f`, one of `polyhedron_to_faces` (checked by [`Self::new`]).
+    fn face(&self, f: i64) -> &[i64] {
+        usize::try_from(f)
+            .ok()
+            .and_then(|f| Self::span(&self.face_offsets, f))
+            .and_then(|(x, y)| self.face_connectivity.get(x..y))
+            .unwrap_or(&[])
+    }
+
+    /// The length of cell `c`'s face stream `n_faces, (n, ids…)…` (0 for none).
+    fn stream_len(&self, c: usize) -> std::result::Result<u128, String> {
+        let (a, b) = self.cell_range(c)?;
+        if a == b {
+            return Ok(0);
+        }
+        Ok(1 + self.stream_prefix[b] - self.stream_prefix[a])
+    }
 }
