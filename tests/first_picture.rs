@@ -133,9 +133,14 @@ fn mistakes_get_helpful_messages() {
         e.contains("\"f\"") || e.contains(" f,") || e.contains(" f "),
         "{e}"
     );
+    // A near miss gets the nearest name, anything else the list of names.
     expect_error(
         &run(&["render", MESH, "-o", &o, "--colormap", "Viridiss"]),
-        &["--colormap", "Viridiss", "Cool to Warm", "Turbo"],
+        &["--colormap", "Viridiss", "did you mean \"viridis\""],
+    );
+    expect_error(
+        &run(&["render", MESH, "-o", &o, "--colormap", "Sunset9000"]),
+        &["--colormap", "Sunset9000", "Cool to Warm", "Turbo"],
     );
     expect_error(
         &run(&["render", MESH, "-o", &o, "--view", "sideways"]),
@@ -219,11 +224,25 @@ fn scene_files_take_presets_paraview_files_ranges_and_ramps() {
     for q in f.chunks(4).filter(|q| **q != *bg) {
         assert!(q[1] <= bg[1], "{q:?}");
     }
-    // Errors: an unknown preset lists the names; a missing file names it; a bad ramp.
+    // Errors: an unknown preset gets the nearest name or the list of names; a missing file
+    // names it; a bad ramp.
     let (out, _) = go("bad1", r#"{"preset": "Virdis"}"#);
     expect_error(
         &out,
-        &["transfer_function.preset", "Virdis", "Viridis (matplotlib)"],
+        &[
+            "transfer_function.preset",
+            "Virdis",
+            "did you mean \"viridis\"",
+        ],
+    );
+    let (out, _) = go("bad1b", r#"{"preset": "Sunset9000"}"#);
+    expect_error(
+        &out,
+        &[
+            "transfer_function.preset",
+            "Sunset9000",
+            "Viridis (matplotlib)",
+        ],
     );
     let (out, _) = go("bad2", r#"{"file": "none.json"}"#);
     expect_error(&out, &["none.json"]);

@@ -891,7 +891,11 @@ fn netcdf4_cdf5_and_other_files_are_refused_with_a_hint() {
     );
     let s = Scratch::new("exodus-dir");
     let d = s.dir("d.exo");
-    assert_contains(&msg(read_mesh(&d)), &["is a directory"]);
+    // A directory is an I/O error (Python's IsADirectoryError), whatever its name ends in.
+    match read_mesh(&d) {
+        Err(e @ tetcast::Error::Io { .. }) => assert_contains(&e.to_string(), &["is a directory"]),
+        other => panic!("expected an I/O error, got {other:?}"),
+    }
 }
 
 #[test]

@@ -1075,12 +1075,22 @@ fn polyhedron_bomb(cells: usize, refs: usize, ids: usize) -> String {
          0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>\n<Cells>\n"
     );
     xml += &arr("Int32", "connectivity", list(cells, &|_| "0 1 2 3".into()));
-    xml += &arr("Int32", "offsets", list(cells, &|c| (4 * c + 4).to_string()));
+    xml += &arr(
+        "Int32",
+        "offsets",
+        list(cells, &|c| (4 * c + 4).to_string()),
+    );
     xml += &arr("UInt8", "types", list(cells, &|_| "42".into()));
     xml += &arr("Int32", "face_connectivity", list(ids, &|_| "0".into()));
     xml += &arr("Int32", "face_offsets", format!("0 {ids}"));
     xml += &arr("Int32", "polyhedron_to_faces", list(refs, &|_| "0".into()));
-    let po = list(cells + 1, &|k| if k % 2 == 0 { "0".into() } else { refs.to_string() });
+    let po = list(cells + 1, &|k| {
+        if k % 2 == 0 {
+            "0".into()
+        } else {
+            refs.to_string()
+        }
+    });
     xml += &arr("Int32", "polyhedron_offsets", po);
     xml + "</Cells>\n</Piece></UnstructuredGrid>\n</VTKFile>\n"
 }
@@ -1099,5 +1109,51 @@ fn polyhedron_face_streams_over_the_budget_are_an_error_not_an_abort() {
     assert_contains(&msg, "bomb.vtu");
     assert_contains(&msg, "polyhedron face streams");
     assert!(m.is_null());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `tetcast_mesh_read` of `path` on another thread: its code and message, or `None` when it
+/// has not returned within a minute (a hang is a failure, not a wait for ever).
+fn read_with_watchdog(path: &str) -> Option<(i32, String)> {
+    let p = c(path);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut m = null_mut();
+        let rc = unsafe { tetcast_mesh_read(p.as_ptr(), &mut m) };
+        let out = failed(rc);
+        if !m.is_null() {
+            unsafe { tetcast_mesh_free(m) };
+        }
+        let _ = tx.send(out);
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(60)).ok()
+}
+
+#[test]
+fn fifos_and_devices_are_errors_not_hangs() {
+    let dir = std::env::temp_dir().join(format!("tetcast_c_fifo_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A TetGen pair whose .ele is a FIFO nobody writes: opening it would block.
+    std::fs::write(
+        dir.join("m.node"),
+        "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n",
+    )
+    .unwrap();
+    let ok = std::process::Command::new("mkfifo")
+        .arg(dir.join("m.ele"))
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let (rc, msg) = read_with_watchdog(dir.join("m.node").to_str().unwrap())
+        .expect("reading a TetGen pair whose .ele is a FIFO hung");
+    assert_ne!(rc, TETCAST_OK, "{msg}");
+    assert_contains(&msg, "m.ele");
+    assert_contains(&msg, "not a regular file");
+    // /dev/zero named as a Gmsh file: refused on its first bytes.
+    std::os::unix::fs::symlink("/dev/zero", dir.join("zero.msh")).unwrap();
+    let (rc, msg) = read_with_watchdog(dir.join("zero.msh").to_str().unwrap())
+        .expect("reading /dev/zero as a .msh hung");
+    assert_ne!(rc, 0);
+    assert_contains(&msg, "does not start like a Gmsh file");
     std::fs::remove_dir_all(&dir).unwrap();
 }
