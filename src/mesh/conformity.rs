@@ -166,13 +166,7 @@ impl BoxTree {
             return;
         }
         let ext = chi - clo;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
+        let axis = super::geometry::longest_axis(ext);
         let mid = items.len() / 2;
         let key = |i: &u32| {
             let t = &tris[*i as usize];

@@ -59,3 +59,15 @@ pub fn bounds(points: &[DVec3]) -> (DVec3, DVec3) {
     }
     (lo, hi)
 }
+
+/// The axis (0 = x, 1 = y, 2 = z) of the largest component of `extent` (ties go to the
+/// earlier axis): where a box tree cuts a node.
+pub fn longest_axis(extent: DVec3) -> usize {
+    if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    }
+}

@@ -309,13 +309,7 @@ fn build_rec(items: &mut [(FaceRef, DVec3, DVec3)], offset: usize, nodes: &mut V
         return;
     }
     let ext = chi - clo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
-    };
+    let axis = crate::mesh::geometry::longest_axis(ext);
     let mid = items.len() / 2;
     items.select_nth_unstable_by(mid, |a, b| {
         let ca = a.1[axis] + a.2[axis];
