@@ -132,10 +132,10 @@ struct BoxTree {
 }
 
 impl BoxTree {
-    /// The tree over the usable faces for which `keep` holds.
-    fn build(tris: &[Tri], keep: impl Fn(&Tri) -> bool) -> BoxTree {
+    /// The tree over the usable faces `i` for which `keep(i)` holds.
+    fn build(tris: &[Tri], keep: impl Fn(usize) -> bool) -> BoxTree {
         let mut order: Vec<u32> = (0..tris.len() as u32)
-            .filter(|&i| tris[i as usize].usable() && keep(&tris[i as usize]))
+            .filter(|&i| tris[i as usize].usable() && keep(i as usize))
             .collect();
         let mut nodes = Vec::with_capacity(2 * order.len() / LEAF + 1);
         if !order.is_empty() {
@@ -273,8 +273,9 @@ fn polygon_area(poly: &[DVec2]) -> f64 {
 /// Which faces have an exact twin: another usable face with the same three vertex
 /// coordinates (bit for bit) and an opposite normal, as every interior face of a mesh whose
 /// cells do not share points (cell-by-cell solver output) has. They lie against each other
-/// by definition; settling them with one hash look-up each leaves the box trees only the
-/// faces that are not so plain.
+/// by definition, and against nothing else (the cells on the two sides fill that part of
+/// the face's plane), so the box trees leave them out: they hold only the faces that are
+/// not so plain.
 fn exact_twins(tris: &[Tri]) -> Vec<bool> {
     type Key = [[u64; 3]; 3];
     let key = |t: &Tri| -> Key {
@@ -282,20 +283,21 @@ fn exact_twins(tris: &[Tri]) -> Vec<bool> {
         k.sort_unstable();
         k
     };
-    let mut first: std::collections::HashMap<Key, u32> =
-        std::collections::HashMap::with_capacity(tris.len());
+    // Sorted by key, equal keys are neighbours.
+    let mut keyed: Vec<(Key, u32)> = tris
+        .par_iter()
+        .enumerate()
+        .filter(|(_, t)| t.usable())
+        .map(|(i, t)| (key(t), i as u32))
+        .collect();
+    keyed.par_sort_unstable();
     let mut twin = vec![false; tris.len()];
-    for (i, t) in tris.iter().enumerate().filter(|(_, t)| t.usable()) {
-        match first.entry(key(t)) {
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(i as u32);
-            }
-            std::collections::hash_map::Entry::Occupied(e) => {
-                let j = *e.get() as usize;
-                if t.n.dot(tris[j].n) <= NORMAL_DOT {
-                    twin[i] = true;
-                    twin[j] = true;
-                }
+    for run in keyed.chunk_by(|a, b| a.0 == b.0) {
+        if let [(_, a), (_, b)] = run {
+            let (a, b) = (*a as usize, *b as usize);
+            if tris[a].n.dot(tris[b].n) <= NORMAL_DOT {
+                twin[a] = true;
+                twin[b] = true;
             }
         }
     }
@@ -323,7 +325,7 @@ pub fn nonconforming_faces(
     let twins = exact_twins(&tris);
     let trees: Vec<BoxTree> = (0..6)
         .into_par_iter()
-        .map(|c| BoxTree::build(&tris, |t| Tri::class_of(t.n) == c))
+        .map(|c| BoxTree::build(&tris, |i| !twins[i] && Tri::class_of(tris[i].n) == c))
         .collect();
     (0..tris.len())
         .into_par_iter()
