@@ -1,5 +1,5 @@
 //! The collective operations a distributed render needs, as a trait ([`Communicator`]) with
-//! two implementations: MPI (the `mpi` feature, [`super::mpi`]) and ranks as threads of
+//! two implementations: MPI (the `mpi` feature, `distributed::mpi`) and ranks as threads of
 //! one process ([`LocalRanks`]: tests, and trying a decomposition without MPI).
 //!
 //! Every operation is collective: every rank calls it, in the same order. Data travel as

@@ -5,7 +5,7 @@
 //! - [`volume`]: grid geometry (dimensions, origin, spacing, direction) and point scalars with
 //!   a validity mask;
 //! - [`mod@resample`]: tet mesh → grid (scan conversion, barycentric interpolation, masking);
-//! - [`march`]: the marcher ([`crate::base::ray::RaySource`]), with empty-space skipping over
+//! - [`march`]: the marcher ([`crate::traverse::RaySource`]), with empty-space skipping over
 //!   [`macrocell`]s;
 //! - [`gradient`]: central-difference gradients for shading;
 //! - [`compare`]: image difference metrics and convergence orders;

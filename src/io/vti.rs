@@ -1,5 +1,5 @@
 //! VTK XML ImageData (`.vti`) reader and writer. (Legacy `.vtk` `STRUCTURED_POINTS` files
-//! are read by [`crate::grid::legacy`].)
+//! are read by [`crate::io::vtk_points`].)
 //!
 //! Reads `VTKFile type="ImageData"` of any `version`, `byte_order` LittleEndian or BigEndian,
 //! `header_type` UInt32 or UInt64, no compressor or any of VTK's three (zlib, LZ4, LZMA), DataArrays in

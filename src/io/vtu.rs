@@ -3,7 +3,7 @@
 //! Reads what ParaView, VTK and meshio write: `VTKFile type="UnstructuredGrid"` of any
 //! `version`, `byte_order` LittleEndian or BigEndian, `header_type` UInt32 (default) or UInt64,
 //! no compressor or any of VTK's three (`vtkZLibDataCompressor`, `vtkLZ4DataCompressor`,
-//! `vtkLZMADataCompressor`; see [`super::vtu_data`]), one or more `Piece`s (merged as the
+//! `vtkLZMADataCompressor`; see `io::vtu_data`), one or more `Piece`s (merged as the
 //! pieces of a `.pvtu` are: exactly equal points welded, see [`super::collection`]),
 //! DataArrays in `ascii`, `binary` (base64; header and data encoded as one stream or as two)
 //! and `appended` format (raw or base64 `AppendedData`). Every VTK cell type is read into

@@ -1,5 +1,5 @@
 //! Cells into tets: the one place a cell kind is decomposed. A new kind is one arm of
-//! [`decompose`].
+//! `decompose`.
 //!
 //! **Conforming by construction.** Every polygonal face is triangulated by a rule that
 //! depends only on its vertex ids, so the two cells sharing a face split it the same way:

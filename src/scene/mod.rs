@@ -1,7 +1,7 @@
 //! A scene: image size and camera, field, transfer function, compositing and options.
 //!
 //! Made from a JSON scene file ([`Scene::from_file`], [`Scene::from_json_str`]; the schema is
-//! [`file`]) or in memory with [`SceneBuilder`] (what solvers and bindings use). Both check
+//! [`mod@file`]) or in memory with [`SceneBuilder`] (what solvers and bindings use). Both check
 //! the same rules, so a `Scene` is always valid; errors name the JSON path of what is wrong
 //! (`camera.fov_y_deg`, `isosurfaces[2].opacity`), also for a scene built in memory.
 //!

@@ -1,6 +1,6 @@
 //! Ray traversal of the tet mesh (Garrity's walk): a ray → front-to-back
 //! [`Segment`](crate::integrate::Segment)s pushed into any
-//! [`SegmentSink`](crate::integrate::SegmentSink).
+//! [`SegmentSink`].
 //!
 //! - [`frame`]: the per-ray projection frame;
 //! - [`predicates`]: the exact, symbolically perturbed orientation test all decisions use;
