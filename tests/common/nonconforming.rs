@@ -123,14 +123,7 @@ pub fn relayered_grid(n: usize, jit: f64, seed: u64) -> NonConforming {
             }
         }
     }
-    let perms = [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ];
+    let perms = super::KUHN_PERMS;
     let mut tets = Vec::new();
     for k in 0..n {
         for j in 0..n {
