@@ -503,6 +503,12 @@ fn inputs_that_are_not_files_are_read_with_a_limit() {
 }
 
 /// A FIFO named `name` in `o` (no writer: opening it to read would block for ever).
+/// `render` of the committed 5k sphere with the scene `scene` of `o`, under the watchdog.
+fn render_sphere_with(o: &Scratch, scene: &str) -> std::process::Output {
+    let (m, s, x) = (repo(MESH_5K), o.arg(scene), o.arg("x.png"));
+    run_limited(&["render", &m, "--scene", &s, "-o", &x], HANG)
+}
+
 fn mkfifo(o: &Scratch, name: &str) -> std::path::PathBuf {
     let p = o.path(name);
     let ok = std::process::Command::new("mkfifo")
@@ -528,17 +534,7 @@ fn files_named_by_other_files_must_be_regular_files() {
     for surface in ["pipe.obj", "fifo-mtl.obj", "zero-mtl.obj"] {
         let extra = format!(r#","surfaces":[{{"path":"{surface}"}}]"#);
         std::fs::write(o.path("s.json"), scene_with(cam, 16, 16, &extra)).unwrap();
-        let out = run_limited(
-            &[
-                "render",
-                &repo(MESH_5K),
-                "--scene",
-                &o.arg("s.json"),
-                "-o",
-                &o.arg("x.png"),
-            ],
-            HANG,
-        );
+        let out = render_sphere_with(&o, "s.json");
         let e = expect_error(&out, &["not a regular file"]);
         assert!(
             e.contains("FIFO") || e.contains("character device"),
@@ -601,17 +597,7 @@ fn devices_as_inputs_fail_on_their_first_bytes() {
     }
     std::os::unix::fs::symlink("/dev/zero", o.path("zero.json")).unwrap();
     expect_error(
-        &run_limited(
-            &[
-                "render",
-                &repo(MESH_5K),
-                "--scene",
-                &o.arg("zero.json"),
-                "-o",
-                &o.arg("x.png"),
-            ],
-            HANG,
-        ),
+        &render_sphere_with(&o, "zero.json"),
         &["zero.json", "does not start like a JSON scene"],
     );
 }

@@ -85,6 +85,17 @@ pub fn gaussians(p: [f64; 3]) -> f64 {
 /// Most tets [`jittered_grid`] makes (the mesh's limit, 2³⁰ − 1).
 pub const MAX_GENERATED_TETS: u128 = (1 << 30) - 1;
 
+/// The axis orders of the six Kuhn (Freudenthal) tets of a cube: tet `p` walks from the
+/// corner at the cube's origin to the opposite one along axes `p[0]`, `p[1]`, `p[2]`.
+pub const KUHN_PERMUTATIONS: [[usize; 3]; 6] = [
+    [0, 1, 2],
+    [0, 2, 1],
+    [1, 0, 2],
+    [1, 2, 0],
+    [2, 0, 1],
+    [2, 1, 0],
+];
+
 /// A jittered structured tet grid with point fields `f` ([`gaussians`]) and
 /// `lin = x + 2y + 3z`, and cell field `cellid_mod7`. Errors (before allocating) when the
 /// grid would have more than [`MAX_GENERATED_TETS`] tets or not fit the memory budget.
@@ -130,14 +141,7 @@ pub fn jittered_grid(spec: &GridSpec) -> crate::Result<RawMesh> {
             }
         }
     }
-    let perms = [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ];
+    let perms = KUHN_PERMUTATIONS;
     let mut tets = Vec::with_capacity(6 * nx * ny * nz);
     for k in 0..nz {
         for j in 0..ny {

@@ -22,16 +22,8 @@ pub mod vtk_nodes;
 use glam::DVec3;
 use tetcast::traverse::Ray;
 
-/// The axis orders of the six Kuhn tets of a unit cube: tet `p` walks from corner 0 to
-/// corner 7 along axes `p[0]`, `p[1]`, `p[2]`.
-pub const KUHN_PERMS: [[usize; 3]; 6] = [
-    [0, 1, 2],
-    [0, 2, 1],
-    [1, 0, 2],
-    [1, 2, 0],
-    [2, 0, 1],
-    [2, 1, 0],
-];
+/// The axis orders of the six Kuhn tets of a cube (the library's table).
+pub const KUHN_PERMS: [[usize; 3]; 6] = tetcast::mesh::generate::KUHN_PERMUTATIONS;
 
 /// Vertices of a structured grid of `n.0 x n.1 x n.2` cubes of size `h` starting at `origin`,
 /// each cube split into 6 tets around its main diagonal (Kuhn/Freudenthal). `keep(i, j, k)`
