@@ -22,7 +22,7 @@
 //! - images are row-major with row 0 at the top, pixels sampled at their centres;
 //! - colours are linear (no gamma); accumulated colour is premultiplied by opacity.
 //!
-//! ```no_run
+//! ```
 //! use tetcast::{Mesh, scene::Scene, render::{render, RenderOptions}};
 //! let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 //! let tets = [[0u32, 1, 2, 3]];
@@ -52,6 +52,9 @@ pub mod traverse;
 
 pub use base::error::{Error, Location, Result};
 pub use base::{budget, camera, error, transfer};
+/// The vector types of the API (`DVec3` points and directions), re-exported so that callers
+/// use the same version.
+pub use glam;
 pub use mesh::generate;
 
 /// Images: the type and its encodings ([`base::image`]), and writing them to files.

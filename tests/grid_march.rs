@@ -25,6 +25,7 @@ const RO: RenderOptions = RenderOptions {
     depth: false,
     refined: None,
     depth_in: None,
+    skipping: tetcast::render::Skipping::On,
 };
 
 /// Kuhn cubes of side 1/n over [0,1]³ (vertex coordinates `i / n`), keeping the cubes

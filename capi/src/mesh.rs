@@ -132,14 +132,11 @@ pub unsafe extern "C" fn tetcast_mesh_read(
         check_ptr(out, "out")?;
         unsafe { *out = std::ptr::null_mut() };
         let path = std::path::Path::new(unsafe { str_of(path, "path")? });
-        let raw = tetcast::io::read_mesh(path)?;
-        let shown = tetcast::base::text::show_path(path);
-        let mesh = match Mesh::from_raw_reordered(raw) {
-            Ok((m, _)) => m,
-            Err(tetcast::Error::Mesh(m)) => {
-                return Err(Failure::invalid(format!("invalid mesh: {shown}: {m}")))
-            }
-            Err(tetcast::Error::Field(m)) => return Err(Failure::invalid(format!("{shown}: {m}"))),
+        // The command line's load (errors name the file).
+        let mesh = match tetcast::io::load_mesh(path, &tetcast::io::LoadOptions::default()) {
+            Ok(m) => m,
+            Err(tetcast::Error::Mesh(m)) => return Err(Failure::invalid(format!("invalid mesh: {m}"))),
+            Err(tetcast::Error::Field(m)) => return Err(Failure::invalid(m)),
             Err(e) => return Err(e.into()),
         };
         unsafe { *out = Box::into_raw(Box::new(tetcast_mesh { mesh })) };

@@ -81,16 +81,6 @@ fn panic_err(p: Box<dyn std::any::Any + Send>) -> PyErr {
     ))
 }
 
-/// Mesh and field errors of a file, prefixed with the file (as the command line does).
-fn with_path(e: Error, path: &std::path::Path) -> Error {
-    let p = tetcast::base::text::show_path(path);
-    match e {
-        Error::Mesh(m) => Error::Mesh(format!("{p}: {m}")),
-        Error::Field(m) => Error::Field(format!("{p}: {m}")),
-        other => other,
-    }
-}
-
 /// Flat values handed over by the Python side: `float64` or `float32`.
 #[derive(FromPyObject)]
 enum Values<'py> {
@@ -225,6 +215,7 @@ impl NativeMesh {
                 .is_some()
                 .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
             depth_in,
+            ..Default::default()
         };
         std::thread::scope(|s| {
             let worker = s.spawn(|| {
@@ -735,16 +726,33 @@ fn read(
 ) -> PyResult<NativeMesh> {
     py.detach(|| {
         guarded(|| {
-            let opts = tetcast::io::ReadOptions { time_step };
-            let raw = tetcast::io::read_mesh_with(&path, &opts)?;
-            if time_step.is_some_and(|i| i > 0) && raw.time_step.is_none() {
-                return Err(Error::Unsupported(format!(
-                    "time_step {}: {} has no time steps",
-                    time_step.unwrap_or(0),
-                    tetcast::base::text::show_path(&path)
-                )));
-            }
-            NativeMesh::build(raw).map_err(|e| with_path(e, &path))
+            // The command line's load: notes are kept for the summary.
+            let skipped = std::sync::Mutex::new(None);
+            let step = std::sync::Mutex::new(None);
+            let on_note = |n: &tetcast::io::LoadNote<'_>| match n {
+                tetcast::io::LoadNote::Skipped(s) => {
+                    *skipped.lock().unwrap_or_else(|e| e.into_inner()) = Some(s.to_string())
+                }
+                tetcast::io::LoadNote::TimeStep(s) => {
+                    *step.lock().unwrap_or_else(|e| e.into_inner()) = Some((
+                        s.index,
+                        s.times.len(),
+                        s.times.get(s.index).copied().unwrap_or(f64::NAN),
+                    ))
+                }
+                _ => {}
+            };
+            let opts = tetcast::io::LoadOptions {
+                time_step,
+                on_note: Some(&on_note),
+                ..Default::default()
+            };
+            let mesh = tetcast::io::load_mesh(&path, &opts)?;
+            Ok(NativeMesh {
+                mesh,
+                skipped: skipped.into_inner().unwrap_or_else(|e| e.into_inner()),
+                time_step: step.into_inner().unwrap_or_else(|e| e.into_inner()),
+            })
         })
     })
 }

@@ -35,6 +35,7 @@ impl fmt::Display for Location {
 /// All errors of the library. `Display` gives a one-line message naming the file (if any),
 /// the place and what was expected.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// The operating system refused to read or write a file.
     #[error("{}: {source}", crate::base::text::show_path(path))]

@@ -240,16 +240,25 @@ pub(crate) fn note_error(e: &tetcast::Error) {
     errln!("tetcast: error: {}", printable(&e.to_string()));
 }
 
-/// Load a mesh file through the library's readers (the last time step of files with
-/// several), optionally welding vertices closer than `weld`, in Morton order: see
-/// [`read_raw`] and [`build_mesh`].
+/// Load a mesh file through [`tetcast::io::load_mesh`] (the last time step of files with
+/// several), optionally welding vertices closer than `weld`; notes unless `quiet`.
 pub(crate) fn load_mesh_reordered(
     path: &std::path::Path,
     weld: Option<f64>,
     quiet: bool,
 ) -> tetcast::Result<tetcast::Mesh> {
-    let raw = read_raw(path, weld, quiet, &tetcast::io::ReadOptions::default())?;
-    build_mesh(raw, path, quiet)
+    let on_note = |n: &tetcast::io::LoadNote<'_>| print_load_note(path, n);
+    let opts = tetcast::io::LoadOptions {
+        weld,
+        on_note: (!quiet).then_some(&on_note as tetcast::io::load::NoteFn<'_>),
+        ..Default::default()
+    };
+    tetcast::io::load_mesh(path, &opts)
+}
+
+/// The command line's line for a note of [`tetcast::io::load_mesh`] on `path`.
+pub(crate) fn print_load_note(path: &std::path::Path, n: &tetcast::io::LoadNote<'_>) {
+    note(format!("tetcast: {}: {n}", show_path(path)));
 }
 
 /// Read a mesh file with `opts`, optionally welding vertices closer than `weld` (a warning
@@ -264,49 +273,37 @@ pub(crate) fn read_raw(
     if let Some(eps) = weld {
         let w = tetcast::mesh::quality::weld(&mut raw, eps)?;
         if !quiet {
-            note(format!(
-                "tetcast: {}: welded {} points (eps {eps:e}), dropped {} collapsed tets",
-                show_path(path),
-                w.merged,
-                w.dropped_tets
-            ));
+            print_load_note(
+                path,
+                &tetcast::io::LoadNote::Welded {
+                    eps,
+                    merged: w.merged,
+                    dropped_tets: w.dropped_tets,
+                },
+            );
         }
     }
     Ok(raw)
 }
 
-/// The mesh of a raw mesh read from `path`, in Morton order (for rendering: the walk
-/// touches memory in order; images are the same, cell ids are permuted; errors name input
-/// ids). Skipped lower-dimensional cells are reported unless `quiet`; a mesh without
-/// fields gets the point field [`tetcast::scene::auto::CONSTANT_FIELD`] (1 everywhere), so
-/// that its shape can be rendered.
+/// The mesh of a raw mesh read from `path` ([`tetcast::io::mesh_from_raw`]: Morton order,
+/// errors naming the file, the constant field for a fieldless mesh); what was skipped is
+/// reported unless `quiet`.
 pub(crate) fn build_mesh(
-    raw: tetcast::io::RawMesh,
+    mut raw: tetcast::io::RawMesh,
     path: &std::path::Path,
     quiet: bool,
 ) -> tetcast::Result<tetcast::Mesh> {
-    let skipped = raw.skipped.describe();
-    let mut mesh = tetcast::Mesh::from_raw_reordered(raw)
-        .map_err(|e| with_path(e, path))?
-        .0;
-    if let Some(s) = skipped.filter(|_| !quiet) {
-        note(format!("tetcast: {}: {s}", show_path(path)));
-    }
-    if mesh.fields().is_empty() {
-        let ones = vec![1.0f64; mesh.points().len()];
-        mesh.add_point_field(tetcast::scene::auto::CONSTANT_FIELD, 1, &ones)?;
-    }
-    Ok(mesh)
+    raw.time_step = None; // reported by the caller
+    let on_note = |n: &tetcast::io::LoadNote<'_>| print_load_note(path, n);
+    let opts = tetcast::io::LoadOptions {
+        on_note: (!quiet).then_some(&on_note as tetcast::io::load::NoteFn<'_>),
+        ..Default::default()
+    };
+    tetcast::io::mesh_from_raw(raw, path, &opts)
 }
 
 /// Prefix mesh, field and size errors with the file they came from (unless they name it).
 pub(crate) fn with_path(e: tetcast::Error, path: &std::path::Path) -> tetcast::Error {
-    match e {
-        tetcast::Error::Mesh(m) => tetcast::Error::Mesh(format!("{}: {m}", show_path(path))),
-        tetcast::Error::Field(m) => tetcast::Error::Field(format!("{}: {m}", show_path(path))),
-        tetcast::Error::TooLarge(m) if !m.contains(&show_path(path)) => {
-            tetcast::Error::TooLarge(format!("{}: {m}", show_path(path)))
-        }
-        other => other,
-    }
+    tetcast::io::load::with_path(e, path)
 }

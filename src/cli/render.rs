@@ -638,6 +638,7 @@ fn render_frame(
             .progressive
             .then_some(&write_round as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
         depth_in: depth_in.as_ref(),
+        ..Default::default()
     };
     let (out, bounds, field_range) = match data {
         Data::Grid(v) => (

@@ -1,7 +1,11 @@
 //! Mesh file readers and writers.
 //!
-//! Every reader produces a [`RawMesh`]: positions, tetrahedra (0-based vertex ids in file
-//! order) and point/cell fields. Readers check the structure of the file (counts, encodings,
+//! [`load_mesh`] is the one call from a file to a mesh ready to render (read, weld,
+//! reorder, errors naming the file, a field for a fieldless mesh); the command line and the
+//! bindings use it. Beneath it, every reader produces a [`RawMesh`]: positions, cells of any
+//! kind it reads (tets, hexahedra, wedges, pyramids, quadratic and polyhedral cells, each
+//! with 0-based vertex ids in file order; [`crate::mesh::Mesh`] splits them into tets),
+//! point/cell fields and what was skipped. Readers check the structure of the file (counts, encodings,
 //! cell types, vertex ids in `0..n_points`) but not the geometry. Every malformed input gives
 //! [`Error::Parse`] naming the file, the place (line, byte offset or XML
 //! element) and what was expected; claimed sizes are checked against the data present before
@@ -25,6 +29,7 @@ pub mod ghosts;
 pub mod gmsh;
 pub mod grids;
 pub mod image_files;
+pub mod load;
 pub mod medit;
 pub(crate) mod netcdf;
 pub mod nrrd;
@@ -47,6 +52,7 @@ pub mod work;
 mod xml;
 
 pub use crate::mesh::raw::{CellKind, Cells, RawField, RawMesh, StepInfo};
+pub use load::{load_mesh, mesh_from_raw, LoadNote, LoadOptions};
 
 /// Read an opaque surface (a triangle mesh) for a scene's `surfaces`: Wavefront `.obj`
 /// ([`obj::read_obj`], with its `.mtl` colours), `.stl` ([`stl::read_stl`], binary or

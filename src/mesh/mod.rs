@@ -1,4 +1,5 @@
-//! The tetrahedral mesh: positions, tets, fields, face adjacency, boundary and its BVH.
+//! The tetrahedral mesh: positions, tets, fields, face adjacency and boundary (the entry
+//! structures over the boundary are built by `traverse` on first use, [`Derived`]).
 //!
 //! [`Mesh::from_arrays`] validates on arrival: indices out of range, repeated vertex ids in a
 //! tet, NaN/Inf coordinates and faces shared by three or more tets are errors naming the
@@ -188,8 +189,22 @@ impl std::fmt::Debug for Derived {
 
 impl Mesh {
     /// Build a mesh from in-memory arrays (`f32` or `f64` coordinates, 0-based vertex ids).
-    /// Validates, orients, builds adjacency and the boundary BVH. No fields yet: add them
-    /// with [`Mesh::add_point_field`] / [`Mesh::add_cell_field`].
+    /// Validates, orients (either vertex order is accepted) and builds the face adjacency;
+    /// the entry structures the walk needs are built on first use. No fields yet: add them
+    /// with [`Mesh::add_point_field`] / [`Mesh::add_cell_field`] (replace one with the same
+    /// name to swap a time step's values).
+    ///
+    /// ```
+    /// use tetcast::Mesh;
+    /// // Two tets sharing the face (1, 2, 3).
+    /// let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
+    ///               [1.0, 1.0, 1.0]];
+    /// let mut mesh = Mesh::from_arrays(&points, &[[0, 1, 2, 3], [1, 2, 3, 4]])?;
+    /// assert_eq!(mesh.adjacency().boundary.len(), 6); // 8 faces, one shared
+    /// mesh.add_cell_field("pressure", 1, &[1.5, 2.5])?;
+    /// assert!(Mesh::from_arrays(&points, &[[0, 1, 2, 9]]).is_err()); // vertex 9 is missing
+    /// # Ok::<(), tetcast::Error>(())
+    /// ```
     pub fn from_arrays<R: Real>(points: &[[R; 3]], tets: &[[u32; 4]]) -> Result<Mesh> {
         let pts: Vec<DVec3> = points
             .par_iter()
@@ -501,7 +516,7 @@ impl Mesh {
         Ok(())
     }
 
-    /// Orientation, volumes, adjacency and BVH of arrays that passed [`Self::check_input`].
+    /// Orientation, volumes and adjacency of arrays that passed [`Self::check_input`].
     /// `ids` maps tet and point ids back to input ids (`tet_old_of_new`, `point_old_of_new`)
     /// when the arrays were permuted, so that messages and the report name input ids.
     pub(crate) fn build_checked(

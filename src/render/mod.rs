@@ -3,8 +3,9 @@
 //! - [`shade_ray`] ([`shade`]): one ray through any [`RaySource`] into the per-ray
 //!   integrator of the scene's [`Compositing`] — the seam every image driver uses;
 //! - [`tiles`]: the tile driver (every pixel centre, in parallel over tiles);
-//! - [`render`] / [`render_with`] (tet meshes) and [`render_volume`] (regular grids): a
-//!   whole frame, with the checks it needs first ([`checks`]);
+//! - [`render`]: a whole frame of anything [`Renderable`] (a mesh, a prepared tracer, a
+//!   regular grid, a mesh spread over ranks), with the checks it needs first ([`checks`]);
+//!   [`render_source`]: the same for any [`RaySource`];
 //! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing;
 //! - [`overlay`]: the figure's legend, axes triad and title drawn on the finished image
 //!   (the outline is an occluder, [`occlusion::OutlineLines`]).
@@ -68,6 +69,21 @@ pub struct RenderOptions<'a> {
     /// ([`DepthImage`]; the camera's size). The image is then the volume in front of it
     /// (transparent where nothing is in front), to be composited over that pass.
     pub depth_in: Option<&'a DepthImage>,
+    /// Empty-space skipping ([`Skipping::On`] by default): cells (or grid bricks) whose
+    /// values the transfer function makes transparent are crossed without integrating,
+    /// where the compositing scheme allows it. The image is the same either way; `Off` is
+    /// for measuring what skipping saves.
+    pub skipping: Skipping,
+}
+
+/// Whether a render skips empty space ([`RenderOptions::skipping`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Skipping {
+    /// Skip what the transfer function makes transparent (default).
+    #[default]
+    On,
+    /// Integrate every cell or step.
+    Off,
 }
 
 /// A rendered image and what it took.
@@ -160,11 +176,74 @@ pub fn check_non_finite(
     )))
 }
 
-/// Render `scene` on `mesh`.
-pub fn render(mesh: &Mesh, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
-    let s = scene_scalars(mesh, scene)?;
-    let tracer = frame_tracer(mesh, s.scalars(), &scene.camera)?;
-    render_with(&tracer, scene, opts)
+/// What [`render`] draws: a tet [`Mesh`], a [`Tracer`] prepared for one (reuse it across
+/// frames when only the camera changes), a regular grid ([`crate::grid::Volume`]), or a
+/// mesh spread over ranks ([`crate::distributed::Distributed`]).
+pub trait Renderable {
+    /// What a render gives: a [`RenderOutput`], or for a distributed render each rank's
+    /// share of it.
+    type Output;
+    /// Render `scene` (already checked by [`render`]) with `opts`.
+    fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<Self::Output>;
+}
+
+/// Render `scene` on `data` (see [`Renderable`]): the one entry of every render. The scene
+/// is checked first ([`Scene::check`]). A transfer function still to be fitted
+/// ([`Scene::fit`]) is fitted to the range of the scene's field; the scene's figure is
+/// drawn (the outline of the data's box by the rays, the legend, axes and title on the
+/// finished image, [`overlay::apply`]).
+///
+/// ```
+/// use tetcast::{Mesh, camera::{Camera, Projection}};
+/// use tetcast::transfer::{OpacityModel, TransferFunction};
+/// use tetcast::render::{render, RenderOptions};
+/// use tetcast::scene::Scene;
+/// use tetcast::glam::DVec3;
+///
+/// let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+/// let mut mesh = Mesh::from_arrays(&points, &[[0, 1, 2, 3]])?;
+/// mesh.add_point_field("f", 1, &[0.0, 1.0, 0.5, 0.2])?;
+/// let camera = Camera::new(DVec3::splat(2.0), DVec3::ZERO, DVec3::Z,
+///                          Projection::Perspective { fov_y_deg: 40.0 }, 32, 24)?;
+/// // (s, r, g, b, a) control points; opacity per unit distance 0.5 of the mesh's units
+/// let points = [[0.0, 0.0, 0.0, 1.0, 0.0], [1.0, 1.0, 0.0, 0.0, 0.8]];
+/// let tf = TransferFunction::from_points(&points, 0.5, OpacityModel::Slab, "transfer_function")?;
+/// let scene = Scene::builder(camera, "f", tf).build()?;
+/// let out = render(&mesh, &scene, &RenderOptions::default())?;
+/// assert_eq!((out.image.width, out.image.height), (32, 24));
+/// assert!(out.image.pixels.iter().any(|p| p[3] > 0.0)); // the tet is in view
+/// # Ok::<(), tetcast::Error>(())
+/// ```
+pub fn render<D: Renderable + ?Sized>(
+    data: &D,
+    scene: &Scene,
+    opts: &RenderOptions,
+) -> Result<D::Output> {
+    scene.check()?;
+    data.render_checked(scene, opts)
+}
+
+impl Renderable for Mesh {
+    type Output = RenderOutput;
+    fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+        let s = scene_scalars(self, scene)?;
+        let tracer = frame_tracer(self, s.scalars(), &scene.camera)?;
+        tracer.render_checked(scene, opts)
+    }
+}
+
+impl Renderable for Tracer<'_> {
+    type Output = RenderOutput;
+    fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+        let figure = FigureData::of_mesh(self.mesh(), scene);
+        let over = FrameOverrides {
+            figure: Some(&figure),
+            ..Default::default()
+        };
+        prepare_frame(self, scene, opts, &over, |frame, scene| {
+            drive(frame, scene, opts, &figure)
+        })
+    }
 }
 
 /// A tracer prepared for one frame of `camera`: the perspective eye located in its tet (rays
@@ -212,22 +291,7 @@ impl FigureData {
     }
 }
 
-/// Render with a prepared tracer (reuse it across frames when only the camera changes). A
-/// transfer function still to be fitted ([`Scene::fit`]) is fitted to the range of the
-/// scene's field. The scene's figure is drawn: the outline of the mesh's box by the rays,
-/// the legend, axes and title on the finished image ([`overlay::apply`]).
-pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
-    let figure = FigureData::of_mesh(tracer.mesh(), scene);
-    let over = FrameOverrides {
-        figure: Some(&figure),
-        ..Default::default()
-    };
-    prepare_frame(tracer, scene, opts, &over, |frame, scene| {
-        drive(frame, scene, opts, &figure)
-    })
-}
-
-/// The frame of `scene` on `tracer` as [`render_with`] prepares it (transfer function
+/// The frame of `scene` on `tracer` as [`Renderable`] for a tracer prepares it (transfer function
 /// fitted to the field's range, the Riemann step checked, gradients, occluders, the
 /// outline's box as an occluder), handed to `f` with the fitted scene; `over` replaces
 /// what a distributed render computes over all ranks.
@@ -304,53 +368,50 @@ pub(crate) struct FrameOverrides<'a> {
     pub gradients: Option<&'a Gradients>,
 }
 
-/// Render any [`RaySource`] (tet walker or grid marcher) with `compositing` over the
-/// scene's camera, through the scene's image driver (the tile driver, or adaptive
-/// sampling). `grads` is needed when the scheme shades or has surfaces; `regions` gives
-/// each cell's region for adaptive sampling (`None`: one region).
-pub fn render_source<Src: RaySource>(
-    src: &Src,
-    grads: Option<&dyn GradientField>,
-    regions: Option<&[u32]>,
-    scene: &Scene,
-    compositing: &Compositing,
-    opts: &RenderOptions,
-) -> Result<RenderOutput> {
-    render_source_in(
-        src,
-        &FigureData::default(),
-        grads,
-        regions,
-        scene,
-        compositing,
-        opts,
-    )
+/// What a [`RaySource`] brings to [`render_source`] besides its rays; the default is
+/// nothing (no gradients, one region, no outline).
+#[derive(Clone, Copy, Default)]
+pub struct SourceData<'a> {
+    /// The field's gradients: needed when the scheme shades or has surfaces.
+    pub gradients: Option<&'a dyn GradientField>,
+    /// Each cell's region, for adaptive sampling (`None`: one region).
+    pub regions: Option<&'a [u32]>,
+    /// What the scene's figure needs of the data: its box for the outline (drawn by the
+    /// rays, an occluder) and the legend's title.
+    pub figure: Option<&'a FigureData>,
 }
 
-/// [`render_source`] with what the scene's figure needs of the data (`figure`): the
-/// outline of its box is drawn by the rays (an occluder), and the legend, axes and title of
-/// the scene's figure on the finished image ([`overlay::apply`]; the refinement callback's
-/// images are without them).
-pub fn render_source_in<Src: RaySource>(
+/// The lower-level entry: render any [`RaySource`] (a tet walker, a grid marcher, or a
+/// caller's own) with the scene's compositing and camera, through the scene's image driver
+/// (the tile driver, or adaptive sampling); the scene's figure is drawn
+/// ([`overlay::apply`]; the refinement callback's images are without it). The scene is
+/// checked first; its transfer function is used as it is (not fitted).
+pub fn render_source<Src: RaySource>(
     src: &Src,
-    figure: &FigureData,
-    grads: Option<&dyn GradientField>,
-    regions: Option<&[u32]>,
+    data: &SourceData,
     scene: &Scene,
-    compositing: &Compositing,
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
+    scene.check()?;
+    let no_figure = FigureData::default();
+    let figure = data.figure.unwrap_or(&no_figure);
     frame_source(
         src,
         figure,
-        grads,
-        regions,
+        data.gradients,
+        data.regions,
         scene,
-        compositing,
+        &scene.compositing(),
         opts,
         None,
         |frame, scene| drive(frame, scene, opts, figure),
     )
+}
+
+/// Deprecated spelling of [`render`] on a [`Tracer`], kept while its callers move.
+#[doc(hidden)]
+pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+    render(tracer, scene, opts)
 }
 
 /// The frame's image driver: the tile loop, or adaptive sampling; then the figure's
@@ -398,9 +459,18 @@ fn frame_source<Src: RaySource, R>(
     // Empty-space skipping: only the exact DVR integrator uses it (the other schemes see
     // every segment, and the surfaces' volume is shaded).
     let tf = &scene.transfer_function;
-    let transparent = match compositing {
-        Compositing::Dvr { .. } => src.transparent_cells(&tf.transparent_ranges()),
-        _ => None,
+    let transparent = match (compositing, opts.skipping) {
+        (Compositing::Dvr { .. }, Skipping::On) => src.transparent_cells(&tf.transparent_ranges()),
+        (Compositing::Dvr { .. }, Skipping::Off)
+        | (
+            Compositing::DvrBackToFront
+            | Compositing::DvrRiemann { .. }
+            | Compositing::Surfaces { .. }
+            | Compositing::Mip
+            | Compositing::Average
+            | Compositing::Xray,
+            _,
+        ) => None,
     };
     let setup = PixelSetup {
         compositing,

@@ -2,8 +2,10 @@
 //!
 //! Made from a JSON scene file ([`Scene::from_file`], [`Scene::from_json_str`]; the schema is
 //! [`mod@file`]) or in memory with [`SceneBuilder`] (what solvers and bindings use). Both check
-//! the same rules, so a `Scene` is always valid; errors name the JSON path of what is wrong
-//! (`camera.fov_y_deg`, `isosurfaces[2].opacity`), also for a scene built in memory.
+//! the same rules ([`Scene::check`]); errors name the JSON path of what is wrong
+//! (`camera.fov_y_deg`, `isosurfaces[2].opacity`), also for a scene built in memory. The
+//! fields are public data: a scene changed after it was made is checked again by every
+//! render.
 //!
 //! ```json
 //! {
@@ -118,7 +120,9 @@ impl Default for AdaptiveSampling {
 /// Largest `sampling.initial_spacing`, in pixels.
 pub const MAX_INITIAL_SPACING: u32 = 64;
 
-/// A validated scene.
+/// A scene: what to draw and how. Made checked (from a file or [`SceneBuilder`]); every
+/// render checks it again ([`Scene::check`]), so changing a field afterwards cannot get an
+/// invalid scene drawn.
 #[derive(Debug, Clone)]
 pub struct Scene {
     /// The camera, including the image size.
@@ -210,6 +214,26 @@ impl SceneSurface {
 impl Scene {
     /// A builder for a scene made in memory: the camera (with the image size), the field's
     /// name and the transfer function; everything else has the scene file's defaults.
+    /// [`SceneBuilder::build`] checks it by the scene file's rules.
+    ///
+    /// ```
+    /// use tetcast::camera::{Camera, Projection};
+    /// use tetcast::glam::DVec3;
+    /// use tetcast::scene::{Mode, Scene};
+    /// use tetcast::transfer::{OpacityModel, TransferFunction};
+    ///
+    /// let camera = Camera::new(DVec3::new(3.0, 2.0, 2.0), DVec3::ZERO, DVec3::Z,
+    ///                          Projection::Orthographic { height: 2.5 }, 320, 240)?;
+    /// let tf = TransferFunction::from_points(
+    ///     &[[0.0, 0.2, 0.2, 1.0, 0.0], [1.0, 1.0, 0.3, 0.1, 1.0]], 1.0, OpacityModel::Slab,
+    ///     "transfer_function")?;
+    /// let scene = Scene::builder(camera, "temperature", tf.clone()).mode(Mode::Mip).build()?;
+    /// assert_eq!((scene.width(), scene.height()), (320, 240));
+    /// // The same rules as a scene file, with the same JSON paths in the message:
+    /// let err = Scene::builder(camera, "temperature", tf).early_termination(0.0).build();
+    /// assert!(err.unwrap_err().to_string().contains("early_termination"));
+    /// # Ok::<(), tetcast::Error>(())
+    /// ```
     pub fn builder(
         camera: Camera,
         field: impl Into<String>,
@@ -304,6 +328,15 @@ impl Scene {
             Mode::Average => Compositing::Average,
             Mode::Xray => Compositing::Xray,
         }
+    }
+
+    /// Check every rule a scene file's values obey (errors name the JSON path the value
+    /// has in a scene file). A scene from a file or from [`SceneBuilder::build`] passes;
+    /// its fields are plain data that a caller may change afterwards, so
+    /// [`crate::render::render`] checks again before it draws (a few hundred nanoseconds).
+    pub fn check(&self) -> Result<()> {
+        check_options(self)?;
+        check_combination(self)
     }
 
     /// Image width in pixels.
@@ -428,10 +461,8 @@ impl SceneBuilder {
     /// Check the scene (every rule of the scene file that is not about its syntax; errors
     /// name the JSON path the value has in a scene file) and return it.
     pub fn build(self) -> Result<Scene> {
-        let s = self.scene;
-        check_options(&s)?;
-        check_combination(&s)?;
-        Ok(s)
+        self.scene.check()?;
+        Ok(self.scene)
     }
 }
 
