@@ -105,9 +105,8 @@ fn skipping_changes_nothing() {
             let mask = tracer.transparent_cells(&ranges);
             let n = mask.as_ref().map_or(0, |m| m.count());
             skipped_any[k] |= n > mesh.num_tets() / 10;
-            let with = render_source(&tracer, None, None, &sc, &sc.compositing(), &opts).unwrap();
-            let without =
-                render_source(&NoSkip(&tracer), None, None, &sc, &sc.compositing(), &opts).unwrap();
+            let with = render_source(&tracer, &Default::default(), &sc, &opts).unwrap();
+            let without = render_source(&NoSkip(&tracer), &Default::default(), &sc, &opts).unwrap();
             let d = max_channel_diff(&with.image, &without.image);
             assert!(d <= 1e-12, "field {field}, camera {cam}: differs by {d}");
             let covered = without.image.pixels.iter().filter(|p| p[3] > 0.01).count();

@@ -217,11 +217,8 @@ fn skipping_is_exact_for_any_brick_and_degenerate_rays() {
                 o.skipping = true;
                 let on = Marcher::new(&vol, o, Some(&sc.transfer_function)).unwrap();
                 let a =
-                    tetcast::render::render_source(&off, None, None, &sc, &sc.compositing(), &RO)
-                        .unwrap();
-                let b =
-                    tetcast::render::render_source(&on, None, None, &sc, &sc.compositing(), &RO)
-                        .unwrap();
+                    tetcast::render::render_source(&off, &Default::default(), &sc, &RO).unwrap();
+                let b = tetcast::render::render_source(&on, &Default::default(), &sc, &RO).unwrap();
                 assert!(
                     a.image.pixels == b.image.pixels,
                     "brick {brick}, step {step}, camera {cam}"
