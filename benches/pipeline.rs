@@ -16,7 +16,7 @@
 //!   rayon threads and on one (throughput: rays).
 //!
 //! Everything but `frame/…` runs on one thread, so the numbers are per core. Meshes come from
-//! `meshes/` or `tetcast::generate`; nothing is downloaded.
+//! `meshes/` or `tetcast::mesh::generate`; nothing is downloaded.
 //!
 //! `cargo bench --bench pipeline`, or with a filter: `cargo bench --bench pipeline -- walk/`.
 
@@ -27,8 +27,8 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, SamplingMode, Throughput};
 use tetcast::camera::Camera;
-use tetcast::generate::{jittered_grid, GridSpec};
 use tetcast::integrate::{Counter, ExactDvr, Flow, Recorder, Segment, SegmentSink};
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::mesh::topology::build_adjacency;
 use tetcast::mesh::Association;
 use tetcast::render::{frame_tracer, render, scene_scalars, RenderOptions};

@@ -1,8 +1,8 @@
 //! Trace a generated jittered grid sequentially (one thread) and print timings; for
 //! instruction counts under callgrind. `cargo run --release --example quick_bench -- TETS SIZE walk|dvr`
 
-use tetcast::generate::{jittered_grid, GridSpec};
 use tetcast::integrate::{Counter, ExactDvr};
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::scene::Scene;
 use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
 use tetcast::Mesh;

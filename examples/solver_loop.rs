@@ -4,7 +4,7 @@
 //! `cargo run --release --example solver_loop` writes `solver_frame_*.png` in the current
 //! directory.
 
-use tetcast::generate::{jittered_grid, GridSpec};
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;

@@ -27,8 +27,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let size: u32 = a[4].parse()?;
     let frames: usize = a.get(5).map(|s| s.parse()).transpose()?.unwrap_or(3);
     let mesh = match a[1].strip_prefix("gen:") {
-        Some(n) => Mesh::from_raw(tetcast::generate::jittered_grid(
-            &tetcast::generate::GridSpec::with_tets(n.parse()?),
+        Some(n) => Mesh::from_raw(tetcast::mesh::generate::jittered_grid(
+            &tetcast::mesh::generate::GridSpec::with_tets(n.parse()?),
         )?)?,
         None => Mesh::from_raw_reordered(tetcast::io::read_mesh(Path::new(&a[1]))?)?.0,
     };

@@ -9,7 +9,8 @@
 //! integrated exactly under the emission–absorption model.
 //!
 //! The modules, each depending only on those before it (the map: `docs/architecture.md`):
-//! [`base`] (errors, budget, rays, cameras, transfer functions, images) → [`mesh`] (raw data,
+//! `base` (errors, budget, rays, cameras, transfer functions, images; its modules are at the
+//! root: [`camera`], [`transfer`], [`image`], …) → [`mesh`] (raw data,
 //! cells, the validated mesh) and [`integrate`] (segments and the per-ray integrators) →
 //! [`traverse`] (the walk) → [`grid`] (regular volumes); [`surface`] (opaque triangle
 //! surfaces: BVH, watertight ray–triangle test) → [`io`] (readers and writers) →
@@ -39,7 +40,7 @@
 #![forbid(unsafe_code)]
 #![deny(rustdoc::broken_intra_doc_links)]
 
-pub mod base;
+mod base;
 pub mod distributed;
 pub mod grid;
 pub mod integrate;
@@ -51,15 +52,8 @@ pub mod surface;
 pub mod traverse;
 
 pub use base::error::{Error, Location, Result};
-pub use base::{budget, camera, error, transfer};
+pub use base::{budget, camera, colormap, image, orbit, palette, ray, text, transfer};
 /// The vector types of the API (`DVec3` points and directions), re-exported so that callers
 /// use the same version.
 pub use glam;
-pub use mesh::generate;
-
-/// Images: the type and its encodings ([`base::image`]), and writing them to files.
-pub mod image {
-    pub use crate::base::image::*;
-    pub use crate::io::image_files::write_npy_f32;
-}
 pub use mesh::Mesh;

@@ -5,17 +5,18 @@ mod common;
 
 use common::{kuhn_grid_at, lin_field};
 use glam::{DMat3, DVec3};
-use tetcast::generate::{jittered_grid, GridSpec};
 use tetcast::grid::compare::diff_images;
 use tetcast::grid::march::{MarchOptions, Marcher};
+use tetcast::grid::Interpolation;
 use tetcast::grid::{
     resample_field, GridGeometry, GridGradients, ResampleOptions, Resolution, Volume,
 };
 use tetcast::integrate::composite::GradientField;
 use tetcast::integrate::Recorder;
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::mesh::Component;
 use tetcast::render::{render, render_volume, RenderOptions};
-use tetcast::scene::{Interpolation, Scene};
+use tetcast::scene::Scene;
 use tetcast::traverse::{Ray, RaySource, TraceStats};
 use tetcast::Mesh;
 

@@ -32,7 +32,8 @@ fn scene_with(camera: &str, w: u32, h: u32, extra: &str) -> String {
 
 fn cube(tets: usize) -> Mesh {
     let raw =
-        tetcast::generate::jittered_grid(&tetcast::generate::GridSpec::with_tets(tets)).unwrap();
+        tetcast::mesh::generate::jittered_grid(&tetcast::mesh::generate::GridSpec::with_tets(tets))
+            .unwrap();
     Mesh::from_raw_reordered(raw).unwrap().0
 }
 

@@ -3,7 +3,7 @@
 mod common;
 
 use common::images::assert_same_image;
-use tetcast::generate::{jittered_grid, GridSpec};
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;

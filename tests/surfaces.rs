@@ -240,7 +240,7 @@ fn compare(
     c: &Case,
     scene: &Scene,
     tf: &OracleTf,
-    got: &tetcast::base::image::Image,
+    got: &tetcast::image::Image,
 ) -> (f64, usize, usize) {
     let (mut worst, mut skipped, mut on_surface) = (0.0f64, 0, 0);
     for r in 0..scene.height() {

@@ -281,7 +281,7 @@ unsafe fn field_values<'a, R>(
     if components == 0 {
         return Err(Failure::invalid(format!(
             "{association} field '{}': components must be at least 1",
-            tetcast::base::text::short(name)
+            tetcast::text::short(name)
         )));
     }
     let count = tuples(mesh, association);
@@ -289,7 +289,7 @@ unsafe fn field_values<'a, R>(
     if need != Some(n_values) {
         return Err(Failure::invalid(format!(
             "{association} field '{}': {n_values} values given, the mesh's {count} {association}s x {components} component{} need {}",
-            tetcast::base::text::short(name),
+            tetcast::text::short(name),
             if components == 1 { "" } else { "s" },
             need.map_or_else(|| "more than memory holds".to_string(), |n| n.to_string()),
         )));

@@ -77,7 +77,7 @@ fn panic_err(p: Box<dyn std::any::Any + Send>) -> PyErr {
         .unwrap_or_else(|| "unknown".into());
     PyRuntimeError::new_err(format!(
         "internal error in tetcast (please report it): {}",
-        tetcast::base::text::one_line(&what)
+        tetcast::text::one_line(&what)
     ))
 }
 
@@ -99,7 +99,7 @@ fn assoc_of(s: &str) -> PyResult<Association> {
         "cell" => Ok(Association::Cell),
         _ => Err(value_err(format!(
             "association {}: expected \"point\" or \"cell\"",
-            tetcast::base::text::q(s)
+            tetcast::text::q(s)
         ))),
     }
 }
@@ -411,7 +411,7 @@ impl NativeMesh {
             if vals.len() != types.len() * k1 {
                 return Err(py_err(Error::Field(format!(
                     "cell field '{}': {} values given, expected {} cells x {k} components = {}",
-                    tetcast::base::text::one_line(name),
+                    tetcast::text::one_line(name),
                     vals.len(),
                     types.len(),
                     types.len() * k1
@@ -480,7 +480,7 @@ impl NativeMesh {
             .ok_or_else(|| {
                 py_err(self.mesh.field(name).err().unwrap_or(Error::Field(format!(
                     "no {assoc} field named '{}'",
-                    tetcast::base::text::one_line(name)
+                    tetcast::text::one_line(name)
                 ))))
             })?;
         let counts = self.mesh.input_counts();
@@ -573,7 +573,7 @@ impl NativeMesh {
             None => View::default(),
         };
         if let Some((w, h)) = size {
-            let max = tetcast::scene::MAX_IMAGE_SIDE;
+            let max = tetcast::camera::MAX_IMAGE_SIDE;
             if w == 0 || h == 0 || w > max || h > max {
                 return Err(value_err(format!(
                     "size {w}x{h}: give 1 to {max} pixels per side"
@@ -772,7 +772,7 @@ struct PyComm {
 fn comm_err(what: &str, e: PyErr) -> Error {
     Error::Unsupported(format!(
         "the communicator's {what} failed: {}",
-        tetcast::base::text::one_line(&e.to_string())
+        tetcast::text::one_line(&e.to_string())
     ))
 }
 
@@ -926,7 +926,7 @@ fn check_scene(json: &str) -> PyResult<()> {
 /// The colour-map presets.
 #[pyfunction]
 fn colormaps() -> Vec<String> {
-    tetcast::base::colormap::PRESETS
+    tetcast::colormap::PRESETS
         .iter()
         .map(|s| s.to_string())
         .collect()
@@ -942,7 +942,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
     m.add_function(wrap_pyfunction!(colormaps, m)?)?;
     m.add_function(wrap_pyfunction!(render_distributed, m)?)?;
-    m.add("MAX_IMAGE_SIDE", tetcast::scene::MAX_IMAGE_SIDE)?;
+    m.add("MAX_IMAGE_SIDE", tetcast::camera::MAX_IMAGE_SIDE)?;
     m.add("CONSTANT_FIELD", CONSTANT_FIELD)?;
     Ok(())
 }

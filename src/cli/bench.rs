@@ -109,10 +109,12 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             let n: usize = n.parse().map_err(|_| {
                 tetcast::Error::Unsupported(format!(
                     "'{}': expected gen:N with N a number of tets",
-                    tetcast::base::text::short(&a.mesh)
+                    tetcast::text::short(&a.mesh)
                 ))
             })?;
-            tetcast::generate::jittered_grid(&tetcast::generate::GridSpec::with_tets(n))?
+            tetcast::mesh::generate::jittered_grid(&tetcast::mesh::generate::GridSpec::with_tets(
+                n,
+            ))?
         }
         None => tetcast::io::read_mesh(std::path::Path::new(&a.mesh))?,
     };

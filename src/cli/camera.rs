@@ -1,16 +1,16 @@
 //! `render`'s camera options: absolute overrides (`--eye --target --up --fov`), moves
 //! relative to the scene's camera (`--azimuth --elevation --zoom`, see
-//! [`tetcast::base::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`,
+//! [`tetcast::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`,
 //! and animations of the frames (`.gif`, `.apng`, `.mp4` through ffmpeg).
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 use glam::DVec3;
-use tetcast::base::orbit::LookAt;
-use tetcast::base::text::{num, short, show_path};
 use tetcast::camera::Projection;
+use tetcast::orbit::LookAt;
 use tetcast::scene::auto::View;
+use tetcast::text::{num, short, show_path};
 use tetcast::{Error, Result};
 
 /// Most frames of `--orbit`.
@@ -86,11 +86,11 @@ fn finite_list(s: &str, what: &str) -> std::result::Result<DVec3, String> {
 fn parse_point(s: &str) -> std::result::Result<DVec3, String> {
     let v = finite_list(s, "a point")?;
     let m = v.abs().max_element();
-    if m > tetcast::base::ray::COORD_MAX {
+    if m > tetcast::ray::COORD_MAX {
         return Err(format!(
             "coordinate {} is outside the supported range ±{:.3e}",
             num(m),
-            tetcast::base::ray::COORD_MAX
+            tetcast::ray::COORD_MAX
         ));
     }
     Ok(v)
@@ -527,7 +527,7 @@ pub(crate) fn encode(anim: &Animation, frames: Frames) -> Result<Vec<u8>> {
     }
 }
 
-/// An animated GIF: each frame with its own palette ([`tetcast::base::palette::quantize`]),
+/// An animated GIF: each frame with its own palette ([`tetcast::palette::quantize`]),
 /// so that a colour only a few pixels have (a field's maximum) is kept.
 fn encode_gif(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
     let (w, h) = (
@@ -545,7 +545,7 @@ fn encode_gif(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> 
             if f.len() != frames.width as usize * frames.height as usize * 4 {
                 return Err("a frame of the wrong size".into());
             }
-            let p = tetcast::base::palette::quantize(&f, 256);
+            let p = tetcast::palette::quantize(&f, 256);
             let frame = gif::Frame {
                 width: w,
                 height: h,

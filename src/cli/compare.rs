@@ -249,7 +249,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         )?;
         outln!(
             "difference image {} (black 0 .. white {scale:.3e}, largest channel difference per pixel)",
-            tetcast::base::text::show_path(path)
+            tetcast::text::show_path(path)
         );
     }
     planned.outs.commit()

@@ -36,15 +36,15 @@ pub(crate) fn expand(pattern: &str, index: usize) -> Result<String, String> {
         if chars.next() != Some('d') {
             return Err(format!(
                 "{}: only %d, %Nd and %0Nd (and %% for a percent sign) may appear in an output name",
-                tetcast::base::text::q(pattern)
+                tetcast::text::q(pattern)
             ));
         }
         let w = pattern_width(&width).ok_or_else(|| {
             format!(
                 "{}: the width of %{}{}d is more than {MAX_WIDTH}",
-                tetcast::base::text::q(pattern),
+                tetcast::text::q(pattern),
                 if zero { "0" } else { "" },
-                tetcast::base::text::short(&width),
+                tetcast::text::short(&width),
             )
         })?;
         if zero {
@@ -93,7 +93,7 @@ pub(crate) fn parse_steps(s: &str) -> Result<StepRange, String> {
     let bad = || {
         format!(
             "'{}': expected START:STOP[:STRIDE] (0-based, STOP excluded) or one step number",
-            tetcast::base::text::short(s)
+            tetcast::text::short(s)
         )
     };
     let parts: Vec<&str> = s.trim().split(':').collect();

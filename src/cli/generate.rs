@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use tetcast::generate::{jittered_grid, GridSpec};
 use tetcast::io::vtu::{to_vtu_bytes, VtuEncoding};
+use tetcast::mesh::generate::{jittered_grid, GridSpec};
 
 #[derive(Debug, Args)]
 pub struct GenerateArgs {
@@ -38,7 +38,7 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     if !(0.0..0.5).contains(&a.jitter) {
         return Err(tetcast::Error::Unsupported(format!(
             "--jitter {} must be in [0, 0.5)",
-            tetcast::base::text::num(a.jitter)
+            tetcast::text::num(a.jitter)
         )));
     }
     let pvtu = a
@@ -48,7 +48,7 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     if a.pieces.is_some() != pvtu {
         return Err(tetcast::Error::Unsupported(format!(
             "{}: --pieces writes a .pvtu (with its pieces), and a .pvtu needs --pieces",
-            tetcast::base::text::show_path(&a.output)
+            tetcast::text::show_path(&a.output)
         )));
     }
     let mut outs = tetcast::io::output::Outputs::new(a.force);
@@ -68,7 +68,7 @@ pub fn run(a: GenerateArgs) -> tetcast::Result<()> {
     outs.commit()?;
     outln!(
         "{}: {} points, {} tets",
-        tetcast::base::text::show_path(&a.output),
+        tetcast::text::show_path(&a.output),
         raw.points.len(),
         raw.cells.len()
     );
@@ -101,7 +101,7 @@ fn write_pieces(
     outs.commit()?;
     outln!(
         "{}: {} pieces, {} points, {} tets",
-        tetcast::base::text::show_path(&a.output),
+        tetcast::text::show_path(&a.output),
         pieces.len(),
         mesh.points().len(),
         mesh.num_tets()

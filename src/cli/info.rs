@@ -27,10 +27,10 @@ pub struct InfoArgs {
 /// (`0.3`, not `0.30000000000000004`; `1e300`, not 301 digits).
 pub(crate) fn sig(x: f64) -> String {
     if !x.is_finite() || x == 0.0 {
-        return tetcast::base::text::num(x);
+        return tetcast::text::num(x);
     }
     let rounded: f64 = format!("{x:.6e}").parse().unwrap_or(x);
-    tetcast::base::text::num(rounded)
+    tetcast::text::num(rounded)
 }
 
 /// A point as `(x, y, z)` with [`sig`].
@@ -74,7 +74,7 @@ fn print_series(entries: &[tetcast::io::collection::CollectionStep]) {
     outln!("series      {} steps, {parts} files", entries.len());
     for (i, e) in entries.iter().enumerate().take(LIST_HEAD) {
         let files = summarise(
-            e.files.iter().map(|f| tetcast::base::text::show_path(f)),
+            e.files.iter().map(|f| tetcast::text::show_path(f)),
             FILES_HEAD,
         );
         let count = if e.files.len() > 1 {
@@ -159,7 +159,7 @@ fn grid_info(a: &InfoArgs) -> tetcast::Result<()> {
     let (lo, hi) = geo.bounds();
     let sp = geo.spacing();
     let o = geo.origin();
-    outln!("file        {}", tetcast::base::text::show_path(&a.mesh));
+    outln!("file        {}", tetcast::text::show_path(&a.mesh));
     outln!(
         "grid        {nx} x {ny} x {nz} points ({} cells)",
         (nx - 1) * (ny - 1) * (nz - 1)
@@ -173,7 +173,7 @@ fn grid_info(a: &InfoArgs) -> tetcast::Result<()> {
         let nan = arr.values.iter().filter(|v| !v.is_finite()).count();
         outln!(
             "field       {} (point, {} comp.): {} [{r0:.6e}, {r1:.6e}]{}",
-            tetcast::base::text::short(&f.name),
+            tetcast::text::short(&f.name),
             arr.components,
             if arr.components == 1 {
                 "range"
@@ -240,7 +240,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     let load_s = t0.elapsed().as_secs_f64();
     let r = mesh.report();
     let (lo, hi) = mesh.bounds();
-    outln!("file        {}", tetcast::base::text::show_path(&a.mesh));
+    outln!("file        {}", tetcast::text::show_path(&a.mesh));
     if let Some(s) = &steps {
         outln!(
             "time steps  {} (t = {}); fields of step {} (t = {})",
@@ -252,7 +252,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
     } else if let Some(i) = a.time_step.filter(|&i| i > 0) {
         return Err(tetcast::Error::Unsupported(format!(
             "--time-step {i}: {} has no time steps",
-            tetcast::base::text::show_path(&a.mesh)
+            tetcast::text::show_path(&a.mesh)
         )));
     }
     outln!("points      {}", mesh.points().len());
@@ -305,7 +305,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
         });
         outln!(
             "field       {} ({}, {} comp.): {what} [{a0:.6e}, {a1:.6e}]{nan}",
-            tetcast::base::text::short(&f.name),
+            tetcast::text::short(&f.name),
             f.association,
             f.components
         );
@@ -343,7 +343,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
             Err(e) => {
                 return Err(tetcast::Error::Mesh(format!(
                     "{}: sanity check failed: {e}",
-                    tetcast::base::text::show_path(&a.mesh)
+                    tetcast::text::show_path(&a.mesh)
                 )))
             }
         }

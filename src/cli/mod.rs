@@ -54,7 +54,7 @@ mod render;
 mod scene;
 
 use clap::{Parser, Subcommand};
-use tetcast::base::text::show_path;
+use tetcast::text::show_path;
 
 /// Direct volume rendering of tetrahedral meshes by ray casting.
 #[derive(Debug, Parser)]
@@ -73,12 +73,10 @@ pub(crate) const MAX_THREADS: usize = 1024;
 
 /// `--threads N`: 1 to [`MAX_THREADS`].
 pub(crate) fn parse_threads(s: &str) -> Result<usize, String> {
-    let n: usize = s.trim().parse().map_err(|_| {
-        format!(
-            "'{}' is not a number of threads",
-            tetcast::base::text::short(s)
-        )
-    })?;
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{}' is not a number of threads", tetcast::text::short(s)))?;
     if n == 0 || n > MAX_THREADS {
         return Err(format!("{n} threads: give 1 to {MAX_THREADS}"));
     }
@@ -98,9 +96,9 @@ pub(crate) fn parse_field(s: &str) -> Result<String, String> {
 pub(crate) fn parse_colormap(s: &str) -> Result<String, String> {
     match tetcast::scene::auto::ColormapChoice::parse(s) {
         tetcast::scene::auto::ColormapChoice::Preset(p)
-            if tetcast::base::colormap::preset(&p).is_none() =>
+            if tetcast::colormap::preset(&p).is_none() =>
         {
-            Err(tetcast::base::colormap::unknown_preset_message(&p))
+            Err(tetcast::colormap::unknown_preset_message(&p))
         }
         _ => Ok(s.to_string()),
     }
@@ -165,7 +163,7 @@ fn clap_one_line(text: &str) -> String {
 
 /// An error message as it is printed: one line, at most about 2000 characters.
 fn printable(msg: &str) -> String {
-    let s = tetcast::base::text::one_line(msg);
+    let s = tetcast::text::one_line(msg);
     if s.chars().count() <= 2000 {
         return s;
     }

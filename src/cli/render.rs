@@ -22,7 +22,7 @@ use tetcast::{Error, Mesh, Result};
 
 use super::camera::{Animation, CameraArgs, FramePlan, Frames};
 use super::frames::{frame_path, has_pattern, parse_steps, StepRange};
-use tetcast::base::orbit::LookAt;
+use tetcast::orbit::LookAt;
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -162,7 +162,7 @@ fn six(s: &str, what: &str) -> std::result::Result<[f64; 6], String> {
     if parts.len() != 6 {
         return Err(format!(
             "'{}': expected {what} (six numbers separated by commas)",
-            tetcast::base::text::short(s)
+            tetcast::text::short(s)
         ));
     }
     let mut out = [0.0; 6];
@@ -170,8 +170,8 @@ fn six(s: &str, what: &str) -> std::result::Result<[f64; 6], String> {
         let v: f64 = p
             .trim()
             .parse()
-            .map_err(|_| format!("'{}' is not a number", tetcast::base::text::short(p)))?;
-        if let Some(problem) = tetcast::base::ray::coordinate_problem(v) {
+            .map_err(|_| format!("'{}' is not a number", tetcast::text::short(p)))?;
+        if let Some(problem) = tetcast::ray::coordinate_problem(v) {
             return Err(problem);
         }
         *o = v;
@@ -196,8 +196,8 @@ fn parse_crop(s: &str) -> std::result::Result<tetcast::scene::CropBox, String> {
     if let Some(a) = (0..3).find(|&a| v[a] >= v[a + 3]) {
         return Err(format!(
             "the minimum {} must be below the maximum {} on axis {a}",
-            tetcast::base::text::num(v[a]),
-            tetcast::base::text::num(v[a + 3])
+            tetcast::text::num(v[a]),
+            tetcast::text::num(v[a + 3])
         ));
     }
     Ok(tetcast::scene::CropBox {
@@ -210,21 +210,16 @@ fn parse_filter(s: &str) -> std::result::Result<tetcast::camera::PixelFilter, St
     match s {
         "box" => Ok(tetcast::camera::PixelFilter::Box),
         "tent" => Ok(tetcast::camera::PixelFilter::Tent),
-        _ => Err(format!(
-            "'{}': give box or tent",
-            tetcast::base::text::short(s)
-        )),
+        _ => Err(format!("'{}': give box or tent", tetcast::text::short(s))),
     }
 }
 
 fn parse_spp(s: &str) -> std::result::Result<u32, String> {
     let max = tetcast::scene::MAX_SAMPLES_PER_PIXEL;
-    let n: u32 = s.trim().parse().map_err(|_| {
-        format!(
-            "'{}' is not a number of rays",
-            tetcast::base::text::short(s)
-        )
-    })?;
+    let n: u32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{}' is not a number of rays", tetcast::text::short(s)))?;
     let m = (n as f64).sqrt().round() as u32;
     if n == 0 || n > max || m * m != n {
         return Err(format!(
@@ -238,13 +233,13 @@ pub(crate) fn parse_tolerance(s: &str) -> std::result::Result<f64, String> {
     let v: f64 = s.trim().parse().map_err(|_| {
         format!(
             "'{}' is not a tolerance (a number from 0 to 1)",
-            tetcast::base::text::short(s)
+            tetcast::text::short(s)
         )
     })?;
     if !(0.0..=1.0).contains(&v) {
         return Err(format!(
             "tolerance {}: give 0 to 1 (a difference of premultiplied colour)",
-            tetcast::base::text::num(v)
+            tetcast::text::num(v)
         ));
     }
     Ok(v)
@@ -272,7 +267,7 @@ pub(crate) fn sampling_override(scene: &mut Scene, adaptive: Option<f64>, progre
 }
 
 pub(crate) fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
-    let q = tetcast::base::text::short(s);
+    let q = tetcast::text::short(s);
     let (a, b) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("'{q}': expected WIDTHxHEIGHT, e.g. 512x512"))?;
@@ -280,11 +275,11 @@ pub(crate) fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
         let v: u64 = t
             .trim()
             .parse()
-            .map_err(|_| format!("'{}' is not a {what}", tetcast::base::text::short(t)))?;
-        if v == 0 || v > tetcast::scene::MAX_IMAGE_SIDE as u64 {
+            .map_err(|_| format!("'{}' is not a {what}", tetcast::text::short(t)))?;
+        if v == 0 || v > tetcast::camera::MAX_IMAGE_SIDE as u64 {
             return Err(format!(
                 "{what} {v}: give 1 to {} pixels",
-                tetcast::scene::MAX_IMAGE_SIDE
+                tetcast::camera::MAX_IMAGE_SIDE
             ));
         }
         Ok(v as u32)
@@ -393,11 +388,11 @@ pub(crate) fn auto_scene(
 }
 
 /// The preset `--colormap` names; an unknown name lists the known ones.
-fn colormap_preset(p: &str) -> Result<tetcast::base::colormap::ColorMap> {
-    tetcast::base::colormap::preset(p).ok_or_else(|| {
+fn colormap_preset(p: &str) -> Result<tetcast::colormap::ColorMap> {
+    tetcast::colormap::preset(p).ok_or_else(|| {
         Error::Unsupported(format!(
             "--colormap: {}",
-            tetcast::base::colormap::unknown_preset_message(p)
+            tetcast::colormap::unknown_preset_message(p)
         ))
     })
 }
@@ -417,10 +412,10 @@ pub(crate) fn recolor(scene: &mut Scene, colormap: &str) -> Result<()> {
     }
     let (lo, hi) = scene.transfer_function.range();
     let map = match map.domain {
-        tetcast::base::colormap::Domain::Data => map
+        tetcast::colormap::Domain::Data => map
             .rescaled(lo, hi)
             .map_err(|m| Error::Unsupported(format!("--colormap: {m}")))?,
-        tetcast::base::colormap::Domain::Unit => map,
+        tetcast::colormap::Domain::Unit => map,
     };
     let pts = map
         .color_points(lo, hi)
@@ -695,7 +690,7 @@ fn render_frame(
                 Error::Field(msg) => Error::Scene {
                     path: a.scene.clone(),
                     location: tetcast::Location::JsonPath("field".into()),
-                    message: format!("{}: {msg}", tetcast::base::text::show_path(&a.mesh)),
+                    message: format!("{}: {msg}", tetcast::text::show_path(&a.mesh)),
                 },
                 other => other,
             })?,
@@ -1028,7 +1023,7 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
     if grid_input && (series_mode || a.time_step.is_some()) {
         return Err(Error::Unsupported(format!(
             "{} is a regular grid: it has no time steps",
-            tetcast::base::text::show_path(&a.mesh)
+            tetcast::text::show_path(&a.mesh)
         )));
     }
     // Output formats and the scene file are checked before anything is read.
@@ -1042,7 +1037,7 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
     {
         return Err(Error::Unsupported(format!(
             "--exr-channels stores depth and values in an .exr output; -o {} is not one",
-            tetcast::base::text::show_path(&a.output)
+            tetcast::text::show_path(&a.output)
         )));
     }
     let frames = if series_mode {
@@ -1065,7 +1060,7 @@ fn run_in(a: RenderArgs, world: Option<&dyn tetcast::distributed::Communicator>)
                 };
                 return Err(Error::Unsupported(format!(
                     "{what} renders {n} frames, all of which would be written to {flag} {}: give a name with %d or %04d (frames/f_%04d.png){}",
-                    tetcast::base::text::show_path(p),
+                    tetcast::text::show_path(p),
                     if flag == "-o" { ", or an animation (.gif, .apng, .mp4)" } else { "" }
                 )));
             }
@@ -1202,7 +1197,7 @@ fn run_frames(
             .volume(&framed.scene.field, framed.scene.component)
             .map_err(|e| match e {
                 Error::Field(m) => {
-                    Error::Field(format!("{}: {m}", tetcast::base::text::show_path(&a.mesh)))
+                    Error::Field(format!("{}: {m}", tetcast::text::show_path(&a.mesh)))
                 }
                 other => other,
             })?;
@@ -1221,25 +1216,25 @@ fn run_frames(
             if let Some(s) = &step_note {
                 super::note(format!(
                     "tetcast: {}: time step {} of {} (t = {})",
-                    tetcast::base::text::show_path(&a.mesh),
+                    tetcast::text::show_path(&a.mesh),
                     s.index,
                     s.times.len(),
-                    tetcast::base::text::num(s.times.get(s.index).copied().unwrap_or(0.0))
+                    tetcast::text::num(s.times.get(s.index).copied().unwrap_or(0.0))
                 ));
             } else if let Some(i) = a.time_step.filter(|&i| i > 0) {
                 return Err(Error::Unsupported(format!(
                     "--time-step {i}: {} has no time steps",
-                    tetcast::base::text::show_path(&a.mesh)
+                    tetcast::text::show_path(&a.mesh)
                 )));
             }
             for w in mesh.report().warnings() {
                 super::note(format!(
                     "tetcast: warning: {}: {w}",
-                    tetcast::base::text::show_path(&a.mesh)
+                    tetcast::text::show_path(&a.mesh)
                 ));
             }
             for n in mesh.report().notes() {
-                let path = tetcast::base::text::show_path(&a.mesh);
+                let path = tetcast::text::show_path(&a.mesh);
                 super::note(format!("tetcast: note: {path}: {n}"));
             }
         }
@@ -1370,7 +1365,7 @@ fn run_series(
                     Error::Unsupported(format!(
                         "{} steps would all be written to {}: give an output name with %d or %04d (frames/f_%04d.png), an animation (.gif, .apng, .mp4), or --time-step N for one step",
                         sel.len(),
-                        tetcast::base::text::show_path(&a.output)
+                        tetcast::text::show_path(&a.output)
                     ))
                 } else {
                     e
@@ -1448,7 +1443,7 @@ fn run_series(
         if a.stats {
             outln!(
                 "step {i} (t = {}): read {:.3} s, {} {:.3} s, render {:.3} s, {} crossings, {} lost rays",
-                tetcast::base::text::num(series.times()[i]),
+                tetcast::text::num(series.times()[i]),
                 (t1 - t0).as_secs_f64(),
                 if how == StepBuild::Built { "build" } else { "field swap" },
                 (t2 - t1).as_secs_f64(),
@@ -1467,8 +1462,8 @@ fn run_series(
         super::note(format!(
             "tetcast: rendered {} steps of {} to {}: {built} meshes built, {swapped} field swaps; per step read {:.3} s, setup {:.3} s, render {:.3} s",
             sel.len(),
-            tetcast::base::text::show_path(&a.mesh),
-            tetcast::base::text::show_path(&a.output),
+            tetcast::text::show_path(&a.mesh),
+            tetcast::text::show_path(&a.output),
             read_s / n,
             setup_s / n,
             render_s / n

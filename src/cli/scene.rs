@@ -54,7 +54,7 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
     };
     let json = tetcast::scene::auto::default_scene_json(&data, &opts).map_err(|e| match e {
         tetcast::Error::Field(m) => {
-            tetcast::Error::Field(format!("{}: {m}", tetcast::base::text::show_path(&a.mesh)))
+            tetcast::Error::Field(format!("{}: {m}", tetcast::text::show_path(&a.mesh)))
         }
         other => other,
     })?;

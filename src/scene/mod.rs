@@ -38,8 +38,8 @@ use crate::integrate::shading::Shading;
 use crate::mesh::Component;
 use crate::surface::{Lighting, Surface};
 
-pub use crate::base::camera::MAX_IMAGE_SIDE;
-pub use crate::grid::Interpolation;
+use crate::base::camera::MAX_IMAGE_SIDE;
+use crate::grid::Interpolation;
 
 /// Most lights in `shading.lights` (each is evaluated at every shaded sample).
 pub const MAX_LIGHTS: usize = 16;

@@ -332,7 +332,7 @@ pub fn integrate(iv: &[Interval], tf: &OracleTf, h: f64) -> [f64; 4] {
 /// Largest per-channel difference between a rendered image and the oracle (point scalars
 /// `s` on `points`/`tets`, midpoint step 2e-4) over every pixel of `scene`.
 pub fn max_oracle_diff(
-    image: &tetcast::base::image::Image,
+    image: &tetcast::image::Image,
     scene: &tetcast::scene::Scene,
     points: &[[f64; 3]],
     tets: &[[u32; 4]],
@@ -344,7 +344,7 @@ pub fn max_oracle_diff(
 
 /// [`max_oracle_diff`] and the number of pixels with a channel off by more than `tol`.
 pub fn oracle_diff(
-    image: &tetcast::base::image::Image,
+    image: &tetcast::image::Image,
     scene: &tetcast::scene::Scene,
     points: &[[f64; 3]],
     tets: &[[u32; 4]],
