@@ -78,6 +78,8 @@ fn join(a: Payload, b: Payload) -> Option<Payload> {
         (Payload::OpticalDepth { depth: a }, Payload::OpticalDepth { depth: b }) => {
             Payload::OpticalDepth { depth: a + b }
         }
+        // An end (nothing joins it), or two schemes' payloads (one render makes one
+        // scheme's): left as they are.
         _ => return None,
     })
 }
@@ -97,16 +99,7 @@ pub fn composite(
     tf: &TransferFunction,
     frags: &[Fragment],
 ) -> PixelValue {
-    let et = match compositing {
-        Compositing::Dvr { early_termination }
-        | Compositing::DvrRiemann {
-            early_termination, ..
-        }
-        | Compositing::Surfaces {
-            early_termination, ..
-        } => *early_termination,
-        _ => 1.0,
-    };
+    let et = compositing.early_termination();
     let mut acc = Accum::default();
     let mut first_hit = f64::NAN;
     let mut mip = Mip::default();
@@ -164,11 +157,13 @@ pub fn composite(
             value: if *volume { f64::NAN } else { first_hit },
             depth: f64::NAN,
         },
-        _ => PixelValue {
-            rgba: acc.rgba(),
-            value: f64::NAN,
-            depth: f64::NAN,
-        },
+        Compositing::Dvr { .. } | Compositing::DvrBackToFront | Compositing::DvrRiemann { .. } => {
+            PixelValue {
+                rgba: acc.rgba(),
+                value: f64::NAN,
+                depth: f64::NAN,
+            }
+        }
     };
     if let Some(e) = end {
         p.rgba = composite_behind(p.rgba, e);

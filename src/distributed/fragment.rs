@@ -6,16 +6,17 @@
 //! the smallest distance ([`super::compose`]).
 //!
 //! The producer is the renderer's own per-ray seam: the ray is planned by the same code as a
-//! pixel's (clipping, occluders: `render::shade::plan_ray`), the walk is the same, and each
-//! pass gets a fresh copy of the scheme's integrator, early termination off (what lies in
-//! front on other ranks is not known here).
+//! pixel's (clipping, occluders: `render::shade::plan_ray`), the walk is the same, and the
+//! integrator is the scheme's from the same dispatch
+//! ([`PixelSetup::with_integrator`]): each pass gets a fresh copy of it, early termination
+//! off (what lies in front on other ranks is not known here). A pass's state is the
+//! integrator's [`Payload`] ([`PassState`], in `integrate::pass`).
+
+pub use crate::integrate::pass::{PassState, Payload};
 
 use crate::base::transfer::TransferFunction;
-use crate::integrate::average::{Average, Xray};
-use crate::integrate::back_to_front::BackToFront;
-use crate::integrate::compositing::{Compositing, Mapped, PixelSetup, SurfacesPixel};
-use crate::integrate::mip::Mip;
-use crate::integrate::{ExactDvr, Flow, RiemannDvr, Segment, SegmentSink};
+use crate::integrate::compositing::{PixelIntegrator, PixelSetup, Termination, WithIntegrator};
+use crate::integrate::{Flow, Segment, SegmentSink};
 use crate::render::occlusion::Occluders;
 use crate::render::shade::{plan_ray, ClipStart, Clipped, RayPlan};
 use crate::render::SubPixel;
@@ -30,50 +31,6 @@ pub struct Fragment {
     pub t_out: f64,
     /// The scheme's state of the pass.
     pub payload: Payload,
-}
-
-/// What a scheme keeps of one pass (see the module documentation for how they compose).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Payload {
-    /// DVR (exact, back to front, Riemann) and the surfaces mode: premultiplied colour, the
-    /// pass's transmittance, and its first isosurface crossing (NaN: none).
-    Colour {
-        /// Premultiplied RGB of the pass.
-        rgb: [f64; 3],
-        /// Transmittance of the pass (`α = 1 − T`).
-        transmittance: f64,
-        /// Ray distance of the first isosurface crossing (NaN: none).
-        first_hit: f64,
-    },
-    /// MIP: the largest scalar of the segments with numbers (−∞: none).
-    Max {
-        /// Largest scalar.
-        max: f64,
-        /// Whether a segment with numbers (no NaN) was seen.
-        finite: bool,
-    },
-    /// Average: `∫ s dt` and `∫ dt` over the segments with numbers, and the first scalar
-    /// seen (NaN: none; the value of a ray of total length zero).
-    Mean {
-        /// `∫ s dt`.
-        integral: f64,
-        /// `∫ dt`.
-        length: f64,
-        /// First scalar with a number.
-        first: f64,
-    },
-    /// X-ray: the pass's optical depth `∫ κ dt`.
-    OpticalDepth {
-        /// Optical depth (dimensionless).
-        depth: f64,
-    },
-    /// The ray ends here (`t_in == t_out`): an opaque surface (alpha 1), a depth input
-    /// (transparent: alpha 0) or the cap of a clipped volume. Everything behind is dropped
-    /// and this colour (premultiplied) composited behind what is in front.
-    End {
-        /// Premultiplied RGBA.
-        rgba: [f64; 4],
-    },
 }
 
 /// Numbers per fragment on the wire ([`Fragment::to_words`]): 8 × 8 bytes.
@@ -135,78 +92,6 @@ impl Fragment {
     }
 }
 
-/// An integrator whose state after one pass is a [`Payload`].
-pub trait PassState: SegmentSink {
-    /// The state of the pass.
-    fn payload(&self) -> Payload;
-}
-
-impl PassState for ExactDvr<'_> {
-    fn payload(&self) -> Payload {
-        Payload::Colour {
-            rgb: self.acc.color,
-            transmittance: self.acc.transmittance,
-            first_hit: f64::NAN,
-        }
-    }
-}
-
-impl PassState for RiemannDvr<'_> {
-    fn payload(&self) -> Payload {
-        Payload::Colour {
-            rgb: self.acc.color,
-            transmittance: self.acc.transmittance,
-            first_hit: f64::NAN,
-        }
-    }
-}
-
-impl PassState for BackToFront<'_> {
-    fn payload(&self) -> Payload {
-        let c = self.rgba();
-        Payload::Colour {
-            rgb: [c[0], c[1], c[2]],
-            transmittance: 1.0 - c[3],
-            first_hit: f64::NAN,
-        }
-    }
-}
-
-impl PassState for SurfacesPixel<'_> {
-    fn payload(&self) -> Payload {
-        Payload::Colour {
-            rgb: self.inner.acc.color,
-            transmittance: self.inner.acc.transmittance,
-            first_hit: self.inner.first_hit,
-        }
-    }
-}
-
-impl PassState for Mapped<'_, Mip> {
-    fn payload(&self) -> Payload {
-        Payload::Max {
-            max: self.inner.max,
-            finite: self.inner.finite,
-        }
-    }
-}
-
-impl PassState for Mapped<'_, Average> {
-    fn payload(&self) -> Payload {
-        Payload::Mean {
-            integral: self.inner.integral,
-            length: self.inner.length,
-            first: self.inner.first.unwrap_or(f64::NAN),
-        }
-    }
-}
-
-impl PassState for Xray<'_> {
-    fn payload(&self) -> Payload {
-        Payload::OpticalDepth { depth: self.depth }
-    }
-}
-
 /// A sink that integrates each pass with a fresh integrator from `make` and pushes one
 /// fragment per pass that received a segment.
 struct Passes<'o, P, F> {
@@ -247,7 +132,33 @@ impl<P: PassState, F: FnMut() -> P> SegmentSink for Passes<'_, P, F> {
     }
 }
 
-/// The scheme's integrator for fragments: early termination off.
+/// The fragments of one planned ray: the use of the dispatch by the fragment tracer (a
+/// fresh copy of the integrator per pass).
+struct TracePasses<'r, Src: RaySource> {
+    src: &'r Src,
+    job: &'r mut TraceJob,
+    scratch: &'r mut Src::Scratch,
+    stats: &'r mut TraceStats,
+    out: &'r mut Vec<Fragment>,
+}
+
+impl<Src: RaySource> WithIntegrator for TracePasses<'_, Src> {
+    type Output = ();
+
+    #[inline]
+    fn with<P: PixelIntegrator + PassState + Clone>(self, fresh: P) {
+        trace_with(
+            self.src,
+            self.job,
+            || fresh.clone(),
+            self.scratch,
+            self.stats,
+            self.out,
+        )
+    }
+}
+
+/// Trace the planned ray, one fragment per pass, each pass integrated by `make()`.
 fn trace_with<Src: RaySource, P: PassState>(
     src: &Src,
     plan: &mut TraceJob,
@@ -301,10 +212,15 @@ pub fn trace_fragments<Src: RaySource>(
     out: &mut Vec<Fragment>,
 ) {
     let at = SubPixel { x: 0.5, y: 0.5 };
-    stats.rays += 1;
+    // A traced ray is counted by the ray source; one that is not traced, here (as a
+    // pixel's: `render::shade_sample`).
     let plan = match plan_ray(camera, setup, occluders, row, col, at) {
-        RayPlan::Removed => return,
+        RayPlan::Removed => {
+            stats.rays += 1;
+            return;
+        }
         RayPlan::Hidden(h) => {
+            stats.rays += 1;
             if report_end {
                 out.push(end(h.t, h.rgba));
             }
@@ -316,60 +232,23 @@ pub fn trace_fragments<Src: RaySource>(
         ray: plan.ray,
         clip: plan.clip,
     };
-    let tf: &TransferFunction = setup.tf;
-    const OFF: f64 = 1.0;
-    match setup.compositing {
-        Compositing::Dvr { .. } => trace_with(
+    // Each pass starts from a copy of the fresh integrator: no depth probe (the depth is
+    // searched for in a second round, `depth_in_fragment`), no skipped cells.
+    let mut fresh = *setup;
+    fresh.depth_threshold = None;
+    fresh.transparent = None;
+    let ray = job.ray;
+    fresh.with_integrator(
+        &ray,
+        Termination::Off,
+        TracePasses {
             src,
-            &mut job,
-            || ExactDvr::new(tf, OFF),
+            job: &mut job,
             scratch,
             stats,
             out,
-        ),
-        Compositing::DvrBackToFront => {
-            trace_with(src, &mut job, || BackToFront::new(tf), scratch, stats, out)
-        }
-        Compositing::DvrRiemann { step, .. } => trace_with(
-            src,
-            &mut job,
-            || RiemannDvr::new(tf, *step, OFF),
-            scratch,
-            stats,
-            out,
-        ),
-        Compositing::Surfaces { .. } => {
-            // Each pass starts from a copy of the fresh compositor (no depth probe).
-            let mut no_depth = *setup;
-            no_depth.depth_threshold = None;
-            if let Some(fresh) = no_depth.surfaces_of(job.ray, OFF) {
-                trace_with(src, &mut job, || fresh.clone(), scratch, stats, out)
-            }
-        }
-        Compositing::Mip => trace_with(
-            src,
-            &mut job,
-            || Mapped {
-                tf,
-                inner: Mip::default(),
-            },
-            scratch,
-            stats,
-            out,
-        ),
-        Compositing::Average => trace_with(
-            src,
-            &mut job,
-            || Mapped {
-                tf,
-                inner: Average::default(),
-            },
-            scratch,
-            stats,
-            out,
-        ),
-        Compositing::Xray => trace_with(src, &mut job, || Xray::new(tf), scratch, stats, out),
-    }
+        },
+    );
     if out.last().is_some_and(|f| f.t_out > job.ray.t_max) {
         // Not expected (the walk stops at the far limit); kept as a guard of the order.
         if let Some(f) = out.last_mut() {
@@ -377,6 +256,7 @@ pub fn trace_fragments<Src: RaySource>(
         }
     }
     if let Some(s) = job.clip.cap_scalar {
+        let tf: &TransferFunction = setup.tf;
         let (rgb, _) = tf.color_opacity(s);
         out.push(end(job.clip.t_min, [rgb[0], rgb[1], rgb[2], 1.0]));
     } else if let (Some(h), true) = (plan.hit, report_end) {
@@ -420,33 +300,47 @@ pub fn depth_in_fragment<Src: RaySource>(
     let mut clip = ClipStart::NONE;
     clip.t_min = span.t_in;
     let ray = plan.ray.with_t_max(span.t_out.min(plan.ray.t_max));
-    const OFF: f64 = 1.0;
-    let start = span.transmittance_before;
-    match setup.compositing {
-        Compositing::Dvr { .. } => {
-            let mut d = ExactDvr::new(setup.tf, OFF);
-            d.acc.transmittance = start;
-            d.depth = Some(crate::integrate::dvr::DepthProbe::new(threshold));
-            let mut c = Clipped {
-                inner: d,
-                state: &mut clip,
-            };
-            src.trace_ray(&ray, &mut c, scratch, stats);
-            c.inner.depth.map_or(f64::NAN, |p| p.t)
+    let mut with_depth = *setup;
+    with_depth.depth_threshold = Some(threshold);
+    with_depth.transparent = None;
+    with_depth.with_integrator(
+        &ray,
+        Termination::Off,
+        DepthBehind {
+            src,
+            ray: &ray,
+            clip: &mut clip,
+            transmittance_before: span.transmittance_before,
+            scratch,
+            stats,
+        },
+    )
+}
+
+/// The depth inside one fragment: the use of the dispatch by the depth round.
+struct DepthBehind<'r, Src: RaySource> {
+    src: &'r Src,
+    ray: &'r crate::base::ray::Ray,
+    clip: &'r mut ClipStart,
+    transmittance_before: f64,
+    scratch: &'r mut Src::Scratch,
+    stats: &'r mut TraceStats,
+}
+
+impl<Src: RaySource> WithIntegrator for DepthBehind<'_, Src> {
+    type Output = f64;
+
+    fn with<P: PixelIntegrator + PassState + Clone>(self, mut p: P) -> f64 {
+        if !p.resume_behind(self.transmittance_before) {
+            return f64::NAN;
         }
-        Compositing::Surfaces { .. } => {
-            let Some(mut s) = setup.surfaces_of(ray, OFF) else {
-                return f64::NAN;
-            };
-            s.inner.acc.transmittance = start;
-            let mut c = Clipped {
-                inner: s,
-                state: &mut clip,
-            };
-            src.trace_ray(&ray, &mut c, scratch, stats);
-            c.inner.inner.depth.map_or(f64::NAN, |p| p.t)
-        }
-        _ => f64::NAN,
+        let mut c = Clipped {
+            inner: p,
+            state: self.clip,
+        };
+        self.src
+            .trace_ray(self.ray, &mut c, self.scratch, self.stats);
+        c.inner.finish().depth
     }
 }
 

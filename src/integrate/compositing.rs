@@ -2,14 +2,28 @@
 //! integrator it builds ([`PixelIntegrator`]): a [`SegmentSink`] with one way to finish a
 //! pixel ([`PixelValue`]) and a statement of whether zero-extinction ranges may be skipped.
 //!
-//! A new scheme is a variant here, its integrator (one file in this folder) and its arm in
-//! [`crate::render::shade_ray`].
+//! **The one dispatch.** [`PixelSetup::with_integrator`] is the only place that goes from a
+//! [`Compositing`] to its integrator: it builds the scheme's integrator and hands it, as its
+//! concrete type, to a [`WithIntegrator`] (one monomorphised path per scheme, no dynamic
+//! call per segment). Every driver goes through it: `render::shade_ray` (the tile and
+//! adaptive drivers, the grid path) and the distributed fragment tracer and depth search
+//! (`distributed::fragment`). The bound it gives (`PixelIntegrator + PassState + Clone`) is
+//! what every driver needs, so a new scheme's integrator cannot lack any of it.
+//!
+//! A new scheme is a variant here (and its arm in each of the exhaustive matches of this
+//! file), its integrator (one file in this folder, implementing [`SegmentSink`],
+//! [`PixelIntegrator`] and [`super::pass::PassState`]), and its arm in
+//! [`PixelSetup::with_integrator`].
 
+use super::average::{Average, Xray};
+use super::back_to_front::BackToFront;
 use super::composite::{Composite, GradientField, ShadeCtx};
 use super::dvr::DepthProbe;
 use super::iso::IsoSurface;
+use super::mip::Mip;
+use super::pass::PassState;
 use super::shading::Shading;
-use super::{Flow, Segment, SegmentSink};
+use super::{Flow, RiemannDvr, Segment, SegmentSink};
 use crate::base::ray::Ray;
 use crate::base::transfer::TransferFunction;
 
@@ -76,7 +90,15 @@ impl Compositing {
 
     /// Whether the scheme needs gradients of the field (shading or surfaces).
     pub fn needs_gradients(&self) -> bool {
-        matches!(self, Compositing::Surfaces { .. })
+        match self {
+            Compositing::Surfaces { .. } => true,
+            Compositing::Dvr { .. }
+            | Compositing::DvrBackToFront
+            | Compositing::DvrRiemann { .. }
+            | Compositing::Mip
+            | Compositing::Average
+            | Compositing::Xray => false,
+        }
     }
 
     /// Whether the scheme has a per-pixel value besides colour (MIP: the maximum, average:
@@ -85,7 +107,9 @@ impl Compositing {
         match self {
             Compositing::Surfaces { volume, .. } => !volume,
             Compositing::Mip | Compositing::Average | Compositing::Xray => true,
-            _ => false,
+            Compositing::Dvr { .. }
+            | Compositing::DvrBackToFront
+            | Compositing::DvrRiemann { .. } => false,
         }
     }
 
@@ -95,7 +119,30 @@ impl Compositing {
             Compositing::Surfaces { volume_shading, .. } => {
                 volume_shading.as_ref().is_some_and(|s| s.smooth)
             }
-            _ => false,
+            Compositing::Dvr { .. }
+            | Compositing::DvrBackToFront
+            | Compositing::DvrRiemann { .. }
+            | Compositing::Mip
+            | Compositing::Average
+            | Compositing::Xray => false,
+        }
+    }
+
+    /// The opacity at which compositing stops (`1`: never; the schemes without early
+    /// termination).
+    pub fn early_termination(&self) -> f64 {
+        match self {
+            Compositing::Dvr { early_termination }
+            | Compositing::DvrRiemann {
+                early_termination, ..
+            }
+            | Compositing::Surfaces {
+                early_termination, ..
+            } => *early_termination,
+            Compositing::DvrBackToFront
+            | Compositing::Mip
+            | Compositing::Average
+            | Compositing::Xray => 1.0,
         }
     }
 }
@@ -301,25 +348,56 @@ impl<'a> PixelSetup<'a> {
         s
     }
 
-    /// The surfaces compositor of the scheme for `ray` (`None` when the scheme is not
-    /// [`Compositing::Surfaces`]), stopping at opacity `early_termination`.
-    pub fn surfaces_of(&self, ray: Ray, early_termination: f64) -> Option<SurfacesPixel<'a>> {
+    /// The one dispatch from the scheme to its per-ray integrator: build the integrator of
+    /// `self.compositing` for `ray` and hand it to `user` as its concrete type (see the
+    /// module documentation). With [`Termination::Scene`] the integrator stops at the
+    /// scheme's early-termination opacity, with [`Termination::Off`] never (a distributed
+    /// fragment: what lies in front on other ranks is not known). The exact DVR integrator
+    /// skips `self.transparent` and every integrator with a depth probe records the depth at
+    /// `self.depth_threshold`: a driver that wants neither clears them in its copy of the
+    /// setup.
+    #[inline(always)]
+    pub fn with_integrator<U: WithIntegrator>(
+        &self,
+        ray: &Ray,
+        termination: Termination,
+        user: U,
+    ) -> U::Output {
+        let et = |early_termination: f64| match termination {
+            Termination::Scene => early_termination,
+            Termination::Off => 1.0,
+        };
+        let tf = self.tf;
         match self.compositing {
+            Compositing::Dvr { early_termination } => user.with(self.dvr(et(*early_termination))),
+            Compositing::DvrBackToFront => user.with(BackToFront::new(tf)),
+            Compositing::DvrRiemann {
+                step,
+                early_termination,
+            } => user.with(RiemannDvr::new(tf, *step, et(*early_termination))),
             Compositing::Surfaces {
                 volume,
                 volume_shading,
                 surface_shading,
                 isosurfaces,
-                ..
-            } => Some(self.surfaces(
-                ray,
+                early_termination,
+            } => user.with(self.surfaces(
+                *ray,
                 *volume,
                 volume_shading,
                 surface_shading,
                 isosurfaces,
-                early_termination,
+                et(*early_termination),
             )),
-            _ => None,
+            Compositing::Mip => user.with(Mapped {
+                tf,
+                inner: Mip::default(),
+            }),
+            Compositing::Average => user.with(Mapped {
+                tf,
+                inner: Average::default(),
+            }),
+            Compositing::Xray => user.with(Xray::new(tf)),
         }
     }
 
@@ -348,6 +426,123 @@ impl<'a> PixelSetup<'a> {
         SurfacesPixel {
             inner,
             iso_value: !volume,
+        }
+    }
+}
+
+/// Whether the integrator [`PixelSetup::with_integrator`] builds applies the scheme's early
+/// ray termination.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// Stop at the scheme's opacity (`early_termination`).
+    Scene,
+    /// Never stop early.
+    Off,
+}
+
+/// A driver's use of the scheme's per-ray integrator: [`PixelSetup::with_integrator`] calls
+/// [`WithIntegrator::with`] with the integrator it built, as its concrete type.
+pub trait WithIntegrator {
+    /// What the use returns.
+    type Output;
+    /// Use `integrator` (a fresh one, for one ray or, cloned, for each pass of one).
+    fn with<P: PixelIntegrator + PassState + Clone>(self, integrator: P) -> Self::Output;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::transfer::OpacityModel;
+
+    fn tf() -> TransferFunction {
+        TransferFunction::from_points(
+            &[[0.0, 0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0, 1.0]],
+            1.0,
+            OpacityModel::Attenuation,
+            "tf",
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn modes(et: f64) -> Vec<(Compositing, &'static str)> {
+        vec![
+            (
+                Compositing::Dvr {
+                    early_termination: et,
+                },
+                std::any::type_name::<super::super::ExactDvr>(),
+            ),
+            (
+                Compositing::DvrBackToFront,
+                std::any::type_name::<BackToFront>(),
+            ),
+            (
+                Compositing::DvrRiemann {
+                    step: 0.25,
+                    early_termination: et,
+                },
+                std::any::type_name::<RiemannDvr>(),
+            ),
+            (
+                Compositing::Surfaces {
+                    volume: true,
+                    volume_shading: None,
+                    surface_shading: Shading::default(),
+                    isosurfaces: Vec::new(),
+                    early_termination: et,
+                },
+                std::any::type_name::<SurfacesPixel>(),
+            ),
+            (Compositing::Mip, std::any::type_name::<Mapped<Mip>>()),
+            (
+                Compositing::Average,
+                std::any::type_name::<Mapped<Average>>(),
+            ),
+            (Compositing::Xray, std::any::type_name::<Xray>()),
+        ]
+    }
+
+    /// The integrator's type name, and the flow after one opaque segment.
+    struct Probe(Segment);
+
+    impl WithIntegrator for Probe {
+        type Output = (&'static str, Flow);
+        fn with<P: PixelIntegrator + PassState + Clone>(self, mut p: P) -> Self::Output {
+            (std::any::type_name::<P>(), p.segment(&self.0))
+        }
+    }
+
+    #[test]
+    fn one_dispatch_gives_each_mode_its_integrator_and_termination() {
+        let tf = tf();
+        let clip = crate::base::clip::Clipping::default();
+        let ray = Ray::new(glam::DVec3::ZERO, glam::DVec3::X);
+        // Optical depth 50: opaque.
+        let seg = Segment {
+            t0: 0.0,
+            t1: 50.0,
+            s0: 1.0,
+            s1: 1.0,
+            cell: 0,
+        };
+        for (c, name) in modes(0.5) {
+            let setup = PixelSetup {
+                compositing: &c,
+                tf: &tf,
+                grads: None,
+                max_grad: 0.0,
+                depth_threshold: None,
+                clip: &clip,
+                samples_per_pixel: 1,
+                pixel_filter: Default::default(),
+                transparent: None,
+            };
+            for termination in [Termination::Scene, Termination::Off] {
+                let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));
+                assert_eq!(ty, name, "{c:?}");
+                let stops = termination == Termination::Scene && c.early_termination() < 1.0;
+                assert_eq!(flow == Flow::Stop, stops, "{c:?} {termination:?}");
+            }
         }
     }
 }

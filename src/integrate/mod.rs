@@ -1,13 +1,16 @@
 //! Integrators: consumers of ray segments ([`SegmentSink`]s), one file per scheme, and
 //! [`compositing::Compositing`], the validated choice among them that builds the per-ray
-//! integrator ([`compositing::PixelIntegrator`]).
+//! integrator ([`compositing::PixelIntegrator`]) in one dispatch for every driver
+//! ([`compositing::PixelSetup::with_integrator`]).
 //!
 //! - [`dvr::ExactDvr`]: the emission–absorption integral, exact per segment;
 //! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one);
 //! - [`composite::Composite`]: shaded DVR and transparent isosurfaces (first hit);
 //! - [`mip::Mip`], [`average::Average`], [`average::Xray`]: single-value modes;
 //! - [`back_to_front::BackToFront`]: back-to-front compositing (equivalence check);
-//! - [`skip::TransparentCells`]: the cells the exact integrator may skip.
+//! - [`skip::TransparentCells`]: the cells the exact integrator may skip;
+//! - [`pass::Payload`], [`pass::PassState`]: an integrator's state after one pass of a ray,
+//!   composable with the other passes (distributed fragments).
 
 pub mod average;
 pub mod back_to_front;
@@ -16,12 +19,13 @@ pub mod compositing;
 pub mod dvr;
 pub mod iso;
 pub mod mip;
+pub mod pass;
 pub mod riemann;
 pub mod segment;
 pub mod shading;
 pub mod skip;
 
-pub use compositing::{Compositing, PixelIntegrator, PixelValue};
+pub use compositing::{Compositing, PixelIntegrator, PixelValue, Termination, WithIntegrator};
 pub use dvr::ExactDvr;
 pub use riemann::RiemannDvr;
 pub use segment::{Counter, Flow, Recorder, Segment, SegmentSink};

@@ -4,11 +4,11 @@
 use super::occlusion::{composite_behind, Occluders, Occlusion};
 use crate::base::camera::Camera;
 use crate::base::ray::Ray;
-use crate::integrate::average::{Average, Xray};
-use crate::integrate::back_to_front::BackToFront;
-use crate::integrate::compositing::{Compositing, Mapped, PixelIntegrator, PixelSetup, PixelValue};
-use crate::integrate::mip::Mip;
-use crate::integrate::{Flow, RiemannDvr, Segment, SegmentSink};
+use crate::integrate::compositing::{
+    PixelIntegrator, PixelSetup, PixelValue, Termination, WithIntegrator,
+};
+use crate::integrate::pass::PassState;
+use crate::integrate::{Flow, Segment, SegmentSink};
 use crate::traverse::{RaySource, TraceStats};
 
 /// What a ray met, beyond its pixel: what an image sampler compares between neighbouring
@@ -462,7 +462,8 @@ impl<P: SegmentSink> SegmentSink for Clipped<'_, P> {
 }
 
 /// [`shade_ray`], also filling the probe when `PROBE` and clipping the ray's start when
-/// `CLIP` (separate monomorphisations, so the plain path pays nothing).
+/// `CLIP` (separate monomorphisations, so the plain path pays nothing). The integrator is the
+/// scheme's, from the one dispatch ([`PixelSetup::with_integrator`]).
 #[inline]
 fn shade_ray_impl<Src: RaySource, const PROBE: bool, const CLIP: bool>(
     src: &Src,
@@ -472,15 +473,43 @@ fn shade_ray_impl<Src: RaySource, const PROBE: bool, const CLIP: bool>(
     stats: &mut TraceStats,
     extras: &mut Extras,
 ) -> PixelValue {
+    setup.with_integrator(
+        ray,
+        Termination::Scene,
+        ShadeRay::<Src, PROBE, CLIP> {
+            src,
+            ray,
+            scratch,
+            stats,
+            extras,
+        },
+    )
+}
+
+/// One ray traced into the scheme's integrator and its pixel finished: the use of the
+/// dispatch by the image drivers.
+struct ShadeRay<'r, 'x, 'p, Src: RaySource, const PROBE: bool, const CLIP: bool> {
+    src: &'r Src,
+    ray: &'r Ray,
+    scratch: &'r mut Src::Scratch,
+    stats: &'r mut TraceStats,
+    extras: &'x mut Extras<'p>,
+}
+
+impl<Src: RaySource, const PROBE: bool, const CLIP: bool> WithIntegrator
+    for ShadeRay<'_, '_, '_, Src, PROBE, CLIP>
+{
+    type Output = PixelValue;
+
     #[inline(always)]
-    fn run<Src: RaySource, P: PixelIntegrator, const PROBE: bool, const CLIP: bool>(
-        src: &Src,
-        ray: &Ray,
-        mut p: P,
-        scratch: &mut Src::Scratch,
-        stats: &mut TraceStats,
-        extras: &mut Extras,
-    ) -> PixelValue {
+    fn with<P: PixelIntegrator + PassState + Clone>(self, mut p: P) -> PixelValue {
+        let ShadeRay {
+            src,
+            ray,
+            scratch,
+            stats,
+            extras,
+        } = self;
         let passes = stats.passes;
         let v = match (PROBE, CLIP) {
             (false, false) => {
@@ -519,64 +548,5 @@ fn shade_ray_impl<Src: RaySource, const PROBE: bool, const CLIP: bool>(
             extras.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
         }
         v
-    }
-    let tf = setup.tf;
-    match setup.compositing {
-        Compositing::Dvr { early_termination } => run::<Src, _, PROBE, CLIP>(
-            src,
-            ray,
-            setup.dvr(*early_termination),
-            scratch,
-            stats,
-            extras,
-        ),
-        Compositing::DvrBackToFront => {
-            run::<Src, _, PROBE, CLIP>(src, ray, BackToFront::new(tf), scratch, stats, extras)
-        }
-        Compositing::DvrRiemann {
-            step,
-            early_termination,
-        } => run::<Src, _, PROBE, CLIP>(
-            src,
-            ray,
-            RiemannDvr::new(tf, *step, *early_termination),
-            scratch,
-            stats,
-            extras,
-        ),
-        Compositing::Surfaces {
-            volume,
-            volume_shading,
-            surface_shading,
-            isosurfaces,
-            early_termination,
-        } => {
-            let p = setup.surfaces(
-                *ray,
-                *volume,
-                volume_shading,
-                surface_shading,
-                isosurfaces,
-                *early_termination,
-            );
-            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
-        }
-        Compositing::Mip => {
-            let p = Mapped {
-                tf,
-                inner: Mip::default(),
-            };
-            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
-        }
-        Compositing::Average => {
-            let p = Mapped {
-                tf,
-                inner: Average::default(),
-            };
-            run::<Src, _, PROBE, CLIP>(src, ray, p, scratch, stats, extras)
-        }
-        Compositing::Xray => {
-            run::<Src, _, PROBE, CLIP>(src, ray, Xray::new(tf), scratch, stats, extras)
-        }
     }
 }
