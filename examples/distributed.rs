@@ -8,7 +8,7 @@
 //! `cargo run --release --example distributed -- MESH SCENE RANKS [slabs|blocks|random] [SIZE]`
 
 use tetcast::distributed::partition::{slab_owners, split_by_owner};
-use tetcast::distributed::{render_distributed, Communicator, DistributedOptions, LocalRanks};
+use tetcast::distributed::{render_distributed, Communicator, LocalRanks};
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
@@ -56,7 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             c,
             pieces[c.rank()].as_ref(),
             &scene,
-            &DistributedOptions::default(),
+            &RenderOptions::default(),
         )
     });
     let dist_s = t.elapsed().as_secs_f64();

@@ -580,7 +580,7 @@ fn the_scenes_nan_color_draws_nan_in_that_colour() {
 
 #[test]
 fn a_distributed_render_follows_the_nan_rule() {
-    use tetcast::distributed::{render_distributed, Communicator, DistributedOptions, LocalRanks};
+    use tetcast::distributed::{render_distributed, Communicator, LocalRanks};
     let p = [
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
@@ -596,7 +596,7 @@ fn a_distributed_render_follows_the_nan_rule() {
             c,
             (c.rank() == 0).then_some(&m),
             &scene,
-            &DistributedOptions::default(),
+            &tetcast::render::RenderOptions::default(),
         )
         .map(|_| ())
     });

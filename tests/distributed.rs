@@ -8,7 +8,7 @@
 mod common;
 
 use tetcast::distributed::partition::{slab_owners, split_by_owner};
-use tetcast::distributed::{render_distributed, DistributedOptions, LocalRanks};
+use tetcast::distributed::{render_distributed, LocalRanks};
 use tetcast::render::{render, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
@@ -66,7 +66,7 @@ fn distributed(
             c,
             pieces[c.rank()].as_ref(),
             scene,
-            &DistributedOptions {
+            &RenderOptions {
                 depth,
                 ..Default::default()
             },

@@ -857,9 +857,9 @@ fn render_distributed<'py>(
         size,
     };
     let local = mesh.as_ref().map(|m| &m.mesh);
-    let opts = tetcast::distributed::DistributedOptions {
+    let opts = RenderOptions {
         depth,
-        depth_in: None,
+        ..Default::default()
     };
     let out = py.detach(|| {
         guarded(|| tetcast::distributed::render_distributed(&pc, local, &scene, &opts))

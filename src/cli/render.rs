@@ -551,9 +551,10 @@ fn render_frame(
                 .as_deref()
                 .map(tetcast::render::DepthImage::read)
                 .transpose()?;
-            let o = tetcast::distributed::DistributedOptions {
+            let o = RenderOptions {
                 depth: paths.depth.is_some(),
                 depth_in: depth_in.as_ref(),
+                ..Default::default()
             };
             tetcast::distributed::render_distributed(comm, cells, scene, &o)?;
             return Ok(RenderOutput {
@@ -651,11 +652,7 @@ fn render_frame(
             bounds,
             range,
         } => {
-            let o = tetcast::distributed::DistributedOptions {
-                depth: opts.depth,
-                depth_in: opts.depth_in,
-            };
-            let d = tetcast::distributed::render_distributed(comm, cells, scene, &o)?;
+            let d = tetcast::distributed::render_distributed(comm, cells, scene, &opts)?;
             if a.stats {
                 let px = scene.width() as f64 * scene.height() as f64;
                 for (r, t) in d.ranks.iter().enumerate() {

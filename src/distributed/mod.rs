@@ -27,6 +27,10 @@
 //!   matched by their coordinates bit for bit), so they are the whole mesh's to rounding.
 //! - One ray per pixel, full sampling: `samples_per_pixel > 1` and adaptive sampling are
 //!   refused.
+//! - **Cancellation** ([`RenderOptions::cancel`]) is checked per row while tracing and at
+//!   the points where the ranks agree anyway; a cancel on any rank makes every rank return
+//!   [`Error::Cancelled`] ([`agree`]). **Progress** ([`RenderOptions::progress`]) is each
+//!   rank's own: `(rows traced, rows of the image)`.
 //!
 //! The collectives are a trait ([`comm::Communicator`]), implemented for MPI (the `mpi`
 //! feature) and for ranks as threads of one process ([`comm::LocalRanks`]).
@@ -38,6 +42,7 @@ pub mod fragment;
 pub mod mpi;
 pub mod partition;
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -113,7 +118,7 @@ pub fn render_fragments(
         ..Default::default()
     };
     crate::render::prepare_frame(&tracer, scene, &ro, &over, |frame, _| {
-        fragments_of(frame, opts.report_end)
+        fragments_of(frame, opts.report_end, &ro)
     })
 }
 
@@ -132,17 +137,34 @@ fn check_supported(scene: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// The fragments of every pixel of `frame`, rows in parallel.
-fn fragments_of<Src: RaySource>(frame: &Frame<'_, Src>, report_end: bool) -> Result<FragmentImage> {
+/// [`Error::Cancelled`] when `opts.cancel` is set.
+fn check_cancel(opts: &RenderOptions) -> Result<()> {
+    match opts.cancel {
+        Some(c) if c.load(Ordering::Relaxed) => Err(Error::Cancelled),
+        _ => Ok(()),
+    }
+}
+
+/// The fragments of every pixel of `frame`, rows in parallel. `opts.cancel` is checked
+/// before each row, and once all are done (a cancel while tracing is
+/// [`Error::Cancelled`], however far the rows got); `opts.progress` is called after each
+/// row with `(rows done, rows)`.
+fn fragments_of<Src: RaySource>(
+    frame: &Frame<'_, Src>,
+    report_end: bool,
+    opts: &RenderOptions,
+) -> Result<FragmentImage> {
     let (w, h) = (frame.camera.width, frame.camera.height);
     crate::render::check_image_memory(w, h)?;
     let mut setup = *frame.setup;
     setup.depth_threshold = None;
     let budget = crate::base::budget::max_memory() as u128 / FRAGMENT_BYTES;
-    let made = std::sync::atomic::AtomicU64::new(0);
+    let made = AtomicU64::new(0);
+    let done = AtomicU64::new(0);
     let rows: Vec<Result<RowFragments>> = (0..h)
         .into_par_iter()
         .map_init(Src::Scratch::default, |scratch, r| {
+            check_cancel(opts)?;
             let mut stats = TraceStats::default();
             let mut counts = Vec::with_capacity(w as usize);
             let mut frags = Vec::new();
@@ -166,7 +188,7 @@ fn fragments_of<Src: RaySource>(frame: &Frame<'_, Src>, report_end: bool) -> Res
                 counts.push(n);
             }
             stats.pixels += w as u64;
-            let total = made.fetch_add(frags.len() as u64, std::sync::atomic::Ordering::Relaxed)
+            let total = made.fetch_add(frags.len() as u64, Ordering::Relaxed)
                 + frags.len() as u64;
             if total as u128 > budget {
                 return Err(Error::TooLarge(format!(
@@ -175,6 +197,10 @@ fn fragments_of<Src: RaySource>(frame: &Frame<'_, Src>, report_end: bool) -> Res
                     crate::base::budget::human(crate::base::budget::max_memory())
                 )));
             }
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(cb) = opts.progress {
+                cb(d, h as u64);
+            }
             Ok(RowFragments {
                 counts,
                 frags,
@@ -182,6 +208,7 @@ fn fragments_of<Src: RaySource>(frame: &Frame<'_, Src>, report_end: bool) -> Res
             })
         })
         .collect();
+    check_cancel(opts)?;
     let mut out = FragmentImage {
         width: w,
         height: h,
@@ -210,15 +237,6 @@ struct RowFragments {
     counts: Vec<usize>,
     frags: Vec<Fragment>,
     stats: TraceStats,
-}
-
-/// Options of [`render_distributed`] besides the scene.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct DistributedOptions<'a> {
-    /// Also produce the depth image (see [`RenderOptions::depth`]).
-    pub depth: bool,
-    /// The depth input, the same on every rank (see [`RenderOptions::depth_in`]).
-    pub depth_in: Option<&'a DepthImage>,
 }
 
 /// What a distributed render measured on this rank.
@@ -270,7 +288,9 @@ impl RankTimes {
 /// others) and this rank's figures.
 #[derive(Debug, Clone)]
 pub struct DistributedOutput {
-    /// The render, on rank 0 (stats summed over ranks).
+    /// The render, on rank 0. Its stats are every rank's counters summed (the tracing and
+    /// the depth round): `rays` counts each rank's trace of a pixel's ray through its cells
+    /// (a pixel's ray is traced by every rank with cells), `pixels` is the image's.
     pub output: Option<RenderOutput>,
     /// This rank's times and counts.
     pub times: RankTimes,
@@ -280,18 +300,32 @@ pub struct DistributedOutput {
 
 /// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
 /// excluded; `None`: none), collectively: every rank of `comm` calls this with the same
-/// scene. Rank 0 gets the image; the result equals [`crate::render::render`] of the whole
-/// mesh (see the module documentation for what differs). A scene still to be fitted is
-/// fitted to the field's range over all ranks. An error on any rank is an error on every
-/// rank (rank 0's names the rank and its message), so no rank is left waiting.
+/// scene and the same `opts.depth` and `opts.depth_in`. Rank 0 gets the image; the result
+/// equals [`crate::render::render`] of the whole mesh (see the module documentation for
+/// what differs). A scene still to be fitted is fitted to the field's range over all ranks.
+/// An error on any rank is an error on every rank (rank 0's names the rank and its
+/// message), so no rank is left waiting.
+///
+/// `opts` as for a single process, each rank its own:
+/// - `cancel` is checked before the render, before each row this rank traces, after its
+///   tracing and after the exchange; once it is set on any rank, every rank returns
+///   [`Error::Cancelled`] at the next point where the ranks agree (no rank is left waiting);
+/// - `progress` is called from this rank's worker threads with `(rows traced, rows of the
+///   image)` as it traces its cells (a rank without cells: once, with both the row count);
+/// - `refined` is called on rank 0 once, with the finished image (as the tile driver calls
+///   it for a full render; adaptive sampling is refused);
+/// - `depth` and `depth_in` as for [`crate::render::render`].
 pub fn render_distributed<C: Communicator + ?Sized>(
     comm: &C,
     local: Option<&Mesh>,
     scene: &Scene,
-    opts: &DistributedOptions,
+    opts: &RenderOptions,
 ) -> Result<DistributedOutput> {
     let start = Instant::now();
-    agree(comm, check_supported(scene))?;
+    agree(
+        comm,
+        check_supported(scene).and_then(|()| check_cancel(opts)),
+    )?;
     // The transfer function fitted to the range over all ranks.
     let local_range = local.and_then(|m| {
         m.field(&scene.field)
@@ -344,18 +378,13 @@ pub fn render_distributed<C: Communicator + ?Sized>(
     let job = Job {
         scene: &scene,
         report_end: comm.rank() == reporter,
-        depth: opts.depth,
+        opts,
         start,
     };
     // The local frame lives through the whole exchange (the depth round traces again).
     let Some(m) = local else {
         agree(comm, Ok(()))?;
         return protocol::<C, crate::traverse::Tracer>(comm, None, &job);
-    };
-    let ro = RenderOptions {
-        depth: opts.depth,
-        depth_in: opts.depth_in,
-        ..Default::default()
     };
     let mut entered = false;
     let r = (|| {
@@ -366,7 +395,7 @@ pub fn render_distributed<C: Communicator + ?Sized>(
             gradients: grads.as_ref().and_then(|(g, _)| g.as_ref()),
             ..Default::default()
         };
-        crate::render::prepare_frame(&tracer, &scene, &ro, &over, |frame, _| {
+        crate::render::prepare_frame(&tracer, &scene, opts, &over, |frame, _| {
             entered = true;
             agree(comm, Ok(()))?;
             protocol(comm, Some(frame), &job)
@@ -398,10 +427,11 @@ pub fn lowest_rank_with_cells<C: Communicator + ?Sized>(
 }
 
 /// What every rank's part of the protocol needs.
-struct Job<'a> {
+struct Job<'a, 'o> {
     scene: &'a Scene,
     report_end: bool,
-    depth: bool,
+    /// Depth, cancellation, progress, refinement callback.
+    opts: &'a RenderOptions<'o>,
     start: Instant,
 }
 
@@ -420,19 +450,26 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
     job: &Job,
 ) -> Result<DistributedOutput> {
     let mut times = RankTimes::default();
+    let depth = job.opts.depth;
     let scene = job.scene;
     let compositing = scene.compositing();
     let (w, h) = (scene.width(), scene.height());
     let n = comm.size();
     let t0 = Instant::now();
     let frags = match frame {
-        Some(f) => fragments_of(f, job.report_end),
-        None => Ok(FragmentImage {
-            width: w,
-            height: h,
-            offsets: vec![0; w as usize * h as usize + 1],
-            ..Default::default()
-        }),
+        Some(f) => fragments_of(f, job.report_end, job.opts),
+        None => {
+            // Nothing to trace: done at once.
+            if let Some(cb) = job.opts.progress {
+                cb(h as u64, h as u64);
+            }
+            check_cancel(job.opts).map(|()| FragmentImage {
+                width: w,
+                height: h,
+                offsets: vec![0; w as usize * h as usize + 1],
+                ..Default::default()
+            })
+        }
     };
     let frags = agree(comm, frags)?;
     times.trace_s = t0.elapsed().as_secs_f64();
@@ -458,7 +495,10 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
     let rows = band(h, n, comm.rank());
     let first_px = rows.start * w as usize;
     let px = rows.len() * w as usize;
-    let lists = agree(comm, unpack(&got, px))?;
+    let lists = agree(
+        comm,
+        unpack(&got, px).and_then(|l| check_cancel(job.opts).map(|()| l)),
+    )?;
     drop(got);
     let tf = &scene.transfer_function;
     let composed: Vec<(crate::integrate::PixelValue, Vec<Tagged>)> = lists
@@ -481,7 +521,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
     let mut asked: Vec<(usize, usize)> = Vec::new();
     let threshold = scene.depth_threshold;
     for (i, (mut p, l)) in composed.into_iter().enumerate() {
-        if job.depth {
+        if depth {
             match depth_search(&l, threshold) {
                 DepthSearch::At(t) => p.depth = t,
                 DepthSearch::Ask { rank, span } => {
@@ -498,15 +538,21 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
         }
         pixels.push(p);
     }
+    // This rank's counters: its tracing, and its part of the depth round.
+    let mut local_stats = frags.stats;
     // The depth round: each fragment's rank finds the depth inside it; the answers come
     // back in the order asked.
-    if job.depth {
+    if depth {
         let t3 = Instant::now();
         let asks = comm.exchange(depth_asks)?;
         let answers: Vec<Vec<f64>> = asks
             .iter()
             .map(|words| match frame {
-                Some(f) => answer_depths(f, words),
+                Some(f) => {
+                    let (d, st) = answer_depths(f, words);
+                    local_stats.merge(&st);
+                    d
+                }
                 None => vec![f64::NAN; words.len() / 4],
             })
             .collect();
@@ -529,16 +575,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
         words.push(p.depth);
     }
     let bands = comm.gather(words)?;
-    let st = &frags.stats;
-    let counts = comm.sum(&[
-        st.rays_hit as f64,
-        st.crossings as f64,
-        st.passes as f64,
-        st.reentries as f64,
-        st.faces_tested as f64,
-        st.degenerate_resolved as f64,
-        st.lost_rays as f64,
-    ])?;
+    let counts = comm.sum(&stats_to_words(&local_stats))?;
     times.gather_s = t4.elapsed().as_secs_f64();
     let all_times = comm.gather(times.to_words())?;
     if comm.rank() != 0 {
@@ -551,7 +588,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
     let n_px = w as usize * h as usize;
     let mut image = Image::new(w, h);
     let mut values = compositing.has_values().then(|| vec![f32::NAN; n_px]);
-    let mut depth = job.depth.then(|| vec![f32::NAN; n_px]);
+    let mut depth = depth.then(|| vec![f32::NAN; n_px]);
     for (i, p) in bands
         .iter()
         .flat_map(|b| b.chunks_exact(6))
@@ -566,18 +603,17 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
             d[i] = p[5] as f32;
         }
     }
-    let stats = TraceStats {
-        rays: n_px as u64,
-        pixels: n_px as u64,
-        rays_hit: counts[0] as u64,
-        crossings: counts[1] as u64,
-        passes: counts[2] as u64,
-        reentries: counts[3] as u64,
-        faces_tested: counts[4] as u64,
-        degenerate_resolved: counts[5] as u64,
-        lost_rays: counts[6] as u64,
-        ..Default::default()
-    };
+    let mut stats = stats_from_words(&counts);
+    // The image driver's count (each rank's is the pixels it traced for).
+    stats.pixels = n_px as u64;
+    if let Some(cb) = job.opts.refined {
+        cb(&crate::render::Refinement {
+            round: 0,
+            rays: stats.rays,
+            image: &image,
+            last: true,
+        });
+    }
     Ok(DistributedOutput {
         output: Some(RenderOutput {
             image,
@@ -589,6 +625,56 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
         times,
         ranks: all_times.iter().map(|w| RankTimes::from_words(w)).collect(),
     })
+}
+
+/// Words of [`stats_to_words`].
+const STATS_WORDS: usize = 10;
+
+/// Every counter of `s` as a word, for [`Communicator::sum`] (exact below 2⁵³). The
+/// destructuring names every field: a new counter does not compile until it is sent.
+fn stats_to_words(s: &TraceStats) -> [f64; STATS_WORDS] {
+    let TraceStats {
+        rays,
+        rays_hit,
+        crossings,
+        passes,
+        faces_tested,
+        degenerate_resolved,
+        lost_rays,
+        reentries,
+        origin_starts,
+        pixels,
+    } = *s;
+    [
+        rays,
+        rays_hit,
+        crossings,
+        passes,
+        faces_tested,
+        degenerate_resolved,
+        lost_rays,
+        reentries,
+        origin_starts,
+        pixels,
+    ]
+    .map(|x| x as f64)
+}
+
+/// The counters [`stats_to_words`] wrote (a missing word is 0).
+fn stats_from_words(w: &[f64]) -> TraceStats {
+    let g = |i: usize| w.get(i).copied().unwrap_or(0.0) as u64;
+    TraceStats {
+        rays: g(0),
+        rays_hit: g(1),
+        crossings: g(2),
+        passes: g(3),
+        faces_tested: g(4),
+        degenerate_resolved: g(5),
+        lost_rays: g(6),
+        reentries: g(7),
+        origin_starts: g(8),
+        pixels: g(9),
+    }
 }
 
 /// Where a pixel's depth is, from its sorted fragments.
@@ -623,27 +709,30 @@ fn depth_search(l: &[Tagged], threshold: f64) -> DepthSearch {
                 t_acc *= transmittance;
             }
             Payload::End { .. } => return DepthSearch::At(x.fragment.t_in),
-            _ => return DepthSearch::Nowhere,
+            // The single-value schemes have no depth.
+            Payload::Max { .. } | Payload::Mean { .. } | Payload::OpticalDepth { .. } => {
+                return DepthSearch::Nowhere
+            }
         }
     }
     DepthSearch::Nowhere
 }
 
 /// The depths other ranks asked this one for (`[pixel, t_in, t_out, T_before]` each), in
-/// the order asked.
-fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> Vec<f64> {
+/// the order asked, and the counters of tracing them.
+fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> (Vec<f64>, TraceStats) {
     let w = frame.camera.width as usize;
     let n_px = w * frame.camera.height as usize;
-    words
+    let answers: Vec<(f64, TraceStats)> = words
         .par_chunks_exact(4)
         .map_init(Src::Scratch::default, |scratch, a| {
+            let mut stats = TraceStats::default();
             let i = a[0];
             if !(i >= 0.0 && (i as usize) < n_px) {
-                return f64::NAN;
+                return (f64::NAN, stats);
             }
             let i = i as usize;
-            let mut stats = TraceStats::default();
-            fragment::depth_in_fragment(
+            let d = fragment::depth_in_fragment(
                 frame.src,
                 frame.camera,
                 frame.setup,
@@ -657,9 +746,19 @@ fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> Vec<f
                 },
                 scratch,
                 &mut stats,
-            )
+            );
+            (d, stats)
         })
-        .collect()
+        .collect();
+    let mut stats = TraceStats::default();
+    let depths = answers
+        .into_iter()
+        .map(|(d, st)| {
+            stats.merge(&st);
+            d
+        })
+        .collect();
+    (depths, stats)
 }
 
 /// Words per boundary-vertex record: `x, y, z, Σ|V|∇s (3), Σ|V|`.
@@ -807,12 +906,20 @@ fn unpack(got: &[Vec<f64>], px: usize) -> Result<Vec<Vec<Tagged>>> {
     Ok(lists)
 }
 
-/// `r` on every rank when no rank failed; else an error on every rank: on rank 0 the
-/// first failing rank's message ([`Error::Rank`], or rank 0's own error unchanged), on the
-/// others the failing rank.
+/// `r` on every rank when no rank failed; [`Error::Cancelled`] on every rank when any rank
+/// was cancelled (whatever else failed); else an error on every rank: on rank 0 the first
+/// failing rank's message ([`Error::Rank`], or rank 0's own error unchanged), on the others
+/// the failing rank. Collective: every rank calls it at the same point.
 pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
-    let failed = comm.max(&[if r.is_err() { 1.0 } else { 0.0 }])?[0] > 0.0;
-    if !failed {
+    let cancelled = matches!(r, Err(Error::Cancelled));
+    let flags = comm.max(&[
+        if r.is_err() { 1.0 } else { 0.0 },
+        if cancelled { 1.0 } else { 0.0 },
+    ])?;
+    if flags[1] > 0.0 {
+        return Err(Error::Cancelled);
+    }
+    if flags[0] <= 0.0 {
         return r;
     }
     let msg = match &r {
@@ -849,6 +956,186 @@ pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Mutex;
+
+    /// A jittered grid of about 700 tets and its scene (a small image).
+    fn grid_and_scene() -> (Mesh, Scene) {
+        let spec = crate::mesh::generate::GridSpec::with_tets(700);
+        let raw = crate::mesh::generate::jittered_grid(&spec).unwrap_or_else(|e| panic!("{e}"));
+        let mesh = Mesh::from_raw(raw).unwrap_or_else(|e| panic!("{e}"));
+        let scene = Scene::from_json_str(
+            r#"{"image": {"width": 24, "height": 17},
+                "camera": {"projection": "perspective", "eye": [3.6, -3.0, 2.4],
+                           "target": [0, 0, 0], "up": [0, 0, 1], "fov_y_deg": 40},
+                "field": "f",
+                "transfer_function": {"points": [[0, 0, 0, 1, 0], [1, 1, 0, 0, 0.8]]}}"#,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        (mesh, scene)
+    }
+
+    /// The grid in `parts` slabs for `ranks` ranks (ranks past `parts` hold no cells).
+    fn pieces(mesh: &Mesh, parts: u32, ranks: usize) -> Vec<Option<Mesh>> {
+        let owners = partition::slab_owners(mesh, 0, 2 * parts + 1, parts);
+        let mut p =
+            partition::split_by_owner(mesh, &owners, parts).unwrap_or_else(|e| panic!("{e}"));
+        p.resize_with(ranks, || None);
+        p
+    }
+
+    #[test]
+    fn every_counter_is_summed_over_ranks() {
+        let mine = |rank: usize| {
+            let w: Vec<f64> = (0..STATS_WORDS)
+                .map(|k| (1 + k + 100 * rank) as f64)
+                .collect();
+            stats_from_words(&w)
+        };
+        // Every field has its own word, both ways.
+        let s = mine(0);
+        assert_eq!(stats_from_words(&stats_to_words(&s)), s);
+        let words = stats_to_words(&s);
+        for (k, w) in words.iter().enumerate() {
+            assert_eq!(*w, (1 + k) as f64);
+        }
+        let sums = LocalRanks::run(3, |c| {
+            c.sum(&stats_to_words(&mine(c.rank())))
+                .map(|w| stats_from_words(&w))
+        });
+        let mut want = TraceStats::default();
+        for r in 0..3 {
+            want.merge(&mine(r));
+        }
+        for got in sums {
+            assert_eq!(got.ok(), Some(want));
+        }
+    }
+
+    #[test]
+    fn a_cancel_before_the_render_cancels_every_rank() {
+        let (mesh, scene) = grid_and_scene();
+        // Two ranks with cells and one without; the flag set on every rank, then on one.
+        let p = pieces(&mesh, 2, 3);
+        for set_on in [None, Some(0), Some(1), Some(2)] {
+            let outs = LocalRanks::run(3, |c| {
+                let cancel = AtomicBool::new(set_on.is_none_or(|r| r == c.rank()));
+                let opts = RenderOptions {
+                    cancel: Some(&cancel),
+                    ..Default::default()
+                };
+                render_distributed(c, p[c.rank()].as_ref(), &scene, &opts).map(|_| ())
+            });
+            for (rank, o) in outs.iter().enumerate() {
+                assert!(
+                    matches!(o, Err(Error::Cancelled)),
+                    "cancel on {set_on:?}: rank {rank} returned {o:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_cancel_while_tracing_cancels_every_rank() {
+        let (mesh, scene) = grid_and_scene();
+        let p = pieces(&mesh, 2, 2);
+        for depth in [false, true] {
+            let outs = LocalRanks::run(2, |c| {
+                let cancel = AtomicBool::new(false);
+                // Rank 1 cancels after its first row.
+                let on_row = |_: u64, _: u64| {
+                    if c.rank() == 1 {
+                        cancel.store(true, Ordering::Relaxed);
+                    }
+                };
+                let opts = RenderOptions {
+                    cancel: Some(&cancel),
+                    progress: Some(&on_row),
+                    depth,
+                    ..Default::default()
+                };
+                render_distributed(c, p[c.rank()].as_ref(), &scene, &opts).map(|_| ())
+            });
+            for (rank, o) in outs.iter().enumerate() {
+                assert!(
+                    matches!(o, Err(Error::Cancelled)),
+                    "rank {rank} returned {o:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn progress_reaches_the_rows_on_every_rank_and_refined_gets_the_image() {
+        let (mesh, scene) = grid_and_scene();
+        let h = scene.height() as u64;
+        let p = pieces(&mesh, 2, 3);
+        let outs = LocalRanks::run(3, |c| {
+            let calls = Mutex::new(Vec::new());
+            let on_row =
+                |d: u64, t: u64| calls.lock().unwrap_or_else(|e| e.into_inner()).push((d, t));
+            let refined = Mutex::new(Vec::new());
+            let on_refined = |r: &crate::render::Refinement| {
+                refined.lock().unwrap_or_else(|e| e.into_inner()).push((
+                    r.round,
+                    r.last,
+                    r.rays,
+                    r.image.pixels.clone(),
+                ));
+            };
+            let opts = RenderOptions {
+                progress: Some(&on_row),
+                refined: Some(&on_refined),
+                ..Default::default()
+            };
+            let out = render_distributed(c, p[c.rank()].as_ref(), &scene, &opts);
+            (
+                out,
+                calls.into_inner().unwrap_or_default(),
+                refined.into_inner().unwrap_or_default(),
+            )
+        });
+        for (rank, (out, mut calls, refined)) in outs.into_iter().enumerate() {
+            let out = out.unwrap_or_else(|e| panic!("rank {rank}: {e}"));
+            assert!(calls.iter().all(|&(_, t)| t == h), "rank {rank}: {calls:?}");
+            calls.sort_unstable();
+            let done: Vec<u64> = calls.iter().map(|c| c.0).collect();
+            if rank < 2 {
+                // One call per row, the counts 1 … h.
+                assert_eq!(done, (1..=h).collect::<Vec<u64>>(), "rank {rank}");
+            } else {
+                // No cells: done at once.
+                assert_eq!(done, vec![h], "rank {rank}");
+            }
+            match out.output {
+                Some(o) => {
+                    assert_eq!(rank, 0);
+                    assert_eq!(refined.len(), 1, "once, with the finished image");
+                    let (round, last, rays, pixels) = &refined[0];
+                    assert_eq!((*round, *last, *rays), (0, true, o.stats.rays));
+                    assert_eq!(pixels, &o.image.pixels);
+                    let n = scene.width() as u64 * h;
+                    assert_eq!(o.stats.pixels, n);
+                    // Each of the two ranks with cells traces every pixel's ray once.
+                    assert_eq!(o.stats.rays, 2 * n);
+                    assert!(o.stats.crossings > 0 && o.stats.rays_hit > 0);
+                }
+                None => assert!(refined.is_empty(), "rank {rank}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_rank_counts_each_pixel_ray_once() {
+        let (mesh, scene) = grid_and_scene();
+        let f = render_fragments(&mesh, &scene, &FragmentOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let n = scene.width() as u64 * scene.height() as u64;
+        assert_eq!((f.stats.rays, f.stats.pixels), (n, n));
+        let single = crate::render::render(&mesh, &scene, &RenderOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(f.stats.rays_hit, single.stats.rays_hit);
+    }
 
     #[test]
     fn bands_cover_every_row_once() {
