@@ -300,7 +300,8 @@ pub struct DistributedOutput {
 
 /// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
 /// excluded; `None`: none), collectively: every rank of `comm` calls this with the same
-/// scene and the same `opts.depth` and `opts.depth_in`. Rank 0 gets the image; the result
+/// scene and the same `opts.depth_in` (ranks that disagree on `opts.depth` all fail).
+/// Rank 0 gets the image; the result
 /// equals [`crate::render::render`] of the whole mesh (see the module documentation for
 /// what differs). A scene still to be fitted is fitted to the field's range over all ranks.
 /// An error on any rank is an error on every rank (rank 0's names the rank and its
@@ -326,6 +327,14 @@ pub fn render_distributed<C: Communicator + ?Sized>(
         comm,
         check_supported(scene).and_then(|()| check_cancel(opts)),
     )?;
+    // The depth round is collective: every rank asks for the depth, or none does.
+    let d = if opts.depth { 1.0 } else { 0.0 };
+    let asked = comm.max(&[d, -d])?;
+    if asked[0] != -asked[1] {
+        return Err(Error::Unsupported(
+            "the ranks of a distributed render disagree on the depth output: every rank must ask for it, or none".into(),
+        ));
+    }
     // The transfer function fitted to the range over all ranks.
     let local_range = local.and_then(|m| {
         m.field(&scene.field)
@@ -1062,6 +1071,25 @@ mod tests {
                     "rank {rank} returned {o:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn ranks_that_disagree_on_the_depth_all_fail() {
+        let (mesh, scene) = grid_and_scene();
+        let p = pieces(&mesh, 2, 2);
+        let outs = LocalRanks::run(2, |c| {
+            let opts = RenderOptions {
+                depth: c.rank() == 0,
+                ..Default::default()
+            };
+            render_distributed(c, p[c.rank()].as_ref(), &scene, &opts).map(|_| ())
+        });
+        for (rank, o) in outs.iter().enumerate() {
+            assert!(
+                matches!(o, Err(Error::Unsupported(m)) if m.contains("depth")),
+                "rank {rank} returned {o:?}"
+            );
         }
     }
 
