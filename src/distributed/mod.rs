@@ -298,8 +298,52 @@ pub struct DistributedOutput {
     pub ranks: Vec<RankTimes>,
 }
 
+/// A mesh spread over the ranks of a communicator, for [`crate::render::render`]: each rank
+/// passes its own part, and every rank of `comm` calls `render` with the same scene, which
+/// renders collectively ([`render_distributed`] says what happens on each rank).
+///
+/// ```
+/// use tetcast::distributed::{Distributed, LocalRanks};
+/// use tetcast::render::{render, RenderOptions};
+/// # let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes");
+/// # let mesh = tetcast::io::load_mesh(dir.join("sphere_5k.vtu"), &Default::default())?;
+/// # let mut scene = tetcast::scene::Scene::from_file(&dir.join("sphere_5k.scene.json"))?;
+/// # scene.camera = scene.camera.with_size(64, 64)?;
+/// use tetcast::distributed::{partition, Communicator};
+/// // Two ranks as threads of this process, each with the cells of two slabs along x.
+/// let owners = partition::slab_owners(&mesh, 0, 4, 2);
+/// let parts = partition::split_by_owner(&mesh, &owners, 2)?;
+/// let outputs = LocalRanks::run(2, |comm| {
+///     let part = Distributed { comm, local: parts[comm.rank()].as_ref() };
+///     render(&part, &scene, &RenderOptions::default()).map(|d| d.output)
+/// });
+/// let whole = render(&mesh, &scene, &RenderOptions::default())?;
+/// let image = outputs[0].as_ref().unwrap().as_ref().unwrap().image.clone(); // on rank 0
+/// assert!(outputs[1].as_ref().unwrap().is_none());
+/// let worst = image.pixels.iter().zip(&whole.image.pixels)
+///     .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+///     .fold(0.0f32, f32::max);
+/// assert!(worst < 1e-5, "differs from the single-process image by {worst}");
+/// # Ok::<(), tetcast::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct Distributed<'a, C: ?Sized> {
+    /// The ranks rendering together.
+    pub comm: &'a C,
+    /// This rank's cells, ghost cells excluded (`None`: none).
+    pub local: Option<&'a Mesh>,
+}
+
+impl<C: Communicator + ?Sized> crate::render::Renderable for Distributed<'_, C> {
+    type Output = DistributedOutput;
+    fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<DistributedOutput> {
+        render_distributed(self.comm, self.local, scene, opts)
+    }
+}
+
 /// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
-/// excluded; `None`: none), collectively: every rank of `comm` calls this with the same
+/// excluded; `None`: none), collectively: what [`crate::render::render`] of a
+/// [`Distributed`] does. Every rank of `comm` calls this with the same
 /// scene and the same `opts.depth_in` (ranks that disagree on `opts.depth` all fail).
 /// Rank 0 gets the image; the result
 /// equals [`crate::render::render`] of the whole mesh (see the module documentation for

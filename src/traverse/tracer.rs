@@ -67,18 +67,31 @@ pub struct TraceStats {
 }
 
 impl TraceStats {
-    /// Add another set of counters.
+    /// Add another set of counters (every field: the destructuring names them all, so a
+    /// new counter does not compile until it is summed here).
     pub fn merge(&mut self, o: &TraceStats) {
-        self.rays += o.rays;
-        self.rays_hit += o.rays_hit;
-        self.crossings += o.crossings;
-        self.passes += o.passes;
-        self.faces_tested += o.faces_tested;
-        self.degenerate_resolved += o.degenerate_resolved;
-        self.lost_rays += o.lost_rays;
-        self.reentries += o.reentries;
-        self.origin_starts += o.origin_starts;
-        self.pixels += o.pixels;
+        let TraceStats {
+            rays,
+            rays_hit,
+            crossings,
+            passes,
+            faces_tested,
+            degenerate_resolved,
+            lost_rays,
+            reentries,
+            origin_starts,
+            pixels,
+        } = *o;
+        self.rays += rays;
+        self.rays_hit += rays_hit;
+        self.crossings += crossings;
+        self.passes += passes;
+        self.faces_tested += faces_tested;
+        self.degenerate_resolved += degenerate_resolved;
+        self.lost_rays += lost_rays;
+        self.reentries += reentries;
+        self.origin_starts += origin_starts;
+        self.pixels += pixels;
     }
 }
 
