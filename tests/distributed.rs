@@ -223,7 +223,7 @@ fn rays_on_vertices_edges_and_piece_faces() {
     });
     let mut m = Mesh::from_arrays(&pts, &tets).unwrap();
     let f = common::smooth_field(&pts);
-    m.set_input_field("f", tetcast::mesh::field::Association::Point, 1, &f)
+    m.set_input_field("f", tetcast::mesh::Association::Point, 1, &f)
         .unwrap();
     let tf = common::test_tf();
     for (cam, axis) in [
@@ -315,13 +315,8 @@ fn an_error_on_one_rank_is_an_error_on_all() {
     // Rank 2's piece lacks the field.
     if let Some(p) = pieces[2].as_mut() {
         let n = p.input_counts().points;
-        p.set_input_field(
-            "other",
-            tetcast::mesh::field::Association::Point,
-            1,
-            &vec![0.0; n],
-        )
-        .unwrap();
+        p.set_input_field("other", tetcast::mesh::Association::Point, 1, &vec![0.0; n])
+            .unwrap();
     }
     let pieces2: Vec<Option<Mesh>> = pieces
         .into_iter()

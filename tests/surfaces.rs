@@ -318,7 +318,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
     let comp = sc.compositing();
     let marcher = tetcast::grid::march::Marcher::new(
         &vol,
-        tetcast::render::volume::march_options(&vol, &sc, false),
+        tetcast::render::march_options(&vol, &sc, false),
         None,
     )
     .unwrap();

@@ -35,7 +35,7 @@
 //! The collectives are a trait ([`comm::Communicator`]), implemented for MPI (the `mpi`
 //! feature) and for ranks as threads of one process ([`comm::LocalRanks`]).
 
-pub mod comm;
+pub(crate) mod comm;
 pub mod compose;
 pub mod fragment;
 #[cfg(feature = "mpi")]
@@ -47,7 +47,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-pub use comm::{Communicator, LocalRanks};
+pub use comm::{min, Communicator, LocalRanks};
 pub use fragment::{trace_fragments, Fragment, Payload, WIRE_WORDS};
 
 use crate::base::error::{Error, Result};

@@ -7,14 +7,14 @@
 //! - [`mod@resample`]: tet mesh → grid (scan conversion, barycentric interpolation, masking);
 //! - [`march`]: the marcher ([`crate::traverse::RaySource`]), with empty-space skipping over
 //!   [`macrocell`]s;
-//! - [`gradient`]: central-difference gradients for shading;
+//! - [`GridGradients`]: central-difference gradients for shading;
 //! - [`compare`]: image difference metrics and convergence orders;
 //! - readers live in [`crate::io`]: [`crate::io::vti`], [`crate::io::nrrd`],
 //!   [`crate::io::vtk_points`] (legacy `STRUCTURED_POINTS`), [`crate::io::grids`] (by file
 //!   name); rendering a volume is [`crate::render::render_volume`].
 
 pub mod compare;
-pub mod gradient;
+pub(crate) mod gradient;
 pub mod macrocell;
 pub mod march;
 pub mod resample;

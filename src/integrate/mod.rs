@@ -20,14 +20,14 @@ pub mod dvr;
 pub mod iso;
 pub mod mip;
 pub mod pass;
-pub mod riemann;
-pub mod segment;
+pub(crate) mod riemann;
+pub(crate) mod segment;
 pub mod shading;
 pub mod skip;
 
 pub use compositing::{Compositing, PixelIntegrator, PixelValue, Termination, WithIntegrator};
 pub use dvr::ExactDvr;
-pub use riemann::RiemannDvr;
+pub use riemann::{RiemannDvr, MAX_SAMPLES_PER_RAY};
 pub use segment::{Counter, Flow, Recorder, Segment, SegmentSink};
 
 /// Front-to-back accumulation state shared by the DVR integrators: premultiplied colour and

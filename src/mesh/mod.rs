@@ -10,7 +10,7 @@
 pub mod cells;
 pub mod conformity;
 mod convexity;
-pub mod field;
+pub(crate) mod field;
 pub mod generate;
 pub mod geometry;
 pub mod gradient;
@@ -19,7 +19,7 @@ pub mod raw;
 pub mod reorder;
 mod sanity;
 mod split;
-pub mod topology;
+pub(crate) mod topology;
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -43,7 +43,10 @@ pub struct InputCounts {
 }
 use raw::RawMesh;
 use reorder::Reordering;
-pub use topology::{Adjacency, FaceRef, BOUNDARY, FACE_VERTS};
+pub use topology::{
+    build_adjacency, component_labels, count_components, face_key, Adjacency, ComponentLabels,
+    FaceRef, NonManifold, BOUNDARY, FACE_VERTS,
+};
 
 /// A coordinate or field value type accepted by the in-memory builders (`f32` or `f64`).
 pub trait Real: Copy + Send + Sync {

@@ -1,25 +1,27 @@
 //! Rendering: the drivers that turn a scene into an image.
 //!
-//! - [`shade_ray`] ([`shade`]): one ray through any [`RaySource`] into the per-ray
-//!   integrator of the scene's [`Compositing`] — the seam every image driver uses;
-//! - [`tiles`]: the tile driver (every pixel centre, in parallel over tiles);
+//! - [`shade_ray`]: one ray through any [`RaySource`] into the per-ray integrator of the
+//!   scene's [`Compositing`] — the seam every image driver uses;
+//! - [`render_tiles`]: the tile driver (every pixel centre, in parallel over tiles);
+//!   [`adaptive`]: adaptive image sampling;
 //! - [`render`]: a whole frame of anything [`Renderable`] (a mesh, a prepared tracer, a
-//!   regular grid, a mesh spread over ranks), with the checks it needs first ([`checks`]);
-//!   [`render_source`]: the same for any [`RaySource`];
-//! - [`empty_image_diagnosis`] ([`diagnose`]): why an image shows nothing;
+//!   regular grid, a mesh spread over ranks), with the checks it needs first
+//!   ([`check_image_memory`], [`check_riemann_step`]); [`render_source`]: the same for any
+//!   [`RaySource`];
+//! - [`empty_image_diagnosis`]: why an image shows nothing;
 //! - [`overlay`]: the figure's legend, axes triad and title drawn on the finished image
 //!   (the outline is an occluder, [`occlusion::OutlineLines`]).
 
 pub mod adaptive;
-pub mod checks;
-pub mod diagnose;
-pub mod frame;
+pub(crate) mod checks;
+pub(crate) mod diagnose;
+pub(crate) mod frame;
 mod gradients;
 pub mod occlusion;
 pub mod overlay;
-pub mod shade;
-pub mod tiles;
-pub mod volume;
+pub(crate) mod shade;
+pub(crate) mod tiles;
+pub(crate) mod volume;
 
 use std::sync::atomic::AtomicBool;
 
@@ -32,7 +34,7 @@ pub use shade::{
     shade_pixel, shade_ray, shade_sample, sub_pixel, sub_pixel_filtered, RayProbe, SubPixel,
 };
 pub use tiles::{render_tiles, TILE};
-pub use volume::render_volume;
+pub use volume::{march_options, render_volume};
 
 use crate::base::error::{Error, Result};
 use crate::base::image::Image;
