@@ -52,8 +52,15 @@ fn repo_path(rel: &str) -> PathBuf {
 fn scene_at(rel: &str, side: u32) -> Scene {
     let mut scene = Scene::from_file(&repo_path(rel)).expect("committed scene");
     let c = scene.camera;
-    scene.camera = Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, side, side)
-        .expect("resized camera");
+    scene.camera = Camera::new(
+        c.eye(),
+        c.eye() + c.forward(),
+        c.up(),
+        c.projection(),
+        side,
+        side,
+    )
+    .expect("resized camera");
     scene
 }
 
@@ -111,8 +118,8 @@ impl Fixture {
     /// One ray per pixel, row-major.
     fn rays(&self) -> Vec<Ray> {
         let c = &self.scene.camera;
-        (0..c.height)
-            .flat_map(|r| (0..c.width).map(move |col| c.ray(r, col)))
+        (0..c.height())
+            .flat_map(|r| (0..c.width()).map(move |col| c.ray(r, col)))
             .collect()
     }
 }

@@ -25,8 +25,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let how = args.get(4).map(String::as_str).unwrap_or("slabs");
     if let Some(size) = args.get(5).and_then(|s| s.parse::<u32>().ok()) {
         let c = scene.camera;
-        scene.camera =
-            tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, size, size)?;
+        scene.camera = tetcast::camera::Camera::new(
+            c.eye(),
+            c.eye() + c.forward(),
+            c.up(),
+            c.projection(),
+            size,
+            size,
+        )?;
     }
     let n = mesh.num_tets();
     let owners: Vec<u32> = match how {

@@ -34,8 +34,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let mut scene = Scene::from_file(Path::new(&a[2]))?;
     let c = scene.camera;
-    scene.camera =
-        tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, size, size)?;
+    scene.camera = tetcast::camera::Camera::new(
+        c.eye(),
+        c.eye() + c.forward(),
+        c.up(),
+        c.projection(),
+        size,
+        size,
+    )?;
     let tri = tetcast::io::read_surface(Path::new(&a[3]))?;
     let surface = Arc::new(Surface::new(tri)?);
     println!(

@@ -21,9 +21,15 @@ fn mesh(name: &str) -> Mesh {
 fn scene(path: &str, size: u32) -> Scene {
     let mut s = Scene::from_file(&common::bin::root().join(path)).unwrap();
     let c = s.camera;
-    s.camera =
-        tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, size, size)
-            .unwrap();
+    s.camera = tetcast::camera::Camera::new(
+        c.eye(),
+        c.eye() + c.forward(),
+        c.up(),
+        c.projection(),
+        size,
+        size,
+    )
+    .unwrap();
     s
 }
 
@@ -275,8 +281,15 @@ fn tiny_and_odd_images() {
     ] {
         let mut s = scene("meshes/sphere_5k.scene.json", 8);
         let c = s.camera;
-        s.camera = tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, w, h)
-            .unwrap();
+        s.camera = tetcast::camera::Camera::new(
+            c.eye(),
+            c.eye() + c.forward(),
+            c.up(),
+            c.projection(),
+            w,
+            h,
+        )
+        .unwrap();
         let full = render(&m, &s, &opts(true)).unwrap();
         let ad = render(&m, &adaptive(&s, 0.0, 8), &opts(true)).unwrap();
         assert_identical(&full, &ad, &format!("{w}x{h}"));
@@ -448,7 +461,7 @@ mod random_scenes {
             let mut s = scene("meshes/torus_8k.scene.json", 8);
             let (a, e) = (az.to_radians(), el.to_radians());
             let eye = glam::DVec3::new(dist * e.cos() * a.cos(), dist * e.cos() * a.sin(), dist * e.sin());
-            s.camera = tetcast::camera::Camera::new(eye, glam::DVec3::ZERO, glam::DVec3::Z, s.camera.projection, w, h).unwrap();
+            s.camera = tetcast::camera::Camera::new(eye, glam::DVec3::ZERO, glam::DVec3::Z, s.camera.projection(), w, h).unwrap();
             let full = render(&m, &s, &opts(true)).unwrap();
             let zero = render(&m, &adaptive(&s, 0.0, spacing), &opts(true)).unwrap();
             assert_identical(&full, &zero, "τ = 0");

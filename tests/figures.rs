@@ -224,7 +224,7 @@ fn corners(m: &Mesh, s: &Scene) -> Vec<(DVec2, f64, DVec3)> {
                 if i & 4 == 0 { lo.z } else { hi.z },
             );
             let p = tetcast::render::occlusion::project(&s.camera, c).unwrap();
-            (p, (c - s.camera.eye).length(), c)
+            (p, (c - s.camera.eye()).length(), c)
         })
         .collect()
 }
@@ -329,7 +329,7 @@ fn brute_distance(s: &Scene, lo: DVec3, hi: DVec3, col: u32, row: u32) -> f64 {
             if i & 4 == 0 { lo.z } else { hi.z },
         )
     };
-    let (w, h) = (cam.width as f64, cam.height as f64);
+    let (w, h) = (cam.width() as f64, cam.height() as f64);
     for i in 0..8usize {
         for bit in [1usize, 2, 4] {
             if i & bit != 0 {
@@ -338,17 +338,17 @@ fn brute_distance(s: &Scene, lo: DVec3, hi: DVec3, col: u32, row: u32) -> f64 {
             let (a, b) = (corner(i), corner(i | bit));
             for k in 0..=10_000 {
                 let q = a + (b - a) * (k as f64 / 10_000.0);
-                let v = q - cam.eye;
-                let z = v.dot(cam.forward);
-                let (x, y) = match cam.projection {
+                let v = q - cam.eye();
+                let z = v.dot(cam.forward());
+                let (x, y) = match cam.projection() {
                     tetcast::camera::Projection::Perspective { fov_y_deg } => {
                         if z <= 1e-9 {
                             continue;
                         }
                         let th = (fov_y_deg * 0.5).to_radians().tan();
                         (
-                            v.dot(cam.right) / (z * th * w / h),
-                            v.dot(cam.up) / (z * th),
+                            v.dot(cam.right()) / (z * th * w / h),
+                            v.dot(cam.up()) / (z * th),
                         )
                     }
                     tetcast::camera::Projection::Orthographic { height } => {
@@ -356,7 +356,7 @@ fn brute_distance(s: &Scene, lo: DVec3, hi: DVec3, col: u32, row: u32) -> f64 {
                             continue;
                         }
                         let hh = 0.5 * height;
-                        (v.dot(cam.right) / (hh * w / h), v.dot(cam.up) / hh)
+                        (v.dot(cam.right()) / (hh * w / h), v.dot(cam.up()) / hh)
                     }
                 };
                 let sp = DVec2::new(0.5 * (x + 1.0) * w, 0.5 * (1.0 - y) * h);
@@ -406,7 +406,7 @@ fn outline_pixels_match_a_brute_force_projection_also_from_inside_the_box() {
                 if let Some(hh) = got {
                     assert!(hh.t > 0.0);
                     // In front of the eye.
-                    assert!((ray.at(hh.t) - s.camera.eye).dot(s.camera.forward) > 0.0);
+                    assert!((ray.at(hh.t) - s.camera.eye()).dot(s.camera.forward()) > 0.0);
                     on += 1;
                 }
                 checked += 1;
@@ -742,9 +742,9 @@ fn a_grid_gets_the_outline_and_the_legend_too() {
             )
         })
         .min_by(|a, b| {
-            (*a - s.camera.eye)
+            (*a - s.camera.eye())
                 .length()
-                .partial_cmp(&(*b - s.camera.eye).length())
+                .partial_cmp(&(*b - s.camera.eye()).length())
                 .unwrap()
         })
         .unwrap();

@@ -143,8 +143,15 @@ fn load(name: &str) -> (Mesh, Scene) {
     let mesh = Mesh::from_raw(raw).unwrap();
     let mut sc = Scene::from_file(&dir.join(format!("{name}.scene.json"))).unwrap();
     let c = sc.camera;
-    sc.camera =
-        tetcast::camera::Camera::new(c.eye, c.eye + c.forward, c.up, c.projection, 64, 64).unwrap();
+    sc.camera = tetcast::camera::Camera::new(
+        c.eye(),
+        c.eye() + c.forward(),
+        c.up(),
+        c.projection(),
+        64,
+        64,
+    )
+    .unwrap();
     sc.early_termination = 1.0;
     (mesh, sc)
 }

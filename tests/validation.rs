@@ -307,8 +307,8 @@ fn split_transfer_function_and_orthographic_scene() {
     // Top-left pixel centre: x = -7/8, y = 5/6 of the half extents.
     let off = r.origin - DVec3::new(2.0, 1.0, 1.0);
     let (hx, hy) = (1.0 * 8.0 / 6.0, 1.0);
-    assert!((off.dot(s.camera.right) - (-7.0 / 8.0) * hx).abs() < 1e-12);
-    assert!((off.dot(s.camera.up) - (5.0 / 6.0) * hy).abs() < 1e-12);
+    assert!((off.dot(s.camera.right()) - (-7.0 / 8.0) * hx).abs() < 1e-12);
+    assert!((off.dot(s.camera.up()) - (5.0 / 6.0) * hy).abs() < 1e-12);
 }
 
 #[test]
@@ -319,14 +319,14 @@ fn perspective_pixel_rays_follow_the_contract() {
     for (r, col) in [(0u32, 0u32), (5, 7), (2, 3)] {
         let x = 2.0 * (col as f64 + 0.5) / 8.0 - 1.0;
         let y = 1.0 - 2.0 * (r as f64 + 0.5) / 6.0;
-        let want = (c.forward + c.right * (x * th * 8.0 / 6.0) + c.up * (y * th)).normalize();
+        let want = (c.forward() + c.right() * (x * th * 8.0 / 6.0) + c.up() * (y * th)).normalize();
         let ray = c.ray(r, col);
         assert!((ray.dir - want).length() < 1e-14);
         assert_eq!(ray.origin, DVec3::new(2.0, 1.0, 1.0));
     }
     // right = forward x up, up' = right x forward.
     let f = (DVec3::ZERO - DVec3::new(2.0, 1.0, 1.0)).normalize();
-    assert!((c.right - f.cross(DVec3::Z).normalize()).length() < 1e-14);
+    assert!((c.right() - f.cross(DVec3::Z).normalize()).length() < 1e-14);
 }
 
 #[test]

@@ -135,7 +135,9 @@ pub unsafe extern "C" fn tetcast_mesh_read(
         // The command line's load (errors name the file).
         let mesh = match tetcast::io::load_mesh(path, &tetcast::io::LoadOptions::default()) {
             Ok(m) => m,
-            Err(tetcast::Error::Mesh(m)) => return Err(Failure::invalid(format!("invalid mesh: {m}"))),
+            Err(tetcast::Error::Mesh(m)) => {
+                return Err(Failure::invalid(format!("invalid mesh: {m}")))
+            }
             Err(tetcast::Error::Field(m)) => return Err(Failure::invalid(m)),
             Err(e) => return Err(e.into()),
         };

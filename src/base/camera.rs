@@ -45,23 +45,25 @@ pub enum PixelFilter {
     Tent,
 }
 
-/// A pinhole or orthographic camera for an image of `width × height` pixels.
+/// A pinhole or orthographic camera for an image of `width × height` pixels. Made (and
+/// checked) by [`Camera::new`]; the frame it derives is read through the getters, so it
+/// cannot go out of step with the eye, target and projection.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
     /// Eye position (perspective centre; centre of the orthographic image plane).
-    pub eye: DVec3,
+    eye: DVec3,
     /// Unit viewing direction.
-    pub forward: DVec3,
+    forward: DVec3,
     /// Unit right vector.
-    pub right: DVec3,
+    right: DVec3,
     /// Unit up vector, orthogonal to `forward` and `right`.
-    pub up: DVec3,
+    up: DVec3,
     /// Projection.
-    pub projection: Projection,
+    projection: Projection,
     /// Image width in pixels.
-    pub width: u32,
+    width: u32,
     /// Image height in pixels.
-    pub height: u32,
+    height: u32,
     /// `tan(fov/2)` for perspective (1 for orthographic), computed once.
     tan_half: f64,
     /// The point looked at, as given.
@@ -169,6 +171,35 @@ impl Camera {
             tan_half,
             target,
         })
+    }
+
+    /// Eye position (perspective centre; centre of the orthographic image plane).
+    pub fn eye(&self) -> DVec3 {
+        self.eye
+    }
+    /// Unit viewing direction, `normalise(target − eye)`.
+    pub fn forward(&self) -> DVec3 {
+        self.forward
+    }
+    /// Unit right vector, `normalise(forward × up)`.
+    pub fn right(&self) -> DVec3 {
+        self.right
+    }
+    /// Unit up vector of the image, `right × forward` (orthogonal to both).
+    pub fn up(&self) -> DVec3 {
+        self.up
+    }
+    /// The projection and its parameter.
+    pub fn projection(&self) -> Projection {
+        self.projection
+    }
+    /// Image width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    /// Image height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
     }
 
     /// The point the camera looks at, as given to [`Camera::new`] (messages name it; the

@@ -230,7 +230,7 @@ mod tests {
         assert!((d.elevation_deg().unwrap() - e0).abs() < 1e-9);
         // Positive azimuth moves the eye towards the camera's right.
         let cc = c.camera().unwrap();
-        assert!((d.eye - c.eye).dot(cc.right) > 0.0);
+        assert!((d.eye - c.eye).dot(cc.right()) > 0.0);
     }
 
     #[test]

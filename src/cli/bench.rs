@@ -92,10 +92,10 @@ impl ErrorStats {
 
 /// The camera orbited by `deg` degrees about the up axis through the target.
 fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
-    let target = c.eye + c.forward * target_dist;
-    let q = DQuat::from_axis_angle(c.up, deg.to_radians());
-    let eye = target + q * (c.eye - target);
-    Camera::new(eye, target, c.up, c.projection, c.width, c.height)
+    let target = c.eye() + c.forward() * target_dist;
+    let q = DQuat::from_axis_angle(c.up(), deg.to_radians());
+    let eye = target + q * (c.eye() - target);
+    Camera::new(eye, target, c.up(), c.projection(), c.width(), c.height())
 }
 
 pub fn run(a: BenchArgs) -> tetcast::Result<()> {
@@ -137,8 +137,8 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let tracer = Tracer::new(&mesh, scalars)?;
     let (lo, hi) = mesh.bounds();
     let centre = (lo + hi) * 0.5;
-    let dist = (centre - scene.camera.eye)
-        .dot(scene.camera.forward)
+    let dist = (centre - scene.camera.eye())
+        .dot(scene.camera.forward())
         .max(1e-9);
     let mut times = Vec::new();
     let mut stats = TraceStats::default();

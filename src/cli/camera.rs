@@ -455,7 +455,7 @@ pub(crate) fn look_at_of_file(path: &Path, scene: &tetcast::scene::Scene) -> Res
         &text,
         scene.width(),
         scene.height(),
-        scene.camera.projection,
+        scene.camera.projection(),
     )
     .map_err(|e| e.with_scene_path(path))
 }

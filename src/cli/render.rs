@@ -382,7 +382,7 @@ pub(crate) fn auto_scene(
         &json,
         scene.width(),
         scene.height(),
-        scene.camera.projection,
+        scene.camera.projection(),
     )?;
     Ok((scene, look))
 }
@@ -713,7 +713,7 @@ fn render_frame(
             for r in 0..scene.height() {
                 for c in 0..scene.width() {
                     let k = (r * scene.width() + c) as usize;
-                    d[k] *= cam.ray(r, c).dir.dot(cam.forward) as f32;
+                    d[k] *= cam.ray(r, c).dir.dot(cam.forward()) as f32;
                 }
             }
         }

@@ -154,7 +154,7 @@ fn fragments_of<Src: RaySource>(
     report_end: bool,
     opts: &RenderOptions,
 ) -> Result<FragmentImage> {
-    let (w, h) = (frame.camera.width, frame.camera.height);
+    let (w, h) = (frame.camera.width(), frame.camera.height());
     crate::render::check_image_memory(w, h)?;
     let mut setup = *frame.setup;
     setup.depth_threshold = None;
@@ -774,8 +774,8 @@ fn depth_search(l: &[Tagged], threshold: f64) -> DepthSearch {
 /// The depths other ranks asked this one for (`[pixel, t_in, t_out, T_before]` each), in
 /// the order asked, and the counters of tracing them.
 fn answer_depths<Src: RaySource>(frame: &Frame<'_, Src>, words: &[f64]) -> (Vec<f64>, TraceStats) {
-    let w = frame.camera.width as usize;
-    let n_px = w * frame.camera.height as usize;
+    let w = frame.camera.width() as usize;
+    let n_px = w * frame.camera.height() as usize;
     let answers: Vec<(f64, TraceStats)> = words
         .par_chunks_exact(4)
         .map_init(Src::Scratch::default, |scratch, a| {

@@ -383,7 +383,7 @@ pub fn render_adaptive<Src: RaySource>(
     opts: &RenderOptions,
 ) -> Result<RenderOutput> {
     let start = Instant::now();
-    let (w, h) = (frame.camera.width, frame.camera.height);
+    let (w, h) = (frame.camera.width(), frame.camera.height());
     if w < 2 || h < 2 {
         return super::render_tiles(frame, opts); // a line of pixels: nothing to interpolate
     }
@@ -557,7 +557,7 @@ fn progressive_full<Src: RaySource>(
     tracing: &Tracing,
     start: Instant,
 ) -> Result<RenderOutput> {
-    let (w, h) = (frame.camera.width, frame.camera.height);
+    let (w, h) = (frame.camera.width(), frame.camera.height());
     let n = w as usize * h as usize;
     let mut f = Filled::new(w, h, frame.values, tracing.opts.depth);
     let mut stats = TraceStats::default();

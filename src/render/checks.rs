@@ -19,10 +19,10 @@ pub fn check_riemann_step(step: f64, lo: DVec3, hi: DVec3, camera: &Camera) -> R
             if i & 2 == 0 { lo.y } else { hi.y },
             if i & 4 == 0 { lo.z } else { hi.z },
         );
-        far = far.max((c - camera.eye).length());
+        far = far.max((c - camera.eye()).length());
     }
-    if let crate::base::camera::Projection::Orthographic { height } = camera.projection {
-        far += height * (1.0 + camera.width as f64 / camera.height as f64);
+    if let crate::base::camera::Projection::Orthographic { height } = camera.projection() {
+        far += height * (1.0 + camera.width() as f64 / camera.height() as f64);
     }
     if diag / step > MAX_SAMPLES_PER_RAY as f64 || far / step > 2f64.powi(50) {
         return Err(Error::scene(

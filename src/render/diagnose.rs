@@ -33,21 +33,21 @@ pub fn empty_image_diagnosis(
         let centre = (lo + hi) * 0.5;
         let where_ = if corners
             .iter()
-            .all(|c| (*c - cam.eye).dot(cam.forward) <= 0.0)
+            .all(|c| (*c - cam.eye()).dot(cam.forward()) <= 0.0)
         {
             "it lies behind the camera".to_string()
         } else {
-            match cam.projection {
+            match cam.projection() {
                 crate::base::camera::Projection::Perspective { fov_y_deg } => {
-                    let d = (centre - cam.eye).normalize_or_zero();
-                    let off = d.dot(cam.forward).clamp(-1.0, 1.0).acos().to_degrees();
+                    let d = (centre - cam.eye()).normalize_or_zero();
+                    let off = d.dot(cam.forward()).clamp(-1.0, 1.0).acos().to_degrees();
                     format!(
                         "its centre is {off:.1}° off the view axis (the vertical field of view is {fov_y_deg}°)"
                     )
                 }
                 crate::base::camera::Projection::Orthographic { height } => {
-                    let q = centre - cam.eye;
-                    let off = (q - cam.forward * q.dot(cam.forward)).length();
+                    let q = centre - cam.eye();
+                    let off = (q - cam.forward() * q.dot(cam.forward())).length();
                     format!(
                         "its centre is {} from the view axis (the image is {} high)",
                         num(off),
@@ -58,7 +58,7 @@ pub fn empty_image_diagnosis(
         };
         return Some(format!(
             "no ray hit the data: the camera at {} looking at {} does not see the bounds {} – {}; {where_}",
-            fmt_v(cam.eye),
+            fmt_v(cam.eye()),
             fmt_v(cam.target()),
             fmt_v(lo),
             fmt_v(hi)

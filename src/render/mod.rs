@@ -258,8 +258,8 @@ pub fn frame_tracer<'a>(
     camera: &crate::base::camera::Camera,
 ) -> Result<Tracer<'a>> {
     let mut tracer = Tracer::new(mesh, scalars)?;
-    if let crate::base::camera::Projection::Perspective { .. } = camera.projection {
-        tracer = tracer.with_origin(camera.eye);
+    if let crate::base::camera::Projection::Perspective { .. } = camera.projection() {
+        tracer = tracer.with_origin(camera.eye());
     }
     Ok(tracer.with_camera(camera))
 }

@@ -94,10 +94,10 @@ impl OutlineLines {
                 if i & 4 == 0 { lo.z } else { hi.z },
             )
         };
-        let perspective = matches!(camera.projection, Projection::Perspective { .. });
-        let size = (hi - lo).length() + (0.5 * (lo + hi) - camera.eye).length();
+        let perspective = matches!(camera.projection(), Projection::Perspective { .. });
+        let size = (hi - lo).length() + (0.5 * (lo + hi) - camera.eye()).length();
         let near = if perspective { 1e-9 * size } else { 0.0 };
-        let depth = |p: DVec3| (p - camera.eye).dot(camera.forward);
+        let depth = |p: DVec3| (p - camera.eye()).dot(camera.forward());
         let mut edges = Vec::with_capacity(12);
         for i in 0..8usize {
             for bit in [1usize, 2, 4] {
@@ -215,21 +215,24 @@ impl OutlineLines {
 /// The pixel coordinates (column, row, continuous; pixel centres at `i + ½`) of `p`, which
 /// must be in front of a perspective camera; `None` when it projects to no finite point.
 pub fn project(camera: &Camera, p: DVec3) -> Option<DVec2> {
-    let v = p - camera.eye;
-    let (w, h) = (camera.width as f64, camera.height as f64);
+    let v = p - camera.eye();
+    let (w, h) = (camera.width() as f64, camera.height() as f64);
     let aspect = w / h;
-    let (x, y) = match camera.projection {
+    let (x, y) = match camera.projection() {
         Projection::Perspective { fov_y_deg } => {
-            let z = v.dot(camera.forward);
+            let z = v.dot(camera.forward());
             let th = (fov_y_deg.to_radians() * 0.5).tan();
             (
-                v.dot(camera.right) / (z * th * aspect),
-                v.dot(camera.up) / (z * th),
+                v.dot(camera.right()) / (z * th * aspect),
+                v.dot(camera.up()) / (z * th),
             )
         }
         Projection::Orthographic { height } => {
             let hh = 0.5 * height;
-            (v.dot(camera.right) / (hh * aspect), v.dot(camera.up) / hh)
+            (
+                v.dot(camera.right()) / (hh * aspect),
+                v.dot(camera.up()) / hh,
+            )
         }
     };
     let q = DVec2::new(0.5 * (x + 1.0) * w, 0.5 * (1.0 - y) * h);

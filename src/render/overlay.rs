@@ -662,13 +662,13 @@ fn draw_axes(
     // Farthest from the viewer first.
     order.sort_by(|&i, &j| {
         axis(j)
-            .dot(cam.forward)
-            .partial_cmp(&axis(i).dot(cam.forward))
+            .dot(cam.forward())
+            .partial_cmp(&axis(i).dot(cam.forward()))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     for k in order {
         let e = axis(k);
-        let d = DVec2::new(e.dot(cam.right), -e.dot(cam.up));
+        let d = DVec2::new(e.dot(cam.right()), -e.dot(cam.up()));
         let tip = o + d * arm;
         cv.line(o, tip, width, AXIS_COLORS[k]);
         let name = ["X", "Y", "Z"][k];

@@ -33,7 +33,7 @@ pub fn render_tiles<Src: RaySource>(
         values,
         ..
     } = *frame;
-    let (w, h) = (camera.width, camera.height);
+    let (w, h) = (camera.width(), camera.height());
     let tx = w.div_ceil(TILE);
     let ty = h.div_ceil(TILE);
     let total = tx as u64 * ty as u64;

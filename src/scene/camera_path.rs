@@ -114,7 +114,7 @@ impl CameraPath {
             let (x, y) = (x.unwrap_or(d), y.unwrap_or(d));
             x + (y - x) * u
         };
-        let projection = match base.projection {
+        let projection = match base.projection() {
             Projection::Perspective { fov_y_deg } => Projection::Perspective {
                 fov_y_deg: lin(a.fov_y_deg, b.fov_y_deg, fov_y_deg),
             },
@@ -122,7 +122,7 @@ impl CameraPath {
                 height: lin(a.height, b.height, height),
             },
         };
-        Camera::new(eye, target, up, projection, base.width, base.height).map_err(|e| match e {
+        Camera::new(eye, target, up, projection, base.width(), base.height()).map_err(|e| match e {
             Error::Scene { message, .. } => {
                 Error::scene("camera_path", format!("frame {frame}: {message}"))
             }
@@ -176,7 +176,7 @@ pub(super) fn check(p: &CameraPath, base: &Camera) -> Result<()> {
     }
     for (i, k) in p.keys.iter().enumerate() {
         let at = format!("camera_path.keys[{i}]");
-        match base.projection {
+        match base.projection() {
             Projection::Perspective { .. } if k.height.is_some() => {
                 return Err(Error::scene(
                     format!("{at}.height"),
@@ -240,18 +240,18 @@ mod tests {
             check(&p, &base).unwrap();
             assert_eq!(p.frames(), 31);
             assert_eq!(
-                p.camera_at(10, &base).unwrap().eye,
+                p.camera_at(10, &base).unwrap().eye(),
                 DVec3::new(0.0, 3.0, 0.0)
             );
             let c5 = p.camera_at(5, &base).unwrap();
-            assert_eq!(c5.projection, Projection::Perspective { fov_y_deg: 40.0 });
+            assert_eq!(c5.projection(), Projection::Perspective { fov_y_deg: 40.0 });
             if interpolation == PathInterpolation::Linear {
-                assert!((c5.eye - DVec3::new(1.5, 1.5, 0.0)).length() < 1e-12);
+                assert!((c5.eye() - DVec3::new(1.5, 1.5, 0.0)).length() < 1e-12);
             }
             // Steps between frames stay small (no jumps at the keys).
-            let mut last = p.camera_at(0, &base).unwrap().eye;
+            let mut last = p.camera_at(0, &base).unwrap().eye();
             for f in 1..=30 {
-                let e = p.camera_at(f, &base).unwrap().eye;
+                let e = p.camera_at(f, &base).unwrap().eye();
                 assert!((e - last).length() < 0.6, "frame {f}");
                 last = e;
             }

@@ -341,11 +341,11 @@ impl Scene {
 
     /// Image width in pixels.
     pub fn width(&self) -> u32 {
-        self.camera.width
+        self.camera.width()
     }
     /// Image height in pixels.
     pub fn height(&self) -> u32 {
-        self.camera.height
+        self.camera.height()
     }
 }
 

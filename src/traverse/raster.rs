@@ -106,10 +106,10 @@ impl EntryRaster {
     pub fn build(mesh: &Mesh, cam: &Camera) -> Option<EntryRaster> {
         let (lo, hi) = mesh.bounds();
         let scale = (hi - lo).length() + lo.abs().max(hi.abs()).max_element();
-        if let Projection::Perspective { .. } = cam.projection {
+        if let Projection::Perspective { .. } = cam.projection() {
             let m = 1e-6 * (hi - lo).length();
-            if cam.eye.cmpge(lo - DVec3::splat(m)).all()
-                && cam.eye.cmple(hi + DVec3::splat(m)).all()
+            if cam.eye().cmpge(lo - DVec3::splat(m)).all()
+                && cam.eye().cmple(hi + DVec3::splat(m)).all()
             {
                 return None;
             }
@@ -139,7 +139,7 @@ impl EntryRaster {
             areas.select_nth_unstable_by(mid, f64::total_cmp);
             (areas[mid].sqrt().round().min(MAX_RASTER_TILE as f64) as u32).max(1)
         };
-        let pixels = cam.width as u64 * cam.height as u64;
+        let pixels = cam.width() as u64 * cam.height() as u64;
         while pixels.div_ceil(tile as u64 * tile as u64) > MAX_TILES {
             tile *= 2;
         }
@@ -165,8 +165,8 @@ impl EntryRaster {
         boundary: &[FaceRef],
         limit: u64,
     ) -> Option<EntryRaster> {
-        let tiles_x = cam.width.div_ceil(tile);
-        let tiles_y = cam.height.div_ceil(tile);
+        let tiles_x = cam.width().div_ceil(tile);
+        let tiles_y = cam.height().div_ceil(tile);
         let nt = tiles_x as usize * tiles_y as usize;
         let ranges: Vec<TileRange> = prints
             .iter()
@@ -227,21 +227,21 @@ impl EntryRaster {
     /// centre (within [`CENTRE_TOLERANCE`]), falls in the image and its tile's list was kept
     /// (else `None`: use the BVH).
     pub fn candidates(&self, ray: &Ray) -> Option<&[FaceRef]> {
-        let (x, y) = match self.cam.projection {
+        let (x, y) = match self.cam.projection() {
             Projection::Perspective { .. } => {
-                if ray.origin != self.cam.eye {
+                if ray.origin != self.cam.eye() {
                     return None;
                 }
                 pixel_of(&self.cam, ray.origin + ray.dir)?
             }
             Projection::Orthographic { .. } => {
-                if ray.dir != self.cam.forward {
+                if ray.dir != self.cam.forward() {
                     return None;
                 }
                 pixel_of(&self.cam, ray.origin)?
             }
         };
-        if !(x >= 0.0 && y >= 0.0 && x < self.cam.width as f64 && y < self.cam.height as f64) {
+        if !(x >= 0.0 && y >= 0.0 && x < self.cam.width() as f64 && y < self.cam.height() as f64) {
             return None;
         }
         // Only rays through a pixel centre (within far less than the binning margin).
@@ -295,7 +295,7 @@ fn tile_range(cam: &Camera, tile: u32, tiles_x: u32, tiles_y: u32, p: &Footprint
     const MARGIN: f64 = 0.01;
     let (x0, x1) = (px[0] - MARGIN - 0.5, px[1] + MARGIN - 0.5);
     let (y0, y1) = (px[2] - MARGIN - 0.5, px[3] + MARGIN - 0.5);
-    let (w, h) = (cam.width as f64, cam.height as f64);
+    let (w, h) = (cam.width() as f64, cam.height() as f64);
     if !(x1 >= 0.0 && y1 >= 0.0 && x0 <= w - 1.0 && y0 <= h - 1.0)
         || x1.floor() < x0.ceil()
         || y1.floor() < y0.ceil()
@@ -304,17 +304,17 @@ fn tile_range(cam: &Camera, tile: u32, tiles_x: u32, tiles_y: u32, p: &Footprint
     }
     let clampi = |v: f64, n: u32| (v.max(0.0).min((n - 1) as f64)) as u32;
     TileRange {
-        x0: clampi(x0.ceil(), cam.width) / tile,
-        x1: clampi(x1.floor(), cam.width) / tile,
-        y0: clampi(y0.ceil(), cam.height) / tile,
-        y1: clampi(y1.floor(), cam.height) / tile,
+        x0: clampi(x0.ceil(), cam.width()) / tile,
+        x1: clampi(x1.floor(), cam.width()) / tile,
+        y0: clampi(y0.ceil(), cam.height()) / tile,
+        y1: clampi(y1.floor(), cam.height()) / tile,
     }
 }
 
 /// Camera coordinates `(x, y, z)`: right, up, forward from the eye.
 fn to_camera(cam: &Camera, p: DVec3) -> DVec3 {
-    let q = p - cam.eye;
-    DVec3::new(q.dot(cam.right), q.dot(cam.up), q.dot(cam.forward))
+    let q = p - cam.eye();
+    DVec3::new(q.dot(cam.right()), q.dot(cam.up()), q.dot(cam.forward()))
 }
 
 /// Clip a convex polygon (camera coordinates) to `a·p ≥ 0` for each plane normal `a`
@@ -345,14 +345,14 @@ fn clip(poly: &mut Vec<DVec3>, planes: &[DVec3]) {
 /// Where triangle `tri` (world coordinates) projects for `cam` (see the module docs).
 /// `scale` is the mesh's size plus its coordinate magnitude (world units).
 fn footprint(cam: &Camera, tri: [DVec3; 3], scale: f64) -> Footprint {
-    let (w, h) = (cam.width as f64, cam.height as f64);
+    let (w, h) = (cam.width() as f64, cam.height() as f64);
     let aspect = w / h;
     // Normalised device coordinates of the widened image: |x| ≤ ex, |y| ≤ ey.
     let ex = 1.0 + 2.0 * FRUSTUM_MARGIN_PX / w;
     let ey = 1.0 + 2.0 * FRUSTUM_MARGIN_PX / h;
     let to_px = |x: f64, y: f64| ((x + 1.0) * 0.5 * w, (1.0 - y) * 0.5 * h);
     let mut poly: Vec<DVec3> = tri.iter().map(|&p| to_camera(cam, p)).collect();
-    match cam.projection {
+    match cam.projection() {
         Projection::Perspective { fov_y_deg } => {
             let th = (fov_y_deg.to_radians() * 0.5).tan();
             let (kx, ky) = (th * aspect * ex, th * ey);
@@ -414,25 +414,28 @@ fn footprint(cam: &Camera, tri: [DVec3; 3], scale: f64) -> Footprint {
 /// Continuous pixel coordinates `(column, row)` of a world point (pixel centres at
 /// `c + 0.5`, `r + 0.5`), or `None` for a point at or behind the perspective eye plane.
 fn pixel_of(cam: &Camera, p: DVec3) -> Option<(f64, f64)> {
-    let q = p - cam.eye;
-    let aspect = cam.width as f64 / cam.height as f64;
-    let (x, y) = match cam.projection {
+    let q = p - cam.eye();
+    let aspect = cam.width() as f64 / cam.height() as f64;
+    let (x, y) = match cam.projection() {
         Projection::Perspective { fov_y_deg } => {
-            let z = q.dot(cam.forward);
+            let z = q.dot(cam.forward());
             if z <= 1e-12 * q.length().max(1e-300) {
                 return None;
             }
             let th = (fov_y_deg.to_radians() * 0.5).tan();
-            (q.dot(cam.right) / z / (th * aspect), q.dot(cam.up) / z / th)
+            (
+                q.dot(cam.right()) / z / (th * aspect),
+                q.dot(cam.up()) / z / th,
+            )
         }
         Projection::Orthographic { height } => {
             let h = 0.5 * height;
-            (q.dot(cam.right) / (h * aspect), q.dot(cam.up) / h)
+            (q.dot(cam.right()) / (h * aspect), q.dot(cam.up()) / h)
         }
     };
     // x = 2(c + ½)/W − 1, y = 1 − 2(r + ½)/H.
     Some((
-        (x + 1.0) * 0.5 * cam.width as f64,
-        (1.0 - y) * 0.5 * cam.height as f64,
+        (x + 1.0) * 0.5 * cam.width() as f64,
+        (1.0 - y) * 0.5 * cam.height() as f64,
     ))
 }
