@@ -8,7 +8,7 @@
 //! `cargo run --release --example distributed -- MESH SCENE RANKS [slabs|blocks|random] [SIZE]`
 
 use tetcast::distributed::partition::{slab_owners, split_by_owner};
-use tetcast::distributed::{render_distributed, Communicator, LocalRanks};
+use tetcast::distributed::{Communicator, Distributed, LocalRanks};
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
@@ -58,12 +58,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let single_s = t.elapsed().as_secs_f64();
     let t = std::time::Instant::now();
     let outs = LocalRanks::run(ranks as usize, |c| {
-        render_distributed(
-            c,
-            pieces[c.rank()].as_ref(),
-            &scene,
-            &RenderOptions::default(),
-        )
+        let part = Distributed {
+            comm: c,
+            local: pieces[c.rank()].as_ref(),
+        };
+        render(&part, &scene, &RenderOptions::default())
     });
     let dist_s = t.elapsed().as_secs_f64();
     let mut image = None;

@@ -870,7 +870,10 @@ fn render_distributed<'py>(
         ..Default::default()
     };
     let out = py.detach(|| {
-        guarded(|| tetcast::distributed::render_distributed(&pc, local, &scene, &opts))
+        guarded(|| {
+            let part = tetcast::distributed::Distributed { comm: &pc, local };
+            tetcast::render::render(&part, &scene, &opts)
+        })
     })?;
     let Some(out) = out.output else {
         return Ok(None);
