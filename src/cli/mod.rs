@@ -44,7 +44,6 @@ fn flush_notes() {
 }
 
 mod bench;
-mod camera;
 mod compare;
 mod distributed;
 mod frames;

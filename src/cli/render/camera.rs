@@ -1,7 +1,7 @@
 //! `render`'s camera options: absolute overrides (`--eye --target --up --fov`), moves
 //! relative to the scene's camera (`--azimuth --elevation --zoom`, see
-//! [`tetcast::base::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`,
-//! and animations of the frames (`.gif`, `.apng`, `.mp4` through ffmpeg).
+//! [`tetcast::base::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`;
+//! `--animate` and `--fps` (animations of the frames, see [`super::animation`]).
 
 use std::path::{Path, PathBuf};
 
@@ -49,15 +49,15 @@ pub struct CameraArgs {
     /// azimuth k·360/N (added to --azimuth); -o needs %d or %04d (frames/f_%04d.png)
     /// or an animation (.gif, .apng, .mp4).
     #[arg(long, value_name = "N", value_parser = parse_orbit, allow_hyphen_values = true)]
-    orbit: Option<usize>,
+    pub(super) orbit: Option<usize>,
     /// Also encode the frames (of --orbit, or of a series' steps) into this animation:
     /// .gif, .apng, or .mp4 (through ffmpeg on the PATH).
     #[arg(long, value_name = "OUT")]
-    animate: Option<PathBuf>,
+    pub(super) animate: Option<PathBuf>,
     /// Frames per second of an animation (default 24; GIF stores delays in hundredths of
     /// a second).
     #[arg(long, value_parser = parse_fps, allow_hyphen_values = true)]
-    fps: Option<f64>,
+    pub(super) fps: Option<f64>,
     /// Print the camera of every frame, after the options, as the scene file's "camera"
     /// object (one line each), on standard output.
     #[arg(long)]
@@ -160,52 +160,6 @@ fn parse_fps(s: &str) -> std::result::Result<f64, String> {
     Ok(v)
 }
 
-/// The kinds of animation file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum AnimKind {
-    /// Animated GIF (256 colours per frame).
-    Gif,
-    /// Animated PNG.
-    Apng,
-    /// MP4 through ffmpeg.
-    Mp4,
-}
-
-impl AnimKind {
-    /// The kind an output name asks for, by its extension.
-    pub(crate) fn of(p: &Path) -> Option<AnimKind> {
-        let e = p.extension()?.to_str()?.to_ascii_lowercase();
-        match e.as_str() {
-            "gif" => Some(AnimKind::Gif),
-            "apng" => Some(AnimKind::Apng),
-            "mp4" => Some(AnimKind::Mp4),
-            _ => None,
-        }
-    }
-}
-
-/// An animation to write: where, which kind, at which rate.
-#[derive(Debug, Clone)]
-pub(crate) struct Animation {
-    /// The output file.
-    pub path: PathBuf,
-    /// Its kind.
-    pub kind: AnimKind,
-    /// Frames per second.
-    pub fps: f64,
-}
-
-/// What the command renders several frames of, and what it does with them.
-#[derive(Debug, Clone)]
-pub(crate) struct FramePlan {
-    /// `--orbit N`.
-    pub orbit: Option<usize>,
-    /// The animation file, if any.
-    pub animation: Option<Animation>,
-    /// `-o` itself is the animation (no image file per frame).
-    pub output_is_animation: bool,
-}
-
 impl CameraArgs {
     /// Whether any option changes the camera (`--orbit` aside).
     pub(crate) fn changes(&self) -> bool {
@@ -221,62 +175,6 @@ impl CameraArgs {
     /// Whether the camera is printed.
     pub(crate) fn print(&self) -> bool {
         self.print_camera
-    }
-
-    /// The frames and the animation asked for with output `output`; errors for conflicting
-    /// options (before anything is read).
-    pub(crate) fn plan(&self, output: &Path) -> Result<FramePlan> {
-        let out_kind = AnimKind::of(output);
-        if let (Some(_), Some(a)) = (out_kind, &self.animate) {
-            return Err(Error::Unsupported(format!(
-                "--animate {}: -o {} is already an animation; give -o a frame pattern (frames/f_%04d.png) or leave --animate out",
-                show_path(a),
-                show_path(output)
-            )));
-        }
-        if let Some(a) = &self.animate {
-            if AnimKind::of(a).is_none() {
-                return Err(Error::Unsupported(format!(
-                    "--animate {}: the animation must end with .gif, .apng or .mp4",
-                    show_path(a)
-                )));
-            }
-            if !super::frames::has_pattern(output) {
-                return Err(Error::Unsupported(format!(
-                    "--animate {} goes with a frame pattern: -o {} has no %d or %04d (or give -o {} alone)",
-                    show_path(a),
-                    show_path(output),
-                    show_path(a)
-                )));
-            }
-        }
-        let path = self
-            .animate
-            .clone()
-            .or(out_kind.map(|_| output.to_path_buf()));
-        let animation = path.map(|p| Animation {
-            kind: AnimKind::of(&p).unwrap_or(AnimKind::Gif),
-            path: p,
-            fps: self.fps.unwrap_or(24.0),
-        });
-        if self.fps.is_some() && animation.is_none() {
-            return Err(Error::Unsupported(
-                "--fps is for animations: give -o OUT.gif|.apng|.mp4 or --animate OUT".into(),
-            ));
-        }
-        if let Some(a) = &animation {
-            if a.kind == AnimKind::Mp4 && find_ffmpeg().is_none() {
-                return Err(Error::Unsupported(format!(
-                    "{}: writing .mp4 needs ffmpeg, which is not on the PATH (install it, or write .gif or .apng)",
-                    show_path(&a.path)
-                )));
-            }
-        }
-        Ok(FramePlan {
-            orbit: self.orbit,
-            output_is_animation: out_kind.is_some(),
-            animation,
-        })
     }
 
     /// `base` with the options applied, in this order: `--target`, then `--view` (when
@@ -479,157 +377,4 @@ pub(crate) fn camera_json(l: &LookAt) -> String {
         }
     }
     c.to_string()
-}
-
-/// `ffmpeg` on the PATH, if there.
-fn find_ffmpeg() -> Option<PathBuf> {
-    use std::os::unix::fs::PermissionsExt;
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|d| d.join("ffmpeg"))
-        .find(|p| {
-            std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
-        })
-}
-
-/// Check that `frames` frames of `width × height` RGBA8 fit the memory budget before any
-/// is kept.
-pub(crate) fn check_frames_memory(frames: usize, width: u32, height: u32) -> Result<()> {
-    tetcast::budget::check_items(
-        || format!("{frames} animation frames of {width}x{height} RGBA"),
-        frames as u128,
-        width as u128 * height as u128 * 4,
-    )
-}
-
-/// The frames of an animation, 8-bit straight RGBA over the background, all of one size.
-pub(crate) struct Frames {
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// One RGBA8 buffer per frame, row 0 at the top.
-    pub rgba: Vec<Vec<u8>>,
-}
-
-/// The bytes of the animation file (the frames are consumed as they are encoded).
-pub(crate) fn encode(anim: &Animation, frames: Frames) -> Result<Vec<u8>> {
-    let fail = |e: String| {
-        Error::Unsupported(format!(
-            "{}: cannot encode the animation: {e}",
-            show_path(&anim.path)
-        ))
-    };
-    match anim.kind {
-        AnimKind::Gif => encode_gif(frames, anim.fps).map_err(fail),
-        AnimKind::Apng => encode_apng(frames, anim.fps).map_err(fail),
-        AnimKind::Mp4 => encode_mp4(frames, anim.fps).map_err(fail),
-    }
-}
-
-/// An animated GIF: each frame with its own palette ([`tetcast::base::palette::quantize`]),
-/// so that a colour only a few pixels have (a field's maximum) is kept.
-fn encode_gif(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
-    let (w, h) = (
-        u16::try_from(frames.width).map_err(|_| "GIF frames are at most 65535 pixels wide")?,
-        u16::try_from(frames.height).map_err(|_| "GIF frames are at most 65535 pixels high")?,
-    );
-    let mut buf = Vec::new();
-    {
-        let mut enc = gif::Encoder::new(&mut buf, w, h, &[]).map_err(|e| e.to_string())?;
-        enc.set_repeat(gif::Repeat::Infinite)
-            .map_err(|e| e.to_string())?;
-        // GIF delays are whole hundredths of a second (at least 1).
-        let delay = (100.0 / fps).round().clamp(1.0, u16::MAX as f64) as u16;
-        for f in frames.rgba {
-            if f.len() != frames.width as usize * frames.height as usize * 4 {
-                return Err("a frame of the wrong size".into());
-            }
-            let p = tetcast::base::palette::quantize(&f, 256);
-            let frame = gif::Frame {
-                width: w,
-                height: h,
-                delay,
-                dispose: gif::DisposalMethod::Background,
-                transparent: p.transparent,
-                palette: Some(p.colors.iter().flatten().copied().collect()),
-                buffer: std::borrow::Cow::Owned(p.indices),
-                ..gif::Frame::default()
-            };
-            enc.write_frame(&frame).map_err(|e| e.to_string())?;
-        }
-    }
-    Ok(buf)
-}
-
-fn encode_apng(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
-    let mut buf = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut buf, frames.width, frames.height);
-        enc.set_color(png::ColorType::Rgba);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_animated(frames.rgba.len() as u32, 0)
-            .map_err(|e| e.to_string())?;
-        // The delay 1/fps s as NUM / round(NUM · fps) with the largest NUM of 1000, 100,
-        // 10, 1 whose denominator fits 16 bits.
-        let (num, den) = [1000u16, 100, 10, 1]
-            .into_iter()
-            .map(|n| (n, (fps * n as f64).round()))
-            .find(|&(_, d)| d <= u16::MAX as f64)
-            .unwrap_or((1, u16::MAX as f64));
-        enc.set_frame_delay(num, den.max(1.0) as u16)
-            .map_err(|e| e.to_string())?;
-        let mut w = enc.write_header().map_err(|e| e.to_string())?;
-        for f in &frames.rgba {
-            w.write_image_data(f).map_err(|e| e.to_string())?;
-        }
-        w.finish().map_err(|e| e.to_string())?;
-    }
-    Ok(buf)
-}
-
-fn encode_mp4(frames: Frames, fps: f64) -> std::result::Result<Vec<u8>, String> {
-    let ffmpeg = find_ffmpeg().ok_or("ffmpeg is not on the PATH")?;
-    // Registered for the signal cleanup: an interrupted encode leaves no frame behind.
-    let dir = tetcast::io::output::TempDir::new("tetcast-frames").map_err(|e| e.to_string())?;
-    for (k, f) in frames.rgba.into_iter().enumerate() {
-        let img = image::RgbaImage::from_raw(frames.width, frames.height, f)
-            .ok_or("a frame of the wrong size")?;
-        img.save_with_format(
-            dir.path().join(format!("f_{k:06}.png")),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| e.to_string())?;
-    }
-    let out = dir.path().join("out.mp4");
-    let res = std::process::Command::new(ffmpeg)
-        .arg("-nostdin")
-        .args(["-loglevel", "error", "-y", "-framerate"])
-        .arg(format!("{fps}"))
-        .arg("-i")
-        .arg(dir.path().join("f_%06d.png"))
-        // yuv420p (what players expect) needs even sides.
-        .args([
-            "-vf",
-            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-            "-pix_fmt",
-            "yuv420p",
-        ])
-        .arg(&out)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .map_err(|e| format!("cannot run ffmpeg ({e})"))?;
-    if !out_ok(&res) {
-        let msg = String::from_utf8_lossy(&res.stderr);
-        return Err(format!(
-            "ffmpeg failed ({}): {}",
-            res.status,
-            short(msg.lines().next().unwrap_or(""))
-        ));
-    }
-    std::fs::read(&out).map_err(|e| format!("cannot read ffmpeg's output ({e})"))
-}
-
-fn out_ok(o: &std::process::Output) -> bool {
-    o.status.success()
 }
