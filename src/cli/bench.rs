@@ -11,7 +11,7 @@ use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 use tetcast::camera::Camera;
 use tetcast::integrate::Counter;
-use tetcast::render::{render_with, scene_scalars, RenderOptions};
+use tetcast::render::{render, scene_scalars, RenderOptions};
 use tetcast::traverse::{TraceScratch, TraceStats, Tracer};
 use tetcast::Mesh;
 
@@ -171,7 +171,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     x
                 })
         } else {
-            render_with(tracer, &s, &RenderOptions::default())?.stats
+            render(tracer, &s, &RenderOptions::default())?.stats
         };
         let dt = t.elapsed().as_secs_f64();
         if f > 0 {
@@ -203,11 +203,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let err = match (a.walk_only, scene.sampling) {
         (false, tetcast::scene::Sampling::Adaptive(_)) => {
             let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?;
-            let ad = render_with(&tr, &scene, &RenderOptions::default())?;
+            let ad = render(&tr, &scene, &RenderOptions::default())?;
             let mut full = scene.clone();
             full.sampling = tetcast::scene::Sampling::Full;
             let t = Instant::now();
-            let f = render_with(&tr, &full, &RenderOptions::default())?;
+            let f = render(&tr, &full, &RenderOptions::default())?;
             Some(ErrorStats::of(
                 &ad.image,
                 &f.image,

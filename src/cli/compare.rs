@@ -14,7 +14,6 @@ use tetcast::grid::compare::{diff_images, false_colour, observed_order, ImageDif
 use tetcast::grid::{resample_field, ResampleOptions, ResampleReport, Resolution, Volume};
 use tetcast::image::ImageFormat;
 use tetcast::io::output::{OutputId, Outputs};
-use tetcast::render::render_volume;
 use tetcast::render::{render, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh, Result};
@@ -104,7 +103,16 @@ fn run_grid(
     let step = sc
         .step
         .unwrap_or_else(|| tetcast::grid::march::default_step(&vol));
-    let out = render_volume(&vol, &sc, &RenderOptions::default(), skip)?;
+    let skipping = if skip {
+        tetcast::render::Skipping::On
+    } else {
+        tetcast::render::Skipping::Off
+    };
+    let opts = RenderOptions {
+        skipping,
+        ..Default::default()
+    };
+    let out = tetcast::render::render(&vol, &sc, &opts)?;
     let diff = diff_images(&tet.image, &out.image, tol)?;
     Ok(Row {
         vol,
@@ -200,7 +208,7 @@ pub fn run(a: CompareArgs) -> Result<()> {
         }
     };
     let mut planned = plan(&a, a.sweep.as_deref().unwrap_or(&[]))?;
-    let mesh = super::load_mesh_reordered(&a.mesh, None, true)?;
+    let mesh = tetcast::io::load_mesh(&a.mesh, &Default::default())?;
     if let Some(r) = res {
         let (lo, hi) = mesh.bounds();
         tetcast::grid::resample::grid_for_box(lo, hi, r)?;

@@ -84,8 +84,9 @@ pub(crate) fn read_share(a: &RenderArgs, comm: &dyn Communicator) -> Result<Opti
 }
 
 fn read_share_local(a: &RenderArgs, rank: usize, size: usize) -> Result<Option<Mesh>> {
-    let opts = tetcast::io::ReadOptions {
+    let opts = tetcast::io::LoadOptions {
         time_step: a.time_step,
+        ..Default::default()
     };
     let path = &a.mesh;
     let is_pvtu = path
@@ -101,8 +102,7 @@ fn read_share_local(a: &RenderArgs, rank: usize, size: usize) -> Result<Option<M
         let (mesh, _) = Mesh::from_raw_reordered(raw)?;
         return Ok(Some(mesh));
     }
-    let raw = super::read_raw(path, None, true, &opts)?;
-    let mesh = super::build_mesh(raw, path, true)?;
+    let mesh = tetcast::io::load_mesh(path, &opts)?;
     let n = mesh.num_tets();
     let block = |t: usize| ((t as u128 * size as u128) / n.max(1) as u128) as u32;
     let owners: Vec<u32> = (0..n).map(block).collect();

@@ -235,7 +235,7 @@ pub fn run(a: InfoArgs) -> tetcast::Result<()> {
             outln!("render      rejects this mesh: {e}");
             return Ok(());
         }
-        Err(e) => return Err(super::with_path(e, &a.mesh)),
+        Err(e) => return Err(tetcast::io::load::with_path(e, &a.mesh)),
     };
     let load_s = t0.elapsed().as_secs_f64();
     let r = mesh.report();

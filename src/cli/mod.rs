@@ -44,7 +44,6 @@ fn flush_notes() {
 }
 
 mod bench;
-mod camera;
 mod compare;
 mod distributed;
 mod frames;
@@ -238,70 +237,7 @@ pub(crate) fn note_error(e: &tetcast::Error) {
     errln!("tetcast: error: {}", printable(&e.to_string()));
 }
 
-/// Load a mesh file through [`tetcast::io::load_mesh`] (the last time step of files with
-/// several), optionally welding vertices closer than `weld`; notes unless `quiet`.
-pub(crate) fn load_mesh_reordered(
-    path: &std::path::Path,
-    weld: Option<f64>,
-    quiet: bool,
-) -> tetcast::Result<tetcast::Mesh> {
-    let on_note = |n: &tetcast::io::LoadNote<'_>| print_load_note(path, n);
-    let opts = tetcast::io::LoadOptions {
-        weld,
-        on_note: (!quiet).then_some(&on_note as tetcast::io::load::NoteFn<'_>),
-        ..Default::default()
-    };
-    tetcast::io::load_mesh(path, &opts)
-}
-
 /// The command line's line for a note of [`tetcast::io::load_mesh`] on `path`.
 pub(crate) fn print_load_note(path: &std::path::Path, n: &tetcast::io::LoadNote<'_>) {
     note(format!("tetcast: {}: {n}", show_path(path)));
-}
-
-/// Read a mesh file with `opts`, optionally welding vertices closer than `weld` (a warning
-/// line reports what was merged unless `quiet`).
-pub(crate) fn read_raw(
-    path: &std::path::Path,
-    weld: Option<f64>,
-    quiet: bool,
-    opts: &tetcast::io::ReadOptions,
-) -> tetcast::Result<tetcast::io::RawMesh> {
-    let mut raw = tetcast::io::read_mesh_with(path, opts)?;
-    if let Some(eps) = weld {
-        let w = tetcast::mesh::quality::weld(&mut raw, eps)?;
-        if !quiet {
-            print_load_note(
-                path,
-                &tetcast::io::LoadNote::Welded {
-                    eps,
-                    merged: w.merged,
-                    dropped_tets: w.dropped_tets,
-                },
-            );
-        }
-    }
-    Ok(raw)
-}
-
-/// The mesh of a raw mesh read from `path` ([`tetcast::io::mesh_from_raw`]: Morton order,
-/// errors naming the file, the constant field for a fieldless mesh); what was skipped is
-/// reported unless `quiet`.
-pub(crate) fn build_mesh(
-    mut raw: tetcast::io::RawMesh,
-    path: &std::path::Path,
-    quiet: bool,
-) -> tetcast::Result<tetcast::Mesh> {
-    raw.time_step = None; // reported by the caller
-    let on_note = |n: &tetcast::io::LoadNote<'_>| print_load_note(path, n);
-    let opts = tetcast::io::LoadOptions {
-        on_note: (!quiet).then_some(&on_note as tetcast::io::load::NoteFn<'_>),
-        ..Default::default()
-    };
-    tetcast::io::mesh_from_raw(raw, path, &opts)
-}
-
-/// Prefix mesh, field and size errors with the file they came from (unless they name it).
-pub(crate) fn with_path(e: tetcast::Error, path: &std::path::Path) -> tetcast::Error {
-    tetcast::io::load::with_path(e, path)
 }

@@ -37,11 +37,11 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
     let data = if tetcast::io::grids::is_grid_path(&a.mesh) {
         super::render::grid_summary(&tetcast::io::grids::read_grid(&a.mesh)?)
     } else {
-        let opts = tetcast::io::ReadOptions {
+        let opts = tetcast::io::LoadOptions {
             time_step: a.time_step,
+            ..Default::default()
         };
-        let raw = super::read_raw(&a.mesh, None, true, &opts)?;
-        super::render::mesh_summary(&super::build_mesh(raw, &a.mesh, true)?)
+        super::render::mesh_summary(&tetcast::io::load_mesh(&a.mesh, &opts)?)
     };
     let opts = tetcast::scene::auto::AutoOptions {
         field: a.field.clone(),
