@@ -1,0 +1,18 @@
+//! Rendering tet meshes: the walker and every mode and option against the brute-force
+//! oracle (`tests/common`), analytic cases, property tests of the walk, stress cases, the
+//! distributed render on ranks that are threads, scenes built in memory.
+
+mod adaptive;
+mod analytic;
+mod antialias;
+mod clipping;
+mod committed_oracle;
+mod distributed;
+mod empty_space;
+mod far_limit;
+mod invariants;
+mod modes;
+mod scene_builder;
+mod stress;
+mod surfaces;
+mod walker_oracle;
