@@ -1,7 +1,8 @@
 //! `read_mesh` on the repository's committed meshes: the `.vtu` files written by meshio
 //! (their exact contents, and rewriting them in every encoding), the TetGen twins of the
-//! `.vtu` meshes (the same data), the peer's real TetGen files when they are present, and the
-//! dispatch by file extension (unknown extensions and missing files).
+//! `.vtu` meshes (the same data), the peer's real TetGen files (ignored unless asked for:
+//! they are outside the repository), and the dispatch by file extension (unknown extensions
+//! and missing files).
 
 use crate::common;
 
@@ -112,18 +113,21 @@ fn every_repository_vtu_reads() {
 }
 
 /// The real TetGen files live in the peer data folder beside the repository (or where
-/// `TETCAST_PEER_MESHES` points); without them this test only reports that it skipped.
+/// `TETCAST_PEER_MESHES` points): 690 kB that are not the repository's, so the test is
+/// ignored by default; with `--ignored` a missing file is a failure.
 #[test]
+#[ignore = "needs ../shared/peer: the VTK peer's TetGen files (or TETCAST_PEER_MESHES)"]
 fn real_tetgen_files_match_the_vtu() {
     let dir = std::env::var_os("TETCAST_PEER_MESHES")
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join("..").join("shared").join("peer").join("meshes"));
     for name in ["sphere_10k", "torus_tw"] {
         let base = dir.join(name);
-        if !base.with_extension("node").is_file() {
-            eprintln!("skipped: no {}", base.with_extension("node").display());
-            continue;
-        }
+        assert!(
+            base.with_extension("node").is_file(),
+            "no {}",
+            base.with_extension("node").display()
+        );
         let t = read_mesh(&base.with_extension("ele")).unwrap();
         let v = read_mesh(&data(&format!("{name}.vtu"))).unwrap();
         assert_eq!(t.points, v.points);
