@@ -1005,7 +1005,7 @@ mod mutations {
     }
 }
 
-/// Writes the fuzz seeds: `cargo test --release --test io_exodus -- --ignored write_fuzz_seeds`.
+/// Writes the fuzz seeds: `cargo test --release --test it -- --ignored write_fuzz_seeds`.
 #[test]
 #[ignore]
 fn write_fuzz_seeds() {
