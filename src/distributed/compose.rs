@@ -93,7 +93,7 @@ pub fn sort(frags: &mut [Fragment]) {
 /// front to back up to the first end (an opaque surface, the depth input, a cap), whose
 /// colour is composited behind. The scheme's early termination is applied to the composed
 /// fragments: compositing stops after the fragment where the opacity reached it. The depth
-/// is NaN (see [`super::render_distributed`] for the depth image).
+/// is NaN (see [`super::Distributed`] for the depth image).
 pub fn composite(
     compositing: &Compositing,
     tf: &TransferFunction,

@@ -300,7 +300,21 @@ pub struct DistributedOutput {
 
 /// A mesh spread over the ranks of a communicator, for [`crate::render::render`]: each rank
 /// passes its own part, and every rank of `comm` calls `render` with the same scene, which
-/// renders collectively ([`render_distributed`] says what happens on each rank).
+/// renders collectively, with the same `opts.depth_in` (ranks that disagree on
+/// `opts.depth` all fail). Rank 0 gets the image; the result equals [`crate::render::render`] of the whole mesh (see the module documentation for
+/// what differs). A scene still to be fitted is fitted to the field's range over all ranks.
+/// An error on any rank is an error on every rank (rank 0's names the rank and its
+/// message), so no rank is left waiting.
+///
+/// `opts` as for a single process, each rank its own:
+/// - `cancel` is checked before the render, before each row this rank traces, after its
+///   tracing and after the exchange; once it is set on any rank, every rank returns
+///   [`Error::Cancelled`] at the next point where the ranks agree (no rank is left waiting);
+/// - `progress` is called from this rank's worker threads with `(rows traced, rows of the
+///   image)` as it traces its cells (a rank without cells: once, with both the row count);
+/// - `refined` is called on rank 0 once, with the finished image (as the tile driver calls
+///   it for a full render; adaptive sampling is refused);
+/// - `depth` and `depth_in` as for [`crate::render::render`].
 ///
 /// ```
 /// use tetcast::distributed::{Distributed, LocalRanks};
@@ -341,26 +355,8 @@ impl<C: Communicator + ?Sized> crate::render::Renderable for Distributed<'_, C> 
     }
 }
 
-/// Render `scene` over the cells every rank holds (`local`: this rank's cells, ghost cells
-/// excluded; `None`: none), collectively: what [`crate::render::render`] of a
-/// [`Distributed`] does. Every rank of `comm` calls this with the same
-/// scene and the same `opts.depth_in` (ranks that disagree on `opts.depth` all fail).
-/// Rank 0 gets the image; the result
-/// equals [`crate::render::render`] of the whole mesh (see the module documentation for
-/// what differs). A scene still to be fitted is fitted to the field's range over all ranks.
-/// An error on any rank is an error on every rank (rank 0's names the rank and its
-/// message), so no rank is left waiting.
-///
-/// `opts` as for a single process, each rank its own:
-/// - `cancel` is checked before the render, before each row this rank traces, after its
-///   tracing and after the exchange; once it is set on any rank, every rank returns
-///   [`Error::Cancelled`] at the next point where the ranks agree (no rank is left waiting);
-/// - `progress` is called from this rank's worker threads with `(rows traced, rows of the
-///   image)` as it traces its cells (a rank without cells: once, with both the row count);
-/// - `refined` is called on rank 0 once, with the finished image (as the tile driver calls
-///   it for a full render; adaptive sampling is refused);
-/// - `depth` and `depth_in` as for [`crate::render::render`].
-pub fn render_distributed<C: Communicator + ?Sized>(
+/// The distributed render of [`Distributed`] (its documentation says what each rank does).
+pub(crate) fn render_distributed<C: Communicator + ?Sized>(
     comm: &C,
     local: Option<&Mesh>,
     scene: &Scene,

@@ -11,7 +11,7 @@
 //! - [`compare`]: image difference metrics and convergence orders;
 //! - readers live in [`crate::io`]: [`crate::io::vti`], [`crate::io::nrrd`],
 //!   [`crate::io::vtk_points`] (legacy `STRUCTURED_POINTS`), [`crate::io::grids`] (by file
-//!   name); rendering a volume is [`crate::render::render_volume`].
+//!   name); a volume renders with [`crate::render::render`] (it is [`crate::render::Renderable`]).
 
 pub mod compare;
 pub(crate) mod gradient;

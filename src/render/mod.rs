@@ -34,7 +34,7 @@ pub use shade::{
     shade_pixel, shade_ray, shade_sample, sub_pixel, sub_pixel_filtered, RayProbe, SubPixel,
 };
 pub use tiles::{render_tiles, TILE};
-pub use volume::{march_options, render_volume};
+pub use volume::march_options;
 
 use crate::base::error::{Error, Result};
 use crate::base::image::Image;
@@ -408,12 +408,6 @@ pub fn render_source<Src: RaySource>(
         None,
         |frame, scene| drive(frame, scene, opts, figure),
     )
-}
-
-/// Deprecated spelling of [`render`] on a [`Tracer`], kept while its callers move.
-#[doc(hidden)]
-pub fn render_with(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
-    render(tracer, scene, opts)
 }
 
 /// The frame's image driver: the tile loop, or adaptive sampling; then the figure's

@@ -59,22 +59,3 @@ impl Renderable for Volume {
         super::render_source(&marcher, &data, &sc, opts)
     }
 }
-
-/// Deprecated spelling of [`super::render`] on a grid, kept while its callers move.
-#[doc(hidden)]
-pub fn render_volume(
-    vol: &Volume,
-    scene: &Scene,
-    opts: &RenderOptions,
-    skipping: bool,
-) -> Result<RenderOutput> {
-    let opts = RenderOptions {
-        skipping: if skipping {
-            Skipping::On
-        } else {
-            Skipping::Off
-        },
-        ..*opts
-    };
-    super::render(vol, scene, &opts)
-}

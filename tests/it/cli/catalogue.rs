@@ -580,7 +580,7 @@ fn the_scenes_nan_color_draws_nan_in_that_colour() {
 
 #[test]
 fn a_distributed_render_follows_the_nan_rule() {
-    use tetcast::distributed::{render_distributed, Communicator, LocalRanks};
+    use tetcast::distributed::{Communicator, Distributed, LocalRanks};
     let p = [
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
@@ -592,13 +592,12 @@ fn a_distributed_render_follows_the_nan_rule() {
         .unwrap();
     let scene = tetcast::scene::Scene::from_json_str(&preset_scene("viridis", "")).unwrap();
     let outs = LocalRanks::run(2, |c| {
-        render_distributed(
-            c,
-            (c.rank() == 0).then_some(&m),
-            &scene,
-            &tetcast::render::RenderOptions::default(),
-        )
-        .map(|_| ())
+        let part = Distributed {
+            comm: c,
+            local: (c.rank() == 0).then_some(&m),
+        };
+        tetcast::render::render(&part, &scene, &tetcast::render::RenderOptions::default())
+            .map(|_| ())
     });
     let e = outs[0].as_ref().expect_err("rank 0 fails").to_string();
     for f in NAN_RULE {

@@ -728,9 +728,8 @@ fn a_grid_gets_the_outline_and_the_legend_too() {
         r#","outline": {"color": [0, 1, 0], "width": 3}, "legend": true"#,
     ))
     .unwrap();
-    let plain =
-        tetcast::render::render_volume(&vol, &plain_s, &RenderOptions::default(), true).unwrap();
-    let with = tetcast::render::render_volume(&vol, &s, &RenderOptions::default(), true).unwrap();
+    let plain = tetcast::render::render(&vol, &plain_s, &RenderOptions::default()).unwrap();
+    let with = tetcast::render::render(&vol, &s, &RenderOptions::default()).unwrap();
     // The nearest corner of the grid's box: the line colour exactly.
     let (lo, hi) = (DVec3::splat(-1.0), DVec3::splat(1.0));
     let near = (0..8)

@@ -10,7 +10,6 @@ use tetcast::grid::compare::{diff_images, observed_order};
 use tetcast::grid::{resample_field, ResampleOptions, Resolution};
 use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::mesh::Component;
-use tetcast::render::render_volume;
 use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
@@ -63,7 +62,7 @@ fn linear_field_on_kuhn_grid_matches_to_1e4() {
     }
     let sc = scene("lin", LIN_TF, 24, Some(1e-3));
     let tet = render(&mesh, &sc, &RenderOptions::default()).unwrap();
-    let grid = render_volume(&vol, &sc, &RenderOptions::default(), true).unwrap();
+    let grid = tetcast::render::render(&vol, &sc, &RenderOptions::default()).unwrap();
     let covered = tet.image.pixels.iter().filter(|p| p[3] > 0.05).count();
     assert!(
         covered > 200,
@@ -77,7 +76,7 @@ fn linear_field_on_kuhn_grid_matches_to_1e4() {
     );
     // A coarse step gives a visible Riemann error, so the comparison can fail.
     let coarse = scene("lin", LIN_TF, 24, Some(0.05));
-    let g2 = render_volume(&vol, &coarse, &RenderOptions::default(), true).unwrap();
+    let g2 = tetcast::render::render(&vol, &coarse, &RenderOptions::default()).unwrap();
     let d2 = max_channel_diff_f64(&tet.image, &g2.image);
     println!("at step 0.05: {d2:.3e}");
     assert!(d2 > 2e-4, "a 50x larger step must differ more ({d2:.3e})");
@@ -98,7 +97,7 @@ fn smooth_field_converges_with_order_at_least_0_8() {
         let opts = ResampleOptions::new(Resolution::Longest(n));
         let (vol, _) = resample_field(&mesh, "f", Component::Magnitude, &opts).unwrap();
         let h = vol.geometry().spacing().max_element();
-        let g = render_volume(&vol, &sc, &RenderOptions::default(), true).unwrap();
+        let g = tetcast::render::render(&vol, &sc, &RenderOptions::default()).unwrap();
         let d = diff_images(&tet.image, &g.image, 1.0 / 255.0).unwrap();
         rows.push((n, h, d.mean_abs[4], d.rmse[4]));
     }
@@ -164,7 +163,7 @@ fn table(mesh: &Mesh, sc: &Scene, ns: &[usize]) -> Vec<(usize, f64, f64, f64, f6
         .map(|&n| {
             let opts = ResampleOptions::new(Resolution::Longest(n));
             let (vol, _) = resample_field(mesh, &sc.field, sc.component, &opts).unwrap();
-            let g = render_volume(&vol, sc, &RenderOptions::default(), true).unwrap();
+            let g = tetcast::render::render(&vol, sc, &RenderOptions::default()).unwrap();
             let d = diff_images(&tet.image, &g.image, 1.0 / 255.0).unwrap();
             let h = vol.geometry().spacing().max_element();
             (n, h, d.max_abs[4], d.rmse[4], d.mean_abs[4])

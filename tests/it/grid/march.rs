@@ -15,7 +15,7 @@ use tetcast::integrate::composite::GradientField;
 use tetcast::integrate::Recorder;
 use tetcast::mesh::generate::{jittered_grid, GridSpec};
 use tetcast::mesh::Component;
-use tetcast::render::{render, render_volume, RenderOptions};
+use tetcast::render::{render, RenderOptions};
 use tetcast::scene::Scene;
 use tetcast::traverse::{Ray, RaySource, TraceStats};
 use tetcast::Mesh;
@@ -152,8 +152,16 @@ fn skipping_changes_no_pixel() {
     for ex in extras {
         let mut sc = scene(ex, WIDE_GAPS_TF);
         sc.early_termination = 0.99;
-        let on = render_volume(&vol, &sc, &RO, true).unwrap();
-        let off = render_volume(&vol, &sc, &RO, false).unwrap();
+        let on = tetcast::render::render(&vol, &sc, &RO).unwrap();
+        let off = tetcast::render::render(
+            &vol,
+            &sc,
+            &tetcast::render::RenderOptions {
+                skipping: tetcast::render::Skipping::Off,
+                ..RO
+            },
+        )
+        .unwrap();
         assert!(
             on.image.pixels == off.image.pixels,
             "image differs with skipping ({ex})"
@@ -247,8 +255,8 @@ fn nearest_and_trilinear_differ() {
     );
     let tri_sc = scene("", GAPPY_TF);
     let near_sc = scene(r#","interpolation":"nearest""#, GAPPY_TF);
-    let a = render_volume(&vol, &tri_sc, &RO, true).unwrap();
-    let b = render_volume(&vol, &near_sc, &RO, true).unwrap();
+    let a = tetcast::render::render(&vol, &tri_sc, &RO).unwrap();
+    let b = tetcast::render::render(&vol, &near_sc, &RO).unwrap();
     let d = diff_images(&a.image, &b.image, 1e-3).unwrap();
     assert!(
         d.max_abs[4] > 0.02,
@@ -289,7 +297,19 @@ fn masked_points_and_rays_through_them_stay_empty() {
     ))
     .unwrap();
     for skip in [true, false] {
-        let out = render_volume(&vol, &sc, &RO, skip).unwrap();
+        let out = tetcast::render::render(
+            &vol,
+            &sc,
+            &tetcast::render::RenderOptions {
+                skipping: if skip {
+                    tetcast::render::Skipping::On
+                } else {
+                    tetcast::render::Skipping::Off
+                },
+                ..RO
+            },
+        )
+        .unwrap();
         // Column c covers x = (c + ½)/16, row r covers y = 1 − (r + ½)/16.
         let notch = out.image.get(3, 12); // x ≈ 0.78, y ≈ 0.78
         let body = out.image.get(12, 3); // x ≈ 0.22, y ≈ 0.22
@@ -327,7 +347,7 @@ fn modes_agree_with_the_tet_path() {
         };
         let sc = scene(&extra, GAPPY_TF);
         let tet = render(&mesh, &sc, &RO).unwrap();
-        let grid = render_volume(&vol, &sc, &RO, true).unwrap();
+        let grid = tetcast::render::render(&vol, &sc, &RO).unwrap();
         let (a, b) = (tet.values.unwrap(), grid.values.unwrap());
         let mut worst: f64 = 0.0;
         let (mut both, mut mismatch) = (0, 0);
@@ -381,7 +401,7 @@ fn gradients_and_shaded_dvr() {
     let mesh = kuhn(6, |_, _, _| true);
     let sc = scene(r#","shading":{},"step":1e-3"#, GAPPY_TF);
     let tet = render(&mesh, &sc, &RO).unwrap();
-    let grid = render_volume(&vol, &sc, &RO, true).unwrap();
+    let grid = tetcast::render::render(&vol, &sc, &RO).unwrap();
     let d = diff_images(&tet.image, &grid.image, 1e-4).unwrap();
     assert!(
         d.max_abs[4] < 1e-4,

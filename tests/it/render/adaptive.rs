@@ -8,7 +8,7 @@ use crate::common;
 
 use std::sync::Mutex;
 
-use tetcast::render::{render, render_volume, RenderOptions, RenderOutput};
+use tetcast::render::{render, RenderOptions, RenderOutput};
 use tetcast::scene::{AdaptiveSampling, Sampling, Scene};
 use tetcast::Mesh;
 
@@ -123,10 +123,10 @@ fn tolerance_zero_is_the_full_render_on_the_grid_marcher() {
         &tetcast::grid::ResampleOptions::new(tetcast::grid::Resolution::Longest(24)),
     )
     .unwrap();
-    let full = render_volume(&vol, &s, &opts(false), true).unwrap();
-    let ad = render_volume(&vol, &adaptive(&s, 0.0, 8), &opts(false), true).unwrap();
+    let full = tetcast::render::render(&vol, &s, &opts(false)).unwrap();
+    let ad = tetcast::render::render(&vol, &adaptive(&s, 0.0, 8), &opts(false)).unwrap();
     assert_identical(&full, &ad, "grid marcher");
-    let coarse = render_volume(&vol, &adaptive(&s, 0.01, 8), &opts(false), true).unwrap();
+    let coarse = tetcast::render::render(&vol, &adaptive(&s, 0.01, 8), &opts(false)).unwrap();
     assert!(coarse.stats.rays < full.stats.rays);
     let [mean, _, _] = error_stats(diffs(&full, &coarse));
     assert!(mean <= 1e-3, "grid marcher τ = 0.01: mean error {mean}");

@@ -440,16 +440,12 @@ fn trivial_cuts_adaptive_and_the_grid_marcher() {
         &tetcast::grid::ResampleOptions::new(tetcast::grid::Resolution::Longest(25)),
     )
     .unwrap();
-    let g_plain =
-        tetcast::render::render_volume(&vol, &plain, &RenderOptions::default(), true).unwrap();
-    let g_all =
-        tetcast::render::render_volume(&vol, &all, &RenderOptions::default(), true).unwrap();
+    let g_plain = tetcast::render::render(&vol, &plain, &RenderOptions::default()).unwrap();
+    let g_all = tetcast::render::render(&vol, &all, &RenderOptions::default()).unwrap();
     assert_eq!(g_plain.image.pixels, g_all.image.pixels);
-    let g_none =
-        tetcast::render::render_volume(&vol, &none, &RenderOptions::default(), true).unwrap();
+    let g_none = tetcast::render::render(&vol, &none, &RenderOptions::default()).unwrap();
     assert!(g_none.image.pixels.iter().all(|p| *p == [0.0; 4]));
-    let g_cut =
-        tetcast::render::render_volume(&vol, &cut, &RenderOptions::default(), true).unwrap();
+    let g_cut = tetcast::render::render(&vol, &cut, &RenderOptions::default()).unwrap();
     let differs = g_cut
         .image
         .pixels

@@ -8,7 +8,7 @@
 use crate::common;
 
 use tetcast::distributed::partition::{slab_owners, split_by_owner};
-use tetcast::distributed::{render_distributed, LocalRanks};
+use tetcast::distributed::{Distributed, LocalRanks};
 use tetcast::render::{render, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
 use tetcast::Mesh;
@@ -62,9 +62,12 @@ fn distributed(
 ) -> tetcast::Result<RenderOutput> {
     let outs = LocalRanks::run(pieces.len(), |c| {
         use tetcast::distributed::Communicator;
-        render_distributed(
-            c,
-            pieces[c.rank()].as_ref(),
+        let part = Distributed {
+            comm: c,
+            local: pieces[c.rank()].as_ref(),
+        };
+        render(
+            &part,
             scene,
             &RenderOptions {
                 depth,
@@ -333,7 +336,11 @@ fn an_error_on_one_rank_is_an_error_on_all() {
         .collect();
     let outs = LocalRanks::run(3, |c| {
         use tetcast::distributed::Communicator;
-        render_distributed(c, pieces2[c.rank()].as_ref(), &s, &Default::default())
+        let part = Distributed {
+            comm: c,
+            local: pieces2[c.rank()].as_ref(),
+        };
+        render(&part, &s, &Default::default())
     });
     for (rank, o) in outs.iter().enumerate() {
         let e = o
@@ -353,7 +360,7 @@ fn an_error_on_one_rank_is_an_error_on_all() {
     let outs = LocalRanks::run(2, |c| {
         use tetcast::distributed::Communicator;
         let p = if c.rank() == 0 { Some(&m) } else { None };
-        render_distributed(c, p, &s4, &Default::default())
+        render(&Distributed { comm: c, local: p }, &s4, &Default::default())
     });
     assert!(outs.iter().all(|o| o.is_err()));
 }

@@ -311,8 +311,15 @@ fn the_grid_marcher_stops_at_surfaces_too() {
     let opts = ResampleOptions::new(Resolution::Longest(13));
     let (vol, _) =
         resample_field(&c.mesh, "f", tetcast::mesh::Component::Magnitude, &opts).unwrap();
-    let out =
-        tetcast::render::render_volume(&vol, &scene, &RenderOptions::default(), false).unwrap();
+    let out = tetcast::render::render(
+        &vol,
+        &scene,
+        &tetcast::render::RenderOptions {
+            skipping: tetcast::render::Skipping::Off,
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
     // Each pixel: the marcher's own ray limited at the brute-force hit, the colour behind.
     let sc = scene.fitted(vol.range()).unwrap().into_owned();
     let comp = sc.compositing();

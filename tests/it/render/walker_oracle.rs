@@ -483,7 +483,7 @@ fn bent_unmatched_faces_are_crossed_like_shared_faces() {
         let tracer =
             tetcast::traverse::Tracer::new(&mesh, tetcast::traverse::Scalars::Point(&case.field))
                 .unwrap();
-        let out = tetcast::render::render_with(&tracer, &scene, &RenderOptions::default()).unwrap();
+        let out = tetcast::render::render(&tracer, &scene, &RenderOptions::default()).unwrap();
         assert_eq!(out.stats.lost_rays, 0);
         let (d, off) = oracle_diff(
             &out.image,
