@@ -2,8 +2,10 @@
 //! repository root, so committed meshes can be named by relative paths), and the contract of
 //! a failed command (exit code 2, one line on stderr).
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// The binary under test.
@@ -23,6 +25,10 @@ pub fn repo(p: &str) -> String {
 /// dropped.
 pub struct Scratch(pub PathBuf);
 
+/// The scratch directories in use in this process. The tests share one process, so two
+/// tests giving one name would empty each other's directory: the second one fails instead.
+static IN_USE: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
+
 impl Scratch {
     /// A fresh, empty directory.
     pub fn new(name: &str) -> Scratch {
@@ -30,6 +36,14 @@ impl Scratch {
             .join("target")
             .join("tmp")
             .join(format!("{name}-{}", std::process::id()));
+        let fresh = IN_USE
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .insert(d.clone());
+        assert!(
+            fresh,
+            "the scratch directory {name:?} is in use by another test"
+        );
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).expect("create the scratch directory");
         Scratch(d)
@@ -70,6 +84,10 @@ pub fn list_dir(dir: &Path) -> Vec<String> {
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
+        IN_USE
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .remove(&self.0);
     }
 }
 
