@@ -16,6 +16,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::Duration;
+use tetcast::mesh::CONSTANT_FIELD;
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{
@@ -29,9 +30,7 @@ use tetcast::io::RawMesh;
 use tetcast::mesh::raw::{CellKind, Cells, RawField};
 use tetcast::mesh::{Association, Component};
 use tetcast::render::{RenderOptions, RenderOutput};
-use tetcast::scene::auto::{
-    AutoOptions, ColormapChoice, DataSummary, FieldSummary, View, CONSTANT_FIELD,
-};
+use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, FieldSummary, View};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh};
 

@@ -677,53 +677,18 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
 }
 
 /// Words of [`stats_to_words`].
-const STATS_WORDS: usize = 10;
+const STATS_WORDS: usize = TraceStats::COUNTERS;
 
-/// Every counter of `s` as a word, for [`Communicator::sum`] (exact below 2⁵³). The
-/// destructuring names every field: a new counter does not compile until it is sent.
+/// Every counter of `s` as a word, for [`Communicator::sum`] (exact below 2⁵³).
 fn stats_to_words(s: &TraceStats) -> [f64; STATS_WORDS] {
-    let TraceStats {
-        rays,
-        rays_hit,
-        crossings,
-        passes,
-        faces_tested,
-        degenerate_resolved,
-        lost_rays,
-        reentries,
-        origin_starts,
-        pixels,
-    } = *s;
-    [
-        rays,
-        rays_hit,
-        crossings,
-        passes,
-        faces_tested,
-        degenerate_resolved,
-        lost_rays,
-        reentries,
-        origin_starts,
-        pixels,
-    ]
-    .map(|x| x as f64)
+    s.counters().map(|x| x as f64)
 }
 
 /// The counters [`stats_to_words`] wrote (a missing word is 0).
 fn stats_from_words(w: &[f64]) -> TraceStats {
-    let g = |i: usize| w.get(i).copied().unwrap_or(0.0) as u64;
-    TraceStats {
-        rays: g(0),
-        rays_hit: g(1),
-        crossings: g(2),
-        passes: g(3),
-        faces_tested: g(4),
-        degenerate_resolved: g(5),
-        lost_rays: g(6),
-        reentries: g(7),
-        origin_starts: g(8),
-        pixels: g(9),
-    }
+    TraceStats::from_counters(std::array::from_fn(|i| {
+        w.get(i).copied().unwrap_or(0.0) as u64
+    }))
 }
 
 /// Where a pixel's depth is, from its sorted fragments.

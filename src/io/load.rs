@@ -91,7 +91,7 @@ impl std::fmt::Debug for LoadOptions<'_> {
 
 /// Load the mesh file at `path` (every format [`super::read_mesh_with`] reads) ready to
 /// render: welded if asked, in Morton order unless `keep_order`, and with the point field
-/// [`crate::scene::auto::CONSTANT_FIELD`] (1 everywhere) when the file has no fields, so
+/// [`crate::mesh::CONSTANT_FIELD`] (1 everywhere) when the file has no fields, so
 /// that its shape can be drawn. Mesh, field and size errors name the file.
 ///
 /// ```
@@ -157,7 +157,7 @@ pub fn mesh_from_raw(mut raw: RawMesh, source: &Path, opts: &LoadOptions) -> Res
     }
     if mesh.fields().is_empty() {
         let ones = vec![1.0f64; mesh.points().len()];
-        mesh.add_point_field(crate::scene::auto::CONSTANT_FIELD, 1, &ones)?;
+        mesh.add_point_field(crate::mesh::CONSTANT_FIELD, 1, &ones)?;
     }
     Ok(mesh)
 }

@@ -151,6 +151,10 @@ impl MeshReport {
     }
 }
 
+/// The point field (1 everywhere) that [`crate::io::load_mesh`] gives a mesh without fields,
+/// and the field a default scene names then, so that the shape still shows.
+pub const CONSTANT_FIELD: &str = "constant";
+
 /// A validated tetrahedral mesh: points, tets, face adjacency, fields, what validation
 /// found, and the ids the input gave its points and cells. Acceleration structures for
 /// rays are not its business: [`crate::traverse`] builds them on first use and keeps them

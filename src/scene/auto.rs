@@ -1,19 +1,16 @@
 //! A first scene for data without a scene file: the camera frames the bounds (perspective,
 //! a three-quarter view by default), the field is the first point field (else the first
-//! cell field, else [`CONSTANT_FIELD`]), the transfer function is a colour map over the
+//! cell field, else [`crate::mesh::CONSTANT_FIELD`]), the transfer function is a colour map over the
 //! field's range with an opacity ramp, 512 × 512. [`default_scene_json`] writes it as a
 //! scene file (what `tetcast scene MESH` prints), so the scene rendered and the scene saved
 //! for editing are the same text.
 
+use crate::mesh::CONSTANT_FIELD;
 use glam::DVec3;
 use serde_json::json;
 
 use crate::base::error::{Error, Result};
 use crate::base::text::{q, short};
-
-/// The field a scene names when the data has none: the CLI adds it (1 everywhere) so the
-/// shape still shows.
-pub const CONSTANT_FIELD: &str = "constant";
 
 /// The default image side (pixels).
 pub const DEFAULT_SIZE: u32 = 512;

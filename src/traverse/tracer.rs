@@ -67,9 +67,12 @@ pub struct TraceStats {
 }
 
 impl TraceStats {
-    /// Add another set of counters (every field: the destructuring names them all, so a
-    /// new counter does not compile until it is summed here).
-    pub fn merge(&mut self, o: &TraceStats) {
+    /// How many counters a [`TraceStats`] has.
+    pub const COUNTERS: usize = 10;
+
+    /// Every counter, in field order. The destructuring names every field: a new counter
+    /// does not compile until it is listed here (and so summed, sent and received).
+    pub fn counters(&self) -> [u64; Self::COUNTERS] {
         let TraceStats {
             rays,
             rays_hit,
@@ -81,17 +84,44 @@ impl TraceStats {
             reentries,
             origin_starts,
             pixels,
-        } = *o;
-        self.rays += rays;
-        self.rays_hit += rays_hit;
-        self.crossings += crossings;
-        self.passes += passes;
-        self.faces_tested += faces_tested;
-        self.degenerate_resolved += degenerate_resolved;
-        self.lost_rays += lost_rays;
-        self.reentries += reentries;
-        self.origin_starts += origin_starts;
-        self.pixels += pixels;
+        } = *self;
+        [
+            rays,
+            rays_hit,
+            crossings,
+            passes,
+            faces_tested,
+            degenerate_resolved,
+            lost_rays,
+            reentries,
+            origin_starts,
+            pixels,
+        ]
+    }
+
+    /// The counters [`TraceStats::counters`] gave.
+    pub fn from_counters(c: [u64; Self::COUNTERS]) -> TraceStats {
+        let [rays, rays_hit, crossings, passes, faces_tested, degenerate_resolved, lost_rays, reentries, origin_starts, pixels] =
+            c;
+        TraceStats {
+            rays,
+            rays_hit,
+            crossings,
+            passes,
+            faces_tested,
+            degenerate_resolved,
+            lost_rays,
+            reentries,
+            origin_starts,
+            pixels,
+        }
+    }
+
+    /// Add another set of counters (every one of them, [`TraceStats::counters`]).
+    pub fn merge(&mut self, o: &TraceStats) {
+        let (mut a, b) = (self.counters(), o.counters());
+        a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        *self = TraceStats::from_counters(a);
     }
 }
 
