@@ -30,7 +30,7 @@ use tetcast::io::RawMesh;
 use tetcast::mesh::raw::{CellKind, Cells, RawField};
 use tetcast::mesh::{Association, Component};
 use tetcast::render::{RenderOptions, RenderOutput};
-use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, FieldSummary, View};
+use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, View};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh};
 
@@ -136,20 +136,7 @@ impl NativeMesh {
     }
 
     fn summary(&self) -> DataSummary {
-        DataSummary {
-            bounds: self.mesh.bounds(),
-            fields: self
-                .mesh
-                .fields()
-                .iter()
-                .map(|f| FieldSummary {
-                    name: f.name.clone(),
-                    on_points: f.association == Association::Point,
-                    components: f.components,
-                    range: f.range(Component::Magnitude),
-                })
-                .collect(),
-        }
+        DataSummary::of_mesh(&self.mesh)
     }
 
     /// The scene of `json` (the default scene when `None`).

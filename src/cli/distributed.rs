@@ -132,7 +132,7 @@ pub(crate) fn balance(cells: &[u64], ranks: usize) -> Vec<usize> {
 /// The data summary over all ranks: bounds and each field's range reduced; the fields are
 /// the first rank-with-cells' (every piece of a `.pvtu` declares the same arrays).
 pub(crate) fn global_summary(comm: &dyn Communicator, local: Option<&Mesh>) -> Result<DataSummary> {
-    let mine = local.map(super::render::mesh_summary);
+    let mine = local.map(tetcast::scene::auto::DataSummary::of_mesh);
     // The fields of the lowest rank that has cells.
     let first = tetcast::distributed::lowest_rank_with_cells(comm, mine.is_some())?;
     let count = comm.max(&[mine.as_ref().map_or(-1.0, |m| m.fields.len() as f64)])?[0];
@@ -171,16 +171,17 @@ pub(crate) fn global_summary(comm: &dyn Communicator, local: Option<&Mesh>) -> R
         Vec::new()
     };
     let names = broadcast_from(comm, first, names)?;
-    let fields = undescribe(&names)
+    let described: Vec<Described> = undescribe(&names).into_iter().take(n).collect();
+    let active = described.iter().find(|d| d.active).map(|d| d.name.clone());
+    let fields = described
         .into_iter()
-        .take(n)
         .enumerate()
-        .map(|(i, (name, on_points, components))| {
+        .map(|(i, d)| {
             let (a, b) = (-g[6 + 2 * i], g[7 + 2 * i]);
             FieldSummary {
-                name,
-                on_points,
-                components,
+                name: d.name,
+                on_points: d.on_points,
+                components: d.components,
                 range: (a <= b).then_some((a, b)),
             }
         })
@@ -191,32 +192,52 @@ pub(crate) fn global_summary(comm: &dyn Communicator, local: Option<&Mesh>) -> R
             glam::DVec3::new(g[3], g[4], g[5]),
         ),
         fields,
+        active,
     })
 }
 
-/// Field names, kinds and components as words: per field, `on_points, components, len,
-/// bytes…`.
+/// Field names, kinds and components as words: per field, `on_points, components,
+/// active, len, bytes…`.
 fn describe(s: &DataSummary) -> Vec<f64> {
     let mut w = Vec::new();
     for f in &s.fields {
         w.push(f.on_points as u8 as f64);
         w.push(f.components as f64);
+        w.push((s.active.as_deref() == Some(f.name.as_str())) as u8 as f64);
         w.push(f.name.len() as f64);
         w.extend(f.name.bytes().map(|b| b as f64));
     }
     w
 }
 
-fn undescribe(w: &[f64]) -> Vec<(String, bool, usize)> {
+/// One field of [`describe`]'s words.
+struct Described {
+    name: String,
+    on_points: bool,
+    components: usize,
+    active: bool,
+}
+
+fn undescribe(w: &[f64]) -> Vec<Described> {
     let mut out = Vec::new();
     let mut i = 0;
-    while i + 3 <= w.len() {
-        let (p, c, len) = (w[i] != 0.0, w[i + 1] as usize, w[i + 2] as usize);
-        i += 3;
+    while i + 4 <= w.len() {
+        let (p, c, active, len) = (
+            w[i] != 0.0,
+            w[i + 1] as usize,
+            w[i + 2] != 0.0,
+            w[i + 3] as usize,
+        );
+        i += 4;
         let end = (i + len).min(w.len());
         let bytes: Vec<u8> = w[i..end].iter().map(|&b| b as u8).collect();
         i = end;
-        out.push((String::from_utf8_lossy(&bytes).into_owned(), p, c));
+        out.push(Described {
+            name: String::from_utf8_lossy(&bytes).into_owned(),
+            on_points: p,
+            components: c,
+            active,
+        });
     }
     out
 }

@@ -167,7 +167,7 @@ fn grid_info(a: &InfoArgs) -> tetcast::Result<()> {
     outln!("origin      {}", point(o.to_array()));
     outln!("spacing     {}", point(sp.to_array()));
     outln!("bounds      {}", bounds(lo.to_array(), hi.to_array()));
-    let summary = super::render::grid_summary(&g);
+    let summary = tetcast::scene::auto::DataSummary::of_grid(&g);
     for (arr, f) in g.arrays.iter().zip(&summary.fields) {
         let (r0, r1) = f.range.unwrap_or((f64::NAN, f64::NAN));
         let nan = arr.values.iter().filter(|v| !v.is_finite()).count();

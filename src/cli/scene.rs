@@ -35,13 +35,13 @@ pub struct SceneArgs {
 
 pub fn run(a: SceneArgs) -> tetcast::Result<()> {
     let data = if tetcast::io::grids::is_grid_path(&a.mesh) {
-        super::render::grid_summary(&tetcast::io::grids::read_grid(&a.mesh)?)
+        tetcast::scene::auto::DataSummary::of_grid(&tetcast::io::grids::read_grid(&a.mesh)?)
     } else {
         let opts = tetcast::io::LoadOptions {
             time_step: a.time_step,
             ..Default::default()
         };
-        super::render::mesh_summary(&tetcast::io::load_mesh(&a.mesh, &opts)?)
+        tetcast::scene::auto::DataSummary::of_mesh(&tetcast::io::load_mesh(&a.mesh, &opts)?)
     };
     let opts = tetcast::scene::auto::AutoOptions {
         field: a.field.clone(),

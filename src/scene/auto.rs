@@ -42,6 +42,64 @@ pub struct DataSummary {
     pub bounds: (DVec3, DVec3),
     /// The fields, in the data's order.
     pub fields: Vec<FieldSummary>,
+    /// The field the file declares active (VTK's `Scalars="…"`), when it is one of `fields`.
+    pub active: Option<String>,
+}
+
+impl DataSummary {
+    /// What the default scene needs to know of a mesh: its bounds, its fields (ranges of
+    /// the magnitude) and the field the file declares active.
+    pub fn of_mesh(mesh: &crate::mesh::Mesh) -> DataSummary {
+        DataSummary {
+            bounds: mesh.bounds(),
+            active: None,
+            fields: mesh
+                .fields()
+                .iter()
+                .map(|f| FieldSummary {
+                    name: f.name.clone(),
+                    on_points: f.association == crate::mesh::Association::Point,
+                    components: f.components,
+                    range: f.range(crate::mesh::Component::Magnitude),
+                })
+                .collect(),
+        }
+    }
+
+    /// What the default scene needs to know of a grid file (an unnamed array is `values`).
+    pub fn of_grid(g: &crate::grid::GridData) -> DataSummary {
+        DataSummary {
+            bounds: g.geometry.bounds(),
+            active: None,
+            fields: g
+                .arrays
+                .iter()
+                .map(|a| {
+                    let mut r = (f64::INFINITY, f64::NEG_INFINITY);
+                    for t in a.values.chunks(a.components.max(1)) {
+                        let v = if t.len() == 1 {
+                            t[0] as f64
+                        } else {
+                            t.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt()
+                        };
+                        if v.is_finite() {
+                            r = (r.0.min(v), r.1.max(v));
+                        }
+                    }
+                    FieldSummary {
+                        name: if a.name.is_empty() {
+                            "values".into()
+                        } else {
+                            a.name.clone()
+                        },
+                        on_points: true,
+                        components: a.components,
+                        range: (r.0 <= r.1).then_some(r),
+                    }
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Where the camera looks from.

@@ -288,6 +288,7 @@ fn view_axes(view: View) -> Result<ViewAxes> {
     let data = tetcast::scene::auto::DataSummary {
         bounds: (DVec3::splat(-1.0), DVec3::splat(1.0)),
         fields: Vec::new(),
+        active: None,
     };
     let opts = tetcast::scene::auto::AutoOptions {
         view,

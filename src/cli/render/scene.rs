@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use tetcast::orbit::LookAt;
-use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, FieldSummary, View};
+use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, View};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh, Result};
 
@@ -28,57 +28,6 @@ pub(crate) fn load_scene(
         scene.field = f;
     }
     Ok(scene)
-}
-
-/// What the default scene needs to know of a mesh.
-pub(crate) fn mesh_summary(mesh: &Mesh) -> DataSummary {
-    DataSummary {
-        bounds: mesh.bounds(),
-        fields: mesh
-            .fields()
-            .iter()
-            .map(|f| FieldSummary {
-                name: f.name.clone(),
-                on_points: f.association == tetcast::mesh::Association::Point,
-                components: f.components,
-                range: f.range(tetcast::mesh::Component::Magnitude),
-            })
-            .collect(),
-    }
-}
-
-/// What the default scene needs to know of a grid file.
-pub(crate) fn grid_summary(g: &tetcast::grid::GridData) -> DataSummary {
-    DataSummary {
-        bounds: g.geometry.bounds(),
-        fields: g
-            .arrays
-            .iter()
-            .map(|a| {
-                let mut r = (f64::INFINITY, f64::NEG_INFINITY);
-                for t in a.values.chunks(a.components.max(1)) {
-                    let v = if t.len() == 1 {
-                        t[0] as f64
-                    } else {
-                        t.iter().map(|x| (*x as f64).powi(2)).sum::<f64>().sqrt()
-                    };
-                    if v.is_finite() {
-                        r = (r.0.min(v), r.1.max(v));
-                    }
-                }
-                FieldSummary {
-                    name: if a.name.is_empty() {
-                        "values".into()
-                    } else {
-                        a.name.clone()
-                    },
-                    on_points: true,
-                    components: a.components,
-                    range: (r.0 <= r.1).then_some(r),
-                }
-            })
-            .collect(),
-    }
 }
 
 /// The default scene for `data` with the command's choices, and its camera as eye, target
@@ -375,7 +324,7 @@ pub(super) fn series_scene(
     file_scene: Option<&FileScene>,
     step0: &Mesh,
 ) -> Result<SeriesScene> {
-    let framed = frame_scene(a, file_scene, &mesh_summary(step0))?;
+    let framed = frame_scene(a, file_scene, &DataSummary::of_mesh(step0))?;
     let range = step0
         .field(&framed.scene.field)
         .ok()

@@ -11,10 +11,7 @@ use tetcast::text::{num, show_path};
 use tetcast::{Error, Mesh, Result};
 
 use super::plan::Plan;
-use super::scene::{
-    figure_notes, frame_scene, grid_summary, mesh_summary, series_scene, titled, Framed,
-    SeriesScene,
-};
+use super::scene::{figure_notes, frame_scene, series_scene, titled, Framed, SeriesScene};
 use crate::cli::note;
 
 /// What a frame renders.
@@ -124,7 +121,11 @@ impl<'p> Still<'p> {
             (loaded, framed)
         } else if tetcast::io::grids::is_grid_path(&a.mesh) {
             let g = tetcast::io::grids::read_grid(&a.mesh)?;
-            let framed = frame_scene(a, file_scene, &grid_summary(&g))?;
+            let framed = frame_scene(
+                a,
+                file_scene,
+                &tetcast::scene::auto::DataSummary::of_grid(&g),
+            )?;
             let volume = g
                 .volume(&framed.scene.field, framed.scene.component)
                 .map_err(|e| match e {
@@ -135,7 +136,11 @@ impl<'p> Still<'p> {
         } else {
             let (mesh, s) = load_step(plan)?;
             step = s;
-            let framed = frame_scene(a, file_scene, &mesh_summary(&mesh))?;
+            let framed = frame_scene(
+                a,
+                file_scene,
+                &tetcast::scene::auto::DataSummary::of_mesh(&mesh),
+            )?;
             (Loaded::Mesh(mesh), framed)
         };
         let load_s = t0.elapsed().as_secs_f64();
