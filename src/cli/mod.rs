@@ -51,6 +51,7 @@ mod generate;
 mod info;
 mod render;
 mod scene;
+mod scene_flags;
 
 use clap::{Parser, Subcommand};
 use tetcast::text::show_path;

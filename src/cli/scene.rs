@@ -1,4 +1,6 @@
-//! `tetcast scene INPUT [--field F] [--size WxH] [--view V] [--colormap NAME] [-o scene.json]`
+//! `tetcast scene INPUT [--scene PARTIAL.json] [scene flags] [-o scene.json]`: the complete
+//! scene a `render` with the same arguments renders (the automatic scene, the partial scene
+//! file over it, the flags over that).
 
 use std::path::PathBuf;
 
@@ -10,7 +12,11 @@ use tetcast::scene::auto::View;
 pub struct SceneArgs {
     /// Mesh, series or regular grid (as `render` takes).
     mesh: PathBuf,
-    /// The field (default: the first point field, else the first cell field).
+    /// A partial (or complete) scene file: its keys replace the automatic scene's.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// The field (default: the file's active scalars, else the first point field that
+    /// varies and is not a tag such as a partition id).
     #[arg(long, value_parser = super::parse_field)]
     field: Option<String>,
     /// Image size, e.g. 1024x768 (default 512x512).
@@ -31,6 +37,11 @@ pub struct SceneArgs {
     /// Replace the output even when it is a read-only file.
     #[arg(long)]
     force: bool,
+    /// No notes.
+    #[arg(short, long)]
+    quiet: bool,
+    #[command(flatten)]
+    flags: super::scene_flags::SceneFlags,
 }
 
 pub fn run(a: SceneArgs) -> tetcast::Result<()> {
@@ -43,29 +54,38 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
         };
         tetcast::scene::auto::DataSummary::of_mesh(&tetcast::io::load_mesh(&a.mesh, &opts)?)
     };
-    let opts = tetcast::scene::auto::AutoOptions {
-        field: a.field.clone(),
+    let file = a
+        .scene
+        .as_deref()
+        .map(super::render::FileScene::read)
+        .transpose()?;
+    let choices = super::render::SceneChoices {
+        flags: &a.flags,
+        field: a.field.as_deref(),
         size: a.size,
-        view: a.view.unwrap_or_default(),
-        colormap: a
-            .colormap
-            .as_deref()
-            .map(tetcast::scene::auto::ColormapChoice::parse),
+        view: a.view,
+        colormap: a.colormap.as_deref(),
     };
-    let json = tetcast::scene::auto::default_scene_json(&data, &opts).map_err(|e| match e {
-        tetcast::Error::Field(m) => {
-            tetcast::Error::Field(format!("{}: {m}", tetcast::text::show_path(&a.mesh)))
-        }
-        other => other,
-    })?;
-    // What is printed must load as a scene.
-    tetcast::scene::Scene::from_json_str(&json)?;
+    // What is printed loads as a scene: it is the scene `render` renders.
+    let (_, _, v) = super::render::layered_scene(file.as_ref(), &choices, &data, a.quiet).map_err(
+        |e| match e {
+            tetcast::Error::Field(m) => {
+                tetcast::Error::Field(format!("{}: {m}", tetcast::text::show_path(&a.mesh)))
+            }
+            other => other,
+        },
+    )?;
+    let json = serde_json::to_string_pretty(&v)
+        .map_err(|e| tetcast::Error::Unsupported(format!("cannot write the scene: {e}")))?;
     match &a.output {
         None => outln!("{json}"),
         Some(p) => {
             let mut outs = Outputs::new(a.force);
             for f in tetcast::io::input_files(&a.mesh) {
                 outs.input(&f);
+            }
+            if let Some(f) = &file {
+                outs.input(&f.path);
             }
             let id = outs.add(p)?;
             outs.write(id, format!("{json}\n").as_bytes())?;

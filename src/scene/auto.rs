@@ -1,6 +1,7 @@
 //! A first scene for data without a scene file: the camera frames the bounds (perspective,
-//! a three-quarter view by default), the field is the first point field (else the first
-//! cell field, else [`crate::mesh::CONSTANT_FIELD`]), the transfer function is a colour map over the
+//! a three-quarter view by default), the field is [`default_field`]'s (the file's active
+//! scalars, else a varying point field that is not a tag; [`crate::mesh::CONSTANT_FIELD`]
+//! for data without fields), the transfer function is a colour map over the
 //! field's range with an opacity ramp, 512 × 512. [`default_scene_json`] writes it as a
 //! scene file (what `tetcast scene MESH` prints), so the scene rendered and the scene saved
 //! for editing are the same text.
@@ -179,7 +180,7 @@ impl ColormapChoice {
 /// Choices for the default scene (all optional).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AutoOptions {
-    /// The field (must exist); default: the first point field, else the first cell field.
+    /// The field (must exist); default: [`default_field`]'s.
     pub field: Option<String>,
     /// Image size; default 512 × 512.
     pub size: Option<(u32, u32)>,
@@ -212,11 +213,119 @@ pub fn choose_field<'a>(
             ))),
         };
     }
-    Ok(data
-        .fields
+    Ok(default_field(data).map(|c| c.field))
+}
+
+/// Names of arrays that tag cells or points (partitions, ghost levels, physical groups,
+/// original ids) rather than measure something: the default field avoids them.
+pub const TAG_FIELDS: &[&str] = &[
+    "rank",
+    "procid",
+    "processorid",
+    "vtkghosttype",
+    "vtkoriginalcellids",
+    "vtkoriginalpointids",
+    "vtkvalidpointmask",
+    "gmsh:physical",
+    "gmsh:geometrical",
+    "cellentityids",
+    "materialids",
+    "medit:ref",
+    "globalids",
+    "globalnodeid",
+    "globalelementid",
+    "global_ids",
+    "partition",
+    "blockid",
+    "block_id",
+    "element_id",
+    "node_id",
+    "ids",
+];
+
+/// Whether `name` is one of [`TAG_FIELDS`] (case-insensitive).
+pub fn is_tag_field(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    TAG_FIELDS.contains(&n.as_str())
+}
+
+/// Why the default field was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldReason {
+    /// The file declares it active (VTK's `Scalars="…"`, PyVista's active scalars).
+    Active,
+    /// The first point field that varies and is not a tag ([`TAG_FIELDS`]).
+    VaryingPoint,
+    /// The first cell field that varies and is not a tag.
+    VaryingCell,
+    /// No field varies (or all are tags): the first point field, else the first field.
+    First,
+}
+
+/// The default field and why.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldChoice<'a> {
+    /// The field.
+    pub field: &'a FieldSummary,
+    /// Why it was chosen.
+    pub reason: FieldReason,
+}
+
+/// The field a scene renders when none is asked for, as ParaView chooses: the file's
+/// active scalars, else the first point field that varies and is not a tag
+/// ([`TAG_FIELDS`]: partition ids, ghost levels, physical groups), else such a cell field,
+/// else the first point field, else the first field; `None` when the data has no fields.
+pub fn default_field(data: &DataSummary) -> Option<FieldChoice<'_>> {
+    let pick = |field, reason| Some(FieldChoice { field, reason });
+    if let Some(f) = data
+        .active
+        .as_deref()
+        .and_then(|a| data.fields.iter().find(|f| f.name == a))
+    {
+        return pick(f, FieldReason::Active);
+    }
+    let varies = |f: &&FieldSummary| f.range.is_some_and(|(a, b)| a < b) && !is_tag_field(&f.name);
+    if let Some(f) = data.fields.iter().filter(|f| f.on_points).find(varies) {
+        return pick(f, FieldReason::VaryingPoint);
+    }
+    if let Some(f) = data.fields.iter().filter(|f| !f.on_points).find(varies) {
+        return pick(f, FieldReason::VaryingCell);
+    }
+    data.fields
         .iter()
         .find(|f| f.on_points)
-        .or_else(|| data.fields.first()))
+        .or_else(|| data.fields.first())
+        .and_then(|f| pick(f, FieldReason::First))
+}
+
+/// A one-line note on the default field when the data has several: which was chosen, why,
+/// and the others (`None` with fewer than two fields).
+pub fn field_note(data: &DataSummary) -> Option<String> {
+    if data.fields.len() < 2 {
+        return None;
+    }
+    let c = default_field(data)?;
+    let why = match c.reason {
+        FieldReason::Active => "the file's active scalars",
+        FieldReason::VaryingPoint => "the first point field that varies",
+        FieldReason::VaryingCell => "the first cell field that varies (no point field does)",
+        FieldReason::First => "no field varies",
+    };
+    let others = DataSummary {
+        bounds: data.bounds,
+        fields: data
+            .fields
+            .iter()
+            .filter(|f| f.name != c.field.name)
+            .cloned()
+            .collect(),
+        active: None,
+    };
+    Some(format!(
+        "rendering field {} ({why}); also {}; choose with --field",
+        q(&short(&c.field.name)),
+        field_list(&others)
+    ))
 }
 
 /// The fields of `data` for messages: `'f' (point), 'rho' (cell)`, or "no fields".

@@ -479,6 +479,52 @@ pub fn from_file(path: &Path) -> Result<Scene> {
     from_json_str_in(text, Some(dir.unwrap_or(Path::new(".")))).map_err(|e| e.with_scene_path(path))
 }
 
+/// Read a scene file as JSON, complete or partial (see [`super::layers`]): its size
+/// budgeted, UTF-8, an object; errors name the file (and the line and column of a syntax
+/// error).
+pub fn read_json(path: &Path) -> Result<serde_json::Value> {
+    let bytes = crate::io::binary::read_input(path, &crate::io::sniff::JSON_OBJECT)?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        Error::parse(
+            path,
+            Location::Byte(e.valid_up_to() as u64),
+            "scene file is not valid UTF-8",
+        )
+    })?;
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| Error::Scene {
+        path: Some(path.to_path_buf()),
+        location: Location::Element(format!("line {}, column {}", e.line(), e.column())),
+        message: one_line(&strip_position(&e.to_string())),
+    })?;
+    if !v.is_object() {
+        return Err(Error::Scene {
+            path: Some(path.to_path_buf()),
+            location: Location::JsonPath("(top level)".into()),
+            message: "a scene is a JSON object ({\"camera\": …, \"field\": …})".into(),
+        });
+    }
+    Ok(v)
+}
+
+/// Validate a scene given as a JSON value (a resolved [`super::layers`] scene):
+/// [`from_json_str_in`] without line and column in messages (the value has no text).
+pub fn from_value_in(v: serde_json::Value, dir: Option<&Path>) -> Result<Scene> {
+    let raw: SceneFile = serde_path_to_error::deserialize(v).map_err(|e| {
+        let path = one_line(&e.path().to_string());
+        let msg = friendly(&path, &one_line(&e.into_inner().to_string()));
+        let location = match path.as_str() {
+            "." | "?" => Location::JsonPath("(top level)".into()),
+            _ => Location::JsonPath(path),
+        };
+        Error::Scene {
+            path: None,
+            location,
+            message: msg,
+        }
+    })?;
+    raw.validate(dir)
+}
+
 /// Parse and validate a scene from JSON text.
 pub fn from_json_str(text: &str) -> Result<Scene> {
     from_json_str_in(text, None)

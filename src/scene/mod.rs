@@ -23,6 +23,7 @@ pub mod camera_path;
 pub mod figure;
 pub mod file;
 pub mod fit;
+pub mod layers;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

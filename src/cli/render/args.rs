@@ -15,8 +15,9 @@ pub struct RenderArgs {
     /// series (.pvd, or a file with time steps), or a regular grid (.vti, .nrrd, .nhdr, .vtk
     /// STRUCTURED_POINTS) rendered by the grid marcher.
     pub(crate) mesh: PathBuf,
-    /// Scene JSON (camera, field, transfer function, …); default: a view of the whole data
-    /// with the first point field and a colour map (see `tetcast scene`).
+    /// Scene JSON (camera, field, transfer function, …), complete or partial: the keys it
+    /// gives replace the automatic scene's (a view of the whole data with the file's active
+    /// scalars or its first varying point field and a colour map; see `tetcast scene`).
     #[arg(long)]
     pub(crate) scene: Option<PathBuf>,
     /// Output image, composited over the scene's background; the format follows the
@@ -137,6 +138,8 @@ pub struct RenderArgs {
     /// are replaced by each step's time and position, for --orbit `{frame}` by the frame's.
     #[arg(long, value_name = "TEXT")]
     pub(crate) title: Option<String>,
+    #[command(flatten)]
+    pub(crate) scene_flags: crate::cli::scene_flags::SceneFlags,
     #[command(flatten)]
     pub(crate) camera: CameraArgs,
 }

@@ -3,14 +3,14 @@
 //! [`tetcast::orbit`]), `--orbit N` frames about the view-up axis, `--print-camera`;
 //! `--animate` and `--fps` (animations of the frames, see [`super::animation`]).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use glam::DVec3;
 use tetcast::camera::Projection;
 use tetcast::orbit::LookAt;
 use tetcast::scene::auto::View;
-use tetcast::text::{num, short, show_path};
+use tetcast::text::{num, short};
 use tetcast::{Error, Result};
 
 /// Most frames of `--orbit`.
@@ -312,6 +312,16 @@ pub(crate) fn look_at_of_json(
 ) -> Result<LookAt> {
     let v: serde_json::Value = serde_json::from_str(text)
         .map_err(|e| Error::Unsupported(format!("cannot read the scene's camera: {e}")))?;
+    look_at_of_value(&v, width, height, projection)
+}
+
+/// [`look_at_of_json`] of a scene as a JSON value.
+pub(crate) fn look_at_of_value(
+    v: &serde_json::Value,
+    width: u32,
+    height: u32,
+    projection: Projection,
+) -> Result<LookAt> {
     let vec3 = |key: &str| -> Result<DVec3> {
         let a = v["camera"][key].as_array().filter(|a| a.len() == 3);
         let xs: Option<Vec<f64>> = a.map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
@@ -331,32 +341,6 @@ pub(crate) fn look_at_of_json(
         width,
         height,
     })
-}
-
-/// The camera of a scene file as eye, target and up: its text read again (the scene loaded
-/// from it keeps the viewing direction, not the target).
-pub(crate) fn look_at_of_file(path: &Path, scene: &tetcast::scene::Scene) -> Result<LookAt> {
-    let io = |e| Error::Io {
-        path: path.to_path_buf(),
-        source: e,
-    };
-    let len = std::fs::metadata(path).map_err(io)?.len();
-    tetcast::budget::check(|| format!("reading {} again", show_path(path)), len as u128)?;
-    let bytes = std::fs::read(path).map_err(io)?;
-    if bytes.is_empty() {
-        return Err(Error::Unsupported(format!(
-            "{}: the camera options need the scene's camera target, but the scene file cannot be read a second time (a pipe?); give it as a file",
-            show_path(path)
-        )));
-    }
-    let text = String::from_utf8_lossy(&bytes);
-    look_at_of_json(
-        &text,
-        scene.width(),
-        scene.height(),
-        scene.camera.projection(),
-    )
-    .map_err(|e| e.with_scene_path(path))
 }
 
 /// The scene file's `"camera"` object for `l` (one line; numbers written so they read back

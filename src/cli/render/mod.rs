@@ -28,7 +28,7 @@ use tetcast::{Error, Result};
 
 pub use args::RenderArgs;
 pub(crate) use args::{parse_size, parse_tolerance};
-pub(crate) use scene::{load_scene, sampling_override};
+pub(crate) use scene::{layered_scene, load_scene, sampling_override, FileScene, SceneChoices};
 
 /// The number of ranks an MPI launcher started (1 when not started by one, or unknown).
 fn mpi_ranks() -> u64 {

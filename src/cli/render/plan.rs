@@ -329,9 +329,8 @@ fn check_frame_names(
     Ok(())
 }
 
-/// The scene file's scene (`--size` and `--field` applied), with its camera as eye, target
-/// and up when an option needs it; checked against the outputs (`--values` needs a mode
-/// that has values) and the memory budget.
+/// The scene file, read; a complete one is also checked on its own now (keys, the outputs it
+/// allows, the memory its image needs), before the data is read.
 fn file_scene(
     a: &RenderArgs,
     cam: &CameraPlan,
@@ -340,23 +339,15 @@ fn file_scene(
     let Some(p) = a.scene.as_deref() else {
         return Ok(None);
     };
-    let scene = load_scene(p, a.size, a.field.clone())?;
-    let needed = a.camera.changes() || a.camera.print() || cam.orbit.is_some() || a.view.is_some();
-    let look = needed
-        .then(|| super::camera::look_at_of_file(p, &scene))
-        .transpose()?;
-    if a.values.is_some() && scene.mode == tetcast::scene::Mode::Dvr {
-        return Err(Error::Scene {
-            path: a.scene.clone(),
-            location: tetcast::Location::JsonPath("mode".into()),
-            message: "--values needs mode mip, average, xray or iso (for DVR use --depth)".into(),
-        });
+    let file = FileScene::read(p)?;
+    if file.is_complete() {
+        let scene = load_scene(p, a.size, a.field.clone())?;
+        super::scene::check_outputs(a, &scene, Some(&file))?;
+        if cam.animation.is_some() {
+            animation::check_frames_memory(frames.unwrap_or(1), scene.width(), scene.height())?;
+        }
     }
-    tetcast::render::check_image_memory(scene.width(), scene.height())?;
-    if cam.animation.is_some() {
-        animation::check_frames_memory(frames.unwrap_or(1), scene.width(), scene.height())?;
-    }
-    Ok(Some(FileScene { scene, look }))
+    Ok(Some(file))
 }
 
 /// The files the command reads (before a series' steps): the mesh's, the scene file, the
@@ -366,7 +357,7 @@ fn inputs(a: &RenderArgs, file_scene: Option<&FileScene>) -> Vec<PathBuf> {
     inputs.extend(a.scene.clone());
     inputs.extend(a.depth_in.clone());
     if let Some(s) = file_scene {
-        inputs.extend(s.scene.surfaces.iter().filter_map(|sf| sf.path.clone()));
+        inputs.extend(s.surface_paths());
     }
     inputs
 }

@@ -6,12 +6,14 @@ use std::path::Path;
 
 use tetcast::orbit::LookAt;
 use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, View};
+use tetcast::scene::layers::SceneEdit;
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh, Result};
 
 use super::RenderArgs;
 
-/// The scene of a command with its overrides: the image size and the field.
+/// The scene of a command that takes a complete scene file (`bench`, `compare`), with its
+/// overrides: the image size and the field.
 pub(crate) fn load_scene(
     path: &std::path::Path,
     size: Option<(u32, u32)>,
@@ -30,34 +32,80 @@ pub(crate) fn load_scene(
     Ok(scene)
 }
 
-/// The default scene for `data` with the command's choices, and its camera as eye, target
-/// and up.
-fn auto_scene(
+/// The scene of the data: the automatic scene (with `--size`, `--view`, `--colormap`), the
+/// scene file over it, the scene flags over that ([`tetcast::scene::layers`]); its camera as
+/// eye, target and up; the note on the default field when no layer names one.
+pub(crate) fn layered_scene(
+    file: Option<&FileScene>,
+    flags: &SceneChoices,
     data: &DataSummary,
-    field: Option<&str>,
-    size: Option<(u32, u32)>,
-    view: Option<View>,
-    colormap: Option<&str>,
-) -> Result<(Scene, LookAt)> {
+    quiet: bool,
+) -> Result<(Scene, LookAt, serde_json::Value)> {
     let opts = AutoOptions {
-        field: field.map(str::to_string),
-        size,
-        view: view.unwrap_or_default(),
-        colormap: colormap.map(ColormapChoice::parse),
+        field: None,
+        size: flags.size,
+        view: flags.view.unwrap_or_default(),
+        colormap: flags.colormap.map(ColormapChoice::parse),
     };
     // An unknown preset is the option's error (a file is checked when the scene is read).
     if let Some(ColormapChoice::Preset(p)) = &opts.colormap {
         colormap_preset(p)?;
     }
-    let json = tetcast::scene::auto::default_scene_json(data, &opts)?;
-    let scene = Scene::from_json_str(&json)?;
-    let look = super::camera::look_at_of_json(
-        &json,
+    let mut edits = Vec::new();
+    if let Some(f) = file {
+        edits.push(SceneEdit::Merge(f.json.clone()));
+    }
+    edits.extend(flags.flags.edits(flags.field, flags.size));
+    let in_file = |e: Error| match file {
+        Some(f) => e.with_scene_path(&f.path),
+        None => e,
+    };
+    let v = tetcast::scene::layers::resolve(data, &opts, &edits).map_err(in_file)?;
+    if !quiet && v.get("field").is_some() && !names_field(&edits) {
+        if let Some(n) = tetcast::scene::auto::field_note(data) {
+            crate::cli::note(format!("tetcast: note: {n}"));
+        }
+    }
+    let dir = file.map(|f| f.dir.clone());
+    let scene = tetcast::scene::file::from_value_in(v.clone(), dir.as_deref()).map_err(in_file)?;
+    let look = super::camera::look_at_of_value(
+        &v,
         scene.width(),
         scene.height(),
         scene.camera.projection(),
-    )?;
-    Ok((scene, look))
+    )
+    .map_err(in_file)?;
+    Ok((scene, look, v))
+}
+
+/// Whether any edit names the field.
+fn names_field(edits: &[SceneEdit]) -> bool {
+    edits.iter().any(|e| match e {
+        SceneEdit::Merge(m) => m.get("field").is_some(),
+        SceneEdit::Set { key, .. } => key.to_string() == "field",
+    })
+}
+
+/// The command's choices that shape the scene, besides the scene file.
+pub(crate) struct SceneChoices<'a> {
+    pub flags: &'a crate::cli::scene_flags::SceneFlags,
+    pub field: Option<&'a str>,
+    pub size: Option<(u32, u32)>,
+    pub view: Option<View>,
+    pub colormap: Option<&'a str>,
+}
+
+impl<'a> SceneChoices<'a> {
+    /// `render`'s.
+    pub(crate) fn of(a: &'a RenderArgs) -> SceneChoices<'a> {
+        SceneChoices {
+            flags: &a.scene_flags,
+            field: a.field.as_deref(),
+            size: a.size,
+            view: a.view,
+            colormap: a.colormap.as_deref(),
+        }
+    }
 }
 
 /// The preset `--colormap` names; an unknown name lists the known ones.
@@ -134,16 +182,70 @@ pub(crate) fn sampling_override(scene: &mut Scene, adaptive: Option<f64>, progre
     }
 }
 
-/// A scene file's scene and its camera as eye, target and up (read from the file a second
-/// time, and only when a camera option needs the target, so that a scene given through a
-/// pipe still works without them).
-pub(super) struct FileScene {
-    pub scene: Scene,
-    pub look: Option<LookAt>,
+/// A scene file as read: complete or partial JSON, and the folder its relative paths are
+/// relative to.
+pub(crate) struct FileScene {
+    pub path: std::path::PathBuf,
+    pub dir: std::path::PathBuf,
+    pub json: serde_json::Value,
 }
 
-/// A frame's scene before the camera options, and its camera as eye, target and up (`None`
-/// when no option needs it).
+impl FileScene {
+    /// Read `path` (JSON syntax checked; the keys when the scene is resolved).
+    pub(crate) fn read(path: &Path) -> Result<FileScene> {
+        let json = tetcast::scene::file::read_json(path)?;
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        Ok(FileScene {
+            path: path.to_path_buf(),
+            dir,
+            json,
+        })
+    }
+
+    /// Whether the file names every key a scene needs (so it can be checked on its own,
+    /// before the data is read).
+    pub(crate) fn is_complete(&self) -> bool {
+        let j = &self.json;
+        [
+            "/image/width",
+            "/image/height",
+            "/camera/eye",
+            "/camera/target",
+            "/camera/up",
+            "/field",
+            "/transfer_function",
+        ]
+        .iter()
+        .all(|p| j.pointer(p).is_some())
+    }
+
+    /// Whether the file's transfer function gives its own colours (so `--colormap`
+    /// recolours it).
+    fn gives_colors(&self) -> bool {
+        let tf = self.json.get("transfer_function");
+        ["points", "color", "preset", "file"]
+            .iter()
+            .any(|k| tf.and_then(|t| t.get(*k)).is_some())
+    }
+
+    /// The surface files the scene names (inputs no output may replace).
+    pub(crate) fn surface_paths(&self) -> Vec<std::path::PathBuf> {
+        self.json
+            .get("surfaces")
+            .and_then(|s| s.as_array())
+            .into_iter()
+            .flatten()
+            .filter_map(|s| s.get("path")?.as_str())
+            .map(|p| self.dir.join(p))
+            .collect()
+    }
+}
+
+/// A frame's scene before the camera options, and its camera as eye, target and up.
 pub(super) struct Framed {
     pub scene: Scene,
     look: Option<LookAt>,
@@ -151,31 +253,23 @@ pub(super) struct Framed {
     from_file: bool,
 }
 
-/// The scene for a frame: the scene file's (read once), else the default for the data;
-/// `--colormap` applied.
+/// The scene for a frame: [`layered_scene`], `--colormap` recolouring a scene file's own
+/// colours, and the overrides that act on the scene itself; checked against the outputs
+/// (`--values` needs a mode that has values) and the memory budget.
 pub(super) fn frame_scene(
     a: &RenderArgs,
     file_scene: Option<&FileScene>,
     data: &DataSummary,
 ) -> Result<Framed> {
-    let (mut scene, look) = match file_scene {
-        Some(f) => (f.scene.clone(), f.look),
-        None => {
-            let (s, l) = auto_scene(
-                data,
-                a.field.as_deref(),
-                a.size,
-                a.view,
-                a.colormap.as_deref(),
-            )?;
-            (s, Some(l))
-        }
-    };
-    if file_scene.is_some() {
-        if let Some(c) = &a.colormap {
-            recolor(&mut scene, c)?;
+    let (mut scene, look, _) = layered_scene(file_scene, &SceneChoices::of(a), data, a.quiet)?;
+    if let Some(f) = file_scene {
+        if f.gives_colors() {
+            if let Some(c) = &a.colormap {
+                recolor(&mut scene, c)?;
+            }
         }
     }
+    check_outputs(a, &scene, file_scene)?;
     if let Some(n) = a.spp {
         scene.samples_per_pixel = n;
     }
@@ -187,9 +281,21 @@ pub(super) fn frame_scene(
     clip_override(&mut scene, a)?;
     Ok(Framed {
         scene,
-        look,
+        look: Some(look),
         from_file: file_scene.is_some(),
     })
+}
+
+/// `--values` needs a mode with values; the image must fit the memory budget.
+pub(super) fn check_outputs(a: &RenderArgs, scene: &Scene, file: Option<&FileScene>) -> Result<()> {
+    if a.values.is_some() && scene.mode == tetcast::scene::Mode::Dvr {
+        return Err(Error::Scene {
+            path: file.map(|f| f.path.clone()),
+            location: tetcast::Location::JsonPath("mode".into()),
+            message: "--values needs mode mip, average, xray or iso (for DVR use --depth)".into(),
+        });
+    }
+    tetcast::render::check_image_memory(scene.width(), scene.height())
 }
 
 /// `--legend`, `--outline`, `--axes` and `--title` on the scene's figure (checked by the
