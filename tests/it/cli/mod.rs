@@ -12,3 +12,4 @@ mod first_picture;
 mod hostile;
 mod outputs;
 mod png16;
+mod scene_flags;
