@@ -43,15 +43,15 @@ pub(crate) fn referenced_file(path: &Path, name: &str, loc: &Location) -> Result
 
 /// A file another file names: the path to open and its canonical path (for telling
 /// whether two names are the same file).
-struct Referenced {
-    path: PathBuf,
-    real: PathBuf,
+pub(crate) struct Referenced {
+    pub(crate) path: PathBuf,
+    pub(crate) real: PathBuf,
 }
 
 /// [`referenced_file`] with the canonical path; `real_dir` keeps the canonical directory
 /// of `path` from one call to the next (`None` at first), so that a file naming many
 /// files has its directory resolved once.
-fn resolve(
+pub(crate) fn resolve(
     path: &Path,
     name: &str,
     loc: &Location,
@@ -112,7 +112,11 @@ fn resolve(
     }
 }
 
-fn parse_root<'i>(head: &'i str, path: &Path, want: &str) -> Result<roxmltree::Document<'i>> {
+pub(crate) fn parse_root<'i>(
+    head: &'i str,
+    path: &Path,
+    want: &str,
+) -> Result<roxmltree::Document<'i>> {
     let doc = super::xml::parse(head, path)?;
     let root = doc.root_element();
     let el = Location::Element("VTKFile".into());
@@ -141,7 +145,7 @@ fn parse_root<'i>(head: &'i str, path: &Path, want: &str) -> Result<roxmltree::D
     }
 }
 
-fn read_text(path: &Path) -> Result<String> {
+pub(crate) fn read_text(path: &Path) -> Result<String> {
     let bytes = super::binary::read_input(path, &super::sniff::VTK_XML)?;
     if bytes.iter().all(u8::is_ascii_whitespace) {
         return Err(Error::parse(path, Location::None, "empty file"));
@@ -352,7 +356,12 @@ pub fn read_pvtu_pieces(path: &Path, keep: impl Fn(usize) -> bool) -> Result<Raw
         check_arrays(path, &loc, &file, &piece, &point_decl, &cell_decl)?;
         merger.add(piece, &file)?;
     }
-    Ok(merger.finish())
+    let mut out = merger.finish();
+    // The .pvtu's own declaration (`<PPointData Scalars=…>`) wins over the first piece's.
+    if let Some(a) = super::vtu::declared_active(grid, "PPointData", "PCellData", &out) {
+        out.active_scalars = Some(a);
+    }
+    Ok(out)
 }
 
 fn check_arrays(
@@ -420,6 +429,9 @@ pub(crate) struct Merger {
     out: RawMesh,
     index: HashMap<[u64; 3], u32>,
     pieces: usize,
+    /// Every (point data?, name) some piece gave, for counting the fields dropped
+    /// ([`crate::mesh::raw::Skipped::partial_fields`]).
+    offered: std::collections::HashSet<(bool, String)>,
 }
 
 impl Merger {
@@ -431,8 +443,22 @@ impl Merger {
             point_fields,
             cell_fields,
             skipped,
+            active_scalars,
             ..
         } = piece;
+        for (point, fields) in [(true, &point_fields), (false, &cell_fields)] {
+            for f in fields {
+                super::work::step();
+                if !self.offered.contains(&(point, f.name.clone())) {
+                    self.offered.insert((point, f.name.clone()));
+                }
+            }
+        }
+        if self.pieces == 0 {
+            // The first piece's active scalars (checked against the merged fields in
+            // `finish`).
+            self.out.active_scalars = active_scalars;
+        }
         crate::base::budget::check_items(
             || {
                 format!(
@@ -489,6 +515,9 @@ impl Merger {
             .retain(|f| f.values.len() == np * f.components);
         out.cell_fields
             .retain(|f| f.values.len() == nc * f.components);
+        let kept = out.point_fields.len() + out.cell_fields.len();
+        out.skipped.partial_fields += self.offered.len().saturating_sub(kept);
+        super::settle_active_scalars(&mut out);
         out
     }
 }

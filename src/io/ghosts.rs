@@ -16,6 +16,14 @@ pub const DUPLICATE_CELL: u8 = 1;
 /// does not show it).
 pub const HIDDEN_CELL: u8 = 32;
 
+/// Point flag: the point is blanked; structured grids (`.vts`, `.vtr`, `.vti` read as
+/// meshes) do not show the cells that use it.
+pub const HIDDEN_POINT: u8 = 2;
+
+/// The point array ParaView's resampling filters write: 0 where a point holds no data.
+/// Structured grids read as meshes treat a 0 as a blanked point ([`HIDDEN_POINT`]).
+pub const VALID_POINT_MASK: &str = "vtkValidPointMask";
+
 /// Cells with any of these flags are dropped.
 const DROPPED_CELL: u8 = DUPLICATE_CELL | HIDDEN_CELL;
 
@@ -92,4 +100,60 @@ fn remove_points(m: &mut RawMesh, remove: &[bool]) {
     }
     m.cells
         .map_vertex_ids(|v| new_id.get(v as usize).copied().unwrap_or(v));
+}
+
+/// Blank (flag [`HIDDEN_CELL`] in the cell `vtkGhostType`, added when absent) every cell of
+/// `m` using a point that the point `vtkGhostType` flags [`HIDDEN_POINT`] or that
+/// [`VALID_POINT_MASK`] marks 0, as VTK's structured grids blank cells by their points;
+/// [`drop_ghosts`] then drops them. The mask array is not a field and is removed. Arrays of
+/// the wrong length (the reader has checked them) hide nothing.
+pub(crate) fn hide_cells_of_hidden_points(m: &mut RawMesh) {
+    let n = m.points.len();
+    let mut hidden = vec![false; n];
+    let mut any = false;
+    for f in &m.point_fields {
+        if f.components != 1 || f.values.len() != n {
+            continue;
+        }
+        let hides: fn(f64) -> bool = if f.name == GHOST_ARRAY {
+            |v| (v as i64 as u8) & HIDDEN_POINT != 0
+        } else if f.name == VALID_POINT_MASK {
+            |v| v == 0.0
+        } else {
+            continue;
+        };
+        for (h, &v) in hidden.iter_mut().zip(&f.values) {
+            if hides(v) {
+                *h = true;
+                any = true;
+            }
+        }
+    }
+    m.point_fields.retain(|f| f.name != VALID_POINT_MASK);
+    if !any {
+        return;
+    }
+    let nc = m.cells.len();
+    let pos = m
+        .cell_fields
+        .iter()
+        .position(|f| f.name == GHOST_ARRAY && f.components == 1 && f.values.len() == nc);
+    let pos = match pos {
+        Some(p) => p,
+        None => {
+            m.cell_fields.retain(|f| f.name != GHOST_ARRAY);
+            m.cell_fields.push(super::RawField {
+                name: GHOST_ARRAY.into(),
+                components: 1,
+                values: vec![0.0; nc],
+            });
+            m.cell_fields.len() - 1
+        }
+    };
+    let flags = &mut m.cell_fields[pos].values;
+    for (c, (kind, ids)) in m.cells.iter().enumerate() {
+        if vertex_ids(kind, ids).any(|v| hidden.get(v as usize) == Some(&true)) {
+            flags[c] = f64::from((flags[c] as i64 as u8) | HIDDEN_CELL);
+        }
+    }
 }

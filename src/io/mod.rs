@@ -14,6 +14,8 @@
 //! | format | reader | writer |
 //! | --- | --- | --- |
 //! | VTK XML `.vtu` | [`vtu::read_vtu`], [`vtu::parse_vtu`] | [`vtu::write_vtu`], [`vtu::to_vtu_bytes`] |
+//! | VTK XML `.vts`, `.vtr` (as hexahedra) | [`structured::read_vts`], [`structured::read_vtr`], [`structured::parse_structured`] | — |
+//! | VTK multi-block `.vtm` | [`vtm::read_vtm`] | — |
 //! | legacy VTK `.vtk` | [`vtk_legacy::read_vtk`], [`vtk_legacy::parse_vtk`] | [`vtk_legacy::write_vtk`], [`vtk_legacy::to_vtk_bytes`] |
 //! | TetGen `.node` + `.ele` | [`tetgen::read_tetgen`], [`tetgen::parse_tetgen`] | [`tetgen::write_tetgen`], [`tetgen::to_tetgen_bytes`] |
 //! | Gmsh `.msh` (2.2, 4.1) | [`gmsh::read_msh`], [`gmsh::parse_msh`] | — |
@@ -38,11 +40,13 @@ pub mod output;
 pub mod series;
 pub(crate) mod sniff;
 pub mod stl;
+pub mod structured;
 pub mod tetgen;
 pub mod text;
 pub mod vti;
 pub mod vtk_legacy;
 pub mod vtk_points;
+pub mod vtm;
 pub mod vtp;
 pub mod vtu;
 mod vtu_data;
@@ -105,47 +109,136 @@ pub fn read_mesh(path: &Path) -> Result<RawMesh> {
     read_mesh_with(path, &ReadOptions::default())
 }
 
-/// Reads a mesh, choosing the reader from the extension (compared without regard to case):
-/// `.vtu` (VTK XML UnstructuredGrid), `.pvtu` (its pieces, merged), `.pvd` (one step of the
-/// collection: `opts.time_step`, default the last), `.vtk` (legacy VTK), `.node` or `.ele`
-/// (TetGen; both files are read), `.msh` (Gmsh 2.2 / 4.0 / 4.1), `.mesh` / `.meshb` (Medit, with a `.sol`
-/// / `.solb` beside it), `.e` / `.exo` / `.ex2` (Exodus II). A path with any other extension,
+/// Reads a mesh, choosing the reader from the extension (compared without regard to case)
+/// by the table [`MESH_FORMATS`]: `.vtu` (VTK XML UnstructuredGrid), `.pvtu` (its pieces,
+/// merged), `.vts` / `.vtr` (VTK XML StructuredGrid / RectilinearGrid, as hexahedra),
+/// `.vtm` (VTK multi-block, its blocks merged), `.pvd` (one step of the collection:
+/// `opts.time_step`, default the last), `.vtk` (legacy VTK), `.node` or `.ele` (TetGen; both
+/// files are read), `.msh` (Gmsh 2.2 / 4.0 / 4.1), `.mesh` / `.meshb` (Medit, with a `.sol` /
+/// `.solb` beside it), `.e` / `.exo` / `.ex2` (Exodus II). A path with any other extension,
 /// or none, is read as a TetGen base name when `<path>.node` exists (so `mesh` and `mesh.1`
 /// work). Otherwise the error ([`Error::Parse`] with [`Location::None`]) lists the supported
-/// extensions. `opts.time_step` picks the step of files holding several.
+/// extensions ([`supported_mesh_types`]). `opts.time_step` picks the step of files holding
+/// several.
 pub fn read_mesh_with(path: &Path, opts: &ReadOptions) -> Result<RawMesh> {
     refuse_directory(path)?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("vtu") => vtu::read_vtu(path),
-        Some("pvtu") => collection::read_pvtu(path),
-        Some("pvd") => {
-            let steps = collection::read_pvd(path)?;
-            let i = opts
-                .pick_step(steps.len())
-                .map_err(|e| Error::parse(path, Location::None, e))?;
-            let mut raw = collection::read_step(&steps[i], &ReadOptions::default())?;
-            raw.time_step = Some(StepInfo {
-                index: i,
-                times: steps.iter().map(|s| s.time).collect(),
-            });
-            Ok(raw)
-        }
-        Some("vtk") => vtk_legacy::read_vtk(path),
-        Some("node") | Some("ele") => tetgen::read_tetgen(path),
-        Some("msh") => gmsh::read_msh_with(path, opts),
-        Some("mesh") | Some("meshb") => medit::read_medit(path),
-        Some("e") | Some("exo") | Some("ex2") => exodus::read_exodus(path, opts),
-        _ if tetgen::tetgen_paths(path).0.is_file() => tetgen::read_tetgen(path),
-        _ => Err(Error::parse(
+    let format = ext
+        .as_deref()
+        .and_then(|e| MESH_FORMATS.iter().find(|f| f.extensions.contains(&e)));
+    match format {
+        Some(f) => (f.read)(path, opts),
+        None if tetgen::tetgen_paths(path).0.is_file() => tetgen::read_tetgen(path),
+        None => Err(Error::parse(
             path,
             Location::None,
-            format!("unknown mesh file type; supported: {SUPPORTED}"),
+            format!(
+                "unknown mesh file type; supported: {}",
+                supported_mesh_types()
+            ),
         )),
     }
+}
+
+/// One mesh file type [`read_mesh_with`] reads.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshFormat {
+    /// The file name extensions, lower case, without the dot.
+    pub extensions: &'static [&'static str],
+    /// What the files are, for messages ("VTK XML UnstructuredGrid").
+    pub description: &'static str,
+    /// The reader.
+    pub read: fn(&Path, &ReadOptions) -> Result<RawMesh>,
+}
+
+/// The mesh file types [`read_mesh_with`] reads, in the order its messages list them: the
+/// one table both the dispatch and [`supported_mesh_types`] use.
+pub const MESH_FORMATS: &[MeshFormat] = &[
+    MeshFormat {
+        extensions: &["vtu"],
+        description: "VTK XML UnstructuredGrid",
+        read: |p, _| vtu::read_vtu(p),
+    },
+    MeshFormat {
+        extensions: &["pvtu"],
+        description: "its parallel pieces",
+        read: |p, _| collection::read_pvtu(p),
+    },
+    MeshFormat {
+        extensions: &["vts"],
+        description: "VTK XML StructuredGrid",
+        read: |p, _| structured::read_vts(p),
+    },
+    MeshFormat {
+        extensions: &["vtr"],
+        description: "VTK XML RectilinearGrid",
+        read: |p, _| structured::read_vtr(p),
+    },
+    MeshFormat {
+        extensions: &["vtm"],
+        description: "VTK multi-block",
+        read: |p, _| vtm::read_vtm(p),
+    },
+    MeshFormat {
+        extensions: &["pvd"],
+        description: "ParaView collection",
+        read: read_pvd_step,
+    },
+    MeshFormat {
+        extensions: &["vtk"],
+        description: "legacy VTK",
+        read: |p, _| vtk_legacy::read_vtk(p),
+    },
+    MeshFormat {
+        extensions: &["node", "ele"],
+        description: "TetGen, or their base name without extension",
+        read: |p, _| tetgen::read_tetgen(p),
+    },
+    MeshFormat {
+        extensions: &["msh"],
+        description: "Gmsh 2.2, 4.0, 4.1",
+        read: gmsh::read_msh_with,
+    },
+    MeshFormat {
+        extensions: &["mesh", "meshb"],
+        description: "Medit",
+        read: |p, _| medit::read_medit(p),
+    },
+    MeshFormat {
+        extensions: &["e", "exo", "ex2"],
+        description: "Exodus II",
+        read: exodus::read_exodus,
+    },
+];
+
+/// The mesh formats [`read_mesh_with`] takes, for messages: `.vtu (VTK XML
+/// UnstructuredGrid), .pvtu (its parallel pieces), …`, from [`MESH_FORMATS`].
+pub fn supported_mesh_types() -> String {
+    MESH_FORMATS
+        .iter()
+        .map(|f| {
+            let exts: Vec<String> = f.extensions.iter().map(|e| format!(".{e}")).collect();
+            format!("{} ({})", exts.join("/"), f.description)
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// One step of a `.pvd` collection: `opts.time_step`, default the last.
+fn read_pvd_step(path: &Path, opts: &ReadOptions) -> Result<RawMesh> {
+    let steps = collection::read_pvd(path)?;
+    let i = opts
+        .pick_step(steps.len())
+        .map_err(|e| Error::parse(path, Location::None, e))?;
+    let mut raw = collection::read_step(&steps[i], &ReadOptions::default())?;
+    raw.time_step = Some(StepInfo {
+        index: i,
+        times: steps.iter().map(|s| s.time).collect(),
+    });
+    Ok(raw)
 }
 
 /// A directory given where a file is read is the operating system's kind of error
@@ -159,12 +252,6 @@ pub fn refuse_directory(path: &Path) -> Result<()> {
     }
     Ok(())
 }
-
-/// The mesh formats [`read_mesh_with`] takes, for messages.
-pub const SUPPORTED: &str = ".vtu (VTK XML UnstructuredGrid), .pvtu (its parallel pieces), \
-     .pvd (ParaView collection), .vtk (legacy VTK), \
-     .node/.ele (TetGen, or their base name without extension), .msh (Gmsh 2.2, 4.0, 4.1), \
-     .mesh/.meshb (Medit), .e/.exo/.ex2 (Exodus II)";
 
 /// Every file a read of `path` opens: the path itself, both files of a TetGen pair, the
 /// detached data file of a NRRD header. For callers that must not write over an input.
@@ -186,7 +273,8 @@ pub fn input_files(path: &Path) -> Vec<std::path::PathBuf> {
         Some("nhdr" | "nrrd") => out.extend(nrrd::detached_data_file(path)),
         Some("mesh" | "meshb") => out.extend(medit::solution_file(path)),
         Some("pvtu" | "pvd") => out.extend(collection::referenced_files(path)),
-        Some("vtu" | "vtk" | "msh" | "vti" | "e" | "exo" | "ex2") => {}
+        Some("vtm") => out.extend(vtm::referenced_files(path)),
+        Some("vtu" | "vts" | "vtr" | "vtk" | "msh" | "vti" | "e" | "exo" | "ex2") => {}
         _ => {
             let (n, e) = tetgen::tetgen_paths(path);
             if n.is_file() {
@@ -425,6 +513,20 @@ pub(crate) fn keep_cells(values: &[f64], components: usize, kept: &[usize]) -> V
                 .copied()
         })
         .collect()
+}
+
+/// Clear `m.active_scalars` when no field of `m` has that name (VTK keeps no active
+/// scalars when the `Scalars=` attribute names an array the data does not hold).
+pub(crate) fn settle_active_scalars(m: &mut RawMesh) {
+    let known = m.active_scalars.as_deref().is_some_and(|a| {
+        m.point_fields
+            .iter()
+            .chain(&m.cell_fields)
+            .any(|f| f.name == a)
+    });
+    if !known {
+        m.active_scalars = None;
+    }
 }
 
 /// `a * b`, or a message saying the count is too large.

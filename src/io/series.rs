@@ -153,6 +153,7 @@ impl<B: FnMut(RawMesh) -> Result<Mesh>> StepMeshes<B> {
             let RawMesh {
                 point_fields,
                 cell_fields,
+                active_scalars,
                 ..
             } = raw;
             let last = self
@@ -160,6 +161,7 @@ impl<B: FnMut(RawMesh) -> Result<Mesh>> StepMeshes<B> {
                 .as_mut()
                 .ok_or_else(|| crate::Error::Unsupported("no previous step".into()))?;
             last.mesh.set_input_fields(point_fields, cell_fields)?;
+            last.mesh.set_active_scalars(active_scalars);
             return Ok((&last.mesh, StepBuild::FieldsSwapped));
         }
         let points = raw.points.clone();

@@ -42,7 +42,7 @@ fn el(s: &str) -> Location {
     Location::Element(s.to_string())
 }
 
-fn numbers<const N: usize>(
+pub(crate) fn numbers<const N: usize>(
     node: Node,
     attr: &str,
     path: &Path,
@@ -79,7 +79,7 @@ fn numbers<const N: usize>(
     Ok(Some(arr))
 }
 
-fn extent(node: Node, attr: &str, path: &Path, loc: &str) -> Result<[i64; 6]> {
+pub(crate) fn extent(node: Node, attr: &str, path: &Path, loc: &str) -> Result<[i64; 6]> {
     let text = node.attribute(attr).ok_or_else(|| {
         Error::parse(
             path,
@@ -122,7 +122,7 @@ fn extent(node: Node, attr: &str, path: &Path, loc: &str) -> Result<[i64; 6]> {
     Ok(e)
 }
 
-fn ext_dims(e: &[i64; 6]) -> [usize; 3] {
+pub(crate) fn ext_dims(e: &[i64; 6]) -> [usize; 3] {
     [0, 1, 2].map(|a| (e[2 * a + 1] - e[2 * a] + 1) as usize)
 }
 

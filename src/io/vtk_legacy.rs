@@ -220,6 +220,10 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     let mut types: Option<(Vec<i64>, Location)> = None;
     let mut target = Target::None;
     let mut mesh = RawMesh::default();
+    // The first SCALARS (or COLOR_SCALARS) of POINT_DATA and of CELL_DATA: VTK's legacy
+    // reader makes these the active scalars and later ones plain arrays.
+    let mut active_point: Option<String> = None;
+    let mut active_cell: Option<String> = None;
 
     while let Some((kw, args, loc)) = r.keyword()? {
         let e = |m: String| Error::parse(path, loc.clone(), m);
@@ -330,6 +334,7 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
                     1
                 };
                 r.optional_lookup_table()?;
+                note_active(&target, name(), &mut active_point, &mut active_cell);
                 attr = Some((name(), nc, ty, 1.0));
             }
             "COLOR_SCALARS" => {
@@ -339,6 +344,7 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
                 } else {
                     (Scalar::F64, 1.0)
                 };
+                note_active(&target, name(), &mut active_point, &mut active_cell);
                 attr = Some((name(), nc, ty, scale));
             }
             "VECTORS" | "NORMALS" => attr = Some((name(), 3, r.ty(args.get(1), &loc)?, 1.0)),
@@ -494,7 +500,28 @@ pub fn parse_vtk(bytes: &[u8], path: &Path) -> Result<RawMesh> {
         }
     }
     super::ghosts::drop_ghosts(&mut mesh);
+    // The point data's active scalars first (ParaView colours by them first).
+    mesh.active_scalars = active_point
+        .filter(|a| mesh.point_fields.iter().any(|f| &f.name == a))
+        .or(active_cell.filter(|a| mesh.cell_fields.iter().any(|f| &f.name == a)));
     Ok(mesh)
+}
+
+/// Record `name` as the active scalars of the section `target` when it has none yet.
+fn note_active(
+    target: &Target,
+    name: String,
+    point: &mut Option<String>,
+    cell: &mut Option<String>,
+) {
+    let slot = match target {
+        Target::Points(_) => point,
+        Target::Cells(_) => cell,
+        Target::None => return,
+    };
+    if slot.is_none() {
+        *slot = Some(name);
+    }
 }
 
 fn encode_name(s: &str) -> String {

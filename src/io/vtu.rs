@@ -79,6 +79,7 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     if let [one] = pieces.as_slice() {
         let mut m = read_piece(&ctx, *one, 0)?;
         super::ghosts::drop_ghosts(&mut m);
+        super::settle_active_scalars(&mut m);
         return Ok(m);
     }
     // Several pieces: merged like the pieces of a `.pvtu` (ghosts dropped, equal points
@@ -92,15 +93,36 @@ pub fn parse_vtu(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     Ok(merger.finish())
 }
 
-fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Option<Node<'a, 'i>> {
+/// The active scalars `node`'s `point_section` / `cell_section` children declare
+/// (`Scalars="name"`), the point data's first, kept only when `mesh` has a field of that
+/// name (as VTK, which leaves no active scalars when the name matches no array).
+pub(crate) fn declared_active(
+    node: Node,
+    point_section: &str,
+    cell_section: &str,
+    mesh: &RawMesh,
+) -> Option<String> {
+    for (section, fields) in [
+        (point_section, &mesh.point_fields),
+        (cell_section, &mesh.cell_fields),
+    ] {
+        let declared = child(node, section).and_then(|s| s.attribute("Scalars"));
+        if let Some(name) = declared.filter(|n| fields.iter().any(|f| f.name == *n)) {
+            return Some(name.to_string());
+        }
+    }
+    None
+}
+
+pub(crate) fn child<'a, 'i>(n: Node<'a, 'i>, name: &str) -> Option<Node<'a, 'i>> {
     n.children().find(|c| c.has_tag_name(name))
 }
 
-fn arrays<'a, 'i>(n: Node<'a, 'i>) -> impl Iterator<Item = Node<'a, 'i>> {
+pub(crate) fn arrays<'a, 'i>(n: Node<'a, 'i>) -> impl Iterator<Item = Node<'a, 'i>> {
     n.children().filter(|c| c.has_tag_name("DataArray"))
 }
 
-fn array_loc(piece: usize, section: &str, node: Node) -> String {
+pub(crate) fn array_loc(piece: usize, section: &str, node: Node) -> String {
     match node.attribute("Name") {
         Some(name) => format!(
             "Piece {piece} / {section} / DataArray {}",
@@ -110,7 +132,7 @@ fn array_loc(piece: usize, section: &str, node: Node) -> String {
     }
 }
 
-fn count_attr(
+pub(crate) fn count_attr(
     ctx: &Ctx,
     node: Node,
     loc: &str,
@@ -239,10 +261,17 @@ fn read_piece(ctx: &Ctx, piece: Node, p: usize) -> Result<RawMesh> {
             f.values = super::keep_cells(&f.values, f.components, k);
         }
     }
+    mesh.active_scalars = declared_active(piece, "PointData", "CellData", &mesh);
     Ok(mesh)
 }
 
-fn read_fields(ctx: &Ctx, piece: Node, p: usize, section: &str, n: usize) -> Result<Vec<RawField>> {
+pub(crate) fn read_fields(
+    ctx: &Ctx,
+    piece: Node,
+    p: usize,
+    section: &str,
+    n: usize,
+) -> Result<Vec<RawField>> {
     let mut fields = Vec::new();
     let Some(sec) = child(piece, section) else {
         return Ok(fields);

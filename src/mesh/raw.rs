@@ -346,6 +346,12 @@ pub struct Skipped {
     /// Ghost cells: VTK cells flagged in `vtkGhostType` as duplicates of another piece's
     /// cells or as hidden ([`crate::io::ghosts`]).
     pub ghosts: usize,
+    /// Blocks of a multi-block file (`.vtm`) without volume cells, left out: surface
+    /// blocks (`.vtp`, as OpenFOAM's boundary patches) and 2-D structured blocks.
+    pub blocks: usize,
+    /// Fields that some pieces, parts or blocks of a merged mesh lack (or give with other
+    /// component counts), dropped: a merged field must be defined everywhere.
+    pub partial_fields: usize,
 }
 
 impl Skipped {
@@ -363,6 +369,8 @@ impl Skipped {
         self.lines += o.lines;
         self.surfaces += o.surfaces;
         self.ghosts += o.ghosts;
+        self.blocks += o.blocks;
+        self.partial_fields += o.partial_fields;
     }
     /// All lower-dimensional cells (ghosts are not counted: they are volumes, left out
     /// because another piece has them).
@@ -383,7 +391,8 @@ impl Skipped {
             (a, b) => a.or(b),
         }
     }
-    /// A line for a warning, `None` when nothing was skipped.
+    /// A line for a warning (the cells, blocks and fields left out), `None` when nothing
+    /// was skipped.
     pub fn describe(&self) -> Option<String> {
         let parts: Vec<String> = [
             (self.surfaces, "surface"),
@@ -394,12 +403,29 @@ impl Skipped {
         .filter(|(n, _)| *n > 0)
         .map(|(n, w)| format!("{n} {w} cell{}", if *n == 1 { "" } else { "s" }))
         .collect();
-        (!parts.is_empty()).then(|| {
+        let cells = (!parts.is_empty()).then(|| {
             format!(
                 "skipped {} (only volume cells are rendered)",
                 parts.join(", ")
             )
-        })
+        });
+        let plural = |n: usize| if n == 1 { "" } else { "s" };
+        let blocks = (self.blocks > 0).then(|| {
+            format!(
+                "skipped {} block{} without volume cells (surfaces, 2-D grids)",
+                self.blocks,
+                plural(self.blocks)
+            )
+        });
+        let fields = (self.partial_fields > 0).then(|| {
+            format!(
+                "dropped {} field{} not present in every piece or block",
+                self.partial_fields,
+                plural(self.partial_fields)
+            )
+        });
+        let all: Vec<String> = [cells, blocks, fields].into_iter().flatten().collect();
+        (!all.is_empty()).then(|| all.join("; "))
     }
 }
 

@@ -150,7 +150,9 @@ fn read_mesh_rejects_unknown_extensions() {
     assert_eq!(
         m,
         "model.stl: unknown mesh file type; supported: .vtu (VTK XML UnstructuredGrid), \
-         .pvtu (its parallel pieces), .pvd (ParaView collection), .vtk (legacy VTK), \
+         .pvtu (its parallel pieces), .vts (VTK XML StructuredGrid), \
+         .vtr (VTK XML RectilinearGrid), .vtm (VTK multi-block), \
+         .pvd (ParaView collection), .vtk (legacy VTK), \
          .node/.ele (TetGen, or their base name without extension), .msh (Gmsh 2.2, 4.0, 4.1), \
          .mesh/.meshb (Medit), .e/.exo/.ex2 (Exodus II)"
     );
