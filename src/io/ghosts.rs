@@ -20,10 +20,6 @@ pub const HIDDEN_CELL: u8 = 32;
 /// meshes) do not show the cells that use it.
 pub const HIDDEN_POINT: u8 = 2;
 
-/// The point array ParaView's resampling filters write: 0 where a point holds no data.
-/// Structured grids read as meshes treat a 0 as a blanked point ([`HIDDEN_POINT`]).
-pub const VALID_POINT_MASK: &str = "vtkValidPointMask";
-
 /// Cells with any of these flags are dropped.
 const DROPPED_CELL: u8 = DUPLICATE_CELL | HIDDEN_CELL;
 
@@ -103,33 +99,24 @@ fn remove_points(m: &mut RawMesh, remove: &[bool]) {
 }
 
 /// Blank (flag [`HIDDEN_CELL`] in the cell `vtkGhostType`, added when absent) every cell of
-/// `m` using a point that the point `vtkGhostType` flags [`HIDDEN_POINT`] or that
-/// [`VALID_POINT_MASK`] marks 0, as VTK's structured grids blank cells by their points;
-/// [`drop_ghosts`] then drops them. The mask array is not a field and is removed. Arrays of
-/// the wrong length (the reader has checked them) hide nothing.
+/// `m` using a point that the point `vtkGhostType` flags [`HIDDEN_POINT`], as VTK's
+/// structured grids blank cells by their points; [`drop_ghosts`] then drops them. An array
+/// of the wrong length (the reader has checked it) hides nothing.
 pub(crate) fn hide_cells_of_hidden_points(m: &mut RawMesh) {
     let n = m.points.len();
     let mut hidden = vec![false; n];
     let mut any = false;
     for f in &m.point_fields {
-        if f.components != 1 || f.values.len() != n {
+        if f.name != GHOST_ARRAY || f.components != 1 || f.values.len() != n {
             continue;
         }
-        let hides: fn(f64) -> bool = if f.name == GHOST_ARRAY {
-            |v| (v as i64 as u8) & HIDDEN_POINT != 0
-        } else if f.name == VALID_POINT_MASK {
-            |v| v == 0.0
-        } else {
-            continue;
-        };
         for (h, &v) in hidden.iter_mut().zip(&f.values) {
-            if hides(v) {
+            if (v as i64 as u8) & HIDDEN_POINT != 0 {
                 *h = true;
                 any = true;
             }
         }
     }
-    m.point_fields.retain(|f| f.name != VALID_POINT_MASK);
     if !any {
         return;
     }

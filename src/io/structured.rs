@@ -21,8 +21,7 @@
 //! An extent flat along an axis (a 2-D grid) has no volume cells: an error for a file read
 //! on its own, a skipped block in a `.vtm` ([`crate::mesh::raw::Skipped::blocks`]). Ghost
 //! cells (`vtkGhostType`) are dropped as in every VTK reader ([`super::ghosts`]); cells
-//! using blanked points (point `vtkGhostType` with `HIDDENPOINT`, or `vtkValidPointMask`
-//! 0) are dropped with them. The point and cell counts are charged to the memory budget
+//! using blanked points (point `vtkGhostType` with `HIDDENPOINT`) are dropped with them. The point and cell counts are charged to the memory budget
 //! before anything is allocated; coordinate arrays of the wrong length are errors naming
 //! the file and the array. `Scalars=` of `<PointData>` / `<CellData>` gives the active
 //! scalars ([`RawMesh::active_scalars`]).

@@ -7,6 +7,7 @@ mod committed;
 mod exodus;
 mod medit;
 mod msh;
+mod structured;
 mod tetgen;
 mod vtk;
 mod vtu;
