@@ -52,7 +52,7 @@ pub mod surface;
 pub mod traverse;
 
 pub use base::error::{Error, Location, Result};
-pub use base::{budget, camera, colormap, image, orbit, palette, ray, text, transfer};
+pub use base::{budget, camera, colormap, context, image, orbit, palette, ray, text, transfer};
 /// The vector types of the API (`DVec3` points and directions), re-exported so that callers
 /// use the same version.
 pub use glam;

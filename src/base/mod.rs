@@ -9,6 +9,7 @@
 //! - [`orbit`]: moving a camera (azimuth, elevation, zoom about its target);
 //! - [`transfer`]: transfer functions, scalar → colour and extinction;
 //! - [`colormap`]: colour maps (ParaView's presets and colour-map JSON) → transfer-function points;
+//! - [`context`]: the boundary surface and plane slices drawn with the volume;
 //! - [`image`]: float images and their encodings;
 //! - [`palette`]: 256-colour palettes of 8-bit images with a bound on every pixel's error.
 
@@ -16,6 +17,7 @@ pub mod budget;
 pub mod camera;
 pub mod clip;
 pub mod colormap;
+pub mod context;
 pub mod error;
 pub mod image;
 pub mod orbit;

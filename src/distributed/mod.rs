@@ -124,6 +124,12 @@ pub fn render_fragments(
 
 /// The scene options a distributed render supports.
 fn check_supported(scene: &Scene) -> Result<()> {
+    if let Some(key) = crate::render::context_key(&scene.context) {
+        return Err(Error::scene(
+            key,
+            "a distributed render does not draw the boundary surface or slices: render the mesh on one process",
+        ));
+    }
     if scene.samples_per_pixel > 1 {
         return Err(Error::Unsupported(
             "a distributed render traces one ray per pixel: set \"samples_per_pixel\" to 1".into(),

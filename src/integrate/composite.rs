@@ -65,6 +65,10 @@ pub struct Composite<'a> {
 }
 
 impl<'a> Composite<'a> {
+    /// The opacity at which the ray stops (`>= 1`: never).
+    pub fn early_termination(&self) -> f64 {
+        self.early_termination
+    }
     /// `volume`: integrate the volume (DVR) between surfaces; `volume_shading`: shade it;
     /// `surface_shading`: shade the isosurfaces (unshaded surfaces show their colour).
     pub fn new(

@@ -164,14 +164,54 @@ pub struct PixelValue {
 pub trait PixelIntegrator: SegmentSink {
     /// Whether zero-extinction ranges may be skipped (see [`Compositing::skips_transparent`]).
     const SKIPS_TRANSPARENT: bool;
+    /// Whether [`PixelIntegrator::layer`] composites surface layers in ray order (the
+    /// front-to-back DVR schemes and the iso mode). Where it does not (MIP, average,
+    /// X-ray, back-to-front DVR: no depth order to put a surface in), a driver composites
+    /// the layers over the finished pixel instead.
+    const ORDERS_LAYERS: bool = false;
+    /// Composite a surface layer of premultiplied colour `rgba` at ray distance `t`, behind
+    /// everything received so far (the mesh's boundary: `render::context`); `Stop` when the
+    /// accumulated opacity reached the early-termination opacity. Does nothing unless
+    /// [`PixelIntegrator::ORDERS_LAYERS`].
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let _ = (t, rgba);
+        Flow::Continue
+    }
     /// The pixel.
     fn finish(self) -> PixelValue;
+}
+
+/// Composite layer `rgba` at `t` into `acc` (front to back), recording the depth.
+#[inline]
+fn add_layer(
+    acc: &mut super::Accum,
+    depth: Option<&mut DepthProbe>,
+    early_termination: f64,
+    t: f64,
+    rgba: [f64; 4],
+) -> Flow {
+    if let Some(d) = depth {
+        d.surface(acc.transmittance, rgba[3], t);
+    }
+    acc.add([rgba[0], rgba[1], rgba[2]], 1.0 - rgba[3]);
+    if acc.saturated(early_termination) {
+        Flow::Stop
+    } else {
+        Flow::Continue
+    }
 }
 
 const NAN: f64 = f64::NAN;
 
 impl PixelIntegrator for super::ExactDvr<'_> {
     const SKIPS_TRANSPARENT: bool = true;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let et = self.early_termination();
+        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
+    }
     fn finish(self) -> PixelValue {
         PixelValue {
             rgba: self.acc.rgba(),
@@ -194,6 +234,12 @@ impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
 
 impl PixelIntegrator for super::RiemannDvr<'_> {
     const SKIPS_TRANSPARENT: bool = true;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let et = self.early_termination();
+        add_layer(&mut self.acc, None, et, t, rgba)
+    }
     fn finish(self) -> PixelValue {
         PixelValue {
             rgba: self.acc.rgba(),
@@ -224,6 +270,13 @@ impl SegmentSink for SurfacesPixel<'_> {
 
 impl PixelIntegrator for SurfacesPixel<'_> {
     const SKIPS_TRANSPARENT: bool = false;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let et = self.inner.early_termination();
+        let c = &mut self.inner;
+        add_layer(&mut c.acc, c.depth.as_mut(), et, t, rgba)
+    }
     fn finish(self) -> PixelValue {
         PixelValue {
             rgba: self.inner.acc.rgba(),
@@ -315,6 +368,9 @@ pub struct PixelSetup<'a> {
     /// Cells the exact DVR integrator skips (transparent over their scalar range; `None`:
     /// none known).
     pub transparent: Option<&'a super::skip::TransparentCells>,
+    /// The boundary surface and slices drawn with the volume (applied per ray by the
+    /// drivers; [`crate::context::Context::NONE`]: none).
+    pub context: &'a crate::base::context::Context,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -536,6 +592,7 @@ mod tests {
                 samples_per_pixel: 1,
                 pixel_filter: Default::default(),
                 transparent: None,
+                context: &crate::base::context::Context::NONE,
             };
             for termination in [Termination::Scene, Termination::Off] {
                 let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));

@@ -235,6 +235,10 @@ pub struct ExactDvr<'a> {
 }
 
 impl<'a> ExactDvr<'a> {
+    /// The opacity at which the ray stops (`>= 1`: never).
+    pub fn early_termination(&self) -> f64 {
+        self.early_termination
+    }
     /// A fresh integrator for one ray.
     pub fn new(tf: &'a TransferFunction, early_termination: f64) -> Self {
         ExactDvr {

@@ -22,6 +22,10 @@ pub struct RiemannDvr<'a> {
 }
 
 impl<'a> RiemannDvr<'a> {
+    /// The opacity at which the ray stops (`>= 1`: never).
+    pub fn early_termination(&self) -> f64 {
+        self.early_termination
+    }
     /// `step` is Δ in world units (> 0).
     pub fn new(tf: &'a TransferFunction, step: f64, early_termination: f64) -> Self {
         RiemannDvr {

@@ -14,6 +14,7 @@
 
 pub mod adaptive;
 pub(crate) mod checks;
+pub(crate) mod context;
 pub(crate) mod diagnose;
 pub(crate) mod frame;
 mod gradients;
@@ -357,6 +358,17 @@ pub(crate) fn prepare_frame<R>(
     )
 }
 
+/// The scene key of the first context part `ctx` asks for (`boundary`, `slices`), if any.
+pub(crate) fn context_key(ctx: &crate::base::context::Context) -> Option<&'static str> {
+    if ctx.boundary.is_some() {
+        Some("boundary")
+    } else if !ctx.slices.is_empty() {
+        Some("slices")
+    } else {
+        None
+    }
+}
+
 /// What a caller puts into a frame instead of what [`prepare_frame`] would compute or
 /// leave out: the figure's data (the outline), and for a distributed render the gradients
 /// (vertex gradients completed across ranks) and their largest magnitude over all ranks.
@@ -452,6 +464,14 @@ fn frame_source<Src: RaySource, R>(
         ));
     }
     check_image_memory(scene.width(), scene.height())?;
+    if !Src::DRAWS_CONTEXT {
+        if let Some(key) = context_key(&scene.context) {
+            return Err(Error::scene(
+                key,
+                "the boundary surface and slices are drawn for tetrahedral meshes only (this data is not one)",
+            ));
+        }
+    }
     // Empty-space skipping: only the exact DVR integrator uses it (the other schemes see
     // every segment, and the surfaces' volume is shaded).
     let tf = &scene.transfer_function;
@@ -478,6 +498,7 @@ fn frame_source<Src: RaySource, R>(
         samples_per_pixel: scene.samples_per_pixel,
         pixel_filter: scene.pixel_filter,
         transparent: transparent.as_ref(),
+        context: &scene.context,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

@@ -1,6 +1,7 @@
 //! Shading one ray: the seam every image driver uses (the tile loop, and any other sampler:
 //! adaptive refinement, image bands of a distributed render, sub-pixel jitter).
 
+use super::context::{ContextPlan, WithContext};
 use super::occlusion::{composite_behind, Occluders, Occlusion};
 use crate::base::camera::Camera;
 use crate::base::ray::Ray;
@@ -68,6 +69,11 @@ impl<P: PixelIntegrator> SegmentSink for Probed<'_, P> {
 
 impl<P: PixelIntegrator> PixelIntegrator for Probed<'_, P> {
     const SKIPS_TRANSPARENT: bool = P::SKIPS_TRANSPARENT;
+    const ORDERS_LAYERS: bool = P::ORDERS_LAYERS;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        self.inner.layer(t, rgba)
+    }
     fn finish(self) -> PixelValue {
         self.inner.finish()
     }
@@ -250,7 +256,21 @@ pub fn shade_sample<Src: RaySource>(
             (t.ray, t.clip, t.hit)
         }
     };
-    let mut extras = Extras { probe, clip };
+    let context = ContextPlan::new(
+        setup.context,
+        setup.compositing,
+        setup.tf,
+        setup.depth_threshold.is_some(),
+        camera,
+        src,
+        &ray,
+        clip.t_min,
+    );
+    let mut extras = Extras {
+        probe,
+        clip,
+        context,
+    };
     let clipped = extras.clip.t_min > 0.0;
     let mut p = match (probing, clipped) {
         (true, true) => {
@@ -371,6 +391,7 @@ fn empty_pixel(setup: &PixelSetup, stats: &mut TraceStats, probe: &mut RayProbe)
     let mut extras = Extras {
         probe,
         clip: ClipStart::NONE,
+        context: None,
     };
     let ray = Ray::new(glam::DVec3::ZERO, glam::DVec3::X);
     shade_ray_impl::<NoVolume, false, false>(&NoVolume, &ray, setup, &mut (), stats, &mut extras)
@@ -390,6 +411,7 @@ pub fn shade_ray<Src: RaySource>(
     let mut extras = Extras {
         probe: &mut probe,
         clip: ClipStart::NONE,
+        context: None,
     };
     shade_ray_impl::<Src, false, false>(src, ray, setup, scratch, stats, &mut extras)
 }
@@ -399,6 +421,8 @@ pub fn shade_ray<Src: RaySource>(
 struct Extras<'p> {
     probe: &'p mut RayProbe,
     clip: ClipStart,
+    /// The ray's boundary layers and slices (`None`: no context, the plain path).
+    context: Option<ContextPlan<'p>>,
 }
 
 /// Where a clipped ray starts, and the cap found there.
@@ -461,6 +485,35 @@ impl<P: SegmentSink> SegmentSink for Clipped<'_, P> {
     }
 }
 
+/// Trace `ray` into `sink` (the scheme's integrator, clipped and probed as the driver asks)
+/// with the ray's context around it ([`WithContext`]), and finish the pixel: a separate
+/// path, so that rays without context pay nothing for it.
+#[inline(never)]
+fn trace_in_context<Src: RaySource, P: PixelIntegrator>(
+    src: &Src,
+    ray: &Ray,
+    sink: P,
+    plan: ContextPlan<'_>,
+    scratch: &mut Src::Scratch,
+    stats: &mut TraceStats,
+) -> PixelValue {
+    let mut w = WithContext::new(sink, plan);
+    src.trace_ray(ray, &mut w, scratch, stats);
+    w.finish()
+}
+
+impl<P: PixelIntegrator> PixelIntegrator for Clipped<'_, P> {
+    const SKIPS_TRANSPARENT: bool = P::SKIPS_TRANSPARENT;
+    const ORDERS_LAYERS: bool = P::ORDERS_LAYERS;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        self.inner.layer(t, rgba)
+    }
+    fn finish(self) -> PixelValue {
+        self.inner.finish()
+    }
+}
+
 /// [`shade_ray`], also filling the probe when `PROBE` and clipping the ray's start when
 /// `CLIP` (separate monomorphisations, so the plain path pays nothing). The integrator is the
 /// scheme's, from the one dispatch ([`PixelSetup::with_integrator`]).
@@ -511,8 +564,12 @@ impl<Src: RaySource, const PROBE: bool, const CLIP: bool> WithIntegrator
             extras,
         } = self;
         let passes = stats.passes;
+        let context = extras.context.take();
         let v = match (PROBE, CLIP) {
             (false, false) => {
+                if let Some(plan) = context {
+                    return trace_in_context(src, ray, p, plan, scratch, stats);
+                }
                 src.trace_ray(ray, &mut p, scratch, stats);
                 p.finish()
             }
@@ -521,6 +578,11 @@ impl<Src: RaySource, const PROBE: bool, const CLIP: bool> WithIntegrator
                     inner: p,
                     probe: extras.probe,
                 };
+                if let Some(plan) = context {
+                    let v = trace_in_context(src, ray, w, plan, scratch, stats);
+                    extras.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
+                    return v;
+                }
                 src.trace_ray(ray, &mut w, scratch, stats);
                 w.finish()
             }
@@ -529,6 +591,9 @@ impl<Src: RaySource, const PROBE: bool, const CLIP: bool> WithIntegrator
                     inner: p,
                     state: &mut extras.clip,
                 };
+                if let Some(plan) = context {
+                    return trace_in_context(src, ray, c, plan, scratch, stats);
+                }
                 src.trace_ray(ray, &mut c, scratch, stats);
                 c.inner.finish()
             }
@@ -540,6 +605,11 @@ impl<Src: RaySource, const PROBE: bool, const CLIP: bool> WithIntegrator
                     },
                     state: &mut extras.clip,
                 };
+                if let Some(plan) = context {
+                    let v = trace_in_context(src, ray, c, plan, scratch, stats);
+                    extras.probe.passes = (stats.passes - passes).min(u32::MAX as u64) as u32;
+                    return v;
+                }
                 src.trace_ray(ray, &mut c, scratch, stats);
                 c.inner.finish()
             }

@@ -80,6 +80,73 @@ struct SceneFile {
     axes: Option<bool>,
     #[serde(default)]
     title: Option<String>,
+    /// `true` or a [`BoundaryFile`].
+    #[serde(default)]
+    boundary: Option<serde_json::Value>,
+    #[serde(default)]
+    slices: Option<Vec<SliceFile>>,
+}
+
+/// `boundary` as an object (every key optional: [`crate::context::Boundary`]'s
+/// defaults).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoundaryFile {
+    #[serde(default)]
+    opacity: Option<f64>,
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    style: Option<BoundaryStyleName>,
+    #[serde(default)]
+    edge_width: Option<f64>,
+    #[serde(default)]
+    edge_color: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum BoundaryStyleName {
+    Surface,
+    Wireframe,
+    SurfaceWithEdges,
+}
+
+/// One entry of `slices`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SliceFile {
+    origin: [f64; 3],
+    normal: [f64; 3],
+}
+
+/// `boundary` and `slices` (ranges checked by the builder).
+fn context(f: &SceneFile) -> Result<crate::base::context::Context> {
+    use crate::base::context::{Boundary, BoundaryStyle, Context, Slice};
+    let boundary = flag_or::<BoundaryFile>(&f.boundary, "boundary")?.map(|b| {
+        let d = Boundary::default();
+        Boundary {
+            opacity: b.opacity.unwrap_or(d.opacity),
+            color: b.color.unwrap_or(d.color),
+            style: match b.style {
+                None | Some(BoundaryStyleName::Surface) => BoundaryStyle::Surface,
+                Some(BoundaryStyleName::Wireframe) => BoundaryStyle::Wireframe,
+                Some(BoundaryStyleName::SurfaceWithEdges) => BoundaryStyle::SurfaceWithEdges,
+            },
+            edge_width: b.edge_width.unwrap_or(d.edge_width),
+            edge_color: b.edge_color.unwrap_or(d.edge_color),
+        }
+    });
+    let slices = f
+        .slices
+        .iter()
+        .flatten()
+        .map(|s| Slice {
+            origin: DVec3::from_array(s.origin),
+            normal: DVec3::from_array(s.normal),
+        })
+        .collect();
+    Ok(Context { boundary, slices })
 }
 
 /// `camera_path`.
@@ -984,6 +1051,7 @@ impl SceneFile {
             },
         };
         let fig = figure(&self)?;
+        let ctx = context(&self)?;
         let path = self.camera_path.as_ref().map(camera_path).transpose()?;
         let mut b = Scene::builder(camera, self.field, tf)
             .component(component)
@@ -1031,6 +1099,7 @@ impl SceneFile {
             b = b.samples_per_pixel(n);
         }
         b = b.figure(fig).camera_path(path);
+        b = b.boundary(ctx.boundary).slices(ctx.slices);
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }

@@ -29,6 +29,7 @@ use std::sync::Arc;
 
 use crate::base::camera::Camera;
 pub use crate::base::clip::{ClipPlane, Clipping, CropBox, MAX_CLIP_PLANES};
+pub use crate::base::context::{Boundary, BoundaryStyle, Context, Slice, MAX_SLICES};
 use crate::base::error::{Error, Result};
 use crate::base::text::num;
 use crate::base::transfer::TransferFunction;
@@ -176,6 +177,9 @@ pub struct Scene {
     /// Key frames of the camera for an animation (`None` by default; see
     /// [`camera_path`]); a single render uses `camera`.
     pub camera_path: Option<camera_path::CameraPath>,
+    /// The mesh's boundary surface and plane slices drawn with the volume (none by default;
+    /// see [`crate::context`]).
+    pub context: Context,
 }
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
@@ -263,6 +267,7 @@ impl Scene {
                 pixel_filter: crate::base::camera::PixelFilter::Box,
                 figure: figure::Figure::default(),
                 camera_path: None,
+                context: Context::default(),
             },
         }
     }
@@ -452,6 +457,19 @@ impl SceneBuilder {
         self
     }
 
+    /// The mesh's boundary surface drawn with the volume (`None`: not drawn; see
+    /// [`Boundary`]).
+    pub fn boundary(mut self, b: Option<Boundary>) -> Self {
+        self.scene.context.boundary = b;
+        self
+    }
+
+    /// Plane slices drawn with the volume (at most [`MAX_SLICES`]; see [`Slice`]).
+    pub fn slices(mut self, s: Vec<Slice>) -> Self {
+        self.scene.context.slices = s;
+        self
+    }
+
     /// Opaque surfaces (rays stop at the first one they hit).
     pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
         self.scene.surfaces = s;
@@ -566,6 +584,7 @@ fn check_options(s: &Scene) -> Result<()> {
     }
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
+    check_context(&s.context)?;
     figure::check(&s.figure)?;
     if let Some(p) = &s.camera_path {
         camera_path::check(p, &s.camera)?;
@@ -631,6 +650,66 @@ pub fn check_clipping(c: &Clipping) -> Result<()> {
             "cap",
             "\"cap\" needs \"clip_planes\" or \"crop_box\" (there is no cut face to draw)",
         ));
+    }
+    Ok(())
+}
+
+/// The boundary's opacity, colours and edge width (`boundary.*`), and the slices (at most
+/// [`MAX_SLICES`], finite origins, finite non-zero normals: `slices[i].*`).
+pub fn check_context(c: &Context) -> Result<()> {
+    use crate::base::context::MAX_EDGE_WIDTH;
+    if let Some(b) = &c.boundary {
+        if !(0.0..=1.0).contains(&b.opacity) {
+            return Err(Error::scene(
+                "boundary.opacity",
+                format!("{} is outside [0, 1]", num(b.opacity)),
+            ));
+        }
+        for (key, rgb) in [("color", b.color), ("edge_color", b.edge_color)] {
+            for (k, x) in rgb.iter().enumerate() {
+                if !(0.0..=1.0).contains(x) {
+                    return Err(Error::scene(
+                        format!("boundary.{key}[{k}]"),
+                        format!("{} is outside [0, 1]", num(*x)),
+                    ));
+                }
+            }
+        }
+        if !(b.edge_width > 0.0 && b.edge_width <= MAX_EDGE_WIDTH) {
+            return Err(Error::scene(
+                "boundary.edge_width",
+                format!(
+                    "{} must be in (0, {}] pixels",
+                    num(b.edge_width),
+                    num(MAX_EDGE_WIDTH)
+                ),
+            ));
+        }
+    }
+    if c.slices.len() > MAX_SLICES {
+        return Err(Error::scene(
+            "slices",
+            format!("{} slices; at most {MAX_SLICES}", c.slices.len()),
+        ));
+    }
+    let problem = |v: glam::DVec3| {
+        v.to_array()
+            .into_iter()
+            .find_map(crate::base::ray::coordinate_problem)
+    };
+    for (i, p) in c.slices.iter().enumerate() {
+        if let Some(m) = problem(p.origin) {
+            return Err(Error::scene(format!("slices[{i}].origin"), m));
+        }
+        if let Some(m) = problem(p.normal) {
+            return Err(Error::scene(format!("slices[{i}].normal"), m));
+        }
+        if p.normal == glam::DVec3::ZERO {
+            return Err(Error::scene(
+                format!("slices[{i}].normal"),
+                "must be a finite, non-zero vector",
+            ));
+        }
     }
     Ok(())
 }

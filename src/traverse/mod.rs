@@ -40,6 +40,11 @@ use crate::integrate::SegmentSink;
 pub trait RaySource: Sync {
     /// Per-thread scratch memory.
     type Scratch: Default + Send;
+    /// Whether a scene's context (`crate::base::context`: the boundary surface and slices)
+    /// can be drawn with this source's rays: its segments are exact linear pieces of cells
+    /// and it gives its boundary crossings ([`RaySource::boundary_crossings`]). False by
+    /// default; the tet walker's is true.
+    const DRAWS_CONTEXT: bool = false;
     /// Push the segments of `ray` (with `0 ≤ t ≤ ray.t_max`) into `sink` until it says stop.
     fn trace_ray<S: SegmentSink>(
         &self,
@@ -55,10 +60,65 @@ pub trait RaySource: Sync {
         let _ = ranges;
         None
     }
+    /// Every crossing of `ray` with the source's boundary surface at `t_lo ≤ t ≤ t_hi`,
+    /// sorted by `t`, into `out` (cleared first); `false` when the source has no boundary
+    /// surface to draw (the default: a grid, a caller's source).
+    fn boundary_crossings(
+        &self,
+        ray: &Ray,
+        t_lo: f64,
+        t_hi: f64,
+        out: &mut Vec<BoundaryCrossing>,
+    ) -> bool {
+        let _ = (ray, t_lo, t_hi);
+        out.clear();
+        false
+    }
+}
+
+/// One crossing of a ray with a boundary face of the mesh (a face with no neighbour).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryCrossing {
+    /// Ray distance of the crossing.
+    pub t: f64,
+    /// The face's unit normal (world; either orientation).
+    pub normal: glam::DVec3,
+    /// The face's corners (world units).
+    pub corners: [glam::DVec3; 3],
+    /// Barycentric weights of the crossing point for `corners` (sum 1; from the exact
+    /// crossing test, so a ray through a vertex or an edge crosses exactly one of the faces
+    /// there per sheet of the surface).
+    pub bary: [f64; 3],
+}
+
+impl BoundaryCrossing {
+    /// The distance (world units) from the crossing point to the nearest edge of its face:
+    /// `min_i λ_i · h_i`, `h_i` the triangle's height over the edge opposite corner `i`.
+    pub fn edge_distance(&self) -> f64 {
+        let [a, b, c] = self.corners;
+        let twice_area = (b - a).cross(c - a).length();
+        let edges = [(c - b).length(), (a - c).length(), (b - a).length()];
+        (0..3)
+            .map(|i| {
+                if edges[i] > 0.0 {
+                    self.bary[i].max(0.0) * twice_area / edges[i]
+                } else {
+                    0.0
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+thread_local! {
+    /// The face hits of [`Tracer`]'s boundary crossings (reused between rays).
+    static BOUNDARY_HITS: std::cell::RefCell<Vec<crossing::FaceHit>> =
+        const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl RaySource for Tracer<'_> {
     type Scratch = TraceScratch;
+    const DRAWS_CONTEXT: bool = true;
     fn trace_ray<S: SegmentSink>(
         &self,
         ray: &Ray,
@@ -84,5 +144,39 @@ impl RaySource for Tracer<'_> {
             }),
             Scalars::Cell(s) => TransparentCells::build(tets.len(), ranges, |c| (s[c], s[c])),
         }
+    }
+    /// The crossings of the ray's (perturbed) line with the boundary faces, from the
+    /// boundary BVH and the exact crossing test the walk uses: each pass of the walk starts
+    /// and ends at one of them.
+    fn boundary_crossings(
+        &self,
+        ray: &Ray,
+        t_lo: f64,
+        t_hi: f64,
+        out: &mut Vec<BoundaryCrossing>,
+    ) -> bool {
+        out.clear();
+        let mesh = self.mesh();
+        let frame = frame::RayFrame::new(ray);
+        BOUNDARY_HITS.with(|h| {
+            let mut hits = h.borrow_mut();
+            hits.clear();
+            self.bvh()
+                .query(&frame, mesh.points(), mesh.tets(), t_lo, t_hi, &mut hits);
+            for h in hits.iter().filter(|h| h.t >= t_lo && h.t <= t_hi) {
+                let ids = mesh.tets()[h.face.tet() as usize];
+                let l = crate::mesh::FACE_VERTS[h.face.face()];
+                let corners = l.map(|k| mesh.points()[ids[k] as usize]);
+                let n = (corners[1] - corners[0]).cross(corners[2] - corners[0]);
+                out.push(BoundaryCrossing {
+                    t: h.t,
+                    normal: n.normalize_or_zero(),
+                    corners,
+                    bary: h.bary,
+                });
+            }
+        });
+        out.sort_unstable_by(|a, b| a.t.total_cmp(&b.t));
+        true
     }
 }

@@ -5,6 +5,7 @@
 mod adaptive;
 mod analytic;
 mod antialias;
+mod boundary;
 mod clipping;
 mod committed_oracle;
 mod distributed;
@@ -13,6 +14,7 @@ mod far_limit;
 mod invariants;
 mod modes;
 mod scene_builder;
+mod slices;
 mod stress;
 mod surfaces;
 mod walker_oracle;
