@@ -32,7 +32,8 @@ pub enum BoundaryStyle {
 /// The mesh's boundary surface as context: its look.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Boundary {
-    /// Opacity of one layer (one crossing of the boundary), in `[0, 1]` (default 0.25).
+    /// Opacity of one layer (one crossing of the boundary), in `[0, 1]` (default 0.2, the CLI's `--boundary`;
+    /// 0 draws nothing: the render is the one without a boundary, bit for bit).
     pub opacity: f64,
     /// Linear RGB of the faces, in `[0, 1]` (default light grey 0.8).
     pub color: [f64; 3],
@@ -50,7 +51,7 @@ pub struct Boundary {
 impl Default for Boundary {
     fn default() -> Self {
         Boundary {
-            opacity: 0.25,
+            opacity: 0.2,
             color: [0.8, 0.8, 0.8],
             style: BoundaryStyle::Surface,
             edge_width: 1.0,

@@ -93,12 +93,14 @@ impl<'c> ContextPlan<'c> {
         ray: &Ray,
         t_min: f64,
     ) -> Option<ContextPlan<'c>> {
-        if ctx.is_empty() {
+        // A boundary of opacity 0 draws nothing: the plain path.
+        let boundary = ctx.boundary.as_ref().filter(|b| b.opacity > 0.0);
+        if boundary.is_none() && ctx.slices.is_empty() {
             return None;
         }
         let mut crossings = CROSSINGS.with(|c| c.take());
         crossings.clear();
-        if ctx.boundary.is_some() {
+        if boundary.is_some() {
             src.boundary_crossings(ray, t_min, ray.t_max, &mut crossings);
         }
         let (px0, px1) = match camera.projection() {
@@ -144,7 +146,7 @@ impl<'c> ContextPlan<'c> {
             _ => None,
         };
         Some(ContextPlan {
-            boundary: ctx.boundary.as_ref(),
+            boundary,
             crossings,
             px0,
             px1,

@@ -531,3 +531,121 @@ fn grids_and_distributed_renders_refuse_context_naming_the_key() {
         }
     }
 }
+
+/// The depth-ordered oracle of one ray: the brute-force volume (every tet clipped by the
+/// ray, [`clip_all`], integrated by the midpoint rule) interleaved with the brute-force
+/// boundary layers, each layer before every volume interval that starts at or beyond it;
+/// `None` when the ray's crossings are ambiguous (see [`crossings`]).
+fn depth_ordered(
+    g: &HoledGrid,
+    tris: &[Tri],
+    ray: &Ray,
+    tf: &OracleTf,
+    a: f64,
+) -> Option<[f64; 4]> {
+    let hs = crossings(tris, ray, 0.0, f64::INFINITY, &[])?;
+    let iv = merge(&clip_all(&g.pts, &g.tets, Some(&g.s), None, ray));
+    let mut c = [0.0; 3];
+    let mut tr = 1.0;
+    let over = |p: [f64; 4], c: &mut [f64; 3], tr: &mut f64| {
+        for k in 0..3 {
+            c[k] += *tr * p[k];
+        }
+        *tr *= 1.0 - p[3];
+    };
+    let mut next = 0;
+    for i in &iv {
+        while next < hs.len() && hs[next].t <= i.t0 + 1e-9 {
+            over(layers(&hs[next..=next], a, GREY, ray.dir), &mut c, &mut tr);
+            next += 1;
+        }
+        over(integrate(&[*i], tf, 2e-4), &mut c, &mut tr);
+    }
+    over(layers(&hs[next..], a, GREY, ray.dir), &mut c, &mut tr);
+    Some([c[0], c[1], c[2], 1.0 - tr])
+}
+
+#[test]
+fn boundary_layers_are_composited_in_depth_order_with_the_volume() {
+    // The holed cube (an inner boundary around the cavity) with an absorbing transfer
+    // function: each pixel against the depth-ordered oracle (1e-4 per channel), and the
+    // order matters: putting every layer in front of the volume is clearly different.
+    let g = holed_grid();
+    let tris = boundary_tris(&g.pts, &g.tets);
+    let tf = test_tf();
+    let a = 0.3;
+    for cam in [
+        persp(DVec3::new(3.5, -2.5, 3.0), DVec3::splat(1.0), 40.0),
+        ortho(DVec3::new(1.02, 1.01, 5.0), DVec3::new(1.0, 1.0, 1.0), 2.4),
+        persp(DVec3::new(1.1, 0.9, 1.05), DVec3::new(3.0, 2.0, 0.4), 80.0),
+    ] {
+        let sc = Scene::from_json_str(&scene_json(
+            40,
+            32,
+            &cam,
+            "f",
+            &tf,
+            r#","boundary":{"opacity":0.3}"#,
+        ))
+        .unwrap();
+        let out = render(&g.mesh, &sc, &RenderOptions::default()).unwrap();
+        let (mut checked, mut ordered, mut max) = (0, 0, 0.0f64);
+        for r in 0..sc.height() {
+            for c in 0..sc.width() {
+                let ray = sc.camera.ray(r, c);
+                let Some(want) = depth_ordered(&g, &tris, &ray, &tf, a) else {
+                    continue;
+                };
+                checked += 1;
+                let got = out.image.get(r, c);
+                for k in 0..4 {
+                    let d = (f64::from(got[k]) - want[k]).abs();
+                    max = max.max(d);
+                    assert!(d <= 1e-4, "{r},{c} ch {k}: {got:?} vs {want:?}");
+                }
+                // The wrong order: all layers over the volume.
+                let hs = crossings(&tris, &ray, 0.0, f64::INFINITY, &[]).unwrap();
+                let front = layers(&hs, a, GREY, ray.dir);
+                let vol = oracle_pixel(&g.pts, &g.tets, Some(&g.s), None, &ray, &tf, 2e-4);
+                let wrong: Vec<f64> = (0..4)
+                    .map(|k| front[k] + (1.0 - front[3]) * vol[k])
+                    .collect();
+                if (0..3).any(|k| (wrong[k] - want[k]).abs() > 1e-2) {
+                    ordered += 1;
+                }
+            }
+        }
+        eprintln!("depth order: {checked} pixels, {ordered} order-sensitive, max error {max:e}");
+        assert!(checked > 800 && ordered > 200, "{checked} {ordered}");
+    }
+}
+
+#[test]
+fn a_boundary_of_opacity_zero_is_the_plain_render_bit_for_bit() {
+    let g = holed_grid();
+    let tf = test_tf();
+    let cam = persp(DVec3::new(3.5, -2.5, 3.0), DVec3::splat(1.0), 40.0);
+    let opts = RenderOptions {
+        depth: true,
+        ..RenderOptions::default()
+    };
+    for mode in [
+        "",
+        r#","mode":"mip""#,
+        r#","integrator":"riemann","step":0.05"#,
+    ] {
+        let plain = Scene::from_json_str(&scene_json(32, 24, &cam, "f", &tf, mode)).unwrap();
+        let want = render(&g.mesh, &plain, &opts).unwrap();
+        for style in ["surface", "wireframe", "surface_with_edges"] {
+            let extra = format!(r#"{mode},"boundary":{{"opacity":0,"style":"{style}"}}"#);
+            let sc = Scene::from_json_str(&scene_json(32, 24, &cam, "f", &tf, &extra)).unwrap();
+            let got = render(&g.mesh, &sc, &opts).unwrap();
+            assert_eq!(got.image, want.image, "{extra}");
+            let (a, b) = (got.depth.unwrap(), want.depth.clone().unwrap());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{extra}: depth"
+            );
+        }
+    }
+}
