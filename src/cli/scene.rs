@@ -45,14 +45,17 @@ pub struct SceneArgs {
 }
 
 pub fn run(a: SceneArgs) -> tetcast::Result<()> {
-    let data = if tetcast::io::grids::is_grid_path(&a.mesh) {
-        tetcast::scene::auto::DataSummary::of_grid(&tetcast::io::grids::read_grid(&a.mesh)?)
+    // The data itself is kept to check the scene's field as a render would.
+    let (data, grid, mesh) = if tetcast::io::grids::is_grid_path(&a.mesh) {
+        let g = tetcast::io::grids::read_grid(&a.mesh)?;
+        (tetcast::scene::auto::DataSummary::of_grid(&g), Some(g), None)
     } else {
         let opts = tetcast::io::LoadOptions {
             time_step: a.time_step,
             ..Default::default()
         };
-        tetcast::scene::auto::DataSummary::of_mesh(&tetcast::io::load_mesh(&a.mesh, &opts)?)
+        let m = tetcast::io::load_mesh(&a.mesh, &opts)?;
+        (tetcast::scene::auto::DataSummary::of_mesh(&m), None, Some(m))
     };
     let file = a
         .scene
@@ -75,6 +78,25 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
             other => other,
         },
     )?;
+    // A field the data lacks: the error `render` gives.
+    let field = v.get("field").and_then(|f| f.as_str()).unwrap_or_default();
+    let checked = match (&mesh, &grid) {
+        (Some(m), _) if field != tetcast::mesh::CONSTANT_FIELD => m.field(field).map(|_| ()),
+        (_, Some(g))
+            if !(g.any_name && g.arrays.len() == 1) && !g.arrays.iter().any(|x| x.name == field) =>
+        {
+            g.volume(field, tetcast::mesh::Component::Magnitude).map(|_| ())
+        }
+        _ => Ok(()),
+    };
+    checked.map_err(|e| match e {
+        tetcast::Error::Field(m) => tetcast::Error::Scene {
+            path: file.as_ref().map(|f| f.path.clone()),
+            location: tetcast::Location::JsonPath("field".into()),
+            message: format!("{}: {m}", tetcast::text::show_path(&a.mesh)),
+        },
+        other => other,
+    })?;
     let json = serde_json::to_string_pretty(&v)
         .map_err(|e| tetcast::Error::Unsupported(format!("cannot write the scene: {e}")))?;
     match &a.output {

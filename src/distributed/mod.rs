@@ -927,9 +927,10 @@ fn unpack(got: &[Vec<f64>], px: usize) -> Result<Vec<Vec<Tagged>>> {
 }
 
 /// `r` on every rank when no rank failed; [`Error::Cancelled`] on every rank when any rank
-/// was cancelled (whatever else failed); else an error on every rank: on rank 0 the first
-/// failing rank's message ([`Error::Rank`], or rank 0's own error unchanged), on the others
-/// the failing rank. Collective: every rank calls it at the same point.
+/// was cancelled (whatever else failed); else an error on every rank: a rank that failed
+/// keeps its own error unchanged (a scene every rank refuses says why on every rank); a
+/// rank that did not gets [`Error::Rank`] naming the first failing rank, with its message
+/// on rank 0 (the one that reports). Collective: every rank calls it at the same point.
 pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
     let cancelled = matches!(r, Err(Error::Cancelled));
     let flags = comm.max(&[
@@ -959,8 +960,8 @@ pub fn agree<C: Communicator + ?Sized, T>(comm: &C, r: Result<T>) -> Result<T> {
     }])?[0];
     let rank = (-first_failed) as usize;
     match r {
-        Err(e) if comm.rank() == rank => Err(e),
-        _ => {
+        Err(e) => Err(e),
+        Ok(_) => {
             let message = all
                 .get(rank)
                 .map(|w| {

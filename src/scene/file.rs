@@ -550,14 +550,24 @@ pub fn from_file(path: &Path) -> Result<Scene> {
 /// budgeted, UTF-8, an object; errors name the file (and the line and column of a syntax
 /// error).
 pub fn read_json(path: &Path) -> Result<serde_json::Value> {
+    parse_json(path, &read_text(path)?)
+}
+
+/// A scene file's text (its size budgeted, UTF-8), read once: a pipe such as `/dev/stdin`
+/// cannot be read twice, so [`parse_json`] and [`from_json_str_in`] take the text.
+pub fn read_text(path: &Path) -> Result<String> {
     let bytes = crate::io::binary::read_input(path, &crate::io::sniff::JSON_OBJECT)?;
-    let text = std::str::from_utf8(&bytes).map_err(|e| {
+    String::from_utf8(bytes).map_err(|e| {
         Error::parse(
             path,
-            Location::Byte(e.valid_up_to() as u64),
+            Location::Byte(e.utf8_error().valid_up_to() as u64),
             "scene file is not valid UTF-8",
         )
-    })?;
+    })
+}
+
+/// [`read_json`] of text already read from `path` (named in errors).
+pub fn parse_json(path: &Path, text: &str) -> Result<serde_json::Value> {
     let v: serde_json::Value = serde_json::from_str(text).map_err(|e| Error::Scene {
         path: Some(path.to_path_buf()),
         location: Location::Element(format!("line {}, column {}", e.line(), e.column())),

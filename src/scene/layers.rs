@@ -168,8 +168,10 @@ fn looks_like_word(s: &str) -> bool {
 /// The complete scene: the automatic scene of `data` (made with `opts`) with `edits`
 /// applied in order (see the module documentation). Errors: an edit that is not an object
 /// or sets a key through a value that is not an object or array (naming the edit); the
-/// automatic scene's own errors (an unknown field lists the fields). The result is not yet
-/// validated as a scene: [`super::Scene::from_json_str`] does that, naming the JSON path.
+/// automatic scene's own errors. A field the data lacks is kept as the edits give it (the
+/// automatic scene is made for the default field): the renderer refuses it, listing the
+/// fields. The result is not yet validated as a scene: [`super::Scene::from_json_str`] does
+/// that, naming the JSON path.
 pub fn resolve(data: &DataSummary, opts: &AutoOptions, edits: &[SceneEdit]) -> Result<Value> {
     if edits.len() > MAX_EDITS {
         return Err(Error::Unsupported(format!(
@@ -185,7 +187,13 @@ pub fn resolve(data: &DataSummary, opts: &AutoOptions, edits: &[SceneEdit]) -> R
     let mut opts = opts.clone();
     if let Some(f) = overlay.get("field") {
         match f.as_str() {
-            Some(name) => opts.field = Some(name.to_string()),
+            // A field the data lacks is left to the renderer to refuse (it names the
+            // data's fields, and the scene file's `field`); the automatic scene is then
+            // the default field's. A grid of one unnamed array (NRRD) takes any name.
+            Some(name) if name == crate::mesh::CONSTANT_FIELD || data.fields.iter().any(|f| f.name == name) => {
+                opts.field = Some(name.to_string())
+            }
+            Some(_) => {}
             None => {
                 return Err(Error::scene(
                     "field",
@@ -396,6 +404,7 @@ fn set(target: &mut Value, key: &KeyPath, value: Value) -> std::result::Result<(
                 *cur = Value::Array(vec![value]);
                 Ok(())
             }
+            Value::Null => Err(format!("'{key}': index {i}, but there is no list")),
             _ => Err(format!("'{key}': not a list")),
         },
     }
@@ -422,7 +431,11 @@ fn step_into<'a>(
                 *cur = Value::Array(Vec::new());
             }
             let Value::Array(a) = cur else {
-                return Err(format!("'{key}': not a list"));
+                return Err(if cur.is_null() {
+                    format!("'{key}': index {i}, but there is no list")
+                } else {
+                    format!("'{key}': not a list")
+                });
             };
             if *i == a.len() {
                 a.push(Value::Null);

@@ -11,7 +11,7 @@ use tetcast::{Error, Result};
 
 use super::animation::{self, AnimKind, Animation};
 use super::camera::CameraArgs;
-use super::scene::{load_scene, FileScene};
+use super::scene::{load_file_scene, FileScene};
 use super::RenderArgs;
 use crate::cli::frames::{frame_path, has_pattern};
 
@@ -341,7 +341,7 @@ fn file_scene(
     };
     let file = FileScene::read(p)?;
     if file.is_complete() {
-        let scene = load_scene(p, a.size, a.field.clone())?;
+        let scene = load_file_scene(&file, a.size, a.field.clone())?;
         super::scene::check_outputs(a, &scene, Some(&file))?;
         if cam.animation.is_some() {
             animation::check_frames_memory(frames.unwrap_or(1), scene.width(), scene.height())?;

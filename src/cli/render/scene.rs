@@ -19,7 +19,27 @@ pub(crate) fn load_scene(
     size: Option<(u32, u32)>,
     field: Option<String>,
 ) -> Result<Scene> {
-    let mut scene = Scene::from_file(path)?;
+    with_overrides(Scene::from_file(path)?, path, size, field)
+}
+
+/// [`load_scene`] of a scene file already read (a pipe such as `/dev/stdin` reads once).
+pub(crate) fn load_file_scene(
+    file: &FileScene,
+    size: Option<(u32, u32)>,
+    field: Option<String>,
+) -> Result<Scene> {
+    let scene = tetcast::scene::file::from_json_str_in(&file.text, Some(&file.dir))
+        .map_err(|e| e.with_scene_path(&file.path))?;
+    with_overrides(scene, &file.path, size, field)
+}
+
+/// The size and field overrides of a complete scene.
+fn with_overrides(
+    mut scene: Scene,
+    path: &std::path::Path,
+    size: Option<(u32, u32)>,
+    field: Option<String>,
+) -> Result<Scene> {
     if let Some((w, h)) = size {
         scene.camera = scene
             .camera
@@ -188,12 +208,15 @@ pub(crate) struct FileScene {
     pub path: std::path::PathBuf,
     pub dir: std::path::PathBuf,
     pub json: serde_json::Value,
+    /// The file's text (errors of a complete scene give the line).
+    pub text: String,
 }
 
 impl FileScene {
     /// Read `path` (JSON syntax checked; the keys when the scene is resolved).
     pub(crate) fn read(path: &Path) -> Result<FileScene> {
-        let json = tetcast::scene::file::read_json(path)?;
+        let text = tetcast::scene::file::read_text(path)?;
+        let json = tetcast::scene::file::parse_json(path, &text)?;
         let dir = path
             .parent()
             .filter(|d| !d.as_os_str().is_empty())
@@ -203,6 +226,7 @@ impl FileScene {
             path: path.to_path_buf(),
             dir,
             json,
+            text,
         })
     }
 

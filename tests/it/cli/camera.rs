@@ -723,15 +723,17 @@ fn orbit_outputs_never_replace_inputs() {
 }
 
 #[test]
-fn a_piped_scene_works_without_camera_options_and_says_why_with_them() {
+fn a_piped_scene_works_with_and_without_camera_options() {
+    // The scene is read once (a pipe cannot be read twice), camera options included.
     use std::io::Write;
     let d = Scratch::new("camcli-pipe");
     let m = repo(MESH);
     let text = scene_text(8, 8, CAMERA);
-    for (extra, ok) in [(&[][..], true), (&["--azimuth", "10"][..], false)] {
+    let mut pictures = Vec::new();
+    for (extra, png) in [(&[][..], "p.png"), (&["--azimuth", "40"][..], "q.png")] {
         let mut child = Command::new(BIN)
             .args(["render", &m, "--scene", "/dev/stdin", "--quiet", "-o"])
-            .arg(d.path("p.png"))
+            .arg(d.path(png))
             .args(extra)
             .stdin(std::process::Stdio::piped())
             .stdout(std::process::Stdio::piped())
@@ -745,12 +747,10 @@ fn a_piped_scene_works_without_camera_options_and_says_why_with_them() {
             .write_all(text.as_bytes())
             .unwrap();
         let out = child.wait_with_output().unwrap();
-        if ok {
-            expect_ok(&out);
-        } else {
-            expect_error(&out, &["/dev/stdin", "camera target", "a second time"]);
-        }
+        expect_ok(&out);
+        pictures.push(std::fs::read(d.path(png)).unwrap());
     }
+    assert_ne!(pictures[0], pictures[1], "--azimuth moved the camera");
 }
 
 /// The sphere scene at `w × h` with `camera` and the extra keys `extra` (`,"k": v…`).

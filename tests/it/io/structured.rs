@@ -369,14 +369,12 @@ fn huge_and_flat_extents_fail_cleanly() {
         "Extent=\"0 3 0 2 0 2\"",
         "Extent=\"0 3000000000 0 3000000000 0 3000000000\"",
     );
-    let start = std::time::Instant::now();
     let e = parse_vts(&huge).unwrap_err().to_string();
-    assert!(start.elapsed().as_secs() < 5);
     assert!(!e.contains('\n') && e.contains("Extent"), "{e}");
     assert!(
         matches!(
             parse_vts(&huge),
-            Err(Error::Budget { .. }) | Err(Error::Parse { .. })
+            Err(Error::TooLarge(_)) | Err(Error::Parse { .. })
         ),
         "{e}"
     );

@@ -248,6 +248,7 @@ fn each_boundary_crossing_adds_one_layer_on_committed_non_convex_meshes() {
     ] {
         let (mesh, pts, tets) = committed(name);
         let tris = boundary_tris(&pts, &tets);
+        let mut most = 0;
         for cam in [
             persp(eye, DVec3::ZERO, 30.0),
             ortho(eye, DVec3::ZERO, 3.0),
@@ -257,11 +258,21 @@ fn each_boundary_crossing_adds_one_layer_on_committed_non_convex_meshes() {
             let (checked, multi, kmax, _) =
                 check_pixels(&mesh, &tris, &sc, |_| (0.0, f64::INFINITY), name);
             assert!(checked > 1000, "{name}: {checked} pixels checked");
-            assert!(
-                multi > 200 && kmax >= 4,
-                "{name}: re-entries are exercised ({kmax})"
-            );
+            assert!(multi > 200, "{name}: {multi} pixels with 2+ crossings");
+            most = most.max(kmax);
         }
+        // Seen along the x axis, rays cross both spheres (and both sides of the torus'
+        // ring): re-entries of a non-convex mesh and of a second component.
+        let sc = scene(
+            (40, 36),
+            &persp(DVec3::new(4.5, 0.02, 0.01), DVec3::ZERO, 20.0),
+            BOUNDARY,
+        );
+        let (checked, _, kmax, _) =
+            check_pixels(&mesh, &tris, &sc, |_| (0.0, f64::INFINITY), name);
+        assert!(checked > 100, "{name}: {checked} pixels checked along x");
+        most = most.max(kmax);
+        assert!(most >= 4, "{name}: re-entries are exercised (up to {most})");
     }
 }
 
@@ -293,15 +304,34 @@ fn rays_through_boundary_vertices_and_edges_cross_once() {
                     };
                     checked += 1;
                     let out = render(&mesh, &sc, &RenderOptions::default()).unwrap();
-                    let want = layers(&hs, 0.3, GREY, ray.dir);
+                    // The crossing at the vertex or edge is one layer, shaded by the normal
+                    // of one of the triangles there (which one is the walk's choice): the
+                    // pixel must be one of those pictures.
+                    let through: Vec<Hit> = hits(&tris, &ray)
+                        .into_iter()
+                        .filter(|h| {
+                            h.min_bary <= 1e-9 && ids.iter().all(|v| tris[h.tri].ids.contains(v))
+                        })
+                        .collect();
+                    let at = hs.iter().position(|h| through.iter().any(|x| x.tri == h.tri));
+                    let wants: Vec<[f64; 4]> = match at {
+                        None => vec![layers(&hs, 0.3, GREY, ray.dir)],
+                        Some(j) => through
+                            .iter()
+                            .map(|x| {
+                                let mut v = hs.clone();
+                                v[j] = *x;
+                                layers(&v, 0.3, GREY, ray.dir)
+                            })
+                            .collect(),
+                    };
                     let got = out.image.get(0, 0);
-                    for k in 0..4 {
-                        assert!(
-                            (f64::from(got[k]) - want[k]).abs() <= 1e-6,
-                            "{name} tri {i} target {target:?}: {got:?} vs {want:?} ({} crossings)",
-                            hs.len()
-                        );
-                    }
+                    assert!(
+                        wants.iter().any(|w| (0..4)
+                            .all(|k| (f64::from(got[k]) - w[k]).abs() <= 1e-6)),
+                        "{name} tri {i} target {target:?}: {got:?} vs one of {wants:?} ({} crossings)",
+                        hs.len()
+                    );
                 }
             }
         }

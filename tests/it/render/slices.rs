@@ -69,7 +69,7 @@ fn ortho_along(dir: DVec3, centre: DVec3, height: f64) -> String {
 
 fn scene(camera: &str, field: &str, tf: &str, extra: &str) -> Scene {
     Scene::from_json_str(&format!(
-        r#"{{"image":{{"width":36,"height":30}},"camera":{camera},"field":"{field}",
+        r#"{{"image":{{"width":48,"height":40}},"camera":{camera},"field":"{field}",
         "transfer_function":{tf},"early_termination":1.0{extra}}}"#
     ))
     .unwrap()
@@ -182,14 +182,15 @@ fn slice_colour_is_the_transfer_function_of_the_exact_linear_field() {
     assert!(check_analytic(&mesh, o, n, n) > 300);
     assert!(check_analytic(&mesh, o, n, DVec3::new(-0.4, 0.3, -1.0)) > 300);
     // On tet faces and through vertices: z = 1/2 and x = 1/4 of the Kuhn grid.
-    for (o, n) in [
-        (DVec3::new(0.3, 0.1, 0.5), DVec3::Z),
-        (DVec3::new(0.25, 0.7, 0.2), DVec3::X),
-        (DVec3::new(0.25, 0.7, 0.2), -DVec3::X),
+    // Each also seen obliquely (about 20° off its normal).
+    for (o, n, oblique) in [
+        (DVec3::new(0.3, 0.1, 0.5), DVec3::Z, DVec3::new(-0.2, 0.3, -1.0)),
+        (DVec3::new(0.25, 0.7, 0.2), DVec3::X, DVec3::new(-1.0, 0.3, -0.2)),
+        (DVec3::new(0.25, 0.7, 0.2), -DVec3::X, DVec3::new(1.0, 0.3, -0.2)),
     ] {
         assert!(check_analytic(&mesh, o, n, -n) > 300);
         assert!(check_analytic(&mesh, o, n, n) > 300);
-        assert!(check_analytic(&mesh, o, n, DVec3::new(-0.2, 0.3, -1.0)) > 300);
+        assert!(check_analytic(&mesh, o, n, oblique) > 300);
     }
 }
 
@@ -496,6 +497,10 @@ fn a_slice_through_nan_values_takes_the_nan_colour() {
         for c in 0..sc.width() {
             let (_, p) = plane_point(&sc, r, c, o, DVec3::Z);
             let got = out.image.get(r, c);
+            if !inside_cube(p, 1e-9) {
+                // The view is wider than the cube: beside it the ray misses.
+                continue;
+            }
             if p.x > 0.75 + 1e-6 {
                 nan += 1;
                 assert_eq!(got, [0.0, 1.0, 0.0, 1.0], "{r},{c}");
@@ -534,9 +539,13 @@ fn the_depth_of_a_slice_is_its_distance() {
     let depth = out.depth.unwrap();
     for r in 0..sc.height() {
         for c in 0..sc.width() {
-            let (t, _) = plane_point(&sc, r, c, o, DVec3::Z);
+            let (t, p) = plane_point(&sc, r, c, o, DVec3::Z);
             let d = depth[(r * sc.width() + c) as usize];
-            assert!((f64::from(d) - t).abs() <= 1e-5 * t, "{r},{c}: {d} vs {t}");
+            if inside_cube(p, 1e-9) {
+                assert!((f64::from(d) - t).abs() <= 1e-5 * t, "{r},{c}: {d} vs {t}");
+            } else if !inside_cube(p, -1e-9) {
+                assert!(d.is_nan(), "{r},{c}: beside the cube, depth {d}");
+            }
         }
     }
 }
