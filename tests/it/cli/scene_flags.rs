@@ -185,6 +185,48 @@ fn the_default_field_skips_tags_and_says_what_it_chose() {
     assert!(!stderr(&out).contains("note"), "{}", stderr(&out));
 }
 
+/// Files written by VTK and PyVista (`tools/structured_fixtures.py`) that declare active
+/// scalars: `scene` and `render` take that field, as ParaView does, and say so.
+#[test]
+fn the_files_active_scalars_choose_the_field() {
+    let s = Scratch::new("flags-active");
+    for (file, want) in [
+        ("tests/data/active/pyvista.vtu", "temp"),
+        ("tests/data/active/pyvista.vts", "temp"),
+        ("tests/data/active/point_second.vtu", "temp"),
+        ("tests/data/active/legacy_point.vtk", "temp"),
+        // The file declares a partition id active: the file decides.
+        ("tests/data/active/cell_only.vtu", "rank"),
+    ] {
+        let p = repo(file);
+        let out = run(&["scene", &p]);
+        expect_ok(&out);
+        let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
+        assert_eq!(v["field"], want, "{file}");
+        let err = stderr(&out);
+        assert!(
+            err.contains(&format!("rendering field \"{want}\" (the file's active scalars)")),
+            "{file}: {err}"
+        );
+        // The render without a field is the render of that field, bit for bit.
+        let (a, b, png) = (s.arg("a.npy"), s.arg("b.npy"), s.arg("x.png"));
+        for (npy, extra) in [(&a, None), (&b, Some(want))] {
+            let mut args = vec![
+                "render", &p, "-q", "--size", "24x20", "-o", &png, "--raw", npy, "--force",
+            ];
+            if let Some(f) = extra {
+                args.extend(["--field", f]);
+            }
+            expect_ok(&run(&args));
+        }
+        assert_eq!(
+            std::fs::read(s.path("a.npy")).unwrap(),
+            std::fs::read(s.path("b.npy")).unwrap(),
+            "{file}"
+        );
+    }
+}
+
 #[test]
 fn bad_flags_are_one_line_errors() {
     let s = Scratch::new("flags-bad");
