@@ -91,8 +91,9 @@ pub enum Error {
     /// budget ([`crate::base::budget`]), or exceeds a fixed limit. Nothing was allocated.
     #[error("too large: {0}")]
     TooLarge(String),
-    /// Another rank of a distributed render failed (its message, as rank 0 reports it; the
-    /// other ranks report the failing rank only).
+    /// Another rank of a distributed render failed, as a rank that did not fail itself
+    /// reports it (rank 0 with the failing rank's message; the others with the failing
+    /// rank only). A rank that failed reports its own error.
     #[error("rank {rank}: {message}")]
     Rank {
         /// The rank that failed first.

@@ -28,7 +28,8 @@
 //! leaves the range to the rendered component's data ([`super::Scene::fitted`]).
 //!
 //! The field is chosen first (the last layer naming one, else [`super::auto::choose_field`]),
-//! and the automatic scene is made for it, so its range is that field's.
+//! and the automatic scene is made for it, so its range is that field's. A field the data
+//! lacks stays in the scene for the renderer to refuse (it lists the fields present).
 
 use serde_json::{Map, Value};
 
@@ -222,6 +223,37 @@ pub fn resolve(data: &DataSummary, opts: &AutoOptions, edits: &[SceneEdit]) -> R
     }
     finish(&mut scene, auto_camera.as_ref());
     Ok(scene)
+}
+
+/// The edit that gave the key at JSON path `at` of a resolved scene (`camera.fov_y_deg`,
+/// `isosurfaces[0].value`, as scene errors name it): the index in `edits` of the last one
+/// that sets it, a key above it or a key below it; `None` when no edit did (the value is the
+/// automatic scene's). The CLI names the flag or the file in an error this way.
+pub fn which_edit(edits: &[SceneEdit], at: &str) -> Option<usize> {
+    let at = KeyPath::parse(at).ok()?;
+    let overlaps = |k: &KeyPath| {
+        let n = k.0.len().min(at.0.len());
+        k.0[..n] == at.0[..n]
+    };
+    edits.iter().rposition(|e| match e {
+        SceneEdit::Set { key, .. } => overlaps(key),
+        SceneEdit::Merge(patch) => {
+            let mut cur = patch;
+            for step in &at.0 {
+                let next = match (step, cur) {
+                    (KeyStep::Key(k), Value::Object(m)) => m.get(k),
+                    (KeyStep::Index(i), Value::Array(a)) => a.get(*i),
+                    // A value that is not an object or list holds the whole path.
+                    _ => return true,
+                };
+                match next {
+                    Some(v) => cur = v,
+                    None => return false,
+                }
+            }
+            true
+        }
+    })
 }
 
 /// [`resolve`] with one partial scene given as JSON text (what the bindings take); errors

@@ -76,9 +76,31 @@ pub(crate) fn layered_scene(
         edits.push(SceneEdit::Merge(f.json.clone()));
     }
     edits.extend(flags.flags.edits(flags.field, flags.size));
-    let in_file = |e: Error| match file {
-        Some(f) => e.with_scene_path(&f.path),
-        None => e,
+    // An error at a key a flag gave names the flag; else the scene file.
+    let in_file = |e: Error| {
+        let culprit = match &e {
+            Error::Scene {
+                location: tetcast::Location::JsonPath(at),
+                ..
+            } => tetcast::scene::layers::which_edit(&edits, at).map(|i| &edits[i]),
+            _ => None,
+        };
+        match (culprit, e) {
+            (
+                Some(SceneEdit::Set { what, .. }),
+                Error::Scene {
+                    location, message, ..
+                },
+            ) => Error::Scene {
+                path: None,
+                location: tetcast::Location::None,
+                message: format!("{what}: {location}: {message}"),
+            },
+            (_, e) => match file {
+                Some(f) => e.with_scene_path(&f.path),
+                None => e,
+            },
+        }
     };
     let v = tetcast::scene::layers::resolve(data, &opts, &edits).map_err(in_file)?;
     if !quiet && v.get("field").is_some() && !names_field(&edits) {

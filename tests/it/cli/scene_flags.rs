@@ -257,4 +257,16 @@ fn bad_flags_are_one_line_errors() {
         assert_eq!(msg.trim().lines().count(), 1, "{args:?}: {msg}");
     }
     assert!(!s.path("x.png").exists());
+    // Over a scene file, an error at a key a flag set names the flag, not the file; an
+    // error at a key of the file names the file.
+    let scene = s.path("partial.json");
+    std::fs::write(&scene, r#"{"camera": {"fov_y_deg": 30}}"#).unwrap();
+    let sc = scene.to_string_lossy().into_owned();
+    let out = run(&["render", &m, "-o", &o, "--scene", &sc, "--set", "camera.fov_y_deg=0"]);
+    let msg = expect_error(&out, &["--set camera.fov_y_deg=0", "at camera.fov_y_deg"]);
+    assert!(!msg.contains("partial.json"), "{msg}");
+    std::fs::write(&scene, r#"{"camera": {"fov_y_deg": 30}, "mode": "sideways"}"#).unwrap();
+    let out = run(&["render", &m, "-o", &o, "--scene", &sc, "--set", "camera.fov_y_deg=20"]);
+    let msg = expect_error(&out, &["partial.json", "at mode", "sideways"]);
+    assert!(!msg.contains("--set"), "{msg}");
 }
