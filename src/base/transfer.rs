@@ -65,6 +65,41 @@ pub struct TransferFunction {
     lins: Vec<Lin>,
     /// What a NaN scalar maps to (ParaView's "NaN colour"); `None`: nothing (transparent).
     nan: Option<NanStyle>,
+    /// How the colours were spread over the range (what the legend shows); the knots are
+    /// piecewise linear in `s` either way.
+    scale: ColorScale,
+}
+
+/// How a colour map is spread over its range `[lo, hi]`: evenly in the scalar, or evenly in
+/// `log10` of the scalar (then `0 < lo`, and scalars ≤ 0 take the colour below the range).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ColorScale {
+    /// Position `(s − lo) / (hi − lo)`.
+    #[default]
+    Linear,
+    /// Position `(log10 s − log10 lo) / (log10 hi − log10 lo)`.
+    Log,
+}
+
+impl ColorScale {
+    /// The position in [0, 1] (unclamped) of scalar `s` on a scale over `[lo, hi]`; a log
+    /// scale gives −∞ for `s ≤ 0` (below the range).
+    pub fn position(self, s: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            ColorScale::Linear => (s - lo) / (hi - lo),
+            ColorScale::Log if s <= 0.0 => f64::NEG_INFINITY,
+            ColorScale::Log => (s / lo).log10() / (hi / lo).log10(),
+        }
+    }
+
+    /// The scalar at position `u` of a scale over `[lo, hi]` (the inverse of
+    /// [`ColorScale::position`]).
+    pub fn scalar(self, u: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            ColorScale::Linear => lo + (hi - lo) * u,
+            ColorScale::Log => lo * (hi / lo).powf(u),
+        }
+    }
 }
 
 /// The colour and extinction of NaN scalars: a segment whose scalar is NaN at either end is
@@ -253,6 +288,7 @@ impl TransferFunction {
             lins: lins_of(&knots),
             knots,
             nan: None,
+            scale: ColorScale::Linear,
         })
     }
 
@@ -319,6 +355,7 @@ impl TransferFunction {
             lins: lins_of(&knots),
             knots,
             nan: None,
+            scale: ColorScale::Linear,
         })
     }
 
@@ -371,7 +408,20 @@ impl TransferFunction {
             lins: lins_of(&knots),
             knots,
             nan: self.nan,
+            scale: self.scale,
         })
+    }
+
+    /// How the colours are spread over the range (the legend's scale).
+    pub fn scale(&self) -> ColorScale {
+        self.scale
+    }
+
+    /// The same function, its colours said to be spread on `scale` (the legend follows it;
+    /// the knots are unchanged).
+    pub fn with_scale(mut self, scale: ColorScale) -> Self {
+        self.scale = scale;
+        self
     }
 
     /// The knots, sorted by scalar.

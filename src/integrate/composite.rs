@@ -10,7 +10,7 @@
 use glam::DVec3;
 
 use super::dvr::{for_each_piece, integrate_piece, DepthProbe};
-use super::iso::{crossing, IsoSurface, MAX_ISOSURFACES};
+use super::iso::{crossing, IsoColors, IsoSurface, MAX_ISOSURFACES};
 use super::shading::Shading;
 use super::{Accum, Flow, Segment, SegmentSink};
 use crate::base::ray::Ray;
@@ -62,6 +62,8 @@ pub struct Composite<'a> {
     pub first_hit: f64,
     /// Optional depth output.
     pub depth: Option<DepthProbe>,
+    /// Colours of the isosurfaces coloured by another field (`None`: their own colours).
+    pub iso_colors: Option<&'a dyn IsoColors>,
 }
 
 impl<'a> Composite<'a> {
@@ -88,6 +90,7 @@ impl<'a> Composite<'a> {
             acc: Accum::default(),
             first_hit: f64::NAN,
             depth: None,
+            iso_colors: None,
         }
     }
 
@@ -144,7 +147,11 @@ impl<'a> Composite<'a> {
     }
 
     fn surface(&mut self, i: usize, cell: u32, t: f64) -> bool {
-        let iso = self.isos[i];
+        let iso = &self.isos[i];
+        let color = match (&iso.color_by, self.iso_colors) {
+            (Some(_), Some(c)) => c.color(i, cell, self.ray.at(t)).unwrap_or(iso.color),
+            _ => iso.color,
+        };
         if self.first_hit.is_nan() {
             self.first_hit = t;
         }
@@ -156,7 +163,7 @@ impl<'a> Composite<'a> {
             None => (1.0, 0.0),
         };
         let op = iso.opacity;
-        let c = iso.color.map(|x| (x * f + sp) * op);
+        let c = color.map(|x| (x * f + sp) * op);
         if let Some(d) = self.depth.as_mut() {
             d.surface(self.acc.transmittance, op, t);
         }

@@ -113,11 +113,18 @@ impl Compositing {
         }
     }
 
-    /// The smooth-gradient request of the volume's shading (vertex gradients interpolated).
+    /// The smooth-gradient request of the volume's shading or of the isosurfaces' (vertex
+    /// gradients interpolated).
     pub fn smooth_gradients(&self) -> bool {
         match self {
-            Compositing::Surfaces { volume_shading, .. } => {
+            Compositing::Surfaces {
+                volume_shading,
+                surface_shading,
+                isosurfaces,
+                ..
+            } => {
                 volume_shading.as_ref().is_some_and(|s| s.smooth)
+                    || (!isosurfaces.is_empty() && surface_shading.smooth)
             }
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
@@ -315,6 +322,8 @@ pub struct PixelSetup<'a> {
     /// Cells the exact DVR integrator skips (transparent over their scalar range; `None`:
     /// none known).
     pub transparent: Option<&'a super::skip::TransparentCells>,
+    /// Colours of the isosurfaces coloured by another field (`None`: their own colours).
+    pub iso_colors: Option<&'a dyn super::iso::IsoColors>,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -423,6 +432,7 @@ impl<'a> PixelSetup<'a> {
             isosurfaces,
         );
         inner.depth = self.probe();
+        inner.iso_colors = self.iso_colors;
         SurfacesPixel {
             inner,
             iso_value: !volume,
@@ -536,6 +546,7 @@ mod tests {
                 samples_per_pixel: 1,
                 pixel_filter: Default::default(),
                 transparent: None,
+                iso_colors: None,
             };
             for termination in [Termination::Scene, Termination::Off] {
                 let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));

@@ -17,6 +17,7 @@ pub(crate) mod checks;
 pub(crate) mod diagnose;
 pub(crate) mod frame;
 mod gradients;
+pub mod iso_colors;
 pub mod occlusion;
 pub mod overlay;
 pub(crate) mod shade;
@@ -335,6 +336,11 @@ pub(crate) fn prepare_frame<R>(
         }
     };
     let bound = grads.map(|g| MeshGradients::new(tracer.mesh(), g));
+    let iso_colors = iso_colors::MeshIsoColors::new(
+        tracer.mesh(),
+        &scene.transfer_function,
+        &scene.isosurfaces,
+    )?;
     let regions = match scene.sampling {
         Sampling::Adaptive(_) => Some(
             tracer
@@ -348,6 +354,9 @@ pub(crate) fn prepare_frame<R>(
         tracer,
         over.figure.unwrap_or(&no_figure),
         bound.as_ref().map(|b| b as &dyn GradientField),
+        iso_colors
+            .as_ref()
+            .map(|c| c as &dyn crate::integrate::iso::IsoColors),
         regions.as_ref().map(|r| r.labels.as_slice()),
         scene,
         &compositing,
@@ -401,6 +410,7 @@ pub fn render_source<Src: RaySource>(
         src,
         figure,
         data.gradients,
+        None,
         data.regions,
         scene,
         &scene.compositing(),
@@ -439,6 +449,7 @@ fn frame_source<Src: RaySource, R>(
     src: &Src,
     figure: &FigureData,
     grads: Option<&dyn GradientField>,
+    iso_colors: Option<&dyn crate::integrate::iso::IsoColors>,
     regions: Option<&[u32]>,
     scene: &Scene,
     compositing: &Compositing,
@@ -449,6 +460,15 @@ fn frame_source<Src: RaySource, R>(
     if grads.is_none() && compositing.needs_gradients() {
         return Err(Error::Unsupported(
             "shading and isosurfaces need gradients of the field".into(),
+        ));
+    }
+    if let (None, Some(i)) = (
+        iso_colors,
+        scene.isosurfaces.iter().position(|i| i.color_by.is_some()),
+    ) {
+        return Err(Error::scene(
+            format!("isosurfaces[{i}].color_by"),
+            "colouring an isosurface by another field needs a tet mesh's fields (not this data source)",
         ));
     }
     check_image_memory(scene.width(), scene.height())?;
@@ -478,6 +498,7 @@ fn frame_source<Src: RaySource, R>(
         samples_per_pixel: scene.samples_per_pixel,
         pixel_filter: scene.pixel_filter,
         transparent: transparent.as_ref(),
+        iso_colors,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

@@ -18,7 +18,7 @@ use crate::base::colormap;
 use crate::base::error::{Error, Location, Result};
 use crate::base::text::{num, one_line};
 use crate::base::transfer::{OpacityModel, TransferFunction};
-use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
+use crate::integrate::iso::{ColorBy, IsoSurface, MAX_ISOSURFACES};
 use crate::integrate::shading::{Light, Shading};
 use crate::mesh::Component;
 
@@ -43,7 +43,7 @@ struct SceneFile {
     #[serde(default)]
     step: Option<f64>,
     #[serde(default)]
-    isovalue: Option<f64>,
+    isovalue: Option<IsoValueFile>,
     #[serde(default)]
     isosurfaces: Option<Vec<IsoFile>>,
     #[serde(default)]
@@ -379,6 +379,19 @@ struct IsoFile {
     color: Option<[f64; 3]>,
     #[serde(default)]
     opacity: Option<f64>,
+    #[serde(default)]
+    color_by: Option<String>,
+    #[serde(default)]
+    color_range: Option<[f64; 2]>,
+}
+
+/// `isovalue`: a number, or an object as an entry of `isosurfaces` (to colour iso mode's
+/// surface by another field).
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum IsoValueFile {
+    Value(f64),
+    Surface(IsoFile),
 }
 
 #[derive(Debug, Deserialize)]
@@ -446,7 +459,7 @@ struct TfFile {
     #[serde(default)]
     color: Option<Vec<[f64; 4]>>,
     #[serde(default)]
-    opacity: Option<Vec<[f64; 2]>>,
+    opacity: Option<OpacityFile>,
     #[serde(default)]
     unit_distance: Option<f64>,
     #[serde(default)]
@@ -463,6 +476,25 @@ struct TfFile {
     opacity_ramp: Option<[f64; 2]>,
     #[serde(default)]
     use_file_range: Option<bool>,
+    #[serde(default)]
+    scale: Option<ScaleName>,
+}
+
+/// `transfer_function.opacity`: points `[[s, a], …]`, opacities evenly spaced over the
+/// range `[a0, …, an]` (with a colour map), or a preset name (with a colour map).
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum OpacityFile {
+    Points(Vec<[f64; 2]>),
+    Even(Vec<f64>),
+    Preset(String),
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ScaleName {
+    Linear,
+    Log,
 }
 
 /// Read and validate a scene file; errors name the file.
@@ -707,6 +739,7 @@ fn transfer_function(t: &TfFile, dir: Option<&Path>) -> Result<(TransferFunction
         (t.range.is_some(), "range"),
         (t.opacity_ramp.is_some(), "opacity_ramp"),
         (t.use_file_range.is_some(), "use_file_range"),
+        (t.scale.is_some(), "scale"),
     ] {
         if given {
             return Err(Error::scene(
@@ -717,7 +750,15 @@ fn transfer_function(t: &TfFile, dir: Option<&Path>) -> Result<(TransferFunction
     }
     let tf = match (&t.points, &t.color, &t.opacity) {
         (Some(p), None, None) => TransferFunction::from_points(p, unit, model, path)?,
-        (None, Some(c), Some(o)) => TransferFunction::from_split(c, o, unit, model, path)?,
+        (None, Some(c), Some(OpacityFile::Points(o))) => {
+            TransferFunction::from_split(c, o, unit, model, path)?
+        }
+        (None, Some(_), Some(_)) => {
+            return Err(Error::scene(
+                "transfer_function.opacity",
+                "with 'color' points the opacity is points [[s, a], …]; a preset name or a list of opacities applies to a colour map ('preset' or 'file')",
+            ));
+        }
         (Some(_), _, _) => {
             return Err(Error::scene(
                 path,
@@ -796,7 +837,15 @@ fn fitted_tf(
                 "give 'opacity' or 'opacity_ramp', not both",
             ))
         }
-        (Some(o), None) => FitOpacity::Points(o.clone()),
+        (Some(OpacityFile::Points(o)), None) => FitOpacity::Points(o.clone()),
+        (Some(OpacityFile::Even(a)), None) => {
+            fit::check_even(a, "transfer_function.opacity")?;
+            FitOpacity::Even(a.clone())
+        }
+        (Some(OpacityFile::Preset(name)), None) => FitOpacity::Preset(
+            fit::OpacityPreset::parse(name)
+                .map_err(|m| Error::scene("transfer_function.opacity", m))?,
+        ),
         (None, Some(r)) => {
             fit::check_ramp(r, "transfer_function.opacity_ramp")?;
             FitOpacity::Ramp(r)
@@ -812,6 +861,10 @@ fn fitted_tf(
         opacity,
         unit_distance: unit,
         model,
+        scale: match t.scale {
+            None | Some(ScaleName::Linear) => crate::base::transfer::ColorScale::Linear,
+            Some(ScaleName::Log) => crate::base::transfer::ColorScale::Log,
+        },
         nan_color: nan,
         iso_colors_from_tf: Vec::new(),
     };
@@ -843,25 +896,32 @@ pub fn load_colormap_file(p: &Path) -> std::result::Result<colormap::ColorMap, S
     colormap::from_paraview_json(&text, None).map_err(|m| format!("{shown}: {m}"))
 }
 
-/// `isovalue` (iso mode's single opaque surface) and `isosurfaces`; colours default to the
-/// transfer function's at the value.
+/// `isovalue` (iso mode's single opaque surface: a number, or an object like an entry of
+/// `isosurfaces`) and `isosurfaces`; colours default to the transfer function's at the
+/// value, or come from another field (`color_by`, over its data range or `color_range`).
 fn isosurfaces(f: &SceneFile, mode: Mode, tf: &TransferFunction) -> Result<Vec<IsoSurface>> {
     let mut out = Vec::new();
-    if let Some(v) = f.isovalue {
+    if let Some(v) = &f.isovalue {
         if mode != Mode::Iso {
             return Err(Error::scene(
                 "isovalue",
                 "'isovalue' applies to \"mode\": \"iso\"; use 'isosurfaces' to add surfaces to DVR",
             ));
         }
-        if !v.is_finite() {
-            return Err(Error::scene("isovalue", "must be a finite number"));
+        match v {
+            IsoValueFile::Value(v) => {
+                if !v.is_finite() {
+                    return Err(Error::scene("isovalue", "must be a finite number"));
+                }
+                out.push(IsoSurface {
+                    value: *v,
+                    color: tf.color_opacity(*v).0,
+                    opacity: 1.0,
+                    color_by: None,
+                });
+            }
+            IsoValueFile::Surface(iso) => out.push(iso_surface(iso, "isovalue", tf)?),
         }
-        out.push(IsoSurface {
-            value: v,
-            color: tf.color_opacity(v).0,
-            opacity: 1.0,
-        });
     }
     let Some(list) = &f.isosurfaces else {
         return Ok(out);
@@ -873,23 +933,62 @@ fn isosurfaces(f: &SceneFile, mode: Mode, tf: &TransferFunction) -> Result<Vec<I
         ));
     }
     for (i, iso) in list.iter().enumerate() {
-        if !iso.value.is_finite() {
-            return Err(Error::scene(
-                format!("isosurfaces[{i}].value"),
-                "must be a finite number",
-            ));
-        }
-        out.push(IsoSurface {
-            value: iso.value,
-            color: iso.color.unwrap_or_else(|| tf.color_opacity(iso.value).0),
-            opacity: iso.opacity.unwrap_or(1.0),
-        });
+        out.push(iso_surface(iso, &format!("isosurfaces[{i}]"), tf)?);
     }
     Ok(out)
 }
 
-/// `shading`.
-fn shading(sf: &ShadingFile) -> Result<Shading> {
+/// One isosurface of the file at JSON path `path`.
+fn iso_surface(iso: &IsoFile, path: &str, tf: &TransferFunction) -> Result<IsoSurface> {
+    if !iso.value.is_finite() {
+        return Err(Error::scene(
+            format!("{path}.value"),
+            "must be a finite number",
+        ));
+    }
+    let color_by = match (&iso.color_by, iso.color_range) {
+        (None, Some(_)) => {
+            return Err(Error::scene(
+                format!("{path}.color_range"),
+                "applies with 'color_by' (the field whose values it spreads over the colours)",
+            ))
+        }
+        (None, None) => None,
+        (Some(_), _) if iso.color.is_some() => {
+            return Err(Error::scene(path, "give 'color' or 'color_by', not both"))
+        }
+        (Some(name), range) => {
+            if name.is_empty() {
+                return Err(Error::scene(
+                    format!("{path}.color_by"),
+                    "the field name is empty: give the name of a field of the data",
+                ));
+            }
+            if let Some([lo, hi]) = range {
+                if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                    return Err(Error::scene(
+                        format!("{path}.color_range"),
+                        format!("[{}, {}] must be finite with low < high", num(lo), num(hi)),
+                    ));
+                }
+            }
+            Some(ColorBy {
+                field: name.clone(),
+                range,
+            })
+        }
+    };
+    Ok(IsoSurface {
+        value: iso.value,
+        color: iso.color.unwrap_or_else(|| tf.color_opacity(iso.value).0),
+        opacity: iso.opacity.unwrap_or(1.0),
+        color_by,
+    })
+}
+
+/// `shading`; without `gradient`, smooth (vertex) gradients when the scene has isosurfaces
+/// (`has_isos`, as ParaView's Contour filter computes point normals), per-tet otherwise.
+fn shading(sf: &ShadingFile, has_isos: bool) -> Result<Shading> {
     let d = Shading::default();
     let lights = match &sf.lights {
         None => d.lights.clone(),
@@ -935,7 +1034,11 @@ fn shading(sf: &ShadingFile) -> Result<Shading> {
         specular: sf.specular.unwrap_or(d.specular),
         shininess: sf.shininess.unwrap_or(d.shininess),
         lights,
-        smooth: matches!(sf.gradient, Some(GradientName::Smooth)),
+        smooth: match sf.gradient {
+            Some(GradientName::Smooth) => true,
+            Some(GradientName::Cell) => false,
+            None => has_isos,
+        },
         gradient_modulation: sf.gradient_modulation.unwrap_or(false),
     };
     check_shading(&s)?;
@@ -1012,15 +1115,22 @@ impl SceneFile {
         let isos = isosurfaces(&self, mode, &tf)?;
         if let Some(f) = fit.as_mut() {
             let mut from_tf = Vec::new();
-            if self.isovalue.is_some() {
-                from_tf.push(true);
+            match &self.isovalue {
+                None => {}
+                Some(IsoValueFile::Value(_)) => from_tf.push(true),
+                Some(IsoValueFile::Surface(iso)) => from_tf.push(iso.color.is_none()),
             }
             for iso in self.isosurfaces.iter().flatten() {
                 from_tf.push(iso.color.is_none());
             }
             f.iso_colors_from_tf = from_tf;
         }
-        let shading = self.shading.as_ref().map(shading).transpose()?;
+        let has_isos = !isos.is_empty();
+        let shading = self
+            .shading
+            .as_ref()
+            .map(|s| shading(s, has_isos))
+            .transpose()?;
         let integrator = match self.integrator {
             None | Some(IntegratorName::Exact) => Integrator::Exact,
             Some(IntegratorName::Riemann) => Integrator::Riemann {

@@ -321,7 +321,11 @@ impl Scene {
             Mode::Dvr | Mode::Iso => Compositing::Surfaces {
                 volume: self.mode == Mode::Dvr,
                 volume_shading: self.shading.clone(),
-                surface_shading: self.shading.clone().unwrap_or_default(),
+                // Without a shading section isosurfaces are shaded with smooth gradients.
+                surface_shading: self.shading.clone().unwrap_or(Shading {
+                    smooth: true,
+                    ..Shading::default()
+                }),
                 isosurfaces: self.isosurfaces.clone(),
                 early_termination: et,
             },

@@ -56,6 +56,7 @@ fn a_built_scene_renders_like_the_same_scene_file() {
             value: 0.5,
             color: [1.0, 0.0, 0.0],
             opacity: 0.4,
+            color_by: None,
         }])
         .shading(Some(shading))
         .build()
@@ -118,11 +119,12 @@ fn a_built_scene_is_checked_with_the_file_s_paths() {
         value: 0.5,
         color: [1.0, 0.0, 0.0],
         opacity: 1.0,
+        color_by: None,
     };
     let cases: Vec<(tetcast::Result<Scene>, &str)> = vec![
         (b().mode(Mode::Iso).build(), "at isovalue"),
         (
-            b().mode(Mode::Mip).isosurfaces(vec![iso]).build(),
+            b().mode(Mode::Mip).isosurfaces(vec![iso.clone()]).build(),
             "at isosurfaces",
         ),
         (
@@ -132,7 +134,9 @@ fn a_built_scene_is_checked_with_the_file_s_paths() {
             "at shading",
         ),
         (
-            b().order(Order::BackToFront).isosurfaces(vec![iso]).build(),
+            b().order(Order::BackToFront)
+                .isosurfaces(vec![iso.clone()])
+                .build(),
             "at order",
         ),
         (
@@ -150,12 +154,15 @@ fn a_built_scene_is_checked_with_the_file_s_paths() {
         (
             b().isosurfaces(vec![IsoSurface {
                 opacity: 1.5,
-                ..iso
+                ..iso.clone()
             }])
             .build(),
             "at isosurfaces[0].opacity",
         ),
-        (b().isosurfaces(vec![iso; 17]).build(), "at isosurfaces"),
+        (
+            b().isosurfaces(vec![iso.clone(); 17]).build(),
+            "at isosurfaces",
+        ),
         (
             b().shading(Some(Shading {
                 diffuse: -1.0,

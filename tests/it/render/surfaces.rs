@@ -339,6 +339,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         samples_per_pixel: 1,
         pixel_filter: tetcast::camera::PixelFilter::Box,
         transparent: None,
+        iso_colors: None,
     };
     let mut hits = 0;
     for r in 0..scene.height() {
