@@ -2,7 +2,7 @@
 //! a three-quarter view by default), the field is [`default_field`]'s (the file's active
 //! scalars, else a varying point field that is not a tag; [`crate::mesh::CONSTANT_FIELD`]
 //! for data without fields), the transfer function is a colour map over the
-//! field's range with an opacity ramp, 512 × 512. [`default_scene_json`] writes it as a
+//! field's range with the opacity of [`default_opacity`], 512 × 512. [`default_scene_json`] writes it as a
 //! scene file (what `tetcast scene MESH` prints), so the scene rendered and the scene saved
 //! for editing are the same text.
 
@@ -351,6 +351,36 @@ pub fn field_list(data: &DataSummary) -> String {
         .join(", ")
 }
 
+/// How many evenly spaced opacities [`default_opacity`] gives.
+pub const DEFAULT_OPACITY_POINTS: usize = 17;
+
+/// The faint opacity every value of the range keeps in the default scene (per
+/// `unit_distance`, a quarter of the bounds' diagonal): the extent of the data shows as a
+/// light haze (about 11% along the whole diagonal) without hiding what is behind.
+pub const DEFAULT_OPACITY_FLOOR: f64 = 0.03;
+
+/// The default scene's opacity: [`DEFAULT_OPACITY_POINTS`] values evenly spaced over the
+/// field's range (the scene key `"opacity": [a0, …]`), `a(x) = max(floor, (1e-6/255)^(1 − x))`
+/// at the position `x ∈ [0, 1]` in the range: PyVista's `geom` curve
+/// ([`crate::scene::fit::PresetShape::Geom`]) over the faint [`DEFAULT_OPACITY_FLOOR`].
+/// Everything below about 80% of the range is nearly transparent and the field's highest
+/// values are opaque, so a field whose bulk ("free stream") lies below the top of its range
+/// shows its high-valued structures instead of a fog of the bulk value (ParaView's default,
+/// a linear ramp from 0 to 1, gives the bulk value most of the opacity). It depends on the
+/// range only: a field whose bulk is its maximum shows that bulk (give an opacity, e.g.
+/// `"opacity": "geom_r"`).
+pub fn default_opacity() -> Vec<f64> {
+    let n = DEFAULT_OPACITY_POINTS;
+    (0..n)
+        .map(|i| {
+            let x = i as f64 / (n - 1) as f64;
+            let a = (1e-6f64 / 255.0).powf(1.0 - x).max(DEFAULT_OPACITY_FLOOR);
+            // Rounded so that the scene file reads well.
+            (a * 1e4).round() / 1e4
+        })
+        .collect()
+}
+
 /// The default scene as scene-file JSON (pretty-printed).
 pub fn default_scene_json(data: &DataSummary, opts: &AutoOptions) -> Result<String> {
     let (lo, hi) = data.bounds;
@@ -378,7 +408,7 @@ pub fn default_scene_json(data: &DataSummary, opts: &AutoOptions) -> Result<Stri
     let eye = center - dir * dist;
     let mut tf = json!({
         "range": [range.0, range.1],
-        "opacity_ramp": [0.0, 0.6],
+        "opacity": default_opacity(),
         "unit_distance": diag / 4.0,
     });
     match &opts.colormap {
@@ -396,7 +426,7 @@ pub fn default_scene_json(data: &DataSummary, opts: &AutoOptions) -> Result<Stri
     if field.is_none() {
         // A constant field: one colour, the shape by its thickness.
         tf["range"] = json!([0.0, 2.0]);
-        tf["opacity_ramp"] = json!([0.3, 0.3]);
+        tf["opacity"] = json!([0.3, 0.3]);
     }
     let scene = json!({
         "image": {"width": w, "height": h},

@@ -223,3 +223,101 @@ fn isosurfaces_shade_with_smooth_gradients_unless_the_scene_says_otherwise() {
         .replace(r#""mode": "iso", "isovalue": 0.5,"#, r#""mode": "dvr","#);
     assert!(!smooth(&dvr), "{dvr}");
 }
+
+/// The cube [-1, 1]³ as 10×10×10 Kuhn cubes with `f = |x|` (distance from the origin) at the
+/// points: its isosurfaces are spheres, the analytic normal `x / |x|`.
+fn ball_field() -> (Mesh, Vec<f64>) {
+    let (pts, tets) = common::kuhn_grid((10, 10, 10), 0.2, DVec3::splat(-1.0), |_, _, _| true);
+    let f: Vec<f64> = pts.iter().map(|p| DVec3::from_array(*p).length()).collect();
+    let mut m = Mesh::from_arrays(&pts, &tets).unwrap();
+    m.add_point_field("f", 1, &f).unwrap();
+    (m, f)
+}
+
+/// Angles (degrees) between the analytic normal of `f = |x| = 0.65` and the smooth and the
+/// flat (per-tet) gradient at one point of the isosurface in every tet it crosses: the
+/// mean of the edge crossings of the linear interpolant, which lies on the tet's iso plane.
+fn normal_angles(mesh: &Mesh, f: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let smooth = Gradients::compute(mesh, f, true);
+    let v = 0.65;
+    let (mut a_smooth, mut a_flat) = (Vec::new(), Vec::new());
+    for (t, ids) in mesh.tets().iter().enumerate() {
+        let p = mesh.tet_points(t as u32);
+        let s = ids.map(|i| f[i as usize]);
+        let mut cross = Vec::new();
+        for a in 0..4 {
+            for b in a + 1..4 {
+                if (s[a] - v) * (s[b] - v) < 0.0 {
+                    let w = (v - s[a]) / (s[b] - s[a]);
+                    cross.push(p[a] + (p[b] - p[a]) * w);
+                }
+            }
+        }
+        if cross.is_empty() {
+            continue;
+        }
+        let x = cross.iter().copied().sum::<DVec3>() / cross.len() as f64;
+        let exact = x.normalize();
+        let angle = |g: DVec3| g.normalize().dot(exact).clamp(-1.0, 1.0).acos().to_degrees();
+        a_smooth.push(angle(smooth.at(mesh, t as u32, x)));
+        a_flat.push(angle(smooth.cell[t]));
+    }
+    (a_smooth, a_flat)
+}
+
+#[test]
+fn smooth_isosurface_normals_are_closer_to_the_analytic_normal_than_flat_ones() {
+    let (mesh, f) = ball_field();
+    let (smooth, flat) = normal_angles(&mesh, &f);
+    assert!(smooth.len() > 500, "{} crossed tets", smooth.len());
+    let mean = |a: &[f64]| a.iter().sum::<f64>() / a.len() as f64;
+    let max = |a: &[f64]| a.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "|x| = 0.65 on h = 0.2: smooth normals mean {:.2}° max {:.2}°, flat mean {:.2}° max {:.2}°",
+        mean(&smooth),
+        max(&smooth),
+        mean(&flat),
+        max(&flat)
+    );
+    // Measured: smooth mean ≈ 2°, flat ≈ 6° (h = 0.2 against a radius of 0.65).
+    assert!(mean(&smooth) < 0.6 * mean(&flat), "{} vs {}", mean(&smooth), mean(&flat));
+    assert!(max(&smooth) < max(&flat));
+    assert!(mean(&smooth) < 4.0, "{}", mean(&smooth));
+
+    // The render shades with them by default: a headlit diffuse surface's brightness is
+    // |n·d|, so the default image is closer to the analytic sphere than "gradient": "cell".
+    let json = |shading: &str| {
+        format!(
+            r#"{{"image": {{"width": 40, "height": 40}},
+            "camera": {{"projection": "orthographic", "eye": [0, 0, -3], "target": [0, 0, 0],
+                       "up": [0, 1, 0], "height": 1.6}},
+            "field": "f", "mode": "iso", "isovalue": 0.65,
+            "transfer_function": {{"points": [[0, 1, 1, 1, 1], [2, 1, 1, 1, 1]]}},
+            {shading} "background": [0, 0, 0, 0]}}"#
+        )
+    };
+    let error = |shading: &str| {
+        let sc = Scene::from_json_str(&json(shading)).unwrap();
+        let img = render(&mesh, &sc, &RenderOptions::default()).unwrap().image;
+        let (mut sum, mut n) = (0.0, 0);
+        for r in 0..sc.height() {
+            for c in 0..sc.width() {
+                let ray = sc.camera.ray(r, c);
+                let q = DVec3::new(ray.origin.x, ray.origin.y, 0.0);
+                // Pixels well inside the silhouette of the sphere of radius 0.65.
+                if q.length() > 0.55 {
+                    continue;
+                }
+                let nz = (1.0 - (q.length() / 0.65).powi(2)).sqrt();
+                sum += (f64::from(img.get(r, c)[0]) - nz).abs();
+                n += 1;
+            }
+        }
+        sum / n as f64
+    };
+    let lit = r#""diffuse": 1, "ambient": 0, "specular": 0"#;
+    let by_default = error(&format!(r#""shading": {{{lit}}},"#));
+    let flat = error(&format!(r#""shading": {{{lit}, "gradient": "cell"}},"#));
+    eprintln!("mean |brightness − |n·d||: smooth {by_default:.4}, flat {flat:.4}");
+    assert!(by_default < 0.6 * flat, "{by_default} vs {flat}");
+}
