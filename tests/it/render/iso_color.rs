@@ -169,7 +169,7 @@ fn bad_color_by_input_is_an_error_naming_the_json_path() {
     let e = render(&mesh, &sc, &RenderOptions::default())
         .unwrap_err()
         .to_string();
-    for want in ["isosurfaces[0].color_by", "nope", "'g'", "'j'"] {
+    for want in ["isosurfaces[0].color_by", "'nope'", "g (point", "j (cell"] {
         assert!(e.contains(want), "{e}: no {want}");
     }
     assert_eq!(e.lines().count(), 1, "{e}");

@@ -247,7 +247,7 @@ fn decade_scene(tf: &str) -> String {
     format!(
         r#"{{"image": {{"width": 24, "height": 18}},
         "camera": {{"projection": "perspective", "eye": [-1.2, -1.9, 1.7], "target": [0.5, 0.5, 0.5],
-                   "up": [0, 0, 1], "fov_y_deg": 40}},
+                   "up": [0, 0, 1], "fov_y_deg": 24}},
         "field": "s", "early_termination": 1.0,
         "transfer_function": {{"preset": "Cool to Warm", "unit_distance": 0.5{tf}}}}}"#
     )
