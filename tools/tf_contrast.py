@@ -10,6 +10,7 @@ is read, and over its *footprint* (the pixels whose alpha > 0.02, where the data
 - `luma_std`: the standard deviation of the luminance Y = 0.2126 R + 0.7152 G + 0.0722 B
   (the PNG's values in [0, 1], composited over black) over the footprint: how much the
   picture varies, its contrast;
+- `mean_alpha`: the mean alpha over the footprint (how much of what is behind is hidden);
 - `footprint`: the footprint's fraction of the image.
 """
 import struct
@@ -60,7 +61,7 @@ def read_png(path):
 
 def measures(path):
     w, h, rows = read_png(path)
-    ys, sat, n = [], 0, 0
+    ys, sat, n, asum = [], 0, 0, 0.0
     for line in rows:
         for i in range(0, len(line), 4):
             r, g, b, a = (x / 255.0 for x in line[i:i + 4])
@@ -68,12 +69,13 @@ def measures(path):
                 continue
             n += 1
             sat += a > 0.95
+            asum += a
             ys.append(a * (0.2126 * r + 0.7152 * g + 0.0722 * b))
     mean = sum(ys) / max(n, 1)
     std = (sum((y - mean) ** 2 for y in ys) / max(n, 1)) ** 0.5
-    return {"saturated": sat / max(n, 1), "luma_std": std, "footprint": n / (w * h)}
+    return {"saturated": sat / max(n, 1), "mean_alpha": asum / max(n, 1), "luma_std": std, "footprint": n / (w * h)}
 
 
 for p in sys.argv[1:]:
     m = measures(p)
-    print(f"{p}: saturated {m['saturated']:.3f}  luma_std {m['luma_std']:.4f}  footprint {m['footprint']:.3f}")
+    print(f"{p}: saturated {m['saturated']:.3f}  mean_alpha {m['mean_alpha']:.3f}  luma_std {m['luma_std']:.4f}  footprint {m['footprint']:.3f}")
