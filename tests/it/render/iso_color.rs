@@ -279,10 +279,11 @@ fn smooth_isosurface_normals_are_closer_to_the_analytic_normal_than_flat_ones() 
         mean(&flat),
         max(&flat)
     );
-    // Measured: smooth mean ≈ 2°, flat ≈ 6° (h = 0.2 against a radius of 0.65).
+    // Measured: smooth mean 1.25° (max 2.1°), flat 6.4° (max 15.1°) (h = 0.2 against a
+    // radius of 0.65).
     assert!(mean(&smooth) < 0.6 * mean(&flat), "{} vs {}", mean(&smooth), mean(&flat));
     assert!(max(&smooth) < max(&flat));
-    assert!(mean(&smooth) < 4.0, "{}", mean(&smooth));
+    assert!(mean(&smooth) < 2.0, "{}", mean(&smooth));
 
     // The render shades with them by default: a headlit diffuse surface's brightness is
     // |n·d|, so the default image is closer to the analytic sphere than "gradient": "cell".
