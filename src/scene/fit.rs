@@ -373,7 +373,7 @@ impl TfFit {
                 _ => Error::scene(
                     format!("{path}.range"),
                     format!(
-                        "[{}, {}]: a log scale needs a range > 0",
+                        "[{}, {}]: a log scale needs a range > 0: give [low, high] with 0 < low (values <= 0 then take the colour below the range), or \"scale\": \"linear\"",
                         num(lo),
                         num(hi)
                     ),
