@@ -31,7 +31,7 @@ use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use glam::{DVec2, DVec3};
 
 use crate::base::image::Image;
-use crate::base::transfer::TransferFunction;
+use crate::base::transfer::{ColorScale, TransferFunction};
 use crate::scene::figure::{contrast_color, Figure, LegendPosition};
 use crate::scene::Scene;
 
@@ -78,8 +78,8 @@ pub struct Tick {
     pub value: f64,
     /// Where it is along the bar, in pixel coordinates: the row (vertical bar) or column
     /// (horizontal bar) coordinate, continuous (pixel `i` spans `[i, i + 1)`): the centre
-    /// of the bar pixel nearest the value's place on a linear scale (that pixel shows the
-    /// value's colour exactly, see [`LegendLayout::scalar_at`]).
+    /// of the bar pixel nearest the value's place on the bar's scale, linear or log (that
+    /// pixel shows the value's colour exactly, see [`LegendLayout::scalar_at`]).
     pub at: f64,
     /// Its label.
     pub label: String,
@@ -98,6 +98,10 @@ pub struct LegendLayout {
     pub vertical: bool,
     /// The scalar range the bar spans, low to high.
     pub range: [f64; 2],
+    /// The bar is on a log scale (the transfer function's [`ColorScale::Log`]): the
+    /// position along it is linear in `log10` of the scalar, and the ticks are at decades
+    /// (with 2 and 5 times a decade when the range spans less than two).
+    pub log: bool,
     /// The ticks, low to high.
     pub ticks: Vec<Tick>,
     /// The title drawn over the bar.
@@ -108,9 +112,10 @@ pub struct LegendLayout {
 
 impl LegendLayout {
     /// The scalar shown at the centre of bar pixel (`col`, `row`) (`None` outside the bar):
-    /// linear along the bar from the low end's edge to the high end's, except that each
-    /// tick's pixel shows the tick's value exactly (piecewise linear between the ticks'
-    /// pixel centres; at most half a pixel from the linear map).
+    /// linear along the bar from the low end's edge to the high end's (in `log10` of the
+    /// scalar when [`LegendLayout::log`]), except that each tick's pixel shows the tick's
+    /// value exactly (piecewise linear, or piecewise geometric on a log scale, between the
+    /// ticks' pixel centres; at most half a pixel from the map).
     pub fn scalar_at(&self, col: u32, row: u32) -> Option<f64> {
         if !self.bar.contains(col, row) {
             return None;
@@ -132,6 +137,9 @@ impl LegendLayout {
                 } else {
                     1.0
                 };
+                if self.log {
+                    return Some(prev[1] * (k[1] / prev[1]).powf(w));
+                }
                 return Some(prev[1] + w * (k[1] - prev[1]));
             }
             if k[0] > prev[0] {
@@ -363,6 +371,28 @@ fn nice(x: f64) -> f64 {
     n * p
 }
 
+/// Tick values of a log scale over `[lo, hi]` (`0 < lo < hi`): the powers of ten inside it;
+/// with fewer than two, also 2 and 5 times the powers of ten; with fewer than two still,
+/// [`nice_ticks`]' values (at most 64 values, the lowest decades dropped beyond that).
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let tol = 1e-9;
+    let inside = |v: f64| v >= lo * (1.0 - tol) && v <= hi * (1.0 + tol);
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let k0 = k0.max(k1 - 64);
+    let decades: Vec<f64> = (k0..=k1).map(|k| 10f64.powi(k)).filter(|&v| inside(v)).collect();
+    if decades.len() >= 2 {
+        return decades;
+    }
+    let more: Vec<f64> = (k0..=k1)
+        .flat_map(|k| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(k)))
+        .filter(|&v| inside(v))
+        .collect();
+    if more.len() >= 2 {
+        return more;
+    }
+    nice_ticks(lo, hi, DEFAULT_TICKS).0
+}
+
 /// Tick values at nice numbers inside `[lo, hi]`, about `n` of them, and their spacing
 /// (0 when `lo == hi`: one tick).
 pub fn nice_ticks(lo: f64, hi: f64, n: u32) -> (Vec<f64>, f64) {
@@ -409,10 +439,20 @@ pub fn legend_layout(scene: &Scene, label: &str) -> Option<LegendLayout> {
     }
     let tf = &scene.transfer_function;
     let (lo, hi) = tf.range();
-    let (values, step) = nice_ticks(lo, hi, legend.ticks.unwrap_or(DEFAULT_TICKS));
+    let log = tf.scale() == ColorScale::Log && lo > 0.0 && hi > lo && (hi / lo).is_finite();
+    let n_ticks = legend.ticks.unwrap_or(DEFAULT_TICKS);
+    let (values, step) = if log {
+        (log_ticks(lo, hi), 0.0)
+    } else {
+        nice_ticks(lo, hi, n_ticks)
+    };
     let labels: Vec<String> = values
         .iter()
-        .map(|&v| legend.format.write(v, step))
+        .map(|&v| {
+            // On a log scale each label's decimals follow its own decade.
+            let step = if log { 10f64.powf(v.log10().floor()) } else { step };
+            legend.format.write(v, step)
+        })
         .collect();
     let em = em(w, h);
     let m = (0.8 * em).round();
@@ -471,7 +511,13 @@ pub fn legend_layout(scene: &Scene, label: &str) -> Option<LegendLayout> {
         .iter()
         .zip(labels)
         .map(|(&v, label)| {
-            let f = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+            let f = if log {
+                (v / lo).ln() / (hi / lo).ln()
+            } else if hi > lo {
+                (v - lo) / (hi - lo)
+            } else {
+                0.5
+            };
             // The centre of the pixel the value falls in on the linear scale.
             let centre = |a: u32, b: u32, pos: f64| {
                 (pos.floor() + 0.5).clamp(a as f64 + 0.5, b as f64 - 0.5)
@@ -494,6 +540,7 @@ pub fn legend_layout(scene: &Scene, label: &str) -> Option<LegendLayout> {
         opacity_half,
         vertical,
         range: [lo, hi],
+        log,
         ticks,
         title,
         em,

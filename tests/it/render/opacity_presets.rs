@@ -323,3 +323,43 @@ fn on_a_log_scale_values_at_or_below_zero_take_the_low_end() {
     assert!((tf.color_opacity(10.0).1 - 0.625).abs() <= 0.5 / 255.0);
     assert_eq!(tf.scale(), tetcast::transfer::ColorScale::Log);
 }
+
+#[test]
+fn a_log_scale_legend_has_decade_ticks_evenly_spaced_and_shows_log_spaced_values() {
+    use tetcast::render::overlay::{legend_layout, log_ticks};
+    let json = |scale: &str| {
+        format!(
+            r#"{{"image": {{"width": 320, "height": 240}},
+            "camera": {{"projection": "orthographic", "eye": [0, 0, -3], "target": [0, 0, 0],
+                       "up": [0, 1, 0], "height": 2}},
+            "field": "s", "legend": {{"position": "right"}},
+            "transfer_function": {{"preset": "Viridis (matplotlib)", "range": [1, 1000]{scale}}}}}"#
+        )
+    };
+    let sc = Scene::from_json_str(&json(r#", "scale": "log""#)).unwrap();
+    let l = legend_layout(&sc, "s").expect("room for the legend");
+    assert!(l.log && l.vertical);
+    let values: Vec<f64> = l.ticks.iter().map(|t| t.value).collect();
+    assert_eq!(values, vec![1.0, 10.0, 100.0, 1000.0]);
+    // Decades evenly spaced along the bar (each placed on its pixel's centre: within 1 px).
+    let len = f64::from(l.bar.y1 - l.bar.y0);
+    for (k, t) in l.ticks.iter().enumerate() {
+        let want = f64::from(l.bar.y1) - len * k as f64 / 3.0;
+        assert!((t.at - want).abs() <= 1.0, "tick {k} at {} vs {want}", t.at);
+    }
+    // Every pixel shows the value whose log10 is linear along the bar, within a pixel.
+    let x = (l.color_half.x0 + l.color_half.x1) / 2;
+    for y in l.bar.y0..l.bar.y1 {
+        let s = l.scalar_at(x, y).unwrap();
+        let want = 3.0 * (f64::from(l.bar.y1) - (f64::from(y) + 0.5)) / len;
+        assert!((s.log10() - want).abs() <= 3.0 / len, "row {y}: {s}");
+    }
+    // A linear scale over the same range keeps linear ticks.
+    let lin = Scene::from_json_str(&json("")).unwrap();
+    let l = legend_layout(&lin, "s").unwrap();
+    assert!(!l.log);
+    assert!(l.ticks.iter().any(|t| t.value == 200.0), "{:?}", l.ticks);
+    // Fewer than two decades: 1, 2 and 5 times them.
+    assert_eq!(log_ticks(3.0, 60.0), vec![5.0, 10.0, 20.0, 50.0]);
+    assert_eq!(log_ticks(0.5, 200.0), vec![1.0, 10.0, 100.0]);
+}
