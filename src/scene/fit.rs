@@ -352,7 +352,7 @@ impl TfFit {
         } else {
             (lo, hi)
         };
-        if !(lo > 0.0) {
+        if lo.is_nan() || lo <= 0.0 {
             return Err(match (self.range, data, self.use_map_range) {
                 (None, Some(_), false) => Error::scene(
                     format!("{path}.scale"),

@@ -234,13 +234,21 @@ fn bad_opacity_input_is_a_one_line_error() {
     assert!(e.contains("transfer_function.scale") && e.contains("[0, 5]"), "{e}");
 }
 
+/// A test mesh with the arrays it was made from (for the oracle's own ray clipping).
+struct Decades {
+    pts: Vec<[f64; 3]>,
+    tets: Vec<[u32; 4]>,
+    s: Vec<f64>,
+    mesh: Mesh,
+}
+
 /// The unit cube as 6×6×6 Kuhn cubes with the linear field `s = 1 + 999 x` (three decades).
-fn decades() -> (Vec<[f64; 3]>, Vec<[u32; 4]>, Vec<f64>, Mesh) {
+fn decades() -> Decades {
     let (pts, tets) = common::kuhn_grid((6, 6, 6), 1.0 / 6.0, DVec3::ZERO, |_, _, _| true);
     let s: Vec<f64> = pts.iter().map(|p| 1.0 + 999.0 * p[0]).collect();
-    let mut m = Mesh::from_arrays(&pts, &tets).unwrap();
-    m.add_point_field("s", 1, &s).unwrap();
-    (pts, tets, s, m)
+    let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
+    mesh.add_point_field("s", 1, &s).unwrap();
+    Decades { pts, tets, s, mesh }
 }
 
 fn decade_scene(tf: &str) -> String {
@@ -255,7 +263,7 @@ fn decade_scene(tf: &str) -> String {
 
 #[test]
 fn a_log_scale_matches_a_riemann_sum_of_the_log_mapped_function() {
-    let (pts, tets, s, mesh) = decades();
+    let Decades { pts, tets, s, mesh } = decades();
     // The oracle's function: the same map and opacity over [0, 3] = log10 of [1, 1000].
     for (opacity, model) in [
         (r#""opacity_ramp": [0.05, 0.9]"#, "attenuation"),
