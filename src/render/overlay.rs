@@ -379,7 +379,10 @@ pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let inside = |v: f64| v >= lo * (1.0 - tol) && v <= hi * (1.0 + tol);
     let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
     let k0 = k0.max(k1 - 64);
-    let decades: Vec<f64> = (k0..=k1).map(|k| 10f64.powi(k)).filter(|&v| inside(v)).collect();
+    let decades: Vec<f64> = (k0..=k1)
+        .map(|k| 10f64.powi(k))
+        .filter(|&v| inside(v))
+        .collect();
     if decades.len() >= 2 {
         return decades;
     }
@@ -450,7 +453,11 @@ pub fn legend_layout(scene: &Scene, label: &str) -> Option<LegendLayout> {
         .iter()
         .map(|&v| {
             // On a log scale each label's decimals follow its own decade.
-            let step = if log { 10f64.powf(v.log10().floor()) } else { step };
+            let step = if log {
+                10f64.powf(v.log10().floor())
+            } else {
+                step
+            };
             legend.format.write(v, step)
         })
         .collect();

@@ -258,7 +258,13 @@ fn normal_angles(mesh: &Mesh, f: &[f64]) -> (Vec<f64>, Vec<f64>) {
         }
         let x = cross.iter().copied().sum::<DVec3>() / cross.len() as f64;
         let exact = x.normalize();
-        let angle = |g: DVec3| g.normalize().dot(exact).clamp(-1.0, 1.0).acos().to_degrees();
+        let angle = |g: DVec3| {
+            g.normalize()
+                .dot(exact)
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees()
+        };
         a_smooth.push(angle(smooth.at(mesh, t as u32, x)));
         a_flat.push(angle(smooth.cell[t]));
     }
@@ -281,7 +287,12 @@ fn smooth_isosurface_normals_are_closer_to_the_analytic_normal_than_flat_ones() 
     );
     // Measured: smooth mean 1.25° (max 2.1°), flat 6.4° (max 15.1°) (h = 0.2 against a
     // radius of 0.65).
-    assert!(mean(&smooth) < 0.6 * mean(&flat), "{} vs {}", mean(&smooth), mean(&flat));
+    assert!(
+        mean(&smooth) < 0.6 * mean(&flat),
+        "{} vs {}",
+        mean(&smooth),
+        mean(&flat)
+    );
     assert!(max(&smooth) < max(&flat));
     assert!(mean(&smooth) < 2.0, "{}", mean(&smooth));
 

@@ -74,10 +74,22 @@ fn pyvista_table(name: &str, n: usize) -> Vec<u8> {
 fn every_preset_matches_pyvista_s_table_within_one_byte() {
     let names = OpacityPreset::names();
     for want in [
-        "linear", "linear_r", "geom", "geom_r", "sigmoid", "sigmoid_r", "sigmoid_1",
-        "sigmoid_10_r", "sigmoid_15", "sigmoid_20_r", "foreground",
+        "linear",
+        "linear_r",
+        "geom",
+        "geom_r",
+        "sigmoid",
+        "sigmoid_r",
+        "sigmoid_1",
+        "sigmoid_10_r",
+        "sigmoid_15",
+        "sigmoid_20_r",
+        "foreground",
     ] {
-        assert!(names.iter().any(|n| n == want), "{want} missing from {names:?}");
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
     }
     let n = 256;
     let mut worst: f64 = 0.0;
@@ -129,8 +141,19 @@ fn preset_values_worked_by_hand() {
         let a = tf.color_opacity(10.0 + 10.0 * x).1;
         assert!((a - want).abs() <= tol, "{name} at {x}: {a} vs {want}");
         let p = OpacityPreset::parse(name).unwrap();
-        assert_eq!(p.name(), if name == "sigmoid_10" { "sigmoid" } else { name });
-        assert!((p.at(x) - want).abs() <= tol.max(1e-12), "{name}: exact {}", p.at(x));
+        assert_eq!(
+            p.name(),
+            if name == "sigmoid_10" {
+                "sigmoid"
+            } else {
+                name
+            }
+        );
+        assert!(
+            (p.at(x) - want).abs() <= tol.max(1e-12),
+            "{name}: exact {}",
+            p.at(x)
+        );
     }
 }
 
@@ -149,14 +172,25 @@ fn preset_sampling_stays_within_its_tolerance_everywhere() {
             })
             .fold(0.0, f64::max);
         assert!(worst <= PRESET_TOLERANCE, "{name}: {worst}");
-        assert!(tf.knots().len() <= 1100, "{name}: {} knots", tf.knots().len());
+        assert!(
+            tf.knots().len() <= 1100,
+            "{name}: {} knots",
+            tf.knots().len()
+        );
     }
 }
 
 #[test]
 fn a_ramp_and_a_list_of_opacities_span_the_range() {
     let tf = fitted_tf(r#", "opacity_ramp": [0.2, 0.8]"#);
-    for (s, want) in [(5.0, 0.2), (10.0, 0.2), (12.5, 0.35), (15.0, 0.5), (20.0, 0.8), (30.0, 0.8)] {
+    for (s, want) in [
+        (5.0, 0.2),
+        (10.0, 0.2),
+        (12.5, 0.35),
+        (15.0, 0.5),
+        (20.0, 0.8),
+        (30.0, 0.8),
+    ] {
         let a = tf.color_opacity(s).1;
         assert!((a - want).abs() <= 1e-12, "ramp at {s}: {a}");
     }
@@ -187,7 +221,13 @@ fn bad_opacity_input_is_a_one_line_error() {
     let cases = [
         (
             r#""preset": "Cool to Warm", "opacity": "sigmoid_11""#,
-            &["transfer_function.opacity", "sigmoid_11", "sigmoid_15", "linear_r", "foreground"][..],
+            &[
+                "transfer_function.opacity",
+                "sigmoid_11",
+                "sigmoid_15",
+                "linear_r",
+                "foreground",
+            ][..],
         ),
         (
             r#""preset": "Cool to Warm", "opacity": "foreground_r""#,
@@ -213,10 +253,7 @@ fn bad_opacity_input_is_a_one_line_error() {
             r#""preset": "Cool to Warm", "scale": "log", "range": [0, 10]"#,
             &["transfer_function.range", "log"][..],
         ),
-        (
-            r#""preset": "Cool to Warm", "scale": "ln""#,
-            &["scale"][..],
-        ),
+        (r#""preset": "Cool to Warm", "scale": "ln""#, &["scale"][..]),
     ];
     for (tf, want) in cases {
         let e = Scene::from_json_str(&base(tf))
@@ -231,7 +268,10 @@ fn bad_opacity_input_is_a_one_line_error() {
     // A log scale over the field's range reaching 0 names the key and the range.
     let sc = Scene::from_json_str(&base(r#""preset": "Cool to Warm", "scale": "log""#)).unwrap();
     let e = sc.fitted(Some((0.0, 5.0))).unwrap_err().to_string();
-    assert!(e.contains("transfer_function.scale") && e.contains("[0, 5]"), "{e}");
+    assert!(
+        e.contains("transfer_function.scale") && e.contains("[0, 5]"),
+        "{e}"
+    );
 }
 
 /// A test mesh with the arrays it was made from (for the oracle's own ray clipping).
@@ -276,7 +316,9 @@ fn a_log_scale_matches_a_riemann_sum_of_the_log_mapped_function() {
         .unwrap();
         let lin = Scene::from_json_str(&decade_scene(&format!("{extra}[0, 3]"))).unwrap();
         let lin_tf = lin.fitted(None).unwrap().transfer_function.clone();
-        let img = render(&mesh, &log, &RenderOptions::default()).unwrap().image;
+        let img = render(&mesh, &log, &RenderOptions::default())
+            .unwrap()
+            .image;
         let mut worst: f64 = 0.0;
         let mut seen = 0;
         for r in 0..log.height() {
@@ -311,7 +353,10 @@ fn a_log_scale_matches_a_riemann_sum_of_the_log_mapped_function() {
         assert!(seen > 200, "{seen} rays hit");
         // The subdivision keeps colours and opacities within 0.5/255 of the exact log
         // mapping; integrated along a ray that is at most ~2/255 in a channel.
-        assert!(worst <= 2.0 / 255.0, "{opacity}: worst channel difference {worst}");
+        assert!(
+            worst <= 2.0 / 255.0,
+            "{opacity}: worst channel difference {worst}"
+        );
         eprintln!("log scale, {opacity}: worst channel difference {worst:.2e}");
     }
 }
@@ -322,7 +367,11 @@ fn on_a_log_scale_values_at_or_below_zero_take_the_low_end() {
         r#", "opacity_ramp": [0.25, 1], "range": [1, 100], "scale": "log""#,
     ))
     .unwrap();
-    let tf = sc.fitted(Some((-5.0, 100.0))).unwrap().transfer_function.clone();
+    let tf = sc
+        .fitted(Some((-5.0, 100.0)))
+        .unwrap()
+        .transfer_function
+        .clone();
     let low = tf.color_opacity(1.0);
     for s in [0.5, 0.0, -3.0] {
         assert_eq!(tf.color_opacity(s), low, "at {s}");
