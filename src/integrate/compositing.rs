@@ -113,11 +113,18 @@ impl Compositing {
         }
     }
 
-    /// The smooth-gradient request of the volume's shading (vertex gradients interpolated).
+    /// The smooth-gradient request of the volume's shading or of the isosurfaces' (vertex
+    /// gradients interpolated).
     pub fn smooth_gradients(&self) -> bool {
         match self {
-            Compositing::Surfaces { volume_shading, .. } => {
+            Compositing::Surfaces {
+                volume_shading,
+                surface_shading,
+                isosurfaces,
+                ..
+            } => {
                 volume_shading.as_ref().is_some_and(|s| s.smooth)
+                    || (!isosurfaces.is_empty() && surface_shading.smooth)
             }
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
@@ -371,6 +378,8 @@ pub struct PixelSetup<'a> {
     /// The boundary surface and slices drawn with the volume (applied per ray by the
     /// drivers; [`crate::context::Context::NONE`]: none).
     pub context: &'a crate::base::context::Context,
+    /// Colours of the isosurfaces coloured by another field (`None`: their own colours).
+    pub iso_colors: Option<&'a dyn super::iso::IsoColors>,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -479,6 +488,7 @@ impl<'a> PixelSetup<'a> {
             isosurfaces,
         );
         inner.depth = self.probe();
+        inner.iso_colors = self.iso_colors;
         SurfacesPixel {
             inner,
             iso_value: !volume,
@@ -593,6 +603,7 @@ mod tests {
                 pixel_filter: Default::default(),
                 transparent: None,
                 context: &crate::base::context::Context::NONE,
+                iso_colors: None,
             };
             for termination in [Termination::Scene, Termination::Off] {
                 let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));

@@ -100,6 +100,7 @@ fn pixel64(mesh: &Mesh, field: &str, scene: &Scene, r: u32, c: u32) -> [f64; 4] 
         pixel_filter: Default::default(),
         transparent: None,
         context: &scene.context,
+        iso_colors: None,
     };
     let shading = Default::default();
     let occ = Occluders::new(&[], &shading, None);

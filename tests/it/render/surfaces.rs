@@ -340,6 +340,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         pixel_filter: tetcast::camera::PixelFilter::Box,
         transparent: None,
         context: &sc.context,
+        iso_colors: None,
     };
     let mut hits = 0;
     for r in 0..scene.height() {
