@@ -1225,6 +1225,7 @@ fn finish(m: Msh, opts: &ReadOptions) -> Result<RawMesh> {
         cell_fields,
         skipped: m.skipped,
         time_step,
+        active_scalars: None,
     })
 }
 

@@ -136,6 +136,7 @@ pub fn parse_medit_with_sol(
         cell_fields,
         skipped: data.skipped,
         time_step: None,
+        active_scalars: None,
     })
 }
 

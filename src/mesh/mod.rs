@@ -174,6 +174,8 @@ pub struct Mesh {
     cell_of_tet: Option<Arc<Vec<u32>>>,
     /// The input's counts and the points added inside cells.
     input: split::InputMap,
+    /// The field the input declared as its active scalars ([`Mesh::active_scalars`]).
+    active_scalars: Option<String>,
     derived: Arc<Derived>,
 }
 
@@ -229,6 +231,7 @@ impl Mesh {
             point_fields,
             cell_fields,
             skipped,
+            active_scalars,
             ..
         } = raw;
         let mut split = split::split_cells(cells, &mut points, &skipped)?;
@@ -237,6 +240,7 @@ impl Mesh {
         split.correct(&mut mesh.report);
         mesh.cell_of_tet = split.cell_of_tet.take();
         mesh.input = split.input;
+        mesh.active_scalars = active_scalars;
         mesh.set_input_fields(point_fields, cell_fields)?;
         Ok(mesh)
     }
@@ -637,8 +641,25 @@ impl Mesh {
             reordering: None,
             cell_of_tet: None,
             input: split::InputMap::of_tets(n_points_built, n_tets_built),
+            active_scalars: None,
             derived: Arc::default(),
         })
+    }
+
+    /// The name of the field the input file declared as its active scalars (VTK's
+    /// `Scalars=` attribute of `<PointData>` / `<CellData>`, a legacy file's `SCALARS`,
+    /// PyVista's `active_scalars_name`), `None` when it declared none. When both the point
+    /// and the cell data declare one, the point data's is kept (ParaView colours by point
+    /// data first). The name is not checked against [`Mesh::fields`]: a field may have been
+    /// replaced or dropped since.
+    pub fn active_scalars(&self) -> Option<&str> {
+        self.active_scalars.as_deref()
+    }
+
+    /// Set or clear the name [`Mesh::active_scalars`] gives (not checked against the
+    /// fields).
+    pub fn set_active_scalars(&mut self, name: Option<String>) {
+        self.active_scalars = name;
     }
 
     /// Vertex positions (world units).

@@ -423,6 +423,11 @@ pub struct RawMesh {
     /// For files holding several time steps (Gmsh views, Exodus II variables): which one the
     /// fields are from. `None` for files without time steps.
     pub time_step: Option<StepInfo>,
+    /// The field the file declares as its active scalars (VTK: `<PointData Scalars=…>` /
+    /// `<CellData Scalars=…>`, legacy `SCALARS`; PyVista's `active_scalars_name`), the
+    /// point data's when both are declared; `None` when the file declares none. Readers
+    /// keep the name only when a field of that name was read.
+    pub active_scalars: Option<String>,
 }
 
 /// The time step a reader took the fields from, among those of the file.

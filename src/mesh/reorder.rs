@@ -162,6 +162,7 @@ impl Mesh {
             reordering: Some(std::sync::Arc::new(stored)),
             cell_of_tet: self.cell_of_tet.clone(),
             input: self.input.clone(),
+            active_scalars: self.active_scalars.clone(),
             derived: std::sync::Arc::default(),
         };
         (mesh, perm)
@@ -183,6 +184,7 @@ impl Mesh {
             point_fields,
             cell_fields,
             skipped,
+            active_scalars,
             ..
         } = raw;
         let mut split = super::split::split_cells(cells, &mut points, &skipped)?;
@@ -208,6 +210,7 @@ impl Mesh {
         mesh.reordering = Some(std::sync::Arc::new(perm.clone()));
         mesh.cell_of_tet = split.cell_of_tet.take();
         mesh.input = split.input;
+        mesh.active_scalars = active_scalars;
         // Fields are checked in input order (messages name input ids), after the mesh, as
         // `from_raw` does.
         mesh.set_input_fields(point_fields, cell_fields)?;

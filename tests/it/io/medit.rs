@@ -279,6 +279,7 @@ fn mix() -> RawMesh {
         cell_fields: vec![field("medit:ref", 1, refs)],
         skipped: Default::default(),
         time_step: None,
+        active_scalars: None,
     }
 }
 

@@ -769,6 +769,7 @@ fn mesh_raw(c: &Case) -> tetcast::io::RawMesh {
         cell_fields: Vec::new(),
         skipped: Default::default(),
         time_step: None,
+        active_scalars: None,
     }
 }
 
