@@ -252,6 +252,105 @@ pub unsafe extern "C" fn tetcast_mesh_points(
     })
 }
 
+/// The axis-aligned bounds of the mesh's points, in the mesh's units: `lo[0..3]` the
+/// smallest x, y, z, `hi[0..3]` the largest (what the automatic scene's camera frames).
+///
+/// # Safety
+/// `m` must be a live mesh; `lo` and `hi` must each point to 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_mesh_bounds(
+    m: *const tetcast_mesh,
+    lo: *mut f64,
+    hi: *mut f64,
+) -> c_int {
+    guard(|| {
+        let mesh = unsafe { mesh_ref(m)? };
+        check_ptr(lo, "lo")?;
+        check_ptr(hi, "hi")?;
+        let (a, b) = mesh.bounds();
+        unsafe {
+            std::slice::from_raw_parts_mut(lo, 3).copy_from_slice(&a.to_array());
+            std::slice::from_raw_parts_mut(hi, 3).copy_from_slice(&b.to_array());
+        }
+        Ok(())
+    })
+}
+
+/// The mesh's automatic scene as JSON text (what `tetcast scene` writes for the same data):
+/// a perspective camera framing the bounds, the field `field` (NULL: the default field,
+/// the active scalars of a file that declares them, else the first varying point field;
+/// `"constant"` for a mesh without fields), a colour map over its range, the image
+/// `width` × `height` pixels (both 0: 512 × 512; else each 1 to 32768). Edit it and give it
+/// to `tetcast_render`, or give `tetcast_render` only the keys to change (a partial scene).
+///
+/// The text (UTF-8, NUL-terminated) is written to `json`, which holds `json_len` bytes;
+/// the bytes it needs, the NUL included, are written to `*json_needed` (when not NULL)
+/// in every case the scene could be made. A buffer with fewer bytes (NULL with
+/// `json_len` 0 included: the way to ask for the size) is `TETCAST_ERR_TOO_SMALL` and
+/// nothing is written to it. An unknown field is `TETCAST_ERR_INVALID` listing the fields.
+///
+/// # Safety
+/// `m` must be a live mesh; `field` NULL or a NUL-terminated string; `json` NULL (with
+/// `json_len` 0) or pointing to `json_len` writable bytes; `json_needed` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_default_scene(
+    m: *const tetcast_mesh,
+    width: u32,
+    height: u32,
+    field: *const c_char,
+    json: *mut c_char,
+    json_len: usize,
+    json_needed: *mut usize,
+) -> c_int {
+    guard(|| {
+        let mesh = unsafe { mesh_ref(m)? };
+        if !json_needed.is_null() {
+            check_ptr(json_needed, "json_needed")?;
+        }
+        if json.is_null() && json_len > 0 {
+            return Err(Failure::new(crate::TETCAST_ERR_NULL, "json is NULL"));
+        }
+        let max = tetcast::camera::MAX_IMAGE_SIDE;
+        let size = match (width, height) {
+            (0, 0) => None,
+            (w, h) if (1..=max).contains(&w) && (1..=max).contains(&h) => Some((w, h)),
+            (w, h) => {
+                return Err(Failure::invalid(format!(
+                    "image {w}x{h}: give 1 to {max} pixels per side (0 x 0: the default 512 x 512)"
+                )))
+            }
+        };
+        let field = if field.is_null() {
+            None
+        } else {
+            Some(unsafe { str_of(field, "field")? }.to_string())
+        };
+        let opts = tetcast::scene::auto::AutoOptions {
+            field,
+            size,
+            ..Default::default()
+        };
+        let text = tetcast::scene::auto::default_scene_json(
+            &tetcast::scene::auto::DataSummary::of_mesh(mesh),
+            &opts,
+        )?;
+        let need = text.len() + 1;
+        if !json_needed.is_null() {
+            unsafe { *json_needed = need };
+        }
+        if json_len < need {
+            return Err(Failure::new(
+                crate::TETCAST_ERR_TOO_SMALL,
+                format!("the buffer holds {json_len} bytes; the scene needs {need} (its JSON and the NUL)"),
+            ));
+        }
+        let out = unsafe { std::slice::from_raw_parts_mut(json.cast::<u8>(), need) };
+        out[..text.len()].copy_from_slice(text.as_bytes());
+        out[text.len()] = 0;
+        Ok(())
+    })
+}
+
 /// The tuples a field of `association` has on `mesh` (input points or cells).
 fn tuples(mesh: &Mesh, association: Association) -> usize {
     let c = mesh.input_counts();

@@ -3,16 +3,80 @@
 use std::ffi::{c_char, c_int, c_void};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use glam::DVec3;
+use tetcast::mesh::CONSTANT_FIELD;
 use tetcast::render::{render, RenderOptions};
+use tetcast::scene::auto::{AutoOptions, DataSummary, FieldSummary};
 use tetcast::scene::Scene;
+use tetcast::{Error, Mesh};
 
 use crate::mesh::{mesh_ref, tetcast_mesh};
 use crate::{check_ptr, checked_len, guard, slice_of, str_of, Failure, TETCAST_ERR_TOO_SMALL};
 
-/// The scene of a JSON argument.
-unsafe fn scene_of(json: *const c_char) -> Result<Scene, Failure> {
+/// The `"field"` a scene's JSON text names (`None` when it names none or is no JSON: the
+/// resolution then reports the text's own error).
+fn named_field(text: &str) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(text).ok()?;
+    v.get("field")?.as_str().map(str::to_string)
+}
+
+/// The scene of a JSON argument: a complete or partial scene over the automatic scene of
+/// `mesh` ([`tetcast::scene::layers::resolve_text`]). Without a mesh (the functions that
+/// only read the image size or the background, which do not depend on the data), over the
+/// automatic scene of a unit cube that has the field the scene names.
+unsafe fn scene_of(json: *const c_char, mesh: Option<&Mesh>) -> Result<Scene, Failure> {
     let text = unsafe { str_of(json, "scene_json")? };
-    Ok(Scene::from_json_str(text)?)
+    let named = named_field(text);
+    let summary = match mesh {
+        Some(m) => {
+            if let Some(name) = named.as_deref() {
+                // A field the mesh lacks is the mesh's error, as for a complete scene.
+                if !name.is_empty() && name != CONSTANT_FIELD {
+                    m.field(name)?;
+                }
+            }
+            DataSummary::of_mesh(m)
+        }
+        None => DataSummary {
+            bounds: (DVec3::ZERO, DVec3::ONE),
+            fields: named
+                .iter()
+                .filter(|n| !n.is_empty() && n.as_str() != CONSTANT_FIELD)
+                .map(|n| FieldSummary {
+                    name: n.clone(),
+                    on_points: true,
+                    components: 1,
+                    range: Some((0.0, 1.0)),
+                })
+                .collect(),
+            active: None,
+        },
+    };
+    let v = tetcast::scene::layers::resolve_text(&summary, &AutoOptions::default(), text).map_err(
+        |e| match e {
+            // The field the scene names could not be chosen: the scene's error at "field".
+            Error::Field(m) if named.is_some() => Error::scene("field", m),
+            other => other,
+        },
+    )?;
+    Ok(tetcast::scene::file::from_value_in(v, None)?)
+}
+
+/// `mesh` itself, or, when the scene renders [`CONSTANT_FIELD`] (the automatic scene of a
+/// mesh without fields) and the mesh has no such field, a copy with it (1 at every point),
+/// as the command line renders the shape of such a mesh.
+fn with_scene_field<'a>(
+    mesh: &'a Mesh,
+    scene: &Scene,
+    copy: &'a mut Option<Mesh>,
+) -> Result<&'a Mesh, Failure> {
+    if scene.field != CONSTANT_FIELD || mesh.field(CONSTANT_FIELD).is_ok() {
+        return Ok(mesh);
+    }
+    let mut m = mesh.clone();
+    let ones = vec![1.0f64; m.points().len()];
+    m.add_point_field(CONSTANT_FIELD, 1, &ones)?;
+    Ok(copy.insert(m))
 }
 
 /// The floats of a `width × height` RGBA image, when `bytes_per_pixel` for each of its
@@ -30,6 +94,10 @@ fn rgba_floats(width: u32, height: u32, bytes_per_pixel: u128) -> Result<usize, 
 /// Render `scene_json` (the scene file format of `tetcast render --scene`: image size,
 /// camera, field, transfer function, mode, …) on the mesh into `rgba`, which holds
 /// `rgba_len` floats.
+///
+/// The scene may be partial: the keys it leaves out come from the mesh's automatic scene
+/// (`tetcast_default_scene` at 512 × 512, as `tetcast render --scene` completes a scene
+/// file; `"{}"` renders the automatic scene itself). A complete scene renders as given.
 ///
 /// Writes width × height × 4 floats (the scene's image size; `tetcast_scene_size` gives it
 /// beforehand): premultiplied linear RGBA before the scene's background, row-major, row 0 at
@@ -102,7 +170,7 @@ pub unsafe extern "C" fn tetcast_render_progressive(
 ) -> c_int {
     guard(|| {
         let mesh = unsafe { mesh_ref(m)? };
-        let scene = unsafe { scene_of(scene_json)? };
+        let scene = unsafe { scene_of(scene_json, Some(mesh))? };
         check_ptr(rgba, "rgba")?;
         let (w, h) = (scene.width(), scene.height());
         // The render's own peak (the caller's buffer is not allocated here).
@@ -145,6 +213,8 @@ pub unsafe extern "C" fn tetcast_render_progressive(
                 .then_some(&refined as &(dyn Fn(&tetcast::render::Refinement) + Sync)),
             ..RenderOptions::default()
         };
+        let mut copy = None;
+        let mesh = with_scene_field(mesh, &scene, &mut copy)?;
         let out = render(mesh, &scene, &opts)?;
         if cancel.load(Ordering::Relaxed) {
             return Err(tetcast::Error::Cancelled.into());
@@ -158,8 +228,10 @@ pub unsafe extern "C" fn tetcast_render_progressive(
 }
 
 /// The image size of a scene (its `"image": {"width", "height"}`), in pixels, to size the
-/// buffer of `tetcast_render`: width × height × 4 floats. The scene is checked as
-/// `tetcast_render` checks it (a scene error here is the same error there).
+/// buffer of `tetcast_render`: width × height × 4 floats. A partial scene without
+/// `"image"` has the automatic scene's 512 × 512 (the size does not depend on the mesh).
+/// The scene is checked as `tetcast_render` checks it, except against a mesh's fields (a
+/// scene error here is the same error there).
 ///
 /// # Safety
 /// `scene_json` must be a NUL-terminated string; `width` and `height` writable.
@@ -172,7 +244,7 @@ pub unsafe extern "C" fn tetcast_scene_size(
     guard(|| {
         check_ptr(width, "width")?;
         check_ptr(height, "height")?;
-        let scene = unsafe { scene_of(scene_json)? };
+        let scene = unsafe { scene_of(scene_json, None)? };
         unsafe {
             *width = scene.width();
             *height = scene.height();
@@ -181,9 +253,34 @@ pub unsafe extern "C" fn tetcast_scene_size(
     })
 }
 
+/// The background of a scene (its `"background"`; for a partial scene without one, the
+/// automatic scene's, ParaView's blue-grey), as straight linear RGBA in [0, 1] written to
+/// `rgba[0..4]` (alpha 1 when the scene gives RGB): what to pass to `tetcast_write_png` to
+/// composite an image over the scene's background. The scene is checked as by
+/// `tetcast_scene_size`.
+///
+/// # Safety
+/// `scene_json` must be a NUL-terminated string; `rgba` must point to 4 writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_scene_background(
+    scene_json: *const c_char,
+    rgba: *mut f32,
+) -> c_int {
+    guard(|| {
+        check_ptr(rgba, "rgba")?;
+        let scene = unsafe { scene_of(scene_json, None)? };
+        let out = unsafe { std::slice::from_raw_parts_mut(rgba, 4) };
+        for (o, b) in out.iter_mut().zip(scene.background) {
+            *o = b as f32;
+        }
+        Ok(())
+    })
+}
+
 /// Write an image from `tetcast_render` (width × height × 4 premultiplied floats, row 0 at
 /// the top) as an 8-bit RGBA PNG to `path`, composited over `background` (straight RGBA in
-/// [0, 1]; NULL means opaque black), whatever the path's extension. Linear values, no
+/// [0, 1]; NULL means opaque black, as before partial scenes: for the scene's own
+/// background pass what `tetcast_scene_background` gives), whatever the path's extension. Linear values, no
 /// gamma. The file is written whole or not at all (a temporary file renamed into place).
 ///
 /// # Safety

@@ -31,6 +31,7 @@ use tetcast::mesh::raw::{CellKind, Cells, RawField};
 use tetcast::mesh::{Association, Component};
 use tetcast::render::{RenderOptions, RenderOutput};
 use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, View};
+use tetcast::scene::layers::{KeyPath, SceneEdit};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh};
 
@@ -103,6 +104,84 @@ fn assoc_of(s: &str) -> PyResult<Association> {
     }
 }
 
+/// One layer given by the Python side over the scene: `(key, JSON value, what)`; an empty
+/// key merges the value (a JSON object) over the scene, else the key path (`camera.eye`,
+/// `transfer_function.range`) is set to the value. `what` names it in messages (`clim`).
+type EditRow = (String, String, String);
+
+/// The Python side's layers as the library's edits (at most
+/// [`tetcast::scene::layers::MAX_EDITS`], checked by `resolve`).
+fn edits_of(rows: &[EditRow]) -> Result<Vec<SceneEdit>, Error> {
+    if rows.len() > tetcast::scene::layers::MAX_EDITS {
+        return Err(Error::Unsupported(format!(
+            "{} scene keywords: at most {}",
+            rows.len(),
+            tetcast::scene::layers::MAX_EDITS
+        )));
+    }
+    rows.iter()
+        .map(|(key, json, what)| {
+            let value = json_of(json, Some(what))?;
+            if key.is_empty() {
+                return Ok(SceneEdit::Merge(value));
+            }
+            let key = KeyPath::parse(key).map_err(|m| Error::Unsupported(format!("{what}: {m}")))?;
+            Ok(SceneEdit::Set {
+                key,
+                value,
+                what: what.clone(),
+            })
+        })
+        .collect()
+}
+
+/// JSON text of a scene (`what`: `None`) or of one layer, its syntax errors placed by
+/// line and column as [`tetcast::scene::layers::resolve_text`] places them.
+fn json_of(text: &str, what: Option<&str>) -> Result<serde_json::Value, Error> {
+    serde_json::from_str(text).map_err(|e| Error::Scene {
+        path: None,
+        location: tetcast::Location::Element(format!(
+            "{}line {}, column {}",
+            what.map(|w| format!("{w}, ")).unwrap_or_default(),
+            e.line(),
+            e.column()
+        )),
+        message: tetcast::text::one_line(&e.to_string()),
+    })
+}
+
+/// The field the last of `edits` naming one names (a string; `None` when none does).
+fn named_field(edits: &[SceneEdit]) -> Option<&str> {
+    edits.iter().rev().find_map(|e| match e {
+        SceneEdit::Merge(v) => v.get("field").and_then(serde_json::Value::as_str),
+        SceneEdit::Set { key, value, .. } if key.to_string() == "field" => value.as_str(),
+        SceneEdit::Set { .. } => None,
+    })
+}
+
+/// The automatic scene's choices the Python side gives: the image size (pixels) and the
+/// view of the automatic camera.
+fn auto_options(size: Option<(u32, u32)>, view: Option<&str>) -> PyResult<AutoOptions> {
+    let view = match view {
+        Some(v) => View::parse(v).map_err(value_err)?,
+        None => View::default(),
+    };
+    if let Some((w, h)) = size {
+        let max = tetcast::camera::MAX_IMAGE_SIDE;
+        if w == 0 || h == 0 || w > max || h > max {
+            return Err(value_err(format!(
+                "size {w}x{h}: give 1 to {max} pixels per side"
+            )));
+        }
+    }
+    Ok(AutoOptions {
+        field: None,
+        size,
+        view,
+        colormap: None,
+    })
+}
+
 /// One field for Python: `(name, "point" or "cell", components, range of the finite values
 /// or of their magnitude)`; the Python side makes a dict of it.
 type FieldRow = (String, String, usize, Option<(f64, f64)>);
@@ -139,18 +218,48 @@ impl NativeMesh {
         DataSummary::of_mesh(&self.mesh)
     }
 
-    /// The scene of `json` (the default scene when `None`).
-    fn scene(&self, json: Option<&str>) -> Result<Scene, Error> {
-        match json {
-            Some(j) => Scene::from_json_str(j),
-            None => {
-                let j = tetcast::scene::auto::default_scene_json(
-                    &self.summary(),
-                    &AutoOptions::default(),
-                )?;
-                Scene::from_json_str(&j)
+    /// The complete scene JSON of `json` (a partial scene, or `None`), with `edits` over
+    /// it and the automatic scene of the mesh (made with `opts`) under it
+    /// ([`tetcast::scene::layers::resolve`]); not yet validated. A field the layers name
+    /// that the mesh lacks is the mesh's error (as a render of a complete scene gives it).
+    fn resolved(
+        &self,
+        json: Option<&str>,
+        edits: &[EditRow],
+        opts: &AutoOptions,
+    ) -> Result<serde_json::Value, Error> {
+        let mut all = Vec::with_capacity(edits.len() + 1);
+        if let Some(j) = json {
+            all.push(SceneEdit::Merge(json_of(j, None)?));
+        }
+        all.extend(edits_of(edits)?);
+        let named = named_field(&all);
+        if let Some(name) = named {
+            if !name.is_empty() && name != CONSTANT_FIELD {
+                self.mesh.field(name)?;
             }
         }
+        tetcast::scene::layers::resolve(&self.summary(), opts, &all).map_err(|e| match e {
+            // The field the scene names could not be chosen: the scene's error at "field".
+            Error::Field(m) if named.is_some() => Error::scene("field", m),
+            other => other,
+        })
+    }
+
+    /// The scene of `json` (a partial scene over the mesh's automatic scene; the default
+    /// scene when `None` and no edits), with `edits` over it.
+    fn scene(
+        &self,
+        json: Option<&str>,
+        edits: &[EditRow],
+        opts: &AutoOptions,
+    ) -> Result<Scene, Error> {
+        if json.is_none() && edits.is_empty() {
+            let j = tetcast::scene::auto::default_scene_json(&self.summary(), opts)?;
+            return Scene::from_json_str(&j);
+        }
+        let v = self.resolved(json, edits, opts)?;
+        tetcast::scene::file::from_value_in(v, None)
     }
 
     /// Render `scene` with the GIL released; Ctrl-C (a pending `KeyboardInterrupt`, or any
@@ -554,32 +663,58 @@ impl NativeMesh {
         view: Option<&str>,
         colormap: Option<&str>,
     ) -> PyResult<String> {
-        let view = match view {
-            Some(v) => View::parse(v).map_err(value_err)?,
-            None => View::default(),
-        };
-        if let Some((w, h)) = size {
-            let max = tetcast::camera::MAX_IMAGE_SIDE;
-            if w == 0 || h == 0 || w > max || h > max {
-                return Err(value_err(format!(
-                    "size {w}x{h}: give 1 to {max} pixels per side"
-                )));
-            }
-        }
         let opts = AutoOptions {
             field,
-            size,
-            view,
             colormap: colormap.map(ColormapChoice::parse),
+            ..auto_options(size, view)?
         };
         guarded(|| tetcast::scene::auto::default_scene_json(&self.summary(), &opts))
+    }
+
+    /// The complete scene (JSON text) of a partial scene `scene_json` with the layers
+    /// `edits` over it and the mesh's automatic scene (of `size`, `view`) under it,
+    /// validated as a render validates it.
+    #[pyo3(signature = (scene_json=None, edits=Vec::new(), size=None, view=None))]
+    fn resolve_scene(
+        &self,
+        scene_json: Option<&str>,
+        edits: Vec<EditRow>,
+        size: Option<(u32, u32)>,
+        view: Option<&str>,
+    ) -> PyResult<String> {
+        let opts = auto_options(size, view)?;
+        guarded(|| {
+            let v = self.resolved(scene_json, &edits, &opts)?;
+            tetcast::scene::file::from_value_in(v.clone(), None)?;
+            serde_json::to_string_pretty(&v)
+                .map_err(|e| Error::Unsupported(format!("the scene as JSON: {e}")))
+        })
+    }
+
+    /// The field the input declared as its active scalars (the default field), if any.
+    fn active_scalars(&self) -> Option<String> {
+        self.mesh.active_scalars().map(str::to_string)
+    }
+
+    /// Make `name` the active scalars (the field the automatic scene renders), or clear it
+    /// with `None`; a name that is no field of the mesh is an error listing the fields.
+    #[pyo3(signature = (name))]
+    fn set_active_scalars(&mut self, name: Option<&str>) -> PyResult<()> {
+        if let Some(n) = name {
+            self.mesh.field(n).map_err(py_err)?;
+        }
+        self.mesh.set_active_scalars(name.map(str::to_string));
+        Ok(())
     }
 
     /// Render: a dict with `rgba` (flat float32, H×W×4), `values` and `depth` (flat
     /// float32, H×W) when asked for, `height`, `width`, `background`, `seconds`, `rays`
     /// (traced) and `pixels`. `progress(image, round, last)` is called after each
     /// refinement round (see `render_scene`).
-    #[pyo3(signature = (scene_json=None, values=false, depth=false, progress=None, depth_in=None))]
+    /// `scene_json` is a partial scene over the mesh's automatic scene (of `size`, `view`),
+    /// `edits` layers over it (see `resolve_scene`).
+    #[pyo3(signature = (scene_json=None, values=false, depth=false, progress=None, depth_in=None, edits=Vec::new(), size=None, view=None))]
+    #[allow(clippy::too_many_arguments)]
     fn render<'py>(
         &self,
         py: Python<'py>,
@@ -588,8 +723,12 @@ impl NativeMesh {
         depth: bool,
         progress: Option<&Bound<'py, PyAny>>,
         depth_in: Option<PyReadonlyArray1<'py, f32>>,
+        edits: Vec<EditRow>,
+        size: Option<(u32, u32)>,
+        view: Option<&str>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let scene = guarded(|| self.scene(scene_json))?;
+        let opts = auto_options(size, view)?;
+        let scene = guarded(|| self.scene(scene_json, &edits, &opts))?;
         if values && scene.mode == tetcast::scene::Mode::Dvr {
             return Err(value_err(
                 "scene at mode: the \"values\" output needs mode mip, average, xray or iso (for DVR use \"depth\")",
@@ -610,11 +749,19 @@ impl NativeMesh {
         render_dict(py, out, &scene, values, depth)
     }
 
-    /// PNG bytes of a render of the scene (default scene when `None`), composited over the
-    /// scene's background.
-    #[pyo3(signature = (scene_json=None))]
-    fn png<'py>(&self, py: Python<'py>, scene_json: Option<&str>) -> PyResult<Bound<'py, PyBytes>> {
-        let scene = guarded(|| self.scene(scene_json))?;
+    /// PNG bytes of a render of the scene (a partial scene with `edits` over it, as
+    /// `render`; the default scene when `None`), composited over the scene's background.
+    #[pyo3(signature = (scene_json=None, edits=Vec::new(), size=None, view=None))]
+    fn png<'py>(
+        &self,
+        py: Python<'py>,
+        scene_json: Option<&str>,
+        edits: Vec<EditRow>,
+        size: Option<(u32, u32)>,
+        view: Option<&str>,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        let opts = auto_options(size, view)?;
+        let scene = guarded(|| self.scene(scene_json, &edits, &opts))?;
         let out = self.render_scene(py, &scene, false, None, None)?;
         let bytes = guarded(|| {
             out.image
@@ -933,5 +1080,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_distributed, m)?)?;
     m.add("MAX_IMAGE_SIDE", tetcast::camera::MAX_IMAGE_SIDE)?;
     m.add("CONSTANT_FIELD", CONSTANT_FIELD)?;
+    m.add(
+        "DEFAULT_BACKGROUND",
+        tetcast::scene::auto::DEFAULT_BACKGROUND.to_vec(),
+    )?;
     Ok(())
 }

@@ -3,8 +3,10 @@
 A thin layer over the Rust library (``tetcast._native``): build a :class:`Mesh` from
 NumPy arrays (or read one with :func:`read`, or convert a PyVista grid with
 :func:`from_pyvista`), give it fields in your own point and cell order, and render it
-with a scene (a dict or JSON text in the format of tetcast's scene files; the default
-scene when none is given). Images are ``(H, W, 4)`` float32 arrays of premultiplied
+with a scene (a dict or JSON text in the format of tetcast's scene files, complete or
+partial: the keys it leaves out come from the mesh's automatic scene) and keywords in the
+manner of PyVista's ``add_volume`` (:func:`render`: ``scalars``, ``cmap``, ``clim``,
+``opacity``, ...), each one scene key over the scene. Images are ``(H, W, 4)`` float32 arrays of premultiplied
 linear RGBA, row 0 at the top; :func:`to_png` composites one over a background and
 writes it.
 
@@ -24,6 +26,7 @@ from . import _native
 
 __all__ = [
     "Mesh",
+    "render",
     "read",
     "from_pyvista",
     "to_png",
@@ -41,6 +44,15 @@ MAX_IMAGE_SIDE: int = _native.MAX_IMAGE_SIDE
 CONSTANT_FIELD: str = _native.CONSTANT_FIELD
 
 _OUTPUTS = ("rgba", "values", "depth")
+_MODES = ("dvr", "mip", "average", "xray", "iso")
+#: Background names (as the command line's --background names them).
+_BACKGROUNDS = {
+    "white": (1.0, 1.0, 1.0),
+    "black": (0.0, 0.0, 0.0),
+    "grey": (0.5, 0.5, 0.5),
+    "gray": (0.5, 0.5, 0.5),
+    "paraview": tuple(_native.DEFAULT_BACKGROUND),
+}
 _U32_MAX = 2**32 - 1
 
 
@@ -115,6 +127,199 @@ def _scene_json(scene: Union[None, str, Mapping[str, Any]]) -> Optional[str]:
     if isinstance(scene, Mapping):
         return _json.dumps(scene)
     raise TypeError(f"scene: expected a dict, JSON text or None, got {type(scene).__name__}")
+
+
+class _SizeError(ValueError, TypeError):
+    """A bad image size: a ``ValueError`` (and, as before, a ``TypeError``)."""
+
+
+def _short(v: Any) -> str:
+    """``repr(v)`` on one line, at most 60 characters."""
+    r = " ".join(repr(v).split())
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _number(v: Any, what: str) -> float:
+    """``v`` as a finite float (not a bool), else a ValueError naming ``what``."""
+    if isinstance(v, (bool, _np.bool_)) or not isinstance(v, (int, float, _np.integer, _np.floating)):
+        raise ValueError(f"{what}: expected a number, got {_short(v)}")
+    x = float(v)
+    if not _np.isfinite(x):
+        raise ValueError(f"{what}: expected a finite number, got {_short(v)}")
+    return x
+
+
+def _numbers(v: Any, n: Optional[int], what: str, expected: str) -> List[float]:
+    """``v`` as a list of finite floats (``n`` of them when given)."""
+    if isinstance(v, (str, bytes, Mapping)) or not hasattr(v, "__len__"):
+        raise ValueError(f"{what}: expected {expected}, got {_short(v)}")
+    vals = list(v)
+    if n is not None and len(vals) != n:
+        raise ValueError(f"{what}: expected {expected}, got {_short(v)}")
+    return [_number(x, what) for x in vals]
+
+
+def _unit(x: float, what: str) -> float:
+    if not 0.0 <= x <= 1.0:
+        raise ValueError(f"{what}: {x:g} is not in [0, 1]")
+    return x
+
+
+def _set(key: str, value: Any, what: str) -> Tuple[str, str, str]:
+    """One layer: set scene key ``key`` (a key path) to ``value``."""
+    return (key, _json.dumps(value, allow_nan=False), what)
+
+
+def _merge(value: Mapping[str, Any], what: str) -> Tuple[str, str, str]:
+    """One layer: merge the partial scene ``value`` over the scene."""
+    try:
+        text = _json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{what}: not JSON: {' '.join(str(e).split())}") from None
+    return ("", text, what)
+
+
+def _camera_edit(camera: Any) -> Tuple[str, str, str]:
+    """``camera``: a dict of scene camera keys, or a PyVista camera position
+    (position, focal_point, view_up)."""
+    if isinstance(camera, Mapping):
+        return _merge({"camera": dict(camera)}, "camera")
+    triple = camera
+    if all(hasattr(camera, a) for a in ("position", "focal_point", "viewup")):
+        triple = (camera.position, camera.focal_point, camera.viewup)
+    want = "a dict of camera keys or (position, focal_point, view_up), each 3 numbers"
+    if isinstance(triple, str):
+        raise ValueError(f"camera: expected {want} (a named view is view='iso', '+x', ...), got {_short(camera)}")
+    if isinstance(triple, bytes) or not hasattr(triple, "__len__") or len(triple) != 3:
+        raise ValueError(f"camera: expected {want}, got {_short(camera)}")
+    eye, target, up = (_numbers(x, 3, "camera", want) for x in triple)
+    return _merge({"camera": {"eye": eye, "target": target, "up": up}}, "camera")
+
+
+def _background_value(bg: Any) -> List[float]:
+    """A background colour: a name, #RRGGBB, or 3 or 4 values in [0, 1]."""
+    if isinstance(bg, str):
+        t = bg.strip()
+        if t.lower() in _BACKGROUNDS:
+            return list(_BACKGROUNDS[t.lower()])
+        h = t[1:] if t.startswith("#") else None
+        if h is not None and len(h) == 6 and all(c in "0123456789abcdefABCDEF" for c in h):
+            return [int(h[i : i + 2], 16) / 255.0 for i in (0, 2, 4)]
+        raise ValueError(
+            f"background: {_short(bg)}: give (r, g, b) or (r, g, b, a) from 0 to 1, #RRGGBB, "
+            "or white, black, grey, paraview"
+        )
+    v = _numbers(bg, None, "background", "(r, g, b) or (r, g, b, a) from 0 to 1, #RRGGBB or a name")
+    if len(v) not in (3, 4):
+        raise ValueError(f"background: expected 3 or 4 values from 0 to 1, got {len(v)}")
+    return [_unit(x, "background") for x in v]
+
+
+def _keyword_layers(
+    scalars: Any = None,
+    cmap: Any = None,
+    clim: Any = None,
+    opacity: Any = None,
+    mode: Any = None,
+    camera: Any = None,
+    size: Any = None,
+    background: Any = None,
+    isovalue: Any = None,
+    shading: Any = None,
+    unit_distance: Any = None,
+) -> Tuple[List[Tuple[str, str, str]], Optional[Tuple[int, int]]]:
+    """The layers of the keywords (in the order of the command line's flags) and the image
+    size for the automatic scene."""
+    e: List[Tuple[str, str, str]] = []
+    if mode is not None:
+        m = mode.strip().lower() if isinstance(mode, str) else None
+        if m not in _MODES:
+            raise ValueError(f"mode: {_short(mode)}: expected one of {', '.join(_MODES)}")
+        e.append(_set("mode", m, "mode"))
+    if isovalue is not None:
+        if isinstance(isovalue, (list, tuple, _np.ndarray)):
+            vals = _numbers(isovalue, None, "isovalue", "a number or a list of numbers")
+            if not vals:
+                raise ValueError("isovalue: the list is empty; give at least one value")
+        else:
+            vals = [_number(isovalue, "isovalue")]
+        e.append(_set("isosurfaces", [{"value": v} for v in vals], "isovalue"))
+        e.append(_set("isovalue", None, "isovalue"))
+    if clim is not None:
+        lo, hi = _numbers(clim, 2, "clim", "(low, high), two numbers")
+        if lo > hi:
+            raise ValueError(f"clim: the low end {lo:g} is above the high end {hi:g}")
+        e.append(_set("transfer_function.range", [lo, hi], "clim"))
+    if opacity is not None:
+        if isinstance(opacity, str):
+            if not opacity.strip():
+                raise ValueError("opacity: give a preset name (linear, sigmoid, ...) or (a0, a1)")
+            e.append(_set("transfer_function.opacity", opacity.strip(), "opacity"))
+        else:
+            want = "a preset name (linear, sigmoid, ...), one opacity or (a0, a1) from 0 to 1"
+            if isinstance(opacity, (list, tuple, _np.ndarray)):
+                ramp = _numbers(opacity, 2, "opacity", want)
+            else:
+                a = _number(opacity, "opacity")
+                ramp = [a, a]
+            e.append(_set("transfer_function.opacity_ramp", [_unit(a, "opacity") for a in ramp], "opacity"))
+    if background is not None:
+        e.append(_set("background", _background_value(background), "background"))
+    if unit_distance is not None:
+        d = _number(unit_distance, "unit_distance")
+        if d <= 0:
+            raise ValueError(f"unit_distance: {d:g}: give a distance above 0")
+        e.append(_set("transfer_function.unit_distance", d, "unit_distance"))
+    if shading is not None:
+        if shading is True:
+            e.append(_merge({"shading": {}}, "shading"))
+        elif shading is False:
+            e.append(_set("shading", None, "shading"))
+        elif isinstance(shading, Mapping):
+            e.append(_merge({"shading": dict(shading)}, "shading"))
+        else:
+            raise ValueError(f"shading: expected True, False or a dict of shading keys, got {_short(shading)}")
+    if camera is not None:
+        e.append(_camera_edit(camera))
+    if cmap is not None:
+        if not isinstance(cmap, str) or not cmap.strip():
+            raise ValueError(
+                f"cmap: expected a colour map name (see tetcast.colormaps()) or a ParaView .json file, got {_short(cmap)}"
+            )
+        key = "file" if cmap.lower().endswith(".json") else "preset"
+        e.append(_set(f"transfer_function.{key}", cmap, "cmap"))
+    if scalars is not None:
+        if not isinstance(scalars, str):
+            raise ValueError(f"scalars: expected a field name (str), got {_short(scalars)}")
+        e.append(_set("field", scalars, "scalars"))
+    wh = None
+    if size is not None:
+        wh = _checked_size(size)
+        e.append(_set("image.width", wh[0], "size"))
+        e.append(_set("image.height", wh[1], "size"))
+    return e, wh
+
+
+def _checked_size(size: Any) -> Tuple[int, int]:
+    """:func:`_image_size` within 1 to MAX_IMAGE_SIDE pixels per side."""
+    w, h = _image_size(size)
+    if min(w, h) < 1 or max(w, h) > MAX_IMAGE_SIDE:
+        raise _SizeError(f"size {w}x{h}: give 1 to {MAX_IMAGE_SIDE} pixels per side")
+    return (w, h)
+
+
+def _view(view: Any) -> Optional[str]:
+    if view is not None and not isinstance(view, str):
+        raise ValueError(f"view: expected iso, +x, -x, +y, -y, +z or -z, got {_short(view)}")
+    return view
+
+
+def _outputs(outputs: Optional[Iterable[str]]) -> Tuple[str, ...]:
+    want = ("rgba",) if outputs is None else ((outputs,) if isinstance(outputs, str) else tuple(outputs))
+    for o in want:
+        if o not in _OUTPUTS:
+            raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
+    return want
 
 
 class Mesh:
@@ -246,14 +451,38 @@ class Mesh:
         view framing the bounds (``view``: "iso", "+x", "-x", "+y", "-y", "+z", "-z"), the
         first point field (or ``field``), a colour map over its range (``colormap``: a
         preset name, see :func:`colormaps`, or a ParaView .json file) with an opacity
-        ramp, ``size`` = (width, height) or one int for a square image, default 512 x 512."""
+        ramp, ``size`` = (width, height) or one int for a square image, default 512 x 512
+        (anything else, or a side outside 1 to :data:`MAX_IMAGE_SIDE`, is a ``ValueError``).
+        The field is the mesh's active scalars (:attr:`active_scalars`) when it has one."""
         if size is not None:
-            size = _image_size(size)
-            if min(size) < 1 or max(size) > MAX_IMAGE_SIDE:
-                raise ValueError(
-                    f"size {size[0]}x{size[1]}: give 1 to {MAX_IMAGE_SIDE} pixels per side"
-                )
+            size = _checked_size(size)
         return _json.loads(self._m.default_scene(field, size, view, colormap))
+
+    def scene(
+        self,
+        scene: Union[None, str, Mapping[str, Any]] = None,
+        *,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Any = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Any = None,
+        isovalue: Any = None,
+        shading: Any = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
+    ) -> Dict[str, Any]:
+        """The complete scene :meth:`render` renders for these arguments, as a dict: the
+        mesh's automatic scene (of ``size`` and ``view``), the partial scene ``scene`` over
+        it, then each keyword's scene key (see :func:`render`). Validated as a render
+        validates it (``ValueError``)."""
+        edits, wh = _keyword_layers(
+            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance
+        )
+        return _json.loads(self._m.resolve_scene(_scene_json(scene), edits, wh, _view(view)))
 
     def render(
         self,
@@ -261,11 +490,29 @@ class Mesh:
         outputs: Optional[Iterable[str]] = None,
         progress: Optional[Callable[[_np.ndarray, int, bool], Any]] = None,
         depth_in: Any = None,
+        *,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Any = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Any = None,
+        isovalue: Any = None,
+        shading: Any = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
     ) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
         """Render the mesh.
 
-        ``scene``: a dict or JSON text in the scene-file format, or None for
-        :meth:`default_scene`. Returns the ``(H, W, 4)`` float32 image (premultiplied
+        ``scene``: a dict or JSON text in the scene-file format, complete or partial (the
+        keys it leaves out come from the mesh's automatic scene, :meth:`default_scene`, as
+        for ``tetcast render --scene``), or None for :meth:`default_scene`. The keywords
+        ``scalars``, ``cmap``, ``clim``, ``opacity``, ``mode``, ``camera``, ``size``,
+        ``background``, ``isovalue``, ``shading``, ``unit_distance`` and ``view`` set one
+        scene key each over ``scene`` (see :func:`render`; :meth:`scene` gives the complete
+        scene). Returns the ``(H, W, 4)`` float32 image (premultiplied
         linear RGBA before the scene's background, row 0 at the top). With ``outputs``,
         a sequence of "rgba", "values" (the mode's quantity for mip, average, xray and
         iso: ``(H, W)`` float32, NaN where the ray misses) and "depth" (``(H, W)`` float32
@@ -290,12 +537,11 @@ class Mesh:
         The GIL is released while rendering; Ctrl-C stops the render and raises
         ``KeyboardInterrupt``.
         """
-        want = ("rgba",) if outputs is None else tuple(outputs)
-        if isinstance(outputs, str):
-            want = (outputs,)
-        for o in want:
-            if o not in _OUTPUTS:
-                raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
+        want = _outputs(outputs)
+        edits, wh = _keyword_layers(
+            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance
+        )
+        view = _view(view)
         if progress is not None and not callable(progress):
             raise TypeError("progress: expected a callable progress(image, round, last)")
         d = None
@@ -304,7 +550,9 @@ class Mesh:
             if d.ndim != 2:
                 raise ValueError(f"depth_in: expected an (H, W) array, got shape {d.shape}")
             d = _np.ascontiguousarray(d).reshape(-1)
-        r = self._m.render(_scene_json(scene), "values" in want, "depth" in want, progress, d)
+        r = self._m.render(
+            _scene_json(scene), "values" in want, "depth" in want, progress, d, edits, wh, view
+        )
         if outputs is None:
             return r["rgba"]
         return {o: r[o] for o in want}
@@ -313,10 +561,31 @@ class Mesh:
         """PNG bytes of the default scene, over its background (Jupyter's display hook)."""
         return self._m.png(None)
 
-    def png(self, scene: Union[None, str, Mapping[str, Any]] = None) -> bytes:
-        """PNG bytes of a render of ``scene`` (default scene when None), composited over
-        the scene's background."""
-        return self._m.png(_scene_json(scene))
+    def png(self, scene: Union[None, str, Mapping[str, Any]] = None, **keywords: Any) -> bytes:
+        """PNG bytes of a render of ``scene`` (a complete or partial scene; the default
+        scene when None) with the scene keywords of :meth:`render` (``cmap=``, ``clim=``,
+        ...), composited over the scene's background."""
+        view = _view(keywords.pop("view", None))
+        unknown = sorted(set(keywords) - set(_KEYWORDS))
+        if unknown:
+            raise TypeError(f"png: unknown keyword {unknown[0]!r}")
+        edits, wh = _keyword_layers(**keywords)
+        return self._m.png(_scene_json(scene), edits, wh, view)
+
+    @property
+    def active_scalars(self) -> Optional[str]:
+        """The field marked active (the file's ``Scalars=``, PyVista's active scalars, or
+        :meth:`set_active_scalars`): the field the automatic scene renders; None when none
+        is."""
+        return self._m.active_scalars()
+
+    def set_active_scalars(self, name: Optional[str]) -> None:
+        """Mark field ``name`` active, so that the automatic scene (and a scene without
+        ``"field"``) renders it; None clears the mark. A name that is no field of the mesh
+        is a ``ValueError`` listing the fields."""
+        if name is not None and not isinstance(name, str):
+            raise ValueError(f"active scalars: expected a field name (str) or None, got {_short(name)}")
+        self._m.set_active_scalars(name)
 
     def __repr__(self) -> str:
         names = ", ".join(f["name"] for f in self.fields) or "no fields"
@@ -335,15 +604,119 @@ def _image_size(size: Any) -> Tuple[int, int]:
         except TypeError:
             parts = None
     if parts is None or len(parts) != 2:
-        raise TypeError(
-            f"size: expected [width, height] or one int for a square image, got {size!r}"
+        raise _SizeError(
+            f"size: expected [width, height] or one int for a square image, got {_short(size)}"
         )
-    try:
-        return (int(parts[0]), int(parts[1]))
-    except (TypeError, ValueError):
-        raise TypeError(
-            f"size: expected [width, height] as two ints, got {size!r}"
-        ) from None
+    def whole(p: Any) -> bool:
+        if isinstance(p, (bool, _np.bool_)):
+            return False
+        if isinstance(p, (int, _np.integer)):
+            return True
+        return isinstance(p, (float, _np.floating)) and float(p).is_integer()
+
+    if not all(whole(p) for p in parts):
+        raise _SizeError(f"size: expected [width, height] as two ints, got {_short(size)}")
+    return (int(parts[0]), int(parts[1]))
+
+
+#: The scene keywords of :func:`render` (besides ``view``).
+_KEYWORDS = (
+    "scalars",
+    "cmap",
+    "clim",
+    "opacity",
+    "mode",
+    "camera",
+    "size",
+    "background",
+    "isovalue",
+    "shading",
+    "unit_distance",
+)
+
+
+def render(
+    mesh: Any,
+    scalars: Optional[str] = None,
+    cmap: Optional[str] = None,
+    clim: Optional[Sequence[float]] = None,
+    opacity: Any = None,
+    mode: Optional[str] = None,
+    camera: Any = None,
+    size: Union[None, int, Tuple[int, int]] = None,
+    background: Any = None,
+    isovalue: Any = None,
+    shading: Any = None,
+    scene: Union[None, str, Mapping[str, Any]] = None,
+    *,
+    unit_distance: Optional[float] = None,
+    view: Optional[str] = None,
+    outputs: Optional[Iterable[str]] = None,
+    progress: Optional[Callable[[_np.ndarray, int, bool], Any]] = None,
+    depth_in: Any = None,
+) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
+    """Render ``mesh`` (a :class:`Mesh`, a PyVista grid, or a mesh file's path) with
+    keywords in the manner of PyVista's ``add_volume``; returns what :meth:`Mesh.render`
+    returns (the ``(H, W, 4)`` float32 premultiplied image, or a dict with ``outputs``).
+
+    The scene is the mesh's automatic scene (:meth:`Mesh.default_scene`), then ``scene``
+    (a partial or complete scene, dict or JSON text) over it, then each keyword's key over
+    that, as the command line's flags set them:
+
+    - ``scalars``: the field's name (``"field"``; default the active scalars, else the
+      first varying point field);
+    - ``cmap``: a colour map preset (:func:`colormaps`; ``"transfer_function.preset"``) or
+      a ParaView ``.json`` file (``"transfer_function.file"``);
+    - ``clim``: ``(low, high)`` data values the colour map spans
+      (``"transfer_function.range"``; default the field's range);
+    - ``opacity``: a preset name (``"linear"``, ``"sigmoid"``, ...;
+      ``"transfer_function.opacity"``), or ``(a0, a1)`` from the low end to the high, or
+      one opacity for all values (``"transfer_function.opacity_ramp"``), 0 to 1;
+    - ``mode``: ``"dvr"``, ``"mip"``, ``"average"``, ``"xray"`` or ``"iso"`` (``"mode"``);
+    - ``camera``: a dict of camera keys merged over the camera (``eye``, ``target``,
+      ``up``, ``fov_y_deg``, ...), or PyVista's ``camera_position`` ``(position,
+      focal_point, view_up)`` (``"camera.eye"``, ``.target``, ``.up``), world units;
+    - ``size``: ``(width, height)`` pixels, or one int for a square image
+      (``"image.width"``, ``"image.height"``; the automatic camera frames that size);
+    - ``background``: ``(r, g, b[, a])`` from 0 to 1, ``"#RRGGBB"``, or ``"white"``,
+      ``"black"``, ``"grey"``, ``"paraview"`` (``"background"``);
+    - ``isovalue``: a value or a list (``"isosurfaces"``, replacing the scene's list;
+      opaque surfaces in mode ``"iso"``, surfaces in the volume in ``"dvr"``);
+    - ``shading``: True (gradient shading with a headlight: ``"shading": {}`` merged),
+      False (none) or a dict of shading keys;
+    - ``unit_distance``: the distance over which an opacity holds, world units
+      (``"transfer_function.unit_distance"``);
+    - ``view``: the automatic camera's direction (``"iso"``, ``"+x"``, ... ``"-z"``).
+
+    A bad keyword value is a ``ValueError`` with one line naming the keyword; ``outputs``,
+    ``progress`` and ``depth_in`` are :meth:`Mesh.render`'s."""
+    if not isinstance(mesh, Mesh):
+        if isinstance(mesh, (str, _os.PathLike)):
+            mesh = read(mesh)
+        elif type(mesh).__module__.split(".")[0] in ("pyvista", "vtkmodules", "vtk"):
+            mesh = from_pyvista(mesh)
+        else:
+            raise TypeError(
+                f"mesh: expected a tetcast.Mesh, a PyVista grid or a file path, got {type(mesh).__name__}"
+            )
+    return mesh.render(
+        scene,
+        outputs,
+        progress,
+        depth_in,
+        scalars=scalars,
+        cmap=cmap,
+        clim=clim,
+        opacity=opacity,
+        mode=mode,
+        camera=camera,
+        size=size,
+        background=background,
+        isovalue=isovalue,
+        shading=shading,
+        unit_distance=unit_distance,
+        view=view,
+    )
 
 
 def read(path: Union[str, "_os.PathLike[str]"], time_step: Optional[int] = None) -> Mesh:
@@ -443,7 +816,8 @@ def from_pyvista(grid: Any) -> Mesh:
     Every linear, quadratic and higher-order volume cell VTK knows is split into tets as
     :func:`read` splits them; points, lines and surface cells are skipped (counted in
     ``report["skipped"]``); polyhedra are refused. Arrays that are not numeric, one tuple
-    per point/cell, are left out."""
+    per point/cell, are left out. The grid's active scalars (``grid.active_scalars_name``)
+    becomes the mesh's :attr:`Mesh.active_scalars`: the field rendered by default."""
     try:
         import pyvista as pv  # type: ignore
     except ImportError as e:  # pragma: no cover
@@ -467,6 +841,11 @@ def from_pyvista(grid: Any) -> Mesh:
     pf = _pv_arrays(grid.point_data, n_points, "point")
     cf = _pv_arrays(grid.cell_data, types.shape[0], "cell")
     native = _native.NativeMesh.from_cells(points.reshape(-1), types, offsets, conn, pf, cf)
+    # PyVista's active scalars (point data first, as PyVista looks them up) become the
+    # mesh's: the field the automatic scene renders. An array left out above is skipped.
+    active = getattr(grid, "active_scalars_name", None)
+    if isinstance(active, str) and any(f[0] == active for f in pf + cf):
+        native.set_active_scalars(active)
     return Mesh._wrap(native)
 
 
@@ -559,10 +938,7 @@ def render_distributed(
     """
     if scene is None:
         raise ValueError("scene: a distributed render needs a scene (the default one depends on the whole mesh)")
-    want = ("rgba",) if outputs is None else ((outputs,) if isinstance(outputs, str) else tuple(outputs))
-    for o in want:
-        if o not in _OUTPUTS:
-            raise ValueError(f"outputs: unknown output {o!r}; expected rgba, values or depth")
+    want = _outputs(outputs)
     if hasattr(comm, "Get_rank") and hasattr(comm, "Allreduce"):
         comm = _Mpi4pyComm(comm)
     native = None if mesh is None else mesh._m

@@ -53,7 +53,10 @@ impl DataSummary {
     pub fn of_mesh(mesh: &crate::mesh::Mesh) -> DataSummary {
         DataSummary {
             bounds: mesh.bounds(),
-            active: None,
+            active: mesh
+                .active_scalars()
+                .filter(|a| mesh.fields().iter().any(|f| f.name == *a))
+                .map(str::to_string),
             fields: mesh
                 .fields()
                 .iter()
