@@ -613,7 +613,8 @@ fn bad_scenes_and_fields_are_one_line_errors() {
     unsafe {
         for (json, part) in [
             ("{", "scene"),
-            ("{\"image\":{\"width\":40,\"height\":30}}", "scene"),
+            // Not an object (a partial scene is an object; its missing keys are the mesh's).
+            ("[1,2]", "scene"),
             (
                 &*SCENE.replace("\"fov_y_deg\":40", "\"fov_y_deg\":\"x\""),
                 "camera",
@@ -1156,4 +1157,216 @@ fn fifos_and_devices_are_errors_not_hangs() {
     assert_ne!(rc, 0);
     assert_contains(&msg, "does not start like a Gmsh file");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The automatic scene through the ABI: the size asked with a NULL buffer, then the text.
+fn c_default_scene(m: *const tetcast_mesh, w: u32, h: u32, field: Option<&str>) -> String {
+    let f = field.map(c);
+    let fp = f.as_ref().map_or(null(), |f| f.as_ptr());
+    let mut need = 0usize;
+    unsafe {
+        let (rc, msg) = failed(tetcast_default_scene(m, w, h, fp, null_mut(), 0, &mut need));
+        assert_eq!(rc, TETCAST_ERR_TOO_SMALL, "{msg}");
+        assert!(need > 2, "{need}");
+        assert_contains(&msg, &format!("needs {need} bytes"));
+        let mut buf = vec![b'#' as c_char; need];
+        let mut again = 0usize;
+        let rc = tetcast_default_scene(m, w, h, fp, buf.as_mut_ptr(), need, &mut again);
+        assert_eq!(rc, TETCAST_OK, "{}", last());
+        assert_eq!(again, need);
+        CStr::from_ptr(buf.as_ptr()).to_str().unwrap().to_string()
+    }
+}
+
+#[test]
+fn default_scene_is_the_librarys_automatic_scene() {
+    let g = grid(3);
+    let m = new_mesh(&g);
+    let t = field_of(&g, 0.1);
+    assert_eq!(add_point(m, "T", &t), 0, "{}", last());
+    let text = c_default_scene(m, 40, 30, None);
+    // The Rust API's automatic scene of the same mesh, text for text.
+    let pts = g.points.chunks(3).map(|p| [p[0], p[1], p[2]]).collect();
+    let tets = g.tets.chunks(4).map(|t| [t[0], t[1], t[2], t[3]]).collect();
+    let (mut mesh, _) =
+        tetcast::Mesh::from_raw_reordered(tetcast::io::RawMesh::from_tets(pts, tets)).unwrap();
+    mesh.set_input_field("T", Association::Point, 1, &t).unwrap();
+    let opts = tetcast::scene::auto::AutoOptions {
+        size: Some((40, 30)),
+        ..Default::default()
+    };
+    let rust = tetcast::scene::auto::default_scene_json(
+        &tetcast::scene::auto::DataSummary::of_mesh(&mesh),
+        &opts,
+    )
+    .unwrap();
+    assert_eq!(text, rust);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["image"]["width"], 40);
+    assert_eq!(v["image"]["height"], 30);
+    assert_eq!(v["field"], "T");
+    // It renders as given, bit for bit as the Rust API renders it.
+    assert_eq!(bits(&c_render(m, &text)), bits(&rust_render(&g, "T", &t, &text)));
+    // 0 x 0: 512 x 512.
+    let v: serde_json::Value = serde_json::from_str(&c_default_scene(m, 0, 0, None)).unwrap();
+    assert_eq!((v["image"]["width"].clone(), v["image"]["height"].clone()), (512.into(), 512.into()));
+    // A field by name; the mesh's second field.
+    assert_eq!(add_point(m, "U", &field_of(&g, -0.3)), 0, "{}", last());
+    let v: serde_json::Value =
+        serde_json::from_str(&c_default_scene(m, 8, 8, Some("U"))).unwrap();
+    assert_eq!(v["field"], "U");
+    unsafe {
+        let mut buf = vec![0 as c_char; 1 << 16];
+        for (w, h) in [(0, 5), (5, 0), (40000, 4), (4, u32::MAX)] {
+            let (rc, msg) = failed(tetcast_default_scene(
+                m, w, h, null(), buf.as_mut_ptr(), buf.len(), null_mut(),
+            ));
+            assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
+            assert_contains(&msg, &format!("image {w}x{h}"));
+        }
+        let nope = c("nope");
+        let (rc, msg) = failed(tetcast_default_scene(
+            m, 8, 8, nope.as_ptr(), buf.as_mut_ptr(), buf.len(), null_mut(),
+        ));
+        assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
+        assert_contains(&msg, "nope");
+        assert_contains(&msg, "T");
+        assert_eq!(
+            failed(tetcast_default_scene(null(), 8, 8, null(), buf.as_mut_ptr(), buf.len(), null_mut())).0,
+            TETCAST_ERR_NULL
+        );
+        assert_eq!(
+            failed(tetcast_default_scene(m, 8, 8, null(), null_mut(), 10, null_mut())).0,
+            TETCAST_ERR_NULL
+        );
+        // A buffer one byte short: an error, nothing written.
+        let mut need = 0;
+        let _ = tetcast_default_scene(m, 8, 8, null(), null_mut(), 0, &mut need);
+        let mut short = vec![b'#' as c_char; need - 1];
+        let (rc, _) = failed(tetcast_default_scene(
+            m, 8, 8, null(), short.as_mut_ptr(), short.len(), null_mut(),
+        ));
+        assert_eq!(rc, TETCAST_ERR_TOO_SMALL);
+        assert!(short.iter().all(|&b| b == b'#' as c_char));
+        tetcast_mesh_free(m);
+    }
+}
+
+#[test]
+fn bounds_are_the_points_extent() {
+    let mut g = grid(2);
+    // Stretch z to [-1, 3], shift x to [0.5, 2.5]: the bounds, exactly.
+    for p in g.points.chunks_mut(3) {
+        p[0] += 1.5;
+        p[2] = 2.0 * p[2] + 1.0;
+    }
+    let m = new_mesh(&g);
+    let (mut lo, mut hi) = ([f64::NAN; 3], [f64::NAN; 3]);
+    unsafe {
+        assert_eq!(tetcast_mesh_bounds(m, lo.as_mut_ptr(), hi.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(lo, [0.5, -1.0, -1.0]);
+        assert_eq!(hi, [2.5, 1.0, 3.0]);
+        assert_eq!(failed(tetcast_mesh_bounds(m, null_mut(), hi.as_mut_ptr())).0, TETCAST_ERR_NULL);
+        assert_eq!(failed(tetcast_mesh_bounds(m, lo.as_mut_ptr(), null_mut())).0, TETCAST_ERR_NULL);
+        assert_eq!(
+            failed(tetcast_mesh_bounds(null(), lo.as_mut_ptr(), hi.as_mut_ptr())).0,
+            TETCAST_ERR_NULL
+        );
+        tetcast_mesh_free(m);
+    }
+}
+
+/// `over` merged into `base` (RFC 7396, as the library's partial scenes merge).
+fn merged(base: &str, over: &str) -> String {
+    fn merge(a: &mut serde_json::Value, b: &serde_json::Value) {
+        match (a, b) {
+            (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+                for (k, v) in b {
+                    if v.is_null() {
+                        a.remove(k);
+                    } else {
+                        merge(a.entry(k.clone()).or_insert(serde_json::Value::Null), v);
+                    }
+                }
+            }
+            (a, b) => *a = b.clone(),
+        }
+    }
+    let mut a: serde_json::Value = serde_json::from_str(base).unwrap();
+    merge(&mut a, &serde_json::from_str(over).unwrap());
+    a.to_string()
+}
+
+#[test]
+fn partial_scenes_render_over_the_automatic_scene() {
+    let g = grid(4);
+    let m = new_mesh(&g);
+    let t = field_of(&g, 0.2);
+    assert_eq!(add_point(m, "T", &t), 0, "{}", last());
+    let auto = c_default_scene(m, 512, 512, None);
+    // A partial scene is the automatic scene at 512 x 512 (whatever size the partial scene
+    // gives: its camera framed for a square image, as `tetcast render --scene` does) with
+    // the partial scene's keys merged over it.
+    let small = r#"{"image":{"width":40,"height":30}}"#;
+    for over in [
+        small,
+        r#"{"image":{"width":40,"height":30},"transfer_function":{"range":[0.1,0.6]}}"#,
+        r#"{"image":{"width":24,"height":20},"mode":"mip","background":[1,1,1]}"#,
+        r#"{"image":{"width":24,"height":20},"camera":{"eye":[3,1,2]}}"#,
+    ] {
+        let full = merged(&auto, over);
+        let img = c_render(m, over);
+        assert!(img.iter().any(|&x| x > 0.01), "{over}: the image is empty");
+        assert_eq!(bits(&img), bits(&rust_render(&g, "T", &t, &full)), "{over}");
+    }
+    // The background of a partial scene: the automatic one, else its own; alpha 1 for RGB.
+    let mut bg = [f32::NAN; 4];
+    unsafe {
+        let s = c(small);
+        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        let d = tetcast::scene::auto::DEFAULT_BACKGROUND;
+        assert_eq!(bg, [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]);
+        let s = c(r#"{"background":[1,0,0.5,0.25]}"#);
+        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(bg, [1.0, 0.0, 0.5, 0.25]);
+        let s = c(r#"{"background":[1,0,0.5]}"#);
+        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(bg, [1.0, 0.0, 0.5, 1.0]);
+        assert_eq!(failed(tetcast_scene_background(s.as_ptr(), null_mut())).0, TETCAST_ERR_NULL);
+        let bad = c(r#"{"background":"mauve"}"#);
+        let (rc, msg) = failed(tetcast_scene_background(bad.as_ptr(), bg.as_mut_ptr()));
+        assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
+        assert_contains(&msg, "background");
+        // Errors of a partial scene: not an object, a field the mesh lacks, a bad key.
+        let mut buf = vec![0f32; 512 * 512 * 4];
+        for (json, part) in [
+            ("[1,2]", "scene"),
+            (r#"{"field":"nope"}"#, "nope"),
+            (r#"{"field":3}"#, "field"),
+            (r#"{"mode":"sideways"}"#, "mode"),
+        ] {
+            let s = c(json);
+            let (rc, msg) = failed(tetcast_render(m, s.as_ptr(), buf.as_mut_ptr(), buf.len()));
+            assert_eq!(rc, TETCAST_ERR_INVALID, "{json}: {msg}");
+            assert_contains(&msg, part);
+        }
+        tetcast_mesh_free(m);
+    }
+}
+
+#[test]
+fn a_mesh_without_fields_renders_its_shape() {
+    let g = grid(2);
+    let m = new_mesh(&g);
+    let text = c_default_scene(m, 24, 20, None);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["field"], tetcast::mesh::CONSTANT_FIELD);
+    let img = c_render(m, r#"{"image":{"width":24,"height":20}}"#);
+    assert!(img.iter().any(|&x| x > 0.01), "the image is empty");
+    let ones = vec![1.0; g.points.len() / 3];
+    assert_eq!(
+        bits(&img),
+        bits(&rust_render(&g, tetcast::mesh::CONSTANT_FIELD, &ones, &text))
+    );
+    unsafe { tetcast_mesh_free(m) };
 }
