@@ -27,6 +27,7 @@ from . import _native
 __all__ = [
     "Mesh",
     "render",
+    "default_scene",
     "read",
     "from_pyvista",
     "to_png",
@@ -635,6 +636,33 @@ _KEYWORDS = (
 )
 
 
+def _as_mesh(mesh: Any) -> "Mesh":
+    """``mesh`` as a :class:`Mesh`: itself, :func:`read` of a path, or :func:`from_pyvista`
+    of a PyVista (or VTK) grid."""
+    if isinstance(mesh, Mesh):
+        return mesh
+    if isinstance(mesh, (str, _os.PathLike)):
+        return read(mesh)
+    if type(mesh).__module__.split(".")[0] in ("pyvista", "vtkmodules", "vtk"):
+        return from_pyvista(mesh)
+    raise TypeError(
+        f"mesh: expected a tetcast.Mesh, a PyVista grid or a file path, got {type(mesh).__name__}"
+    )
+
+
+def default_scene(
+    mesh: Any,
+    size: Union[int, Tuple[int, int]] = 512,
+    field: Optional[str] = None,
+    view: Optional[str] = None,
+    colormap: Optional[str] = None,
+) -> Dict[str, Any]:
+    """The automatic scene of ``mesh`` (a :class:`Mesh`, a PyVista grid, or a mesh file's
+    path) as a dict: :meth:`Mesh.default_scene`. ``size``: one int for a square image or
+    ``(width, height)``, pixels, each 1 to :data:`MAX_IMAGE_SIDE` (default 512 x 512)."""
+    return _as_mesh(mesh).default_scene(field=field, size=size, view=view, colormap=colormap)
+
+
 def render(
     mesh: Any,
     scalars: Optional[str] = None,
@@ -690,16 +718,7 @@ def render(
 
     A bad keyword value is a ``ValueError`` with one line naming the keyword; ``outputs``,
     ``progress`` and ``depth_in`` are :meth:`Mesh.render`'s."""
-    if not isinstance(mesh, Mesh):
-        if isinstance(mesh, (str, _os.PathLike)):
-            mesh = read(mesh)
-        elif type(mesh).__module__.split(".")[0] in ("pyvista", "vtkmodules", "vtk"):
-            mesh = from_pyvista(mesh)
-        else:
-            raise TypeError(
-                f"mesh: expected a tetcast.Mesh, a PyVista grid or a file path, got {type(mesh).__name__}"
-            )
-    return mesh.render(
+    return _as_mesh(mesh).render(
         scene,
         outputs,
         progress,
@@ -844,6 +863,11 @@ def from_pyvista(grid: Any) -> Mesh:
     # PyVista's active scalars (point data first, as PyVista looks them up) become the
     # mesh's: the field the automatic scene renders. An array left out above is skipped.
     active = getattr(grid, "active_scalars_name", None)
+    if not isinstance(active, str):
+        for data in (grid.point_data, grid.cell_data):
+            active = getattr(data, "active_scalars_name", None)
+            if isinstance(active, str):
+                break
     if isinstance(active, str) and any(f[0] == active for f in pf + cf):
         native.set_active_scalars(active)
     return Mesh._wrap(native)
