@@ -58,24 +58,116 @@ class Mesh:
         view: Optional[str] = None,
         colormap: Optional[str] = None,
     ) -> Dict[str, Any]:
-        """The default scene (what `tetcast scene` writes) as a dict."""
+        """The default scene (what `tetcast scene` writes) as a dict; size: one int or (width, height)."""
+    def scene(
+        self,
+        scene: _Scene = None,
+        *,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Union[None, str, float, Sequence[float]] = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Union[None, str, Sequence[float]] = None,
+        isovalue: Union[None, float, Sequence[float]] = None,
+        shading: Union[None, bool, Mapping[str, Any]] = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
+    ) -> Dict[str, Any]:
+        """The complete scene a render with these arguments renders (automatic < scene < keywords)."""
     @overload
     def render(
         self, scene: _Scene = None, outputs: None = None, progress: Optional[_Progress] = None,
         depth_in: Any = None,
+        *,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Union[None, str, float, Sequence[float]] = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Union[None, str, Sequence[float]] = None,
+        isovalue: Union[None, float, Sequence[float]] = None,
+        shading: Union[None, bool, Mapping[str, Any]] = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
     ) -> npt.NDArray[np.float32]: ...
     @overload
     def render(
-        self, scene: _Scene, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None
+        self, scene: _Scene, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None,
+        *,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Union[None, str, float, Sequence[float]] = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Union[None, str, Sequence[float]] = None,
+        isovalue: Union[None, float, Sequence[float]] = None,
+        shading: Union[None, bool, Mapping[str, Any]] = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     @overload
     def render(
-        self, scene: _Scene = None, *, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None
+        self, scene: _Scene = None, *, outputs: Iterable[str], progress: Optional[_Progress] = None, depth_in: Any = None,
+        scalars: Optional[str] = None,
+        cmap: Optional[str] = None,
+        clim: Optional[Sequence[float]] = None,
+        opacity: Union[None, str, float, Sequence[float]] = None,
+        mode: Optional[str] = None,
+        camera: Any = None,
+        size: Union[None, int, Tuple[int, int]] = None,
+        background: Union[None, str, Sequence[float]] = None,
+        isovalue: Union[None, float, Sequence[float]] = None,
+        shading: Union[None, bool, Mapping[str, Any]] = None,
+        unit_distance: Optional[float] = None,
+        view: Optional[str] = None,
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
-    def png(self, scene: _Scene = None) -> bytes:
-        """PNG bytes of a render over the scene's background."""
+    def png(self, scene: _Scene = None, **keywords: Any) -> bytes:
+        """PNG bytes of a render (a complete or partial scene, the render keywords) over the scene's background."""
+    @property
+    def active_scalars(self) -> Optional[str]:
+        """The field marked active (the default field), or None."""
+    def set_active_scalars(self, name: Optional[str]) -> None:
+        """Mark a field active (None clears the mark)."""
     def _repr_png_(self) -> bytes:
         """PNG bytes of the default scene (Jupyter)."""
+
+def default_scene(
+    mesh: Any,
+    size: Union[int, Tuple[int, int]] = 512,
+    field: Optional[str] = None,
+    view: Optional[str] = None,
+    colormap: Optional[str] = None,
+) -> Dict[str, Any]:
+    """The automatic scene of a Mesh, PyVista grid or mesh file; size: one int or (width, height)."""
+
+def render(
+    mesh: Any,
+    scalars: Optional[str] = None,
+    cmap: Optional[str] = None,
+    clim: Optional[Sequence[float]] = None,
+    opacity: Union[None, str, float, Sequence[float]] = None,
+    mode: Optional[str] = None,
+    camera: Any = None,
+    size: Union[None, int, Tuple[int, int]] = None,
+    background: Union[None, str, Sequence[float]] = None,
+    isovalue: Union[None, float, Sequence[float]] = None,
+    shading: Union[None, bool, Mapping[str, Any]] = None,
+    scene: _Scene = None,
+    *,
+    unit_distance: Optional[float] = None,
+    view: Optional[str] = None,
+    outputs: Optional[Iterable[str]] = None,
+    progress: Optional[_Progress] = None,
+    depth_in: Any = None,
+) -> Union[npt.NDArray[np.float32], Dict[str, npt.NDArray[np.float32]]]:
+    """Render a Mesh, PyVista grid or mesh file with add_volume-like keywords over the automatic scene."""
 
 def render_distributed(
     comm: Any, mesh: Optional[Mesh], scene: Union[str, Mapping[str, Any]], outputs: Optional[Iterable[str]] = None
