@@ -46,7 +46,27 @@ inline Size scene_size(const std::string &scene_json) {
     return s;
 }
 
-/// Write width × height × 4 premultiplied floats as PNG over an opaque background.
+/// A straight linear RGBA colour, each in [0, 1].
+struct Rgba {
+    float r, g, b, a;
+};
+
+/// The background of a scene (JSON text, complete or partial: without "background", the
+/// automatic scene's).
+inline Rgba scene_background(const std::string &scene_json) {
+    float c[4] = {0, 0, 0, 0};
+    check(tetcast_scene_background(scene_json.c_str(), c));
+    return Rgba{c[0], c[1], c[2], c[3]};
+}
+
+/// Axis-aligned bounds in the mesh's units.
+struct Bounds {
+    double lo[3];
+    double hi[3];
+};
+
+/// Write width × height × 4 premultiplied floats as PNG over `background` (straight RGBA;
+/// nullptr: opaque black; scene_background() gives a scene's).
 inline void write_png(const std::string &path, const std::vector<float> &rgba, Size size,
                       const float background[4] = nullptr) {
     if (rgba.size() < std::size_t(size.width) * size.height * 4)
@@ -119,7 +139,27 @@ class Mesh {
         set_field(name, values.data(), values.size());
     }
 
-    /// Render a scene (JSON text) into `rgba` (resized to width × height × 4 floats).
+    /// The axis-aligned bounds of the points.
+    Bounds bounds() const {
+        Bounds b;
+        check(tetcast_mesh_bounds(m_, b.lo, b.hi));
+        return b;
+    }
+    /// The automatic scene as JSON text: `width` × `height` pixels (0 × 0: 512 × 512), the
+    /// field `field` (empty: the default field).
+    std::string default_scene(std::uint32_t width = 0, std::uint32_t height = 0,
+                              const std::string &field = std::string()) const {
+        const char *f = field.empty() ? nullptr : field.c_str();
+        std::size_t need = 0;
+        int rc = tetcast_default_scene(m_, width, height, f, nullptr, 0, &need);
+        if (rc != TETCAST_ERR_TOO_SMALL) check(rc);
+        std::vector<char> text(need);
+        check(tetcast_default_scene(m_, width, height, f, text.data(), text.size(), nullptr));
+        return std::string(text.data());
+    }
+
+    /// Render a scene (JSON text, complete or partial: the keys it leaves out come from the
+    /// automatic scene) into `rgba` (resized to width × height × 4 floats).
     void render(const std::string &scene_json, std::vector<float> &rgba) const {
         Size s = scene_size(scene_json);
         rgba.resize(std::size_t(s.width) * s.height * 4);
