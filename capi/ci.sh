@@ -61,7 +61,11 @@ c++ -std=c++11 -Wall -Wextra -Werror "${cflags[@]}" capi/examples/solver.cpp "$l
 # The per-step benchmark (capi/README.md): compiled here, run by hand.
 cc -std=c99 -Wall -Wextra -Werror "${cflags[@]}" capi/examples/bench.c "$lib/libtetcast_c.a" "${libs[@]}" \
     -o "$work/bench"
-lap "C and C++ examples compiled"
+# The automatic scene, the bounds and partial scenes from C (capi/tests/partial.c).
+cc -std=c99 -Wall -Wextra -Werror "${cflags[@]}" capi/tests/partial.c "$lib/libtetcast_c.a" "${libs[@]}" \
+    -o "$work/partial"
+"$work/partial" "$work"
+lap "C and C++ examples compiled, C partial-scene checks"
 
 have_fortran=1
 if ! command -v gfortran >/dev/null; then
