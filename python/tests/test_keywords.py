@@ -97,8 +97,9 @@ def test_a_partial_dict_is_the_automatic_scene_with_its_keys():
     a["image"] = small["image"]
     same(m.render(small), m.render(a))
     same(m.render('{"image": {"width": 24, "height": 24}}'), m.render(a))
-    # A key set to null removes it (RFC 7396): no background given is the automatic one.
-    assert m.scene({"background": None})["background"] == auto["background"]
+    # A key set to null removes it (RFC 7396).
+    assert "background" not in m.scene({"background": None})
+    assert m.scene({})["background"] == auto["background"]
 
 
 def test_default_scene_size_int_or_pair():
