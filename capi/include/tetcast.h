@@ -217,6 +217,41 @@ int tetcast_mesh_num_tets(const tetcast_mesh *m, size_t *out);
 int tetcast_mesh_points(const tetcast_mesh *m, double *xyz, size_t len);
 
 /**
+ * The axis-aligned bounds of the mesh's points, in the mesh's units: `lo[0..3]` the
+ * smallest x, y, z, `hi[0..3]` the largest (what the automatic scene's camera frames).
+ *
+ * # Safety
+ * `m` must be a live mesh; `lo` and `hi` must each point to 3 writable doubles.
+ */
+int tetcast_mesh_bounds(const tetcast_mesh *m, double *lo, double *hi);
+
+/**
+ * The mesh's automatic scene as JSON text (what `tetcast scene` writes for the same data):
+ * a perspective camera framing the bounds, the field `field` (NULL: the default field,
+ * the active scalars of a file that declares them, else the first varying point field;
+ * `"constant"` for a mesh without fields), a colour map over its range, the image
+ * `width` × `height` pixels (both 0: 512 × 512; else each 1 to 32768). Edit it and give it
+ * to `tetcast_render`, or give `tetcast_render` only the keys to change (a partial scene).
+ *
+ * The text (UTF-8, NUL-terminated) is written to `json`, which holds `json_len` bytes;
+ * the bytes it needs, the NUL included, are written to `*json_needed` (when not NULL)
+ * in every case the scene could be made. A buffer with fewer bytes (NULL with
+ * `json_len` 0 included: the way to ask for the size) is `TETCAST_ERR_TOO_SMALL` and
+ * nothing is written to it. An unknown field is `TETCAST_ERR_INVALID` listing the fields.
+ *
+ * # Safety
+ * `m` must be a live mesh; `field` NULL or a NUL-terminated string; `json` NULL (with
+ * `json_len` 0) or pointing to `json_len` writable bytes; `json_needed` NULL or writable.
+ */
+int tetcast_default_scene(const tetcast_mesh *m,
+                          uint32_t width,
+                          uint32_t height,
+                          const char *field,
+                          char *json,
+                          size_t json_len,
+                          size_t *json_needed);
+
+/**
  * Add a scalar point field named `name`, or replace the point field of that name:
  * `n_values` must equal the mesh's points (`tetcast_mesh_num_points`), values in the
  * caller's point order. The values are copied. NaN or infinite values are stored (rendering
@@ -328,6 +363,10 @@ int tetcast_mesh_set_field_f32(tetcast_mesh *m,
  * camera, field, transfer function, mode, …) on the mesh into `rgba`, which holds
  * `rgba_len` floats.
  *
+ * The scene may be partial: the keys it leaves out come from the mesh's automatic scene
+ * (`tetcast_default_scene` at 512 × 512, as `tetcast render --scene` completes a scene
+ * file; `"{}"` renders the automatic scene itself). A complete scene renders as given.
+ *
  * Writes width × height × 4 floats (the scene's image size; `tetcast_scene_size` gives it
  * beforehand): premultiplied linear RGBA before the scene's background, row-major, row 0 at
  * the top, pixel (row, col) at `rgba[4 * (row * width + col)]`. Nothing else of the buffer
@@ -365,8 +404,10 @@ int tetcast_render_progressive(const tetcast_mesh *m,
 
 /**
  * The image size of a scene (its `"image": {"width", "height"}`), in pixels, to size the
- * buffer of `tetcast_render`: width × height × 4 floats. The scene is checked as
- * `tetcast_render` checks it (a scene error here is the same error there).
+ * buffer of `tetcast_render`: width × height × 4 floats. A partial scene without
+ * `"image"` has the automatic scene's 512 × 512 (the size does not depend on the mesh).
+ * The scene is checked as `tetcast_render` checks it, except against a mesh's fields (a
+ * scene error here is the same error there).
  *
  * # Safety
  * `scene_json` must be a NUL-terminated string; `width` and `height` writable.
@@ -374,9 +415,22 @@ int tetcast_render_progressive(const tetcast_mesh *m,
 int tetcast_scene_size(const char *scene_json, uint32_t *width, uint32_t *height);
 
 /**
+ * The background of a scene (its `"background"`; for a partial scene without one, the
+ * automatic scene's, ParaView's blue-grey), as straight linear RGBA in [0, 1] written to
+ * `rgba[0..4]` (alpha 1 when the scene gives RGB): what to pass to `tetcast_write_png` to
+ * composite an image over the scene's background. The scene is checked as by
+ * `tetcast_scene_size`.
+ *
+ * # Safety
+ * `scene_json` must be a NUL-terminated string; `rgba` must point to 4 writable floats.
+ */
+int tetcast_scene_background(const char *scene_json, float *rgba);
+
+/**
  * Write an image from `tetcast_render` (width × height × 4 premultiplied floats, row 0 at
  * the top) as an 8-bit RGBA PNG to `path`, composited over `background` (straight RGBA in
- * [0, 1]; NULL means opaque black), whatever the path's extension. Linear values, no
+ * [0, 1]; NULL means opaque black, as before partial scenes: for the scene's own
+ * background pass what `tetcast_scene_background` gives), whatever the path's extension. Linear values, no
  * gamma. The file is written whole or not at all (a temporary file renamed into place).
  *
  * # Safety

@@ -341,7 +341,7 @@ pub unsafe extern "C" fn tetcast_default_scene(
         if json_len < need {
             return Err(Failure::new(
                 crate::TETCAST_ERR_TOO_SMALL,
-                format!("the buffer holds {json_len} bytes; the scene needs {need} (its JSON and the NUL)"),
+                format!("the buffer holds {json_len} bytes; the scene needs {need} bytes (its JSON and the NUL)"),
             ));
         }
         let out = unsafe { std::slice::from_raw_parts_mut(json.cast::<u8>(), need) };

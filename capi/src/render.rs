@@ -30,9 +30,13 @@ unsafe fn scene_of(json: *const c_char, mesh: Option<&Mesh>) -> Result<Scene, Fa
     let summary = match mesh {
         Some(m) => {
             if let Some(name) = named.as_deref() {
-                // A field the mesh lacks is the mesh's error, as for a complete scene.
+                // A field the mesh lacks is the mesh's error, as for a complete scene, once
+                // the rest of the scene is known to be valid (its errors come first).
                 if !name.is_empty() && name != CONSTANT_FIELD {
-                    m.field(name)?;
+                    if let Err(e) = m.field(name) {
+                        unsafe { scene_of(json, None)? };
+                        return Err(e.into());
+                    }
                 }
             }
             DataSummary::of_mesh(m)
