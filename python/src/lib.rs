@@ -30,7 +30,7 @@ use tetcast::io::RawMesh;
 use tetcast::mesh::raw::{CellKind, Cells, RawField};
 use tetcast::mesh::{Association, Component};
 use tetcast::render::{RenderOptions, RenderOutput};
-use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, View};
+use tetcast::scene::auto::{AutoOptions, ColormapChoice, DataSummary, FieldSummary, View};
 use tetcast::scene::layers::{KeyPath, SceneEdit};
 use tetcast::scene::Scene;
 use tetcast::{Error, Mesh};
@@ -236,7 +236,20 @@ impl NativeMesh {
         let named = named_field(&all);
         if let Some(name) = named {
             if !name.is_empty() && name != CONSTANT_FIELD {
-                self.mesh.field(name)?;
+                if let Err(e) = self.mesh.field(name) {
+                    // The rest of the scene's errors first: the layers over the mesh's
+                    // data with a stand-in field of that name, validated as a scene.
+                    let mut data = self.summary();
+                    data.fields.push(FieldSummary {
+                        name: name.to_string(),
+                        on_points: true,
+                        components: 1,
+                        range: Some((0.0, 1.0)),
+                    });
+                    let v = tetcast::scene::layers::resolve(&data, opts, &all)?;
+                    tetcast::scene::file::from_value_in(v, None)?;
+                    return Err(e);
+                }
             }
         }
         tetcast::scene::layers::resolve(&self.summary(), opts, &all).map_err(|e| match e {
