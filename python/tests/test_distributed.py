@@ -101,7 +101,9 @@ def setup(parts, slabs, empty_rank=None):
 @pytest.mark.parametrize("mode", ["dvr", "mip"])
 def test_equals_the_single_process_render(mode):
     whole, meshes = setup(parts=3, slabs=7)
-    scene = scene_for("f", size=40)
+    # Every key given: render_distributed takes the scene as given, Mesh.render over the
+    # automatic scene (whose unit_distance would otherwise differ from the default 1).
+    scene = scene_for("f", size=40, unit_distance=1.0)
     scene["early_termination"] = 1.0
     scene["mode"] = mode
     outputs = ["rgba", "depth"] if mode == "dvr" else ["rgba", "values"]
@@ -121,7 +123,9 @@ def test_equals_the_single_process_render(mode):
 def test_a_rank_without_cells():
     whole, meshes = setup(parts=4, slabs=8, empty_rank=2)
     assert meshes[2] is None
-    scene = scene_for("f", size=32)
+    # Every key given: render_distributed takes the scene as given, Mesh.render over the
+    # automatic scene (whose unit_distance would otherwise differ from the default 1).
+    scene = scene_for("f", size=32, unit_distance=1.0)
     scene["early_termination"] = 1.0
     ref = whole.render(scene)
     got = run_ranks(meshes, scene, None)

@@ -952,7 +952,9 @@ def render_distributed(
     "Distributed rendering").
 
     Collective: every rank calls it with the same ``scene`` (a dict or JSON text; required,
-    since the default scene would depend on each rank's cells). ``mesh``: this rank's cells
+    since the default scene would depend on each rank's cells). The scene is taken as
+    given: keys it leaves out take the scene format's defaults, not the automatic scene's
+    as in :meth:`Mesh.render` (give every key to render the same image both ways). ``mesh``: this rank's cells
     (ghost cells excluded), or None when it holds none. ``comm``: an mpi4py communicator
     (``MPI.COMM_WORLD``), or any object with ``rank``, ``size``, ``alltoall(list of
     float64 arrays) -> list``, ``gather(array) -> list on rank 0, None elsewhere``,
