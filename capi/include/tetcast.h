@@ -365,7 +365,8 @@ int tetcast_mesh_set_field_f32(tetcast_mesh *m,
  *
  * The scene may be partial: the keys it leaves out come from the mesh's automatic scene
  * (`tetcast_default_scene` at 512 × 512, as `tetcast render --scene` completes a scene
- * file; `"{}"` renders the automatic scene itself). A complete scene renders as given.
+ * file; `"{}"` renders the automatic scene itself). Optional keys left out come from
+ * it too (`transfer_function.unit_distance`: the automatic scene's, not 1).
  *
  * Writes width × height × 4 floats (the scene's image size; `tetcast_scene_size` gives it
  * beforehand): premultiplied linear RGBA before the scene's background, row-major, row 0 at
