@@ -48,14 +48,22 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
     // The data itself is kept to check the scene's field as a render would.
     let (data, grid, mesh) = if tetcast::io::grids::is_grid_path(&a.mesh) {
         let g = tetcast::io::grids::read_grid(&a.mesh)?;
-        (tetcast::scene::auto::DataSummary::of_grid(&g), Some(g), None)
+        (
+            tetcast::scene::auto::DataSummary::of_grid(&g),
+            Some(g),
+            None,
+        )
     } else {
         let opts = tetcast::io::LoadOptions {
             time_step: a.time_step,
             ..Default::default()
         };
         let m = tetcast::io::load_mesh(&a.mesh, &opts)?;
-        (tetcast::scene::auto::DataSummary::of_mesh(&m), None, Some(m))
+        (
+            tetcast::scene::auto::DataSummary::of_mesh(&m),
+            None,
+            Some(m),
+        )
     };
     let file = a
         .scene
@@ -83,9 +91,11 @@ pub fn run(a: SceneArgs) -> tetcast::Result<()> {
     let checked = match (&mesh, &grid) {
         (Some(m), _) if field != tetcast::mesh::CONSTANT_FIELD => m.field(field).map(|_| ()),
         (_, Some(g))
-            if !(g.any_name && g.arrays.len() == 1) && !g.arrays.iter().any(|x| x.name == field) =>
+            if !(g.arrays.iter().any(|x| x.name == field)
+                || (g.any_name && g.arrays.len() == 1)) =>
         {
-            g.volume(field, tetcast::mesh::Component::Magnitude).map(|_| ())
+            g.volume(field, tetcast::mesh::Component::Magnitude)
+                .map(|_| ())
         }
         _ => Ok(()),
     };

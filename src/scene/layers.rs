@@ -191,7 +191,10 @@ pub fn resolve(data: &DataSummary, opts: &AutoOptions, edits: &[SceneEdit]) -> R
             // A field the data lacks is left to the renderer to refuse (it names the
             // data's fields, and the scene file's `field`); the automatic scene is then
             // the default field's. A grid of one unnamed array (NRRD) takes any name.
-            Some(name) if name == crate::mesh::CONSTANT_FIELD || data.fields.iter().any(|f| f.name == name) => {
+            Some(name)
+                if name == crate::mesh::CONSTANT_FIELD
+                    || data.fields.iter().any(|f| f.name == name) =>
+            {
                 opts.field = Some(name.to_string())
             }
             Some(_) => {}

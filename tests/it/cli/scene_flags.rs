@@ -13,7 +13,9 @@ const MESH: &str = "meshes/body_in_flow.vtu";
 fn render(s: &Scratch, name: &str, args: &[&str]) -> (Vec<u8>, Vec<u8>) {
     let png = s.arg(&format!("{name}.png"));
     let raw = s.arg(&format!("{name}.npy"));
-    let mut all = vec!["render", MESH, "-q", "-o", &png, "--raw", &raw, "--size", "48x40"];
+    let mut all = vec![
+        "render", MESH, "-q", "-o", &png, "--raw", &raw, "--size", "48x40",
+    ];
     all.extend_from_slice(args);
     let mut full: Vec<String> = all.iter().map(|a| a.to_string()).collect();
     full[1] = repo(MESH);
@@ -95,7 +97,10 @@ fn a_flag_equals_its_key_in_a_scene_file_and_in_the_written_scene() {
         let complete = s.arg(&format!("{name}-complete.json"));
         std::fs::write(&complete, stdout(&out)).unwrap();
         let (c_png, c_raw) = render(&s, &format!("{name}-complete"), &["--scene", &complete]);
-        assert!(c_raw == a_raw, "{name}: the written scene renders differently");
+        assert!(
+            c_raw == a_raw,
+            "{name}: the written scene renders differently"
+        );
         assert!(c_png == a_png, "{name}: the written scene's PNG differs");
     }
 }
@@ -104,7 +109,11 @@ fn a_flag_equals_its_key_in_a_scene_file_and_in_the_written_scene() {
 fn layers_apply_in_order_automatic_file_flags_set() {
     let s = Scratch::new("flags-order");
     let file = s.arg("xray.json");
-    std::fs::write(&file, r#"{"mode": "xray", "transfer_function": {"unit_distance": 0.5}}"#).unwrap();
+    std::fs::write(
+        &file,
+        r#"{"mode": "xray", "transfer_function": {"unit_distance": 0.5}}"#,
+    )
+    .unwrap();
     let scene = |extra: &[&str]| -> serde_json::Value {
         let m = repo(MESH);
         let mut args = vec!["scene", &m, "-q", "--scene", &file];
@@ -133,7 +142,10 @@ fn layers_apply_in_order_automatic_file_flags_set() {
     assert!((r[0].as_f64().unwrap() + 1.25).abs() < 1e-6, "{r:?}");
     // A colour map by name replaces the automatic one; control points replace the whole
     // automatic transfer function.
-    let v = scene(&["--set", r#"transfer_function={"points": [[0, 1, 1, 1, 0], [1, 1, 1, 1, 1]]}"#]);
+    let v = scene(&[
+        "--set",
+        r#"transfer_function={"points": [[0, 1, 1, 1, 0], [1, 1, 1, 1, 1]]}"#,
+    ]);
     assert_eq!(
         v["transfer_function"],
         serde_json::json!({"points": [[0, 1, 1, 1, 0], [1, 1, 1, 1, 1]]})
@@ -146,7 +158,11 @@ fn layers_apply_in_order_automatic_file_flags_set() {
     // An orthographic camera gets the automatic framing's height.
     let v = scene(&["--set", "camera.projection=orthographic"]);
     assert!(v["camera"].get("fov_y_deg").is_none());
-    assert!(v["camera"]["height"].as_f64().unwrap() > 3.0, "{}", v["camera"]);
+    assert!(
+        v["camera"]["height"].as_f64().unwrap() > 3.0,
+        "{}",
+        v["camera"]
+    );
 }
 
 #[test]
@@ -205,7 +221,9 @@ fn the_files_active_scalars_choose_the_field() {
         assert_eq!(v["field"], want, "{file}");
         let err = stderr(&out);
         assert!(
-            err.contains(&format!("rendering field \"{want}\" (the file's active scalars)")),
+            err.contains(&format!(
+                "rendering field \"{want}\" (the file's active scalars)"
+            )),
             "{file}: {err}"
         );
         // The render without a field is the render of that field, bit for bit.
@@ -247,7 +265,10 @@ fn bad_flags_are_one_line_errors() {
         (vec!["--background", "1,2"], vec!["R,G,B"]),
         (vec!["--unit-distance", "0"], vec!["above 0"]),
         (vec!["--isovalue", "nan"], vec!["finite"]),
-        (vec!["--mode", "mip", "--isovalue", "1"], vec!["isosurfaces"]),
+        (
+            vec!["--mode", "mip", "--isovalue", "1"],
+            vec!["isosurfaces"],
+        ),
         (vec!["--field", "nope"], vec!["no field", "speed"]),
     ] {
         let mut all = vec!["render", &m, "-o", &o];
@@ -262,11 +283,33 @@ fn bad_flags_are_one_line_errors() {
     let scene = s.path("partial.json");
     std::fs::write(&scene, r#"{"camera": {"fov_y_deg": 30}}"#).unwrap();
     let sc = scene.to_string_lossy().into_owned();
-    let out = run(&["render", &m, "-o", &o, "--scene", &sc, "--set", "camera.fov_y_deg=0"]);
+    let out = run(&[
+        "render",
+        &m,
+        "-o",
+        &o,
+        "--scene",
+        &sc,
+        "--set",
+        "camera.fov_y_deg=0",
+    ]);
     let msg = expect_error(&out, &["--set camera.fov_y_deg=0", "at camera.fov_y_deg"]);
     assert!(!msg.contains("partial.json"), "{msg}");
-    std::fs::write(&scene, r#"{"camera": {"fov_y_deg": 30}, "mode": "sideways"}"#).unwrap();
-    let out = run(&["render", &m, "-o", &o, "--scene", &sc, "--set", "camera.fov_y_deg=20"]);
+    std::fs::write(
+        &scene,
+        r#"{"camera": {"fov_y_deg": 30}, "mode": "sideways"}"#,
+    )
+    .unwrap();
+    let out = run(&[
+        "render",
+        &m,
+        "-o",
+        &o,
+        "--scene",
+        &sc,
+        "--set",
+        "camera.fov_y_deg=20",
+    ]);
     let msg = expect_error(&out, &["partial.json", "at mode", "sideways"]);
     assert!(!msg.contains("--set"), "{msg}");
 }

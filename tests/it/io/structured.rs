@@ -398,7 +398,7 @@ fn huge_and_flat_extents_fail_cleanly() {
 fn ghost_cells_and_blanked_points_of_structured_grids_are_dropped() {
     let t = vts_text();
     // Cell 0 hidden by the cell vtkGhostType (HIDDENCELL = 32).
-    let mut flags = vec!["0"; 12];
+    let mut flags = ["0"; 12];
     flags[0] = "32";
     let ghost = format!(
         "<DataArray type=\"UInt8\" Name=\"vtkGhostType\" format=\"ascii\">{}</DataArray>\n</CellData>",

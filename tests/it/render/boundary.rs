@@ -268,8 +268,7 @@ fn each_boundary_crossing_adds_one_layer_on_committed_non_convex_meshes() {
             &persp(DVec3::new(4.5, 0.02, 0.01), DVec3::ZERO, 20.0),
             BOUNDARY,
         );
-        let (checked, _, kmax, _) =
-            check_pixels(&mesh, &tris, &sc, |_| (0.0, f64::INFINITY), name);
+        let (checked, _, kmax, _) = check_pixels(&mesh, &tris, &sc, |_| (0.0, f64::INFINITY), name);
         assert!(checked > 100, "{name}: {checked} pixels checked along x");
         most = most.max(kmax);
         assert!(most >= 4, "{name}: re-entries are exercised (up to {most})");
@@ -313,7 +312,9 @@ fn rays_through_boundary_vertices_and_edges_cross_once() {
                             h.min_bary <= 1e-9 && ids.iter().all(|v| tris[h.tri].ids.contains(v))
                         })
                         .collect();
-                    let at = hs.iter().position(|h| through.iter().any(|x| x.tri == h.tri));
+                    let at = hs
+                        .iter()
+                        .position(|h| through.iter().any(|x| x.tri == h.tri));
                     let wants: Vec<[f64; 4]> = match at {
                         None => vec![layers(&hs, 0.3, GREY, ray.dir)],
                         Some(j) => through

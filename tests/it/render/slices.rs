@@ -29,9 +29,18 @@ const CLEAR_TF: &str = r#"{"points": [[-1.0, 0.1, 0.2, 0.9, 0.0], [0.7, 0.9, 0.5
 const THICK_TF: &str = r#"{"points": [[-1.0, 0.1, 0.2, 0.9, 0.2], [0.7, 0.9, 0.5, 0.1, 0.6],
     [1.4, 0.3, 0.9, 0.2, 0.3], [3.0, 1.0, 0.1, 0.6, 0.8]], "unit_distance": 0.5}"#;
 
+/// The test cube: the mesh and the arrays it was made from.
+struct Cube {
+    mesh: Mesh,
+    pts: Vec<[f64; 3]>,
+    tets: Vec<[u32; 4]>,
+    /// The cell field `c`, per tet.
+    cells: Vec<f64>,
+}
+
 /// The unit cube as 4³ Kuhn cubes (planes `x, y, z = k/4` lie on tet faces) with `f` as
 /// point field `f` and, as cell field `c`, a value distinct per tet.
-fn cube() -> (Mesh, Vec<[f64; 3]>, Vec<[u32; 4]>, Vec<f64>) {
+fn cube() -> Cube {
     let (pts, tets) = kuhn_grid((4, 4, 4), 0.25, DVec3::ZERO, |_, _, _| true);
     let f: Vec<f64> = pts.iter().map(|p| f_at(DVec3::from_array(*p))).collect();
     let cells: Vec<f64> = tets
@@ -48,7 +57,12 @@ fn cube() -> (Mesh, Vec<[f64; 3]>, Vec<[u32; 4]>, Vec<f64>) {
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("f", 1, &f).unwrap();
     mesh.add_cell_field("c", 1, &cells).unwrap();
-    (mesh, pts, tets, cells)
+    Cube {
+        mesh,
+        pts,
+        tets,
+        cells,
+    }
 }
 
 fn ortho_along(dir: DVec3, centre: DVec3, height: f64) -> String {
@@ -175,7 +189,7 @@ fn check_analytic(mesh: &Mesh, origin: DVec3, n: DVec3, view: DVec3) -> usize {
 
 #[test]
 fn slice_colour_is_the_transfer_function_of_the_exact_linear_field() {
-    let (mesh, ..) = cube();
+    let Cube { mesh, .. } = cube();
     let o = DVec3::new(0.45, 0.52, 0.48);
     // Oblique plane, seen along its normal, both ways, and obliquely.
     let n = DVec3::new(0.3, 0.2, 1.0);
@@ -185,9 +199,21 @@ fn slice_colour_is_the_transfer_function_of_the_exact_linear_field() {
     // On tet faces and through vertices: z = 1/2 and x = 1/4 of the Kuhn grid.
     // Each also seen obliquely (about 20° off its normal).
     for (o, n, oblique) in [
-        (DVec3::new(0.3, 0.1, 0.5), DVec3::Z, DVec3::new(-0.2, 0.3, -1.0)),
-        (DVec3::new(0.25, 0.7, 0.2), DVec3::X, DVec3::new(-1.0, 0.3, -0.2)),
-        (DVec3::new(0.25, 0.7, 0.2), -DVec3::X, DVec3::new(1.0, 0.3, -0.2)),
+        (
+            DVec3::new(0.3, 0.1, 0.5),
+            DVec3::Z,
+            DVec3::new(-0.2, 0.3, -1.0),
+        ),
+        (
+            DVec3::new(0.25, 0.7, 0.2),
+            DVec3::X,
+            DVec3::new(-1.0, 0.3, -0.2),
+        ),
+        (
+            DVec3::new(0.25, 0.7, 0.2),
+            -DVec3::X,
+            DVec3::new(1.0, 0.3, -0.2),
+        ),
     ] {
         assert!(check_analytic(&mesh, o, n, -n) > 300);
         assert!(check_analytic(&mesh, o, n, n) > 300);
@@ -237,7 +263,12 @@ fn barycentric(v: [DVec3; 4], p: DVec3) -> Option<[f64; 4]> {
 fn a_cell_field_on_a_plane_through_tet_faces_shows_the_cell_behind_the_normal() {
     // z = 1/2 lies on tet faces: the value is the cell below (the normal points up), seen
     // from above, from below and obliquely.
-    let (mesh, pts, tets, cells) = cube();
+    let Cube {
+        mesh,
+        pts,
+        tets,
+        cells,
+    } = cube();
     for (o, n) in [
         (DVec3::new(0.3, 0.1, 0.5), DVec3::Z),
         (DVec3::new(0.3, 0.1, 0.5), -DVec3::Z),
@@ -281,7 +312,7 @@ fn a_cell_field_on_a_plane_through_tet_faces_shows_the_cell_behind_the_normal() 
 fn the_volume_in_front_of_a_slice_is_composited_over_it() {
     // The volume-only render of the near part (a clip plane keeping the camera's side of
     // the slice) composited over the slice's colour.
-    let (mesh, ..) = cube();
+    let Cube { mesh, .. } = cube();
     let o = DVec3::new(0.5, 0.5, 0.55);
     for (n, view) in [
         (DVec3::Z, -DVec3::Z),
@@ -334,7 +365,7 @@ fn same_as_plain(mesh: &Mesh, cam: &str, tf: &str, extra: &str) {
 
 #[test]
 fn slices_seen_edge_on_or_missing_the_mesh_draw_nothing() {
-    let (mesh, ..) = cube();
+    let Cube { mesh, .. } = cube();
     let ortho_x = ortho_along(DVec3::X, DVec3::splat(0.5), 1.5);
     // Parallel to the rays.
     same_as_plain(
@@ -418,7 +449,7 @@ fn a_slice_point_outside_the_mesh_lets_the_ray_go_on() {
 
 #[test]
 fn several_slices_and_clip_planes() {
-    let (mesh, ..) = cube();
+    let Cube { mesh, .. } = cube();
     let view = DVec3::new(0.1, -0.2, -1.0);
     let cam = ortho_along(view, DVec3::splat(0.5), 0.8);
     let o1 = DVec3::new(0.5, 0.5, 0.3);
@@ -519,7 +550,7 @@ fn a_slice_through_nan_values_takes_the_nan_colour() {
 
 #[test]
 fn the_depth_of_a_slice_is_its_distance() {
-    let (mesh, ..) = cube();
+    let Cube { mesh, .. } = cube();
     let o = DVec3::new(0.5, 0.5, 0.55);
     let cam = ortho_along(-DVec3::Z, DVec3::splat(0.5), 0.9);
     let sc = scene(
@@ -583,7 +614,7 @@ fn bad_slices_name_the_json_path() {
         assert!(e.contains(path), "{extra}: {e}");
         assert!(!e.contains('\n'), "{e}");
     }
-    let seven = vec![r#"{"origin":[0,0,0],"normal":[0,0,1]}"#; 7].join(",");
+    let seven = [r#"{"origin":[0,0,0],"normal":[0,0,1]}"#; 7].join(",");
     let e = err(&format!(r#","slices":[{seven}]"#));
     assert!(e.contains("slices") && e.contains("at most 6"), "{e}");
 }
