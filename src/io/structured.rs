@@ -3,7 +3,7 @@
 //! own, a `.vti` is a regular grid for the grid marcher, [`super::vti`]).
 //!
 //! The XML, the `DataArray` encodings (ascii, binary, appended, compressed), byte order,
-//! header type and budgets are those of the `.vtu` reader ([`super::vtu_data`]).
+//! header type and budgets are those of the `.vtu` reader (`vtu_data`).
 //! `WholeExtent="x0 x1 y0 y1 z0 z1"` (inclusive point indices) gives
 //! `(x1-x0+1)(y1-y0+1)(z1-z0+1)` points, x fastest, and `(x1-x0)(y1-y0)(z1-z0)` cells, each
 //! a hexahedron (VTK type 12, VTK's node order: `(i,j,k) (i+1,j,k) (i+1,j+1,k) (i,j+1,k)`,
