@@ -125,7 +125,8 @@ fn edits_of(rows: &[EditRow]) -> Result<Vec<SceneEdit>, Error> {
             if key.is_empty() {
                 return Ok(SceneEdit::Merge(value));
             }
-            let key = KeyPath::parse(key).map_err(|m| Error::Unsupported(format!("{what}: {m}")))?;
+            let key =
+                KeyPath::parse(key).map_err(|m| Error::Unsupported(format!("{what}: {m}")))?;
             Ok(SceneEdit::Set {
                 key,
                 value,
