@@ -1190,7 +1190,8 @@ fn default_scene_is_the_librarys_automatic_scene() {
     let tets = g.tets.chunks(4).map(|t| [t[0], t[1], t[2], t[3]]).collect();
     let (mut mesh, _) =
         tetcast::Mesh::from_raw_reordered(tetcast::io::RawMesh::from_tets(pts, tets)).unwrap();
-    mesh.set_input_field("T", Association::Point, 1, &t).unwrap();
+    mesh.set_input_field("T", Association::Point, 1, &t)
+        .unwrap();
     let opts = tetcast::scene::auto::AutoOptions {
         size: Some((40, 30)),
         ..Default::default()
@@ -1206,37 +1207,72 @@ fn default_scene_is_the_librarys_automatic_scene() {
     assert_eq!(v["image"]["height"], 30);
     assert_eq!(v["field"], "T");
     // It renders as given, bit for bit as the Rust API renders it.
-    assert_eq!(bits(&c_render(m, &text)), bits(&rust_render(&g, "T", &t, &text)));
+    assert_eq!(
+        bits(&c_render(m, &text)),
+        bits(&rust_render(&g, "T", &t, &text))
+    );
     // 0 x 0: 512 x 512.
     let v: serde_json::Value = serde_json::from_str(&c_default_scene(m, 0, 0, None)).unwrap();
-    assert_eq!((v["image"]["width"].clone(), v["image"]["height"].clone()), (512.into(), 512.into()));
+    assert_eq!(
+        (v["image"]["width"].clone(), v["image"]["height"].clone()),
+        (512.into(), 512.into())
+    );
     // A field by name; the mesh's second field.
     assert_eq!(add_point(m, "U", &field_of(&g, -0.3)), 0, "{}", last());
-    let v: serde_json::Value =
-        serde_json::from_str(&c_default_scene(m, 8, 8, Some("U"))).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&c_default_scene(m, 8, 8, Some("U"))).unwrap();
     assert_eq!(v["field"], "U");
     unsafe {
         let mut buf = vec![0 as c_char; 1 << 16];
         for (w, h) in [(0, 5), (5, 0), (40000, 4), (4, u32::MAX)] {
             let (rc, msg) = failed(tetcast_default_scene(
-                m, w, h, null(), buf.as_mut_ptr(), buf.len(), null_mut(),
+                m,
+                w,
+                h,
+                null(),
+                buf.as_mut_ptr(),
+                buf.len(),
+                null_mut(),
             ));
             assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
             assert_contains(&msg, &format!("image {w}x{h}"));
         }
         let nope = c("nope");
         let (rc, msg) = failed(tetcast_default_scene(
-            m, 8, 8, nope.as_ptr(), buf.as_mut_ptr(), buf.len(), null_mut(),
+            m,
+            8,
+            8,
+            nope.as_ptr(),
+            buf.as_mut_ptr(),
+            buf.len(),
+            null_mut(),
         ));
         assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
         assert_contains(&msg, "nope");
         assert_contains(&msg, "T");
         assert_eq!(
-            failed(tetcast_default_scene(null(), 8, 8, null(), buf.as_mut_ptr(), buf.len(), null_mut())).0,
+            failed(tetcast_default_scene(
+                null(),
+                8,
+                8,
+                null(),
+                buf.as_mut_ptr(),
+                buf.len(),
+                null_mut()
+            ))
+            .0,
             TETCAST_ERR_NULL
         );
         assert_eq!(
-            failed(tetcast_default_scene(m, 8, 8, null(), null_mut(), 10, null_mut())).0,
+            failed(tetcast_default_scene(
+                m,
+                8,
+                8,
+                null(),
+                null_mut(),
+                10,
+                null_mut()
+            ))
+            .0,
             TETCAST_ERR_NULL
         );
         // A buffer one byte short: an error, nothing written.
@@ -1244,7 +1280,13 @@ fn default_scene_is_the_librarys_automatic_scene() {
         let _ = tetcast_default_scene(m, 8, 8, null(), null_mut(), 0, &mut need);
         let mut short = vec![b'#' as c_char; need - 1];
         let (rc, _) = failed(tetcast_default_scene(
-            m, 8, 8, null(), short.as_mut_ptr(), short.len(), null_mut(),
+            m,
+            8,
+            8,
+            null(),
+            short.as_mut_ptr(),
+            short.len(),
+            null_mut(),
         ));
         assert_eq!(rc, TETCAST_ERR_TOO_SMALL);
         assert!(short.iter().all(|&b| b == b'#' as c_char));
@@ -1263,13 +1305,29 @@ fn bounds_are_the_points_extent() {
     let m = new_mesh(&g);
     let (mut lo, mut hi) = ([f64::NAN; 3], [f64::NAN; 3]);
     unsafe {
-        assert_eq!(tetcast_mesh_bounds(m, lo.as_mut_ptr(), hi.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(
+            tetcast_mesh_bounds(m, lo.as_mut_ptr(), hi.as_mut_ptr()),
+            0,
+            "{}",
+            last()
+        );
         assert_eq!(lo, [0.5, -1.0, -1.0]);
         assert_eq!(hi, [2.5, 1.0, 3.0]);
-        assert_eq!(failed(tetcast_mesh_bounds(m, null_mut(), hi.as_mut_ptr())).0, TETCAST_ERR_NULL);
-        assert_eq!(failed(tetcast_mesh_bounds(m, lo.as_mut_ptr(), null_mut())).0, TETCAST_ERR_NULL);
         assert_eq!(
-            failed(tetcast_mesh_bounds(null(), lo.as_mut_ptr(), hi.as_mut_ptr())).0,
+            failed(tetcast_mesh_bounds(m, null_mut(), hi.as_mut_ptr())).0,
+            TETCAST_ERR_NULL
+        );
+        assert_eq!(
+            failed(tetcast_mesh_bounds(m, lo.as_mut_ptr(), null_mut())).0,
+            TETCAST_ERR_NULL
+        );
+        assert_eq!(
+            failed(tetcast_mesh_bounds(
+                null(),
+                lo.as_mut_ptr(),
+                hi.as_mut_ptr()
+            ))
+            .0,
             TETCAST_ERR_NULL
         );
         tetcast_mesh_free(m);
@@ -1323,16 +1381,34 @@ fn partial_scenes_render_over_the_automatic_scene() {
     let mut bg = [f32::NAN; 4];
     unsafe {
         let s = c(small);
-        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(
+            tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()),
+            0,
+            "{}",
+            last()
+        );
         let d = tetcast::scene::auto::DEFAULT_BACKGROUND;
         assert_eq!(bg, [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]);
         let s = c(r#"{"background":[1,0,0.5,0.25]}"#);
-        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(
+            tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()),
+            0,
+            "{}",
+            last()
+        );
         assert_eq!(bg, [1.0, 0.0, 0.5, 0.25]);
         let s = c(r#"{"background":[1,0,0.5]}"#);
-        assert_eq!(tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()), 0, "{}", last());
+        assert_eq!(
+            tetcast_scene_background(s.as_ptr(), bg.as_mut_ptr()),
+            0,
+            "{}",
+            last()
+        );
         assert_eq!(bg, [1.0, 0.0, 0.5, 1.0]);
-        assert_eq!(failed(tetcast_scene_background(s.as_ptr(), null_mut())).0, TETCAST_ERR_NULL);
+        assert_eq!(
+            failed(tetcast_scene_background(s.as_ptr(), null_mut())).0,
+            TETCAST_ERR_NULL
+        );
         let bad = c(r#"{"background":"mauve"}"#);
         let (rc, msg) = failed(tetcast_scene_background(bad.as_ptr(), bg.as_mut_ptr()));
         assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
@@ -1366,7 +1442,12 @@ fn a_mesh_without_fields_renders_its_shape() {
     let ones = vec![1.0; g.points.len() / 3];
     assert_eq!(
         bits(&img),
-        bits(&rust_render(&g, tetcast::mesh::CONSTANT_FIELD, &ones, &text))
+        bits(&rust_render(
+            &g,
+            tetcast::mesh::CONSTANT_FIELD,
+            &ones,
+            &text
+        ))
     );
     unsafe { tetcast_mesh_free(m) };
 }
