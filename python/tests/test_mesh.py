@@ -209,6 +209,9 @@ def test_render_outputs_and_default_scene():
     d = m.default_scene(size=(40, 30), view="+x", colormap="Viridis (matplotlib)")
     assert d["image"] == {"width": 40, "height": 30} and d["field"] == "f"
     assert d["transfer_function"]["range"] == [0.0, 1.0]
+    # The default opacity is faint in the middle of the range (about 0.07 across the cube at
+    # f = 0.5): a low depth threshold makes the hit's depth finite.
+    d["depth_threshold"] = 0.01
     out = m.render(d, outputs=("rgba", "depth"))
     assert set(out) == {"rgba", "depth"}
     assert out["rgba"].shape == (30, 40, 4) and out["depth"].shape == (30, 40)
