@@ -430,9 +430,9 @@ int tetcast_scene_background(const char *scene_json, float *rgba);
 /**
  * Write an image from `tetcast_render` (width × height × 4 premultiplied floats, row 0 at
  * the top) as an 8-bit RGBA PNG to `path`, composited over `background` (straight RGBA in
- * [0, 1]; NULL means opaque black, as before partial scenes: for the scene's own
- * background pass what `tetcast_scene_background` gives), whatever the path's extension. Linear values, no
- * gamma. The file is written whole or not at all (a temporary file renamed into place).
+ * [0, 1]; NULL means opaque black; for the scene's own background use
+ * `tetcast_write_png_scene`), whatever the path's extension. Linear values, no gamma. The
+ * file is written whole or not at all (a temporary file renamed into place).
  *
  * # Safety
  * `path` must be a NUL-terminated string, `rgba` must point to `width * height * 4`
@@ -443,6 +443,21 @@ int tetcast_write_png(const char *path,
                       uint32_t width,
                       uint32_t height,
                       const float *background);
+
+/**
+ * `tetcast_write_png` over the background of the scene the image was rendered with:
+ * `scene_json` complete or partial (its `"background"`, else the automatic scene's,
+ * ParaView's blue-grey), checked as by `tetcast_scene_size`.
+ *
+ * # Safety
+ * `path` and `scene_json` must be NUL-terminated strings, `rgba` must point to
+ * `width * height * 4` floats.
+ */
+int tetcast_write_png_scene(const char *path,
+                            const float *rgba,
+                            uint32_t width,
+                            uint32_t height,
+                            const char *scene_json);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -284,9 +284,9 @@ pub unsafe extern "C" fn tetcast_scene_background(
 
 /// Write an image from `tetcast_render` (width × height × 4 premultiplied floats, row 0 at
 /// the top) as an 8-bit RGBA PNG to `path`, composited over `background` (straight RGBA in
-/// [0, 1]; NULL means opaque black, as before partial scenes: for the scene's own
-/// background pass what `tetcast_scene_background` gives), whatever the path's extension. Linear values, no
-/// gamma. The file is written whole or not at all (a temporary file renamed into place).
+/// [0, 1]; NULL means opaque black; for the scene's own background use
+/// `tetcast_write_png_scene`), whatever the path's extension. Linear values, no gamma. The
+/// file is written whole or not at all (a temporary file renamed into place).
 ///
 /// # Safety
 /// `path` must be a NUL-terminated string, `rgba` must point to `width * height * 4`
@@ -300,36 +300,68 @@ pub unsafe extern "C" fn tetcast_write_png(
     background: *const f32,
 ) -> c_int {
     guard(|| {
-        let path = std::path::Path::new(unsafe { str_of(path, "path")? });
-        if width == 0 || height == 0 {
-            return Err(Failure::invalid(format!(
-                "image {width}x{height}: width and height must be at least 1"
-            )));
-        }
-        // The float copy, the 8-bit copy and the encoded file.
-        let n = rgba_floats(width, height, 16 + 4 + 4)?;
-        let px = unsafe { slice_of(rgba, n, "rgba")? };
         let bg = if background.is_null() {
             [0.0, 0.0, 0.0, 1.0]
         } else {
             let b = unsafe { slice_of(background, 4, "background")? };
             [b[0] as f64, b[1] as f64, b[2] as f64, b[3] as f64]
         };
-        if let Some(i) = bg.iter().position(|v| !(0.0..=1.0).contains(v)) {
-            return Err(Failure::invalid(format!(
-                "background[{i}] = {} is not in [0, 1]",
-                bg[i]
-            )));
-        }
-        let image = tetcast::image::Image {
-            width,
-            height,
-            pixels: px
-                .chunks_exact(4)
-                .map(|c| [c[0], c[1], c[2], c[3]])
-                .collect(),
-        };
-        image.write_png(path, bg)?;
-        Ok(())
+        unsafe { write_png(path, rgba, width, height, bg) }
     })
+}
+
+/// `tetcast_write_png` over the background of the scene the image was rendered with:
+/// `scene_json` complete or partial (its `"background"`, else the automatic scene's,
+/// ParaView's blue-grey), checked as by `tetcast_scene_size`.
+///
+/// # Safety
+/// `path` and `scene_json` must be NUL-terminated strings, `rgba` must point to
+/// `width * height * 4` floats.
+#[no_mangle]
+pub unsafe extern "C" fn tetcast_write_png_scene(
+    path: *const c_char,
+    rgba: *const f32,
+    width: u32,
+    height: u32,
+    scene_json: *const c_char,
+) -> c_int {
+    guard(|| {
+        let scene = unsafe { scene_of(scene_json, None)? };
+        unsafe { write_png(path, rgba, width, height, scene.background) }
+    })
+}
+
+/// The body of the PNG writers: `bg` straight RGBA, checked to lie in [0, 1].
+unsafe fn write_png(
+    path: *const c_char,
+    rgba: *const f32,
+    width: u32,
+    height: u32,
+    bg: [f64; 4],
+) -> Result<(), Failure> {
+    let path = std::path::Path::new(unsafe { str_of(path, "path")? });
+    if width == 0 || height == 0 {
+        return Err(Failure::invalid(format!(
+            "image {width}x{height}: width and height must be at least 1"
+        )));
+    }
+    // The float copy, the 8-bit copy and the encoded file.
+    let n = rgba_floats(width, height, 16 + 4 + 4)?;
+    let px = unsafe { slice_of(rgba, n, "rgba")? };
+    if let Some(i) = bg.iter().position(|v| !(0.0..=1.0).contains(v)) {
+        return Err(Failure::invalid(format!(
+            "background[{i}] = {} is not in [0, 1]",
+            bg[i]
+        )));
+    }
+    let image = tetcast::image::Image {
+        width,
+        height,
+        pixels: px
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect(),
+    };
+    image.write_png(path, bg)?;
+    Ok(())
 }

@@ -828,6 +828,51 @@ fn png_is_written_and_bad_backgrounds_refused() {
         );
         let (rc, _) = failed(tetcast_write_png(p.as_ptr(), rgba.as_ptr(), 0, 1, null()));
         assert_eq!(rc, TETCAST_ERR_INVALID);
+        // Over a scene's background: the file of the explicit background, byte for byte
+        // (a partial scene without one: the automatic scene's).
+        let q = c(dir.join("g.png").to_str().unwrap());
+        let d = tetcast::scene::auto::DEFAULT_BACKGROUND;
+        for (scene, want) in [
+            (r#"{"background":[1,0,0.5]}"#, [1.0f32, 0.0, 0.5, 1.0]),
+            ("{}", [d[0] as f32, d[1] as f32, d[2] as f32, 1.0]),
+        ] {
+            let s = c(scene);
+            assert_eq!(
+                tetcast_write_png_scene(q.as_ptr(), rgba.as_ptr(), 2, 1, s.as_ptr()),
+                0,
+                "{}",
+                last()
+            );
+            assert_eq!(
+                tetcast_write_png(p.as_ptr(), rgba.as_ptr(), 2, 1, want.as_ptr()),
+                0
+            );
+            assert_eq!(
+                std::fs::read(dir.join("g.png")).unwrap(),
+                std::fs::read(&path).unwrap(),
+                "{scene}"
+            );
+        }
+        let bad = c(r#"{"background":"mauve"}"#);
+        let (rc, msg) = failed(tetcast_write_png_scene(
+            q.as_ptr(),
+            rgba.as_ptr(),
+            2,
+            1,
+            bad.as_ptr(),
+        ));
+        assert_eq!(rc, TETCAST_ERR_INVALID, "{msg}");
+        assert_eq!(
+            failed(tetcast_write_png_scene(
+                q.as_ptr(),
+                rgba.as_ptr(),
+                2,
+                1,
+                null()
+            ))
+            .0,
+            TETCAST_ERR_NULL
+        );
         let nowhere = c("/nonexistent-dir-tetcast/f.png");
         assert_eq!(
             failed(tetcast_write_png(

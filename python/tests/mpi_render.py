@@ -17,19 +17,30 @@ x = points[tets].mean(axis=1)[:, 0]
 owners = (np.minimum((x * (2 * size + 1)).astype(int), 2 * size) % size).astype(int)
 mine = pieces(points, tets, owners, size)[rank]
 worst = 0.0
+def fail(message):
+    # The other ranks wait in the next collective: end the whole job, not only rank 0.
+    print(message, flush=True)
+    comm.Abort(1)
+
+
 for mode, outputs in (("dvr", ["rgba", "depth"]), ("mip", ["rgba", "values"])):
     scene = scene_for("f", size=40)
     scene["early_termination"] = 1.0
     scene["mode"] = mode
+    # render_distributed takes its scene as given (unit_distance 1 when absent); Mesh.render
+    # layers a partial scene over the automatic one (diag / 4): give it, so both agree.
+    scene["transfer_function"]["unit_distance"] = 1.0
     got = tetcast.render_distributed(comm, mine, scene, outputs)
     if rank == 0:
         whole = tetcast.Mesh(points, tets)
         whole.add_point_field("f", field(points))
         ref = whole.render(scene, outputs=outputs)
-        assert ref["rgba"][..., 3].max() > 0.05, "empty reference"
+        if not ref["rgba"][..., 3].max() > 0.05:
+            fail("empty reference")
         for o in outputs:
             a, b = ref[o], got[o]
-            assert np.array_equal(np.isnan(a), np.isnan(b)), o
+            if not np.array_equal(np.isnan(a), np.isnan(b)):
+                fail(f"{mode} {o}: the NaN pixels differ")
             worst = max(worst, float(np.nanmax(np.abs(a - b))))
     else:
         assert got is None
