@@ -1082,6 +1082,17 @@ fn colormaps() -> Vec<String> {
         .collect()
 }
 
+/// A colour name or `#RRGGBB` as RGB in [0, 1] (the library's `color_from_text`); None for
+/// other text.
+#[pyfunction]
+fn color_from_text(text: &str) -> PyResult<Option<[f64; 3]>> {
+    match tetcast::scene::auto::color_from_text(text) {
+        None => Ok(None),
+        Some(Ok(c)) => Ok(Some(c)),
+        Some(Err(m)) => Err(pyo3::exceptions::PyValueError::new_err(m)),
+    }
+}
+
 /// The Rust side of `tetcast`.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1091,6 +1102,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(encode_png, m)?)?;
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
     m.add_function(wrap_pyfunction!(colormaps, m)?)?;
+    m.add_function(wrap_pyfunction!(color_from_text, m)?)?;
     m.add_function(wrap_pyfunction!(render_distributed, m)?)?;
     m.add("MAX_IMAGE_SIDE", tetcast::camera::MAX_IMAGE_SIDE)?;
     m.add("CONSTANT_FIELD", CONSTANT_FIELD)?;

@@ -46,14 +46,6 @@ CONSTANT_FIELD: str = _native.CONSTANT_FIELD
 
 _OUTPUTS = ("rgba", "values", "depth")
 _MODES = ("dvr", "mip", "average", "xray", "iso")
-#: Background names (as the command line's --background names them).
-_BACKGROUNDS = {
-    "white": (1.0, 1.0, 1.0),
-    "black": (0.0, 0.0, 0.0),
-    "grey": (0.5, 0.5, 0.5),
-    "gray": (0.5, 0.5, 0.5),
-    "paraview": tuple(_native.DEFAULT_BACKGROUND),
-}
 _U32_MAX = 2**32 - 1
 
 
@@ -200,12 +192,13 @@ def _camera_edit(camera: Any) -> Tuple[str, str, str]:
 def _background_value(bg: Any) -> List[float]:
     """A background colour: a name, #RRGGBB, or 3 or 4 values in [0, 1]."""
     if isinstance(bg, str):
-        t = bg.strip()
-        if t.lower() in _BACKGROUNDS:
-            return list(_BACKGROUNDS[t.lower()])
-        h = t[1:] if t.startswith("#") else None
-        if h is not None and len(h) == 6 and all(c in "0123456789abcdefABCDEF" for c in h):
-            return [int(h[i : i + 2], 16) / 255.0 for i in (0, 2, 4)]
+        # The names and #RRGGBB of the command line's --background, from the library.
+        try:
+            c = _native.color_from_text(bg)
+        except ValueError as e:
+            raise ValueError(f"background: {e}") from None
+        if c is not None:
+            return list(c)
         raise ValueError(
             f"background: {_short(bg)}: give (r, g, b) or (r, g, b, a) from 0 to 1, #RRGGBB, "
             "or white, black, grey, paraview"

@@ -237,25 +237,10 @@ fn parse_color(s: &str) -> Result<Color, String> {
 }
 
 fn color_channels(s: &str) -> Result<Vec<f64>, String> {
+    if let Some(c) = tetcast::scene::auto::color_from_text(s) {
+        return c.map(|c| c.to_vec());
+    }
     let t = s.trim();
-    let named = match t.to_ascii_lowercase().as_str() {
-        "white" => Some(vec![1.0, 1.0, 1.0]),
-        "black" => Some(vec![0.0, 0.0, 0.0]),
-        "grey" | "gray" => Some(vec![0.5, 0.5, 0.5]),
-        "paraview" => Some(tetcast::scene::auto::DEFAULT_BACKGROUND.to_vec()),
-        _ => None,
-    };
-    if let Some(c) = named {
-        return Ok(c);
-    }
-    if let Some(hex) = t.strip_prefix('#') {
-        if hex.len() == 6 && hex.chars().all(|c| c.is_ascii_hexdigit()) {
-            return Ok((0..3)
-                .map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).unwrap_or(0) as f64 / 255.0)
-                .collect());
-        }
-        return Err(format!("'{}': a hex colour is #RRGGBB", short(s)));
-    }
     let n = t.split(',').count();
     if n != 3 && n != 4 {
         return Err(format!(

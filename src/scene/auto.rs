@@ -374,14 +374,50 @@ pub const DEFAULT_OPACITY_FLOOR: f64 = 0.03;
 /// `"opacity": "geom_r"`).
 pub fn default_opacity() -> Vec<f64> {
     let n = DEFAULT_OPACITY_POINTS;
+    let geom = super::fit::OpacityPreset {
+        shape: super::fit::PresetShape::Geom,
+        reversed: false,
+    };
     (0..n)
         .map(|i| {
-            let x = i as f64 / (n - 1) as f64;
-            let a = (1e-6f64 / 255.0).powf(1.0 - x).max(DEFAULT_OPACITY_FLOOR);
+            let a = geom
+                .at(i as f64 / (n - 1) as f64)
+                .max(DEFAULT_OPACITY_FLOOR);
             // Rounded so that the scene file reads well.
             (a * 1e4).round() / 1e4
         })
         .collect()
+}
+
+/// The colour names the CLI's `--background` and Python's `background=` take, linear RGB
+/// in [0, 1]: `white`, `black`, `grey` (`gray`), `paraview` ([`DEFAULT_BACKGROUND`]).
+pub const COLOR_NAMES: &[(&str, [f64; 3])] = &[
+    ("white", [1.0, 1.0, 1.0]),
+    ("black", [0.0, 0.0, 0.0]),
+    ("grey", [0.5, 0.5, 0.5]),
+    ("gray", [0.5, 0.5, 0.5]),
+    ("paraview", DEFAULT_BACKGROUND),
+];
+
+/// A colour given as text: one of [`COLOR_NAMES`] (case and surrounding spaces not
+/// significant) or `#RRGGBB` (each channel `/ 255`), as linear RGB in [0, 1]; `None` for any
+/// other text (numbers are the caller's to parse); `Some(Err)` for a malformed `#…`.
+pub fn color_from_text(text: &str) -> Option<std::result::Result<[f64; 3], String>> {
+    let t = text.trim();
+    let lower = t.to_ascii_lowercase();
+    if let Some((_, c)) = COLOR_NAMES.iter().find(|(n, _)| *n == lower) {
+        return Some(Ok(*c));
+    }
+    let hex = t.strip_prefix('#')?;
+    if hex.len() != 6 || !hex.chars().all(|c| c.is_ascii_hexdigit()) {
+        return Some(Err(format!("'{}': a hex colour is #RRGGBB", short(text))));
+    }
+    let channel =
+        |i: usize| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map(|v| v as f64 / 255.0);
+    Some(match (channel(0), channel(1), channel(2)) {
+        (Ok(r), Ok(g), Ok(b)) => Ok([r, g, b]),
+        _ => Err(format!("'{}': a hex colour is #RRGGBB", short(text))),
+    })
 }
 
 /// The default scene as scene-file JSON (pretty-printed).
