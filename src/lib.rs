@@ -37,7 +37,9 @@
 //! ```
 
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// No unsafe code but one call: the lane walk's runtime dispatch to its AVX2 build, after
+// the CPU was checked for it (`traverse::lanes`).
+#![deny(unsafe_code)]
 #![deny(rustdoc::broken_intra_doc_links)]
 
 mod base;

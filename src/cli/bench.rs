@@ -34,6 +34,9 @@ pub struct BenchArgs {
     /// Measure the walk alone (a trivial integrator that only counts segments).
     #[arg(long)]
     walk_only: bool,
+    /// Walk the rays one by one (the reference walk) instead of together in SIMD lanes.
+    #[arg(long)]
+    scalar_walk: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -151,7 +154,8 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             tracer.clone()
         } else {
             tetcast::render::frame_tracer(&mesh, scalars, &s.camera)?
-        };
+        }
+        .with_lanes(!a.scalar_walk);
         let tracer = &frame_tr;
         let st = if a.walk_only {
             let (w, h) = (s.width(), s.height());
@@ -160,10 +164,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                 .map(|row| {
                     let mut st = TraceStats::default();
                     let mut sc = TraceScratch::default();
-                    for c in 0..w {
-                        let mut k = Counter::default();
-                        tracer.trace(&s.camera.ray(row, c), &mut k, &mut sc, &mut st);
-                    }
+                    let rays: Vec<_> = (0..w).map(|c| s.camera.ray(row, c)).collect();
+                    let mut k = vec![Counter::default(); rays.len()];
+                    tracer.trace_batch(&rays, &mut k, &mut sc, &mut st);
                     st
                 })
                 .reduce(TraceStats::default, |mut x, y| {
@@ -224,11 +227,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     });
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{err_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{err_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
-            stats.degenerate_resolved, a.walk_only
+            stats.degenerate_resolved, a.walk_only, if a.scalar_walk {"off"} else {tetcast::traverse::lanes::lanes_isa()}
         );
     } else {
         outln!(

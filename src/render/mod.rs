@@ -252,18 +252,15 @@ impl Renderable for Tracer<'_> {
 
 /// A tracer prepared for one frame of `camera`: the perspective eye located in its tet (rays
 /// start there when it is inside the mesh) and the boundary faces binned per image tile for
-/// the entry search. Both are per-frame work (O(n) and
-/// O(boundary faces)); the images are the same as with a plain [`Tracer::new`].
+/// the entry search. Both are per-frame work (O(n) and O(boundary faces)), done once for a
+/// run of frames with the same camera on the same mesh ([`Tracer::for_camera`]: a series
+/// swapping fields); the images are the same as with a plain [`Tracer::new`].
 pub fn frame_tracer<'a>(
     mesh: &'a Mesh,
     scalars: Scalars<'a>,
     camera: &crate::base::camera::Camera,
 ) -> Result<Tracer<'a>> {
-    let mut tracer = Tracer::new(mesh, scalars)?;
-    if let crate::base::camera::Projection::Perspective { .. } = camera.projection() {
-        tracer = tracer.with_origin(camera.eye());
-    }
-    Ok(tracer.with_camera(camera))
+    Ok(Tracer::new(mesh, scalars)?.for_camera(camera))
 }
 
 /// What a figure needs to know of the data beyond the scene: the box its outline draws and

@@ -416,6 +416,71 @@ pub fn shade_ray<Src: RaySource>(
     shade_ray_impl::<Src, false, false>(src, ray, setup, scratch, stats, &mut extras)
 }
 
+/// Whether [`shade_batch`] shades pixel centres of `camera` as [`shade_pixel`] does: one
+/// ray per pixel, no occluder, outline, clipping or context, and a scheme whose per-ray
+/// integrator does not depend on the ray (every one but the surfaces compositor).
+pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
+    setup.samples_per_pixel <= 1
+        && occluders.is_empty()
+        && occluders.outline().is_none()
+        && setup.clip.is_empty()
+        && setup.context.is_empty()
+        && !matches!(
+            setup.compositing,
+            crate::integrate::Compositing::Surfaces { .. }
+        )
+}
+
+/// Shade `rays` (pixel centres, when [`batch_applies`]) with one integrator each, traced
+/// together ([`RaySource::trace_batch`]: the tet walker's SIMD lanes), into `out` (cleared
+/// first): the same values [`shade_pixel`] gives ray by ray, bit for bit.
+pub(crate) fn shade_batch<Src: RaySource>(
+    src: &Src,
+    rays: &[Ray],
+    setup: &PixelSetup,
+    scratch: &mut Src::Scratch,
+    stats: &mut TraceStats,
+    out: &mut Vec<PixelValue>,
+) {
+    out.clear();
+    let Some(first) = rays.first() else {
+        return;
+    };
+    setup.with_integrator(
+        first,
+        Termination::Scene,
+        ShadeBatch {
+            src,
+            rays,
+            scratch,
+            stats,
+            out,
+        },
+    )
+}
+
+/// The rays of a batch traced into copies of the scheme's integrator (which does not
+/// depend on the ray: [`batch_applies`]).
+struct ShadeBatch<'r, Src: RaySource> {
+    src: &'r Src,
+    rays: &'r [Ray],
+    scratch: &'r mut Src::Scratch,
+    stats: &'r mut TraceStats,
+    out: &'r mut Vec<PixelValue>,
+}
+
+impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with<P: PixelIntegrator + PassState + Clone>(self, p: P) {
+        let mut sinks = vec![p; self.rays.len()];
+        self.src
+            .trace_batch(self.rays, &mut sinks, self.scratch, self.stats);
+        self.out.extend(sinks.into_iter().map(|s| s.finish()));
+    }
+}
+
 /// The per-ray state a driver adds to the integrator: the probe (filled when `PROBE`) and
 /// the clipped start of the ray (used when `CLIP`).
 struct Extras<'p> {

@@ -39,6 +39,9 @@ pub fn render_tiles<Src: RaySource>(
     let total = tx as u64 * ty as u64;
     let done = AtomicU64::new(0);
     let cancelled = AtomicBool::new(false);
+    // Pixel centres with nothing but the volume: a tile's rays are traced together (the
+    // tet walker's SIMD lanes), bit for bit what `shade_pixel` gives one by one.
+    let batch = super::shade::batch_applies(setup, occluders);
     let tiles: Vec<(u32, Vec<PixelOut>, TraceStats)> = (0..tx * ty)
         .into_par_iter()
         .map_init(Src::Scratch::default, |scratch, tile| {
@@ -50,12 +53,24 @@ pub fn render_tiles<Src: RaySource>(
                 cancelled.store(true, Ordering::Relaxed);
                 return (tile, px, stats);
             }
-            for r in y0..y1 {
-                for c in x0..x1 {
-                    let p = super::shade_pixel(
-                        src, camera, setup, occluders, r, c, scratch, &mut stats, None,
-                    );
-                    px.push(PixelOut::from(p));
+            if batch {
+                let mut rays = Vec::with_capacity(px.capacity());
+                for r in y0..y1 {
+                    for c in x0..x1 {
+                        rays.push(camera.ray_at(r, c, 0.5, 0.5));
+                    }
+                }
+                let mut vals = Vec::with_capacity(rays.len());
+                super::shade::shade_batch(src, &rays, setup, scratch, &mut stats, &mut vals);
+                px.extend(vals.into_iter().map(PixelOut::from));
+            } else {
+                for r in y0..y1 {
+                    for c in x0..x1 {
+                        let p = super::shade_pixel(
+                            src, camera, setup, occluders, r, c, scratch, &mut stats, None,
+                        );
+                        px.push(PixelOut::from(p));
+                    }
                 }
             }
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;

@@ -8,7 +8,8 @@
 //! - [`bvh`]: the boundary-face BVH (the entry aggregate), built once per mesh;
 //! - [`raster`]: boundary faces binned per image tile, once per frame;
 //! - [`tracer`]: the entry strategies and the driver that walks a ray's passes;
-//! - [`walk`]: the walk of one pass through face adjacency.
+//! - [`walk`]: the walk of one pass through face adjacency;
+//! - [`lanes`]: a batch of rays walked together in SIMD lanes, bit for bit the same walk.
 //!
 //! How consistency is guaranteed: every vertex is projected onto the plane perpendicular to
 //! the ray (coordinates computed the same way wherever the vertex is met). The ray is the
@@ -22,6 +23,7 @@
 pub mod bvh;
 pub mod crossing;
 pub mod frame;
+pub mod lanes;
 pub mod predicates;
 pub mod raster;
 pub mod tracer;
@@ -53,6 +55,21 @@ pub trait RaySource: Sync {
         scratch: &mut Self::Scratch,
         stats: &mut TraceStats,
     );
+    /// Trace each of `rays` into the sink of the same index, as [`RaySource::trace_ray`]
+    /// does one by one (the default); a source may walk them together, provided every sink
+    /// receives the same segments and `stats` the same counters (the tet walker's SIMD
+    /// lanes: [`lanes`]). Rays beyond the end of `sinks` are not traced.
+    fn trace_batch<S: SegmentSink>(
+        &self,
+        rays: &[Ray],
+        sinks: &mut [S],
+        scratch: &mut Self::Scratch,
+        stats: &mut TraceStats,
+    ) {
+        for (r, s) in rays.iter().zip(sinks.iter_mut()) {
+            self.trace_ray(r, s, scratch, stats);
+        }
+    }
     /// The cells (numbered as in this source's segments) whose whole scalar range lies in
     /// one of `ranges`, for the exact integrator to skip; `None` when there are none or the
     /// source does not know its cells' ranges (the default).
@@ -127,6 +144,15 @@ impl RaySource for Tracer<'_> {
         stats: &mut TraceStats,
     ) {
         self.trace(ray, sink, scratch, stats)
+    }
+    fn trace_batch<S: SegmentSink>(
+        &self,
+        rays: &[Ray],
+        sinks: &mut [S],
+        scratch: &mut TraceScratch,
+        stats: &mut TraceStats,
+    ) {
+        Tracer::trace_batch(self, rays, sinks, scratch, stats)
     }
     fn transparent_cells(&self, ranges: &[TransparentRange]) -> Option<TransparentCells> {
         let mesh = self.mesh();

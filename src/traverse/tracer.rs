@@ -128,10 +128,12 @@ impl TraceStats {
 /// Per-thread scratch memory, reused between rays.
 #[derive(Debug, Default)]
 pub struct TraceScratch {
-    hits: Vec<FaceHit>,
+    pub(super) hits: Vec<FaceHit>,
     /// The entry face of the previous ray traced with this scratch (coherence hint for
     /// convex meshes).
-    last_entry: Option<FaceRef>,
+    pub(super) last_entry: Option<FaceRef>,
+    /// The lane walk's batch ([`Tracer::trace_batch`]).
+    pub(super) batch: super::lanes::BatchScratch,
 }
 
 /// A point known to lie strictly inside a tet (the perspective eye), with that tet and the
@@ -220,6 +222,27 @@ pub struct Tracer<'a> {
     origin_tet: Option<OriginTet>,
     /// Boundary faces binned by image tile for the frame's camera.
     raster: Option<std::sync::Arc<EntryRaster>>,
+    /// Whether [`Tracer::trace_batch`] walks rays in SIMD lanes (default) or one by one.
+    lanes: bool,
+    /// The lane walk's instruction set.
+    lane_isa: super::lanes::LaneIsa,
+    /// The per-frame preparation came from the mesh's cache ([`Tracer::for_camera`]).
+    from_cache: bool,
+}
+
+/// The last camera's per-frame preparation of a mesh ([`Tracer::for_camera`]), kept in the
+/// mesh's derived structures (its geometry never changes).
+#[derive(Debug, Default)]
+struct FrameCache {
+    last: std::sync::Mutex<Option<FramePrep>>,
+}
+
+/// What [`Tracer::for_camera`] prepares for one camera.
+#[derive(Debug, Clone)]
+struct FramePrep {
+    camera: crate::base::camera::Camera,
+    origin_tet: Option<OriginTet>,
+    raster: Option<std::sync::Arc<EntryRaster>>,
 }
 
 impl<'a> Tracer<'a> {
@@ -248,6 +271,9 @@ impl<'a> Tracer<'a> {
             reenter_behind: mesh.report().nonconforming_faces > 0,
             origin_tet: None,
             raster: None,
+            lanes: true,
+            lane_isa: super::lanes::LaneIsa::Native,
+            from_cache: false,
         })
     }
 
@@ -278,12 +304,70 @@ impl<'a> Tracer<'a> {
         self
     }
 
+    /// [`Tracer::with_origin`] (the eye of a perspective `camera`) and
+    /// [`Tracer::with_camera`]: the per-frame preparation of `camera`'s rays. Both depend on
+    /// the mesh's geometry and the camera only, never on the scalars, so the mesh keeps the
+    /// last camera's preparation: a series or any run of frames with the same camera on the
+    /// same mesh (or its clones) prepares once ([`Tracer::prepared_from_cache`]).
+    pub fn for_camera(mut self, camera: &crate::base::camera::Camera) -> Self {
+        let cache = self.mesh.derived(|_| FrameCache::default());
+        let mut last = match cache.last.lock() {
+            Ok(l) => l,
+            Err(p) => p.into_inner(),
+        };
+        if let Some(prep) = last.as_ref().filter(|p| p.camera == *camera) {
+            self.origin_tet = prep.origin_tet;
+            self.raster = prep.raster.clone();
+            self.from_cache = true;
+            return self;
+        }
+        if let crate::base::camera::Projection::Perspective { .. } = camera.projection() {
+            self = self.with_origin(camera.eye());
+        }
+        self = self.with_camera(camera);
+        *last = Some(FramePrep {
+            camera: *camera,
+            origin_tet: self.origin_tet,
+            raster: self.raster.clone(),
+        });
+        self
+    }
+
+    /// Whether [`Tracer::for_camera`] found its camera's preparation in the mesh's cache.
+    pub fn prepared_from_cache(&self) -> bool {
+        self.from_cache
+    }
+
     /// Bin the boundary faces for `camera` (once per frame), so that its rays find their entry
     /// faces in a short per-tile list instead of the BVH. Rays that are not this camera's
     /// (or fall outside the image) still use the BVH; results are identical either way.
     pub fn with_camera(mut self, camera: &crate::base::camera::Camera) -> Self {
         self.raster = EntryRaster::build(self.mesh, camera).map(std::sync::Arc::new);
         self
+    }
+
+    /// Whether [`Tracer::trace_batch`] walks its rays together in SIMD lanes (`true`, the
+    /// default) or one by one with [`Tracer::trace`] (the reference: both give the same
+    /// segments and counters).
+    pub fn with_lanes(mut self, lanes: bool) -> Self {
+        self.lanes = lanes;
+        self
+    }
+
+    /// Whether [`Tracer::trace_batch`] uses lanes ([`Tracer::with_lanes`]).
+    pub fn lanes(&self) -> bool {
+        self.lanes
+    }
+
+    /// The instruction set of the lane walk (default [`super::lanes::LaneIsa::Native`]).
+    pub fn with_lane_isa(mut self, isa: super::lanes::LaneIsa) -> Self {
+        self.lane_isa = isa;
+        self
+    }
+
+    /// The lane walk's instruction set ([`Tracer::with_lane_isa`]).
+    pub fn lane_isa(&self) -> super::lanes::LaneIsa {
+        self.lane_isa
     }
 
     /// The mesh traced.
@@ -395,7 +479,7 @@ impl<'a> Tracer<'a> {
     /// `(t, face)`: the entering crossings at `0 ≤ t ≤ t_max` among the faces of its
     /// tile (`Some`: [`EntryStrategy::TileList`]), or a convex mesh's single entry (`None`:
     /// [`EntryStrategy::Convex`]).
-    fn entries(
+    pub(super) fn entries(
         &self,
         tile: Option<&[FaceRef]>,
         frame: &RayFrame,
