@@ -144,18 +144,23 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         .dot(scene.camera.forward())
         .max(1e-9);
     let mut times = Vec::new();
+    let mut prepare = Vec::new();
     let mut stats = TraceStats::default();
     for f in 0..=a.frames {
         let mut s = scene.clone();
         s.camera = orbit(&scene.camera, dist, 0.5 * f as f64)?;
         let t = Instant::now();
-        // Per-frame preparation (eye location, tile binning) is part of the frame time.
+        // Per-frame preparation (eye location, tile binning) is part of the frame time (the
+        // camera moves every frame: never from the mesh's cache).
         let frame_tr = if a.plain {
             tracer.clone()
         } else {
             tetcast::render::frame_tracer(&mesh, scalars, &s.camera)?
         }
         .with_lanes(!a.scalar_walk);
+        if f > 0 {
+            prepare.push(t.elapsed().as_secs_f64());
+        }
         let tracer = &frame_tr;
         let st = if a.walk_only {
             let (w, h) = (s.width(), s.height());
@@ -183,6 +188,8 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
     }
     times.sort_by(f64::total_cmp);
+    prepare.sort_by(f64::total_cmp);
+    let prepare_s = prepare.get(prepare.len() / 2).copied().unwrap_or(f64::NAN);
     let frame_s = if times.is_empty() {
         f64::NAN
     } else {
@@ -227,9 +234,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     });
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{err_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{err_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
-            pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
+            pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
             stats.degenerate_resolved, a.walk_only, if a.scalar_walk {"off"} else {tetcast::traverse::lanes::lanes_isa()}
         );
@@ -252,6 +259,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             scene.width(),
             scene.height(),
             if a.walk_only { ", walk only" } else { "" }
+        );
+        outln!(
+            "prepare         {prepare_s:.4} s of each frame (the eye's tet, entry tiles: once while a camera stays)"
         );
         if rays as u64 != pixels {
             outln!(

@@ -30,7 +30,7 @@ fn a_fixed_camera_prepares_once_and_draws_the_same() {
     let field = lin_field(&pts);
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
     mesh.add_point_field("s", 1, &field).unwrap();
-    let inside = r#"{"projection":"perspective","eye":[0.3,0.3,0.6],"target":[1.2,1.0,0.5],"up":[0,0,1],"fov_y_deg":80}"#;
+    let inside = r#"{"projection":"perspective","eye":[0.3,0.33,0.6],"target":[1.2,1.0,0.5],"up":[0,0,1],"fov_y_deg":80}"#;
     let outside = r#"{"projection":"perspective","eye":[3.0,-2.0,2.5],"target":[0.75,0.6,0.5],"up":[0,0,1],"fov_y_deg":40}"#;
     let (a, b) = (scene(inside), scene(outside));
     let field2: Vec<f64> = field.iter().map(|v| 0.5 + 0.5 * v.sin()).collect();
@@ -40,7 +40,8 @@ fn a_fixed_camera_prepares_once_and_draws_the_same() {
     let first = render(&t, &a, &RenderOptions::default()).unwrap();
     assert!(
         first.stats.origin_starts > 0,
-        "the eye is inside: rays start in its tet"
+        "the eye is inside: rays start in its tet: {:?}",
+        first.stats
     );
 
     // Same camera, other scalars (a time step): prepared once, the image is a fresh one's.
