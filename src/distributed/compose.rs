@@ -157,7 +157,10 @@ pub fn composite(
             value: if *volume { f64::NAN } else { first_hit },
             depth: f64::NAN,
         },
-        Compositing::Dvr { .. } | Compositing::DvrBackToFront | Compositing::DvrRiemann { .. } => {
+        Compositing::Dvr { .. }
+        | Compositing::DvrBackToFront
+        | Compositing::DvrPreintegrated { .. }
+        | Compositing::DvrRiemann { .. } => {
             PixelValue {
                 rgba: acc.rgba(),
                 value: f64::NAN,

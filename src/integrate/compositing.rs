@@ -22,6 +22,7 @@ use super::dvr::DepthProbe;
 use super::iso::IsoSurface;
 use super::mip::Mip;
 use super::pass::PassState;
+use super::preint::{PreintDvr, PreintResolution, PreintTable};
 use super::shading::Shading;
 use super::{Flow, RiemannDvr, Segment, SegmentSink};
 use crate::base::ray::Ray;
@@ -39,6 +40,16 @@ pub enum Compositing {
     /// Exact emission–absorption composited back to front (the equivalence check; no early
     /// termination).
     DvrBackToFront,
+    /// Emission–absorption from a pre-integration table of the exact integral (one lookup
+    /// per segment, [`super::preint`]), front to back; the ray stops when its opacity
+    /// reaches `early_termination`. The table is built per frame by the driver
+    /// ([`PixelSetup::preintegration`]).
+    DvrPreintegrated {
+        /// The table's resolution.
+        resolution: PreintResolution,
+        /// Opacity at which a ray stops.
+        early_termination: f64,
+    },
     /// The Riemann sum at fixed ray distances `(k + ½)·step`.
     DvrRiemann {
         /// Δ, world units (> 0).
@@ -78,6 +89,7 @@ impl Compositing {
         match self {
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
+            | Compositing::DvrPreintegrated { .. }
             | Compositing::DvrRiemann { .. } => true,
             Compositing::Surfaces {
                 volume,
@@ -94,6 +106,7 @@ impl Compositing {
             Compositing::Surfaces { .. } => true,
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
+            | Compositing::DvrPreintegrated { .. }
             | Compositing::DvrRiemann { .. }
             | Compositing::Mip
             | Compositing::Average
@@ -109,6 +122,7 @@ impl Compositing {
             Compositing::Mip | Compositing::Average | Compositing::Xray => true,
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
+            | Compositing::DvrPreintegrated { .. }
             | Compositing::DvrRiemann { .. } => false,
         }
     }
@@ -128,6 +142,7 @@ impl Compositing {
             }
             Compositing::Dvr { .. }
             | Compositing::DvrBackToFront
+            | Compositing::DvrPreintegrated { .. }
             | Compositing::DvrRiemann { .. }
             | Compositing::Mip
             | Compositing::Average
@@ -140,6 +155,9 @@ impl Compositing {
     pub fn early_termination(&self) -> f64 {
         match self {
             Compositing::Dvr { early_termination }
+            | Compositing::DvrPreintegrated {
+                early_termination, ..
+            }
             | Compositing::DvrRiemann {
                 early_termination, ..
             }
@@ -235,6 +253,23 @@ impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
             rgba: self.rgba(),
             value: NAN,
             depth: NAN,
+        }
+    }
+}
+
+impl PixelIntegrator for PreintDvr<'_> {
+    const SKIPS_TRANSPARENT: bool = true;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let et = self.early_termination();
+        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
+    }
+    fn finish(self) -> PixelValue {
+        PixelValue {
+            rgba: self.acc.rgba(),
+            value: NAN,
+            depth: self.depth.map_or(NAN, |d| d.t),
         }
     }
 }
@@ -372,9 +407,13 @@ pub struct PixelSetup<'a> {
     pub samples_per_pixel: u32,
     /// Where those rays go and how they are weighted (box or tent).
     pub pixel_filter: crate::base::camera::PixelFilter,
-    /// Cells the exact DVR integrator skips (transparent over their scalar range; `None`:
-    /// none known).
+    /// Cells the exact and pre-integrated DVR integrators skip (transparent over their
+    /// scalar range; `None`: none known).
     pub transparent: Option<&'a super::skip::TransparentCells>,
+    /// The pre-integration table of `tf` for [`Compositing::DvrPreintegrated`] (the drivers
+    /// build it per frame; `None` for the other schemes, and a setup without one integrates
+    /// that scheme with the exact integrator).
+    pub preintegration: Option<&'a PreintTable>,
     /// The boundary surface and slices drawn with the volume (applied per ray by the
     /// drivers; [`crate::context::Context::NONE`]: none).
     pub context: &'a crate::base::context::Context,
@@ -413,6 +452,14 @@ impl<'a> PixelSetup<'a> {
         s
     }
 
+    /// The pre-integrated front-to-back integrator with `table`.
+    pub fn preint(&self, table: &'a PreintTable, early_termination: f64) -> PreintDvr<'a> {
+        let mut s = PreintDvr::new(self.tf, table, early_termination);
+        s.depth = self.probe();
+        s.transparent = self.transparent;
+        s
+    }
+
     /// The one dispatch from the scheme to its per-ray integrator: build the integrator of
     /// `self.compositing` for `ray` and hand it to `user` as its concrete type (see the
     /// module documentation). With [`Termination::Scene`] the integrator stops at the
@@ -436,6 +483,12 @@ impl<'a> PixelSetup<'a> {
         match self.compositing {
             Compositing::Dvr { early_termination } => user.with(self.dvr(et(*early_termination))),
             Compositing::DvrBackToFront => user.with(BackToFront::new(tf)),
+            Compositing::DvrPreintegrated {
+                early_termination, ..
+            } => match self.preintegration {
+                Some(t) => user.with(self.preint(t, et(*early_termination))),
+                None => user.with(self.dvr(et(*early_termination))),
+            },
             Compositing::DvrRiemann {
                 step,
                 early_termination,
@@ -550,6 +603,13 @@ mod tests {
                 std::any::type_name::<RiemannDvr>(),
             ),
             (
+                Compositing::DvrPreintegrated {
+                    resolution: PreintResolution::default(),
+                    early_termination: et,
+                },
+                std::any::type_name::<PreintDvr>(),
+            ),
+            (
                 Compositing::Surfaces {
                     volume: true,
                     volume_shading: None,
@@ -591,7 +651,9 @@ mod tests {
             s1: 1.0,
             cell: 0,
         };
+        let built = PreintTable::build(&tf, PreintResolution::default(), "p").unwrap();
         for (c, name) in modes(0.5) {
+            let table = matches!(c, Compositing::DvrPreintegrated { .. }).then_some(&built);
             let setup = PixelSetup {
                 compositing: &c,
                 tf: &tf,
@@ -602,6 +664,7 @@ mod tests {
                 samples_per_pixel: 1,
                 pixel_filter: Default::default(),
                 transparent: None,
+                preintegration: table,
                 context: &crate::base::context::Context::NONE,
                 iso_colors: None,
             };

@@ -4,6 +4,8 @@
 //! ([`compositing::PixelSetup::with_integrator`]).
 //!
 //! - [`dvr::ExactDvr`]: the emission–absorption integral, exact per segment;
+//! - [`preint::PreintDvr`]: the same integral from a pre-integration table, one lookup per
+//!   segment;
 //! - [`riemann::RiemannDvr`]: the textbook fixed-step Riemann sum (converges to the exact one);
 //! - [`composite::Composite`]: shaded DVR and transparent isosurfaces (first hit);
 //! - [`mip::Mip`], [`average::Average`], [`average::Xray`]: single-value modes;
@@ -20,6 +22,7 @@ pub mod dvr;
 pub mod iso;
 pub mod mip;
 pub mod pass;
+pub mod preint;
 pub(crate) mod riemann;
 pub(crate) mod segment;
 pub mod shading;
@@ -27,6 +30,7 @@ pub mod skip;
 
 pub use compositing::{Compositing, PixelIntegrator, PixelValue, Termination, WithIntegrator};
 pub use dvr::ExactDvr;
+pub use preint::{PreintDvr, PreintResolution, PreintTable};
 pub use riemann::{RiemannDvr, MAX_SAMPLES_PER_RAY};
 pub use segment::{Counter, Flow, Recorder, Segment, SegmentSink};
 

@@ -10,7 +10,7 @@ use super::average::{Average, Xray};
 use super::back_to_front::BackToFront;
 use super::compositing::{Mapped, SurfacesPixel};
 use super::mip::Mip;
-use super::{ExactDvr, RiemannDvr, SegmentSink};
+use super::{ExactDvr, PreintDvr, RiemannDvr, SegmentSink};
 
 /// What a scheme keeps of one pass (see the module documentation for how they compose).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +71,20 @@ pub trait PassState: SegmentSink {
 }
 
 impl PassState for ExactDvr<'_> {
+    fn payload(&self) -> Payload {
+        Payload::Colour {
+            rgb: self.acc.color,
+            transmittance: self.acc.transmittance,
+            first_hit: f64::NAN,
+        }
+    }
+    fn resume_behind(&mut self, transmittance: f64) -> bool {
+        self.acc.transmittance = transmittance;
+        self.depth.is_some()
+    }
+}
+
+impl PassState for PreintDvr<'_> {
     fn payload(&self) -> Payload {
         Payload::Colour {
             rgb: self.acc.color,

@@ -496,8 +496,10 @@ fn frame_source<Src: RaySource, R>(
     // every segment, and the surfaces' volume is shaded).
     let tf = &scene.transfer_function;
     let transparent = match (compositing, opts.skipping) {
-        (Compositing::Dvr { .. }, Skipping::On) => src.transparent_cells(&tf.transparent_ranges()),
-        (Compositing::Dvr { .. }, Skipping::Off)
+        (Compositing::Dvr { .. } | Compositing::DvrPreintegrated { .. }, Skipping::On) => {
+            src.transparent_cells(&tf.transparent_ranges())
+        }
+        (Compositing::Dvr { .. } | Compositing::DvrPreintegrated { .. }, Skipping::Off)
         | (
             Compositing::DvrBackToFront
             | Compositing::DvrRiemann { .. }
@@ -507,6 +509,13 @@ fn frame_source<Src: RaySource, R>(
             | Compositing::Xray,
             _,
         ) => None,
+    };
+    // The pre-integration table of this frame's transfer function.
+    let table = match compositing {
+        Compositing::DvrPreintegrated { resolution, .. } => Some(
+            crate::integrate::PreintTable::build(tf, *resolution, "preintegration")?,
+        ),
+        _ => None,
     };
     let setup = PixelSetup {
         compositing,
@@ -518,6 +527,7 @@ fn frame_source<Src: RaySource, R>(
         samples_per_pixel: scene.samples_per_pixel,
         pixel_filter: scene.pixel_filter,
         transparent: transparent.as_ref(),
+        preintegration: table.as_ref(),
         context: &scene.context,
         iso_colors,
     };

@@ -43,6 +43,8 @@ struct SceneFile {
     #[serde(default)]
     step: Option<f64>,
     #[serde(default)]
+    preintegration: Option<PreintFile>,
+    #[serde(default)]
     isovalue: Option<IsoValueFile>,
     #[serde(default)]
     isosurfaces: Option<Vec<IsoFile>>,
@@ -348,6 +350,16 @@ struct SamplingFile {
     initial_spacing: Option<u32>,
 }
 
+/// `"preintegration": {"scalars": n, "depths": m}` (the pre-integrated integrator's table).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreintFile {
+    #[serde(default)]
+    scalars: Option<u32>,
+    #[serde(default)]
+    depths: Option<u32>,
+}
+
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(rename_all = "snake_case")]
 enum LightingName {
@@ -400,6 +412,7 @@ enum ModeName {
 #[serde(rename_all = "snake_case")]
 enum IntegratorName {
     Exact,
+    Preintegrated,
     Riemann,
 }
 
@@ -1208,8 +1221,26 @@ impl SceneFile {
             .as_ref()
             .map(|s| shading(s, has_isos))
             .transpose()?;
+        if self.preintegration.is_some()
+            && !matches!(self.integrator, Some(IntegratorName::Preintegrated))
+        {
+            return Err(Error::scene(
+                "preintegration",
+                "the table's resolution applies to \"integrator\": \"preintegrated\"",
+            ));
+        }
         let integrator = match self.integrator {
             None | Some(IntegratorName::Exact) => Integrator::Exact,
+            Some(IntegratorName::Preintegrated) => {
+                let d = crate::integrate::PreintResolution::default();
+                let f = self.preintegration.as_ref();
+                Integrator::Preintegrated {
+                    resolution: crate::integrate::PreintResolution {
+                        scalars: f.and_then(|f| f.scalars).unwrap_or(d.scalars),
+                        depths: f.and_then(|f| f.depths).unwrap_or(d.depths),
+                    },
+                }
+            }
             Some(IntegratorName::Riemann) => Integrator::Riemann {
                 step: self.step.ok_or_else(|| {
                     Error::scene("step", "the riemann integrator needs 'step' (world units)")

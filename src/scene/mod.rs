@@ -79,6 +79,14 @@ pub enum Integrator {
     /// Exact per segment (default).
     #[default]
     Exact,
+    /// A pre-integration table of the exact integral, one lookup per segment
+    /// ([`crate::integrate::preint`]). Like the Riemann sum, it applies to unshaded DVR
+    /// without isosurfaces on tet meshes, composited front to back; elsewhere the scene
+    /// renders as with the exact integrator.
+    Preintegrated {
+        /// The table's resolution.
+        resolution: crate::integrate::PreintResolution,
+    },
     /// Riemann sum at a fixed step Δ (world units), samples at `(k + ½)Δ` from the origin.
     Riemann {
         /// Δ, world units.
@@ -317,6 +325,12 @@ impl Scene {
                         early_termination: et,
                     },
                     (Integrator::Exact, Order::BackToFront) => Compositing::DvrBackToFront,
+                    (Integrator::Preintegrated { resolution }, _) => {
+                        Compositing::DvrPreintegrated {
+                            resolution,
+                            early_termination: et,
+                        }
+                    }
                     (Integrator::Riemann { step }, _) => Compositing::DvrRiemann {
                         step,
                         early_termination: et,
@@ -537,6 +551,9 @@ fn check_options(s: &Scene) -> Result<()> {
                 format!("{} must be a positive number (world units)", num(step)),
             ));
         }
+    }
+    if let Integrator::Preintegrated { resolution } = s.integrator {
+        resolution.check("preintegration")?;
     }
     if s.isosurfaces.len() > MAX_ISOSURFACES {
         return Err(Error::scene(

@@ -80,6 +80,7 @@ fn check(mesh: &Mesh, json: &str, want: impl Fn(DVec3) -> Option<[f64; 3]>) -> u
         samples_per_pixel: 1,
         pixel_filter: tetcast::camera::PixelFilter::Box,
         transparent: None,
+        preintegration: None,
         context: &sc.context,
         iso_colors: Some(&colors),
     };

@@ -113,6 +113,7 @@ fn pixel64(mesh: &Mesh, field: &str, scene: &Scene, r: u32, c: u32) -> [f64; 4] 
         samples_per_pixel: 1,
         pixel_filter: Default::default(),
         transparent: None,
+        preintegration: None,
         context: &scene.context,
         iso_colors: None,
     };

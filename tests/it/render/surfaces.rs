@@ -339,6 +339,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         samples_per_pixel: 1,
         pixel_filter: tetcast::camera::PixelFilter::Box,
         transparent: None,
+        preintegration: None,
         context: &sc.context,
         iso_colors: None,
     };
