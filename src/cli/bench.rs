@@ -216,6 +216,30 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
         _ => None,
     };
+    // The pre-integration table (built per frame inside the frame time too): its build
+    // time alone, median of 5, and its size.
+    let preint = match scene.compositing() {
+        tetcast::integrate::Compositing::DvrPreintegrated { resolution, .. } => {
+            let mut t = Vec::new();
+            let mut bytes = 0;
+            for _ in 0..5 {
+                let t0 = Instant::now();
+                let table = tetcast::integrate::PreintTable::build(
+                    &scene.transfer_function,
+                    resolution,
+                    "preintegration",
+                )?;
+                t.push(t0.elapsed().as_secs_f64());
+                bytes = table.bytes();
+            }
+            t.sort_by(f64::total_cmp);
+            Some((t[2], bytes))
+        }
+        _ => None,
+    };
+    let preint_json = preint.map_or(String::new(), |(s, b)| {
+        format!(",\"preint_build_s\":{s:.6},\"preint_bytes\":{b}")
+    });
     let err_json = err.as_ref().map_or(String::new(), |e| {
         format!(
             ",\"err_mean\":{:.3e},\"err_p999\":{:.3e},\"err_max\":{:.3e},\"full_frame_s\":{:.6}",
@@ -224,7 +248,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     });
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{err_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{preint_json}{err_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -258,6 +282,13 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             );
         }
         outln!("rays/s          {:.3} M", rays / frame_s / 1e6);
+        if let Some((s, b)) = preint {
+            outln!(
+                "preintegration  table built in {:.2} ms, {:.2} MiB (inside each frame's time too)",
+                s * 1e3,
+                b as f64 / (1 << 20) as f64
+            );
+        }
         outln!(
             "crossings       {crossings:.0} per frame ({:.1} per ray)",
             crossings / rays
