@@ -160,13 +160,11 @@ pub fn composite(
         Compositing::Dvr { .. }
         | Compositing::DvrBackToFront
         | Compositing::DvrPreintegrated { .. }
-        | Compositing::DvrRiemann { .. } => {
-            PixelValue {
-                rgba: acc.rgba(),
-                value: f64::NAN,
-                depth: f64::NAN,
-            }
-        }
+        | Compositing::DvrRiemann { .. } => PixelValue {
+            rgba: acc.rgba(),
+            value: f64::NAN,
+            depth: f64::NAN,
+        },
     };
     if let Some(e) = end {
         p.rgba = composite_behind(p.rgba, e);

@@ -39,6 +39,8 @@
 //! table); S. Röttger, M. Kraus, T. Ertl, "Hardware-accelerated volume and isosurface
 //! rendering based on cell-projection", IEEE Visualization 2000.
 
+use std::sync::{Arc, Mutex};
+
 use rayon::prelude::*;
 
 use super::dvr::{expm1_neg, for_each_piece, integrate_piece, DepthProbe, Piece};
@@ -120,14 +122,69 @@ impl PreintResolution {
     }
 }
 
-/// Optical depth of the last depth point short of the opaque limit is at most this; the
-/// exact integral there stops contributing below transmittance `e^{−46}` (see
-/// `dvr::quadrature_p`).
-const OPAQUE_T: f64 = 1e-20;
+/// A segment's integral stops once the transmittance in front is below this (what lies
+/// behind moves the colour by less than that, far below the table's f32 rounding).
+const OPAQUE_T: f64 = 1e-9;
+
+/// [`integrate_piece`] to the table's precision (absolute error about 1e-9, below the
+/// f32 rounding of 6e-8): the exact integrator itself below optical depth 0.5, above it
+/// 4-point Gauss–Legendre on sub-intervals of optical depth ≤ 1 (relative error
+/// `(4!)⁴/(9·(8!)³) ≈ 6e-10` per sub-interval of the exponential) and nothing beyond
+/// optical depth 20 (`e^{−20} = 2e-9`). Fewer exponentials than the renderer's quadrature
+/// (which aims at 1e-10), which matters at the opaque end of the depth axis.
+fn table_piece(h: f64, ka: f64, kb: f64, ca: [f64; 3], cb: [f64; 3]) -> ([f64; 3], f64) {
+    let a = ka * h;
+    let b = 0.5 * (kb - ka) * h;
+    let tau = a + b;
+    let m = ka.max(kb) * h;
+    if m <= 0.5 || ca == cb {
+        return integrate_piece(h, ka, kb, ca, cb);
+    }
+    // Gauss–Legendre nodes and weights on [0, 1].
+    const X: [f64; 4] = [
+        0.069_431_844_202_973_7,
+        0.330_009_478_207_571_9,
+        0.669_990_521_792_428_1,
+        0.930_568_155_797_026_3,
+    ];
+    const W: [f64; 4] = [
+        0.173_927_422_568_726_9,
+        0.326_072_577_431_273_1,
+        0.326_072_577_431_273_1,
+        0.173_927_422_568_726_9,
+    ];
+    let n = (m.ceil() as usize).clamp(1, 4096);
+    let w = 1.0 / n as f64;
+    let mut p = 0.0;
+    for j in 0..n {
+        let x0 = j as f64 * w;
+        if a * x0 + b * x0 * x0 > 20.0 {
+            p += 1.0 - x0;
+            break;
+        }
+        for k in 0..4 {
+            let x = x0 + X[k] * w;
+            p += W[k] * w * -(-(a * x + b * x * x)).exp_m1();
+        }
+    }
+    let em = expm1_neg(tau);
+    let (o, t) = (-em, 1.0 + em);
+    let q = (o - p).max(0.0);
+    (
+        [
+            ca[0] * p + cb[0] * q,
+            ca[1] * p + cb[1] * q,
+            ca[2] * p + cb[2] * q,
+        ],
+        t,
+    )
+}
 
 /// A pre-integration table of one transfer function (see the module documentation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PreintTable {
+    /// The transfer function it tabulates (the cache's key).
+    tf: TransferFunction,
     res: PreintResolution,
     /// Lowest knot scalar.
     lo: f64,
@@ -180,7 +237,7 @@ impl Pair {
             if p.ka == 0.0 && p.kb == 0.0 {
                 continue;
             }
-            let (c, t) = integrate_piece(p.h * len, p.ka, p.kb, p.ca, p.cb);
+            let (c, t) = table_piece(p.h * len, p.ka, p.kb, p.ca, p.cb);
             acc.add(c, t);
             if acc.transmittance < OPAQUE_T {
                 break;
@@ -220,7 +277,11 @@ impl PreintTable {
         let n = res.scalars as usize;
         let m = res.depths as usize;
         let ds = (hi - lo) / (n - 1) as f64;
-        let inv_ds = if hi > lo { (n - 1) as f64 / (hi - lo) } else { 0.0 };
+        let inv_ds = if hi > lo {
+            (n - 1) as f64 / (hi - lo)
+        } else {
+            0.0
+        };
         let s_of = |i: usize| if i + 1 == n { hi } else { lo + i as f64 * ds };
         let rows: Vec<(Vec<f32>, Vec<f32>)> = (0..n)
             .into_par_iter()
@@ -258,6 +319,7 @@ impl PreintTable {
         let lins = tf.lins();
         let (first, last) = (&lins[0], &lins[lins.len() - 1]);
         Ok(PreintTable {
+            tf: tf.clone(),
             res,
             lo,
             hi,
@@ -267,6 +329,30 @@ impl PreintTable {
             below: first.at(lo),
             above: last.at(hi),
         })
+    }
+
+    /// The table of `tf` at `res`, from a one-entry cache shared by every render of the
+    /// process (an animation or a session that keeps its transfer function builds its
+    /// table once); built and cached when the last table was of another function or
+    /// resolution. Errors as [`PreintTable::build`].
+    pub fn cached(
+        tf: &TransferFunction,
+        res: PreintResolution,
+        path: &str,
+    ) -> Result<Arc<PreintTable>> {
+        static LAST: Mutex<Option<Arc<PreintTable>>> = Mutex::new(None);
+        let hit = LAST
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .filter(|t| t.res == res && t.tf == *tf)
+            .cloned();
+        if let Some(t) = hit {
+            return Ok(t);
+        }
+        let t = Arc::new(PreintTable::build(tf, res, path)?);
+        *LAST.lock().unwrap_or_else(|e| e.into_inner()) = Some(t.clone());
+        Ok(t)
     }
 
     /// The resolution.
@@ -617,6 +703,54 @@ mod tests {
         assert!(e64 < 0.7 * e32 && e256 < 0.5 * e64, "{e32} {e64} {e256}");
     }
 
+    /// Prints the largest error off the grid for a few resolutions (run with --ignored
+    /// --nocapture; the figures of the docs).
+    #[test]
+    #[ignore]
+    fn print_error_by_resolution() {
+        let tf = tf();
+        for (n, m) in [
+            (64, 16),
+            (64, 32),
+            (128, 8),
+            (128, 16),
+            (128, 32),
+            (128, 64),
+            (256, 16),
+            (256, 32),
+        ] {
+            let t0 = std::time::Instant::now();
+            let t = PreintTable::build(
+                &tf,
+                PreintResolution {
+                    scalars: n,
+                    depths: m,
+                },
+                "p",
+            )
+            .unwrap();
+            let bt = t0.elapsed().as_secs_f64();
+            let (mut e, mut sum, mut cnt): (f64, f64, f64) = (0.0, 0.0, 0.0);
+            for a in 0..61 {
+                for b in 0..61 {
+                    let (sf, sb) = (a as f64 * 0.01971, b as f64 * 0.01967);
+                    for len in [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0] {
+                        let d = max_diff(exact(&tf, sf, sb, len), preint(&t, &tf, sf, sb, len));
+                        e = e.max(d);
+                        sum += d;
+                        cnt += 1.0;
+                    }
+                }
+            }
+            println!(
+                "n {n} m {m}: max {e:.2e} mean {:.2e} build {:.1} ms {} bytes",
+                sum / cnt,
+                bt * 1e3,
+                t.bytes()
+            );
+        }
+    }
+
     /// Outside the knots the transfer function is clamped, as in the exact integrator;
     /// zero length is nothing; cell scalars (front = back) on the grid are exact.
     #[test]
@@ -660,7 +794,10 @@ mod tests {
         assert!(e(64, 1).contains("preintegration.depths"));
         assert!(e(64, 300).contains("preintegration.depths"));
         let big = e(1024, 256);
-        assert!(big.contains("preintegration") && big.contains("MiB"), "{big}");
+        assert!(
+            big.contains("preintegration") && big.contains("MiB"),
+            "{big}"
+        );
         assert!(!big.contains('\n'));
     }
 }

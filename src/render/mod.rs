@@ -510,10 +510,10 @@ fn frame_source<Src: RaySource, R>(
             _,
         ) => None,
     };
-    // The pre-integration table of this frame's transfer function.
+    // The pre-integration table of this frame's transfer function (cached between frames).
     let table = match compositing {
         Compositing::DvrPreintegrated { resolution, .. } => Some(
-            crate::integrate::PreintTable::build(tf, *resolution, "preintegration")?,
+            crate::integrate::PreintTable::cached(tf, *resolution, "preintegration")?,
         ),
         _ => None,
     };
@@ -527,7 +527,7 @@ fn frame_source<Src: RaySource, R>(
         samples_per_pixel: scene.samples_per_pixel,
         pixel_filter: scene.pixel_filter,
         transparent: transparent.as_ref(),
-        preintegration: table.as_ref(),
+        preintegration: table.as_deref(),
         context: &scene.context,
         iso_colors,
     };
