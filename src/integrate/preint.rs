@@ -375,13 +375,12 @@ impl PreintTable {
     #[inline(always)]
     pub fn lookup(&self, sf: f64, sb: f64, len: f64) -> ([f64; 3], f64) {
         let n = self.res.scalars as usize;
-        let top = (n - 2) as f64;
+        // Truncation, not `floor` (a libm call without SSE4.1): the coordinates are ≥ 0.
         let xf = ((sf - self.lo) * self.inv_ds).max(0.0);
         let xb = ((sb - self.lo) * self.inv_ds).max(0.0);
-        let fi = xf.floor().min(top);
-        let fj = xb.floor().min(top);
-        let (i, j) = (fi as usize, fj as usize);
-        let (wx, wy) = (xf - fi, xb - fj);
+        let i = (xf as usize).min(n - 2);
+        let j = (xb as usize).min(n - 2);
+        let (wx, wy) = (xf - i as f64, xb - j as f64);
         let r0 = i * n + j;
         let r1 = r0 + n;
         let kap = &self.kappa;
@@ -395,9 +394,8 @@ impl PreintTable {
         let alpha = -em;
         let m = self.res.depths as usize;
         let z = tau / (1.0 + tau) * (m - 1) as f64;
-        let fk = z.floor().min((m - 2) as f64);
-        let k = fk as usize;
-        let wz = z - fk;
+        let k = (z as usize).min(m - 2);
+        let wz = z - k as f64;
         let col = &self.color;
         // The four (s_f, s_b) corners, each two depth points (6 consecutive f32).
         let at = |r: usize| {

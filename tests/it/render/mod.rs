@@ -15,6 +15,7 @@ mod invariants;
 mod iso_color;
 mod modes;
 mod opacity_presets;
+mod preintegrated;
 mod scene_builder;
 mod slices;
 mod stress;
