@@ -55,7 +55,7 @@ fn errors(a: &RenderOutput, b: &RenderOutput) -> (f64, f64) {
     (max, sum / n as f64)
 }
 
-fn opts(depth: bool) -> RenderOptions {
+fn opts(depth: bool) -> RenderOptions<'static> {
     RenderOptions {
         depth,
         ..Default::default()
@@ -158,9 +158,8 @@ fn analytic_constant_medium() {
     let n = 3;
     let (pts, tets) =
         common::kuhn_grid((n, n, n), 1.0 / n as f64, glam::DVec3::ZERO, |_, _, _| true);
-    let mesh = Mesh::from_arrays(&pts, &tets).unwrap();
-    let values = vec![0.437; pts.len()];
-    let mesh = mesh.with_point_field("c", values).unwrap();
+    let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
+    mesh.add_point_field("c", 1, &vec![0.437; pts.len()]).unwrap();
     let v = serde_json::json!({
         "image": {"width": 8, "height": 8},
         "camera": {"projection": "orthographic", "eye": [0.5, 0.5, -2.0], "target": [0.5, 0.5, 0.5],
