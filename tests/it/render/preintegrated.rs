@@ -64,8 +64,9 @@ fn opts(depth: bool) -> RenderOptions<'static> {
 
 /// Committed meshes with their scenes (the VTK peer's transfer function: 8 merged knots,
 /// attenuation model): the error against the exact integrator is within the stated bound
-/// (max 0.03, mean 2e-3 per premultiplied channel at the default 128 × 32; max 0.1, mean
-/// 1e-2 at 32 × 8) and shrinks at the higher resolution.
+/// (per pixel, the largest premultiplied channel: max 2e-3, mean 1e-4 at the default
+/// 128 × 32; max 0.02, mean 2e-3 at 32 × 8; measured 4e-4 / 3.5e-5 and 6e-3 / 6.7e-4) and
+/// the mean shrinks at least fourfold from 32 × 8 to 128 × 32 (measured 13–19×).
 #[test]
 fn preintegrated_matches_exact_on_committed_meshes() {
     for name in ["sphere_5k", "torus_8k", "torus_tw"] {
@@ -84,9 +85,9 @@ fn preintegrated_matches_exact_on_committed_meshes() {
         eprintln!(
             "{name}: 32x8 max {cmax:.2e} mean {cmean:.2e}; 128x32 max {fmax:.2e} mean {fmean:.2e}"
         );
-        assert!(cmax < 0.1 && cmean < 1e-2, "{name} 32x8: {cmax} {cmean}");
-        assert!(fmax < 0.03 && fmean < 2e-3, "{name} 128x32: {fmax} {fmean}");
-        assert!(fmean < 0.5 * cmean, "{name}: {fmean} vs {cmean}");
+        assert!(cmax < 0.02 && cmean < 2e-3, "{name} 32x8: {cmax} {cmean}");
+        assert!(fmax < 2e-3 && fmean < 1e-4, "{name} 128x32: {fmax} {fmean}");
+        assert!(fmean < 0.25 * cmean, "{name}: {fmean} vs {cmean}");
         // Depth: the same crossing segment, found exactly; within a segment's length.
         let (de, df) = (exact.depth.unwrap(), fine.depth.unwrap());
         let mut worst: f64 = 0.0;
@@ -146,7 +147,9 @@ fn cell_scalars_and_clamping() {
     let pre = render(&m, &preint(v, 128, 32), &opts(false)).unwrap();
     let (max, mean) = errors(&pre, &exact);
     eprintln!("clamped: max {max:.2e} mean {mean:.2e}");
-    assert!(max < 5e-3 && mean < 5e-4, "clamped: {max} {mean}");
+    // Two knots, everything linear inside: the interpolation is nearly exact (measured
+    // 2.4e-6); the clamped parts are closed forms.
+    assert!(max < 1e-4 && mean < 1e-5, "clamped: {max} {mean}");
 }
 
 /// A constant medium in a unit cube (κ from the attenuation model at a scalar between the
@@ -159,18 +162,20 @@ fn analytic_constant_medium() {
     let (pts, tets) =
         common::kuhn_grid((n, n, n), 1.0 / n as f64, glam::DVec3::ZERO, |_, _, _| true);
     let mut mesh = Mesh::from_arrays(&pts, &tets).unwrap();
-    mesh.add_point_field("c", 1, &vec![0.437; pts.len()]).unwrap();
+    mesh.add_point_field("c", 1, &vec![0.437; pts.len()])
+        .unwrap();
     let v = serde_json::json!({
         "image": {"width": 8, "height": 8},
         "camera": {"projection": "orthographic", "eye": [0.5, 0.5, -2.0], "target": [0.5, 0.5, 0.5],
                    "up": [0, 1, 0], "height": 0.5},
         "field": "c",
-        "transfer_function": {"points": [[0, 0.3, 0.6, 0.9, 0.0], [1, 0.3, 0.6, 0.9, 2.0]],
-                              "unit_distance": 1.0, "opacity_model": "attenuation"},
+        "transfer_function": {"points": [[0, 0.3, 0.6, 0.9, 0.0], [1, 0.3, 0.6, 0.9, 1.0]],
+                              "unit_distance": 0.5, "opacity_model": "attenuation"},
         "early_termination": 1.0
     });
     let s = preint(v, 16, 8);
     let out = render(&mesh, &s, &opts(false)).unwrap();
+    // Attenuation: κ = a / unit_distance = 0.437 / 0.5.
     let kappa: f64 = 2.0 * 0.437;
     let alpha = 1.0 - (-kappa).exp();
     for p in &out.image.pixels {
