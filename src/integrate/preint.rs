@@ -421,7 +421,7 @@ impl PreintTable {
     /// `lo` or above `hi` are constant media of the transfer function's extensions (closed
     /// form), the part inside is looked up. `f(c, t)` gets each part in ray order until it
     /// returns false.
-    #[inline]
+    #[inline(always)]
     pub fn segment_parts(
         &self,
         sf: f64,
@@ -435,6 +435,14 @@ impl PreintTable {
             f(c, t);
             return;
         }
+        self.clamped_parts(sf, sb, len, f)
+    }
+
+    /// [`PreintTable::segment_parts`] for a segment reaching outside `[lo, hi]` (kept out
+    /// of line: the lookup inlines into the walk).
+    #[inline(never)]
+    fn clamped_parts(&self, sf: f64, sb: f64, len: f64, mut f: impl FnMut([f64; 3], f64) -> bool) {
+        let (lo, hi) = (self.lo, self.hi);
         let constant = |(rgb, k): ([f64; 3], f64), h: f64| {
             let em = expm1_neg(k * h);
             (rgb.map(|x| -x * em), 1.0 + em)
