@@ -387,7 +387,7 @@ impl PreintTable {
         let k0 = kap[r0] as f64 + wy * (kap[r0 + 1] as f64 - kap[r0] as f64);
         let k1 = kap[r1] as f64 + wy * (kap[r1 + 1] as f64 - kap[r1] as f64);
         let tau = (k0 + wx * (k1 - k0)) * len;
-        if !(tau > 0.0) {
+        if tau.is_nan() || tau <= 0.0 {
             return ([0.0; 3], 1.0);
         }
         let em = expm1_neg(tau);
@@ -563,8 +563,7 @@ impl SegmentSink for PreintDvr<'_> {
             return Flow::Continue;
         }
         let len = seg.t1 - seg.t0;
-        // `len > 0.0` is false for NaN too.
-        if !(len > 0.0) {
+        if len.is_nan() || len <= 0.0 {
             return Flow::Continue;
         }
         let acc_t = self.acc.transmittance;
