@@ -290,3 +290,39 @@ fn other_modes_ignore_it() {
         assert_eq!(a.image.pixels, b.image.pixels, "{mode}");
     }
 }
+
+/// The adaptive sampler builds the same per-ray integrator: at tolerance 0 (every pixel
+/// traced) its image is the full render's with the table, not the exact integrator's
+/// (which differs by ~1e-4 here, well above the 1e-6 allowed).
+#[test]
+fn adaptive_sampling_uses_the_table() {
+    let m = mesh("sphere_5k");
+    let v = scene_json("sphere_5k", 48);
+    let full = render(&m, &preint(v.clone(), 32, 8), &opts(false)).unwrap();
+    let mut a = v.clone();
+    a["sampling"] = serde_json::json!({"mode": "adaptive", "tolerance": 0.0});
+    let adaptive = render(&m, &preint(a, 32, 8), &opts(false)).unwrap();
+    let exact = render(
+        &m,
+        &Scene::from_json_str(&v.to_string()).unwrap(),
+        &opts(false),
+    )
+    .unwrap();
+    let worst = |x: &RenderOutput, y: &RenderOutput| {
+        x.image
+            .pixels
+            .iter()
+            .zip(&y.image.pixels)
+            .flat_map(|(p, q)| (0..4).map(move |k| (p[k] - q[k]).abs()))
+            .fold(0.0f32, f32::max)
+    };
+    assert!(
+        worst(&adaptive, &full) < 1e-6,
+        "{}",
+        worst(&adaptive, &full)
+    );
+    assert!(
+        worst(&exact, &full) > 1e-5,
+        "the comparison would prove nothing"
+    );
+}
