@@ -157,13 +157,14 @@ pub fn composite(
             value: if *volume { f64::NAN } else { first_hit },
             depth: f64::NAN,
         },
-        Compositing::Dvr { .. } | Compositing::DvrBackToFront | Compositing::DvrRiemann { .. } => {
-            PixelValue {
-                rgba: acc.rgba(),
-                value: f64::NAN,
-                depth: f64::NAN,
-            }
-        }
+        Compositing::Dvr { .. }
+        | Compositing::DvrBackToFront
+        | Compositing::DvrPreintegrated { .. }
+        | Compositing::DvrRiemann { .. } => PixelValue {
+            rgba: acc.rgba(),
+            value: f64::NAN,
+            depth: f64::NAN,
+        },
     };
     if let Some(e) = end {
         p.rgba = composite_behind(p.rgba, e);

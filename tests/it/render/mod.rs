@@ -17,6 +17,7 @@ mod iso_color;
 mod lanes;
 mod modes;
 mod opacity_presets;
+mod preintegrated;
 mod scene_builder;
 mod slices;
 mod stress;
