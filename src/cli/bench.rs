@@ -142,6 +142,8 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         .max(1e-9);
     let mut times = Vec::new();
     let mut stats = TraceStats::default();
+    // Adaptive sampling: per frame, where the time went.
+    let mut sampler: Vec<tetcast::render::SamplerTimes> = Vec::new();
     for f in 0..=a.frames {
         let mut s = scene.clone();
         s.camera = orbit(&scene.camera, dist, 0.5 * f as f64)?;
@@ -171,7 +173,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     x
                 })
         } else {
-            render(tracer, &s, &RenderOptions::default())?.stats
+            let out = render(tracer, &s, &RenderOptions::default())?;
+            if f > 0 {
+                sampler.extend(out.sampler);
+            }
+            out.stats
         };
         let dt = t.elapsed().as_secs_f64();
         if f > 0 {
@@ -222,9 +228,26 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             e.mean, e.p999, e.max, e.full_s
         )
     });
+    // The sampler's times: the frames' means.
+    let sampler_json = if sampler.is_empty() {
+        String::new()
+    } else {
+        let k = sampler.len() as f64;
+        let mean =
+            |f: fn(&tetcast::render::SamplerTimes) -> f64| sampler.iter().map(f).sum::<f64>() / k;
+        format!(
+            ",\"sampler_trace_s\":{:.6},\"sampler_triangulate_s\":{:.6},\"sampler_serial_s\":{:.6},\"sampler_fill_s\":{:.6},\"sampler_rounds\":{:.1},\"sampler_insertions\":{:.0}",
+            mean(|x| x.trace_s),
+            mean(|x| x.triangulate_s),
+            mean(|x| x.serial_s),
+            mean(|x| x.fill_s),
+            mean(|x| x.rounds as f64),
+            mean(|x| x.insertions as f64),
+        )
+    };
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{err_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{}{err_json}{sampler_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -274,6 +297,21 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             outln!(
                 "vs full render  mean {:.2e}, 99.9th percentile {:.2e}, max {:.2e} (largest channel difference per pixel; full frame {:.4} s)",
                 e.mean, e.p999, e.max, e.full_s
+            );
+        }
+        if !sampler.is_empty() {
+            let k = sampler.len() as f64;
+            let mean = |f: fn(&tetcast::render::SamplerTimes) -> f64| {
+                sampler.iter().map(f).sum::<f64>() / k
+            };
+            outln!(
+                "sampler         trace {:.4} s, triangulate {:.4} s, serial {:.4} s, fill {:.4} s (mean per frame; {:.1} rounds, {:.0} insertions)",
+                mean(|x| x.trace_s),
+                mean(|x| x.triangulate_s),
+                mean(|x| x.serial_s),
+                mean(|x| x.fill_s),
+                mean(|x| x.rounds as f64),
+                mean(|x| x.insertions as f64)
             );
         }
     }

@@ -676,6 +676,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
             depth,
             stats,
             seconds: job.start.elapsed().as_secs_f64(),
+            sampler: None,
         }),
         times,
         ranks: all_times.iter().map(|w| RankTimes::from_words(w)).collect(),

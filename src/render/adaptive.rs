@@ -105,6 +105,33 @@ pub struct Refinement<'a> {
     pub last: bool,
 }
 
+/// Where an adaptive render's wall-clock time went, in seconds (each phase runs on all
+/// threads; the phases follow each other, so they add up to about the render's time).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SamplerTimes {
+    /// Tracing the rays (every round's, and the pixels no triangle covered).
+    pub trace_s: f64,
+    /// Building the triangulations (inserting samples) and checking their faces.
+    pub triangulate_s: f64,
+    /// The serial steps between rounds: ordering the queue, storing the samples, handing
+    /// them to the tiles, queueing the next round's pixels.
+    pub serial_s: f64,
+    /// Filling the image from the samples (the final image and each round's).
+    pub fill_s: f64,
+    /// Rounds of tracing (the first lattice is round 0).
+    pub rounds: u32,
+    /// Vertices inserted into the triangulations (a sample on a tile border counts once per
+    /// tile).
+    pub insertions: u64,
+}
+
+impl SamplerTimes {
+    /// Everything but tracing: the sampler's own cost.
+    pub fn sampler_s(&self) -> f64 {
+        self.triangulate_s + self.serial_s + self.fill_s
+    }
+}
+
 /// Whether two samples differ enough to refine between them.
 #[inline]
 fn differ(a: &Sample, b: &Sample, tolerance: f32) -> bool {
@@ -444,10 +471,12 @@ pub fn render_adaptive<Src: RaySource>(
         }
     }
     let mut stats = TraceStats::default();
+    let mut times = SamplerTimes::default();
     let mut round = 0u32;
     let mut checked_all = false;
     loop {
         let candidates: Vec<Vec<Pixel>> = if queue.is_empty() {
+            let t = Instant::now();
             // Nothing new: every face is looked at once more (a refined face that its new
             // samples did not replace, a rounded midpoint outside its circumcircle, is found
             // here); done when that finds nothing either.
@@ -455,15 +484,24 @@ pub fn render_adaptive<Src: RaySource>(
                 break;
             }
             checked_all = true;
-            tiles
+            let c = tiles
                 .par_iter()
                 .map(|t| refine_faces(&samples, &t.all_faces(), tolerance))
-                .collect()
+                .collect();
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
         } else {
             checked_all = false;
+            let t = Instant::now();
             sort_coherent(&mut queue);
+            times.serial_s += t.elapsed().as_secs_f64();
             let first = samples.list.len() as u32;
-            for (chunk, st) in trace(frame, &queue, &tracing)? {
+            let t = Instant::now();
+            let traced = trace(frame, &queue, &tracing)?;
+            times.trace_s += t.elapsed().as_secs_f64();
+            times.rounds += 1;
+            let t = Instant::now();
+            for (chunk, st) in traced {
                 stats.merge(&st);
                 for x in chunk {
                     let i = samples.list.len() as u32;
@@ -486,25 +524,34 @@ pub fn render_adaptive<Src: RaySource>(
                     let t = &mut tiles[((ty - dy) * tiles_x + tx - dx) as usize];
                     if (t.x0..=t.x1).contains(&p.col) && (t.y0..=t.y1).contains(&p.row) {
                         t.incoming.push(i);
+                        times.insertions += 1;
                     }
                 }
             }
+            times.serial_s += t.elapsed().as_secs_f64();
             let first_round = round == 0;
-            tiles
+            let t = Instant::now();
+            let c = tiles
                 .par_iter_mut()
                 .filter(|t| !t.incoming.is_empty())
                 .map(|t| {
                     t.insert(&samples, first_round)
                         .map(|faces| refine_faces(&samples, &faces, tolerance))
                 })
-                .collect::<Result<_>>()?
+                .collect::<Result<_>>()?;
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
         };
+        let t = Instant::now();
         for c in candidates.into_iter().flatten() {
             samples.enqueue(c, &mut queue);
         }
+        times.serial_s += t.elapsed().as_secs_f64();
         if let Some(cb) = opts.refined {
             if !queue.is_empty() && !checked_all {
+                let t = Instant::now();
                 let f = fill(&samples, &tiles, frame.values, false);
+                times.fill_s += t.elapsed().as_secs_f64();
                 cb(&Refinement {
                     round,
                     rays: stats.rays,
@@ -515,7 +562,9 @@ pub fn render_adaptive<Src: RaySource>(
         }
         round += 1;
     }
+    let t = Instant::now();
     let mut filled = fill(&samples, &tiles, frame.values, opts.depth);
+    times.fill_s += t.elapsed().as_secs_f64();
     // Pixels no triangle covered (none are expected: the tiles' corners are samples) are
     // traced rather than left empty.
     let left: Vec<Pixel> = (0..n)
@@ -525,7 +574,10 @@ pub fn render_adaptive<Src: RaySource>(
             col: (k % w as usize) as u32,
         })
         .collect();
-    for (chunk, st) in trace(frame, &left, &tracing)? {
+    let t = Instant::now();
+    let traced = trace(frame, &left, &tracing)?;
+    times.trace_s += t.elapsed().as_secs_f64();
+    for (chunk, st) in traced {
         stats.merge(&st);
         for x in chunk {
             filled.put(x.row as usize * w as usize + x.col as usize, &x.out);
@@ -546,6 +598,7 @@ pub fn render_adaptive<Src: RaySource>(
         depth: filled.depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: Some(times),
     })
 }
 
@@ -615,6 +668,7 @@ fn progressive_full<Src: RaySource>(
         depth: f.depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: None,
     })
 }
 

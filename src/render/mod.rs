@@ -27,7 +27,7 @@ pub(crate) mod volume;
 
 use std::sync::atomic::AtomicBool;
 
-pub use adaptive::{render_adaptive, Refinement};
+pub use adaptive::{render_adaptive, Refinement, SamplerTimes};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
@@ -109,6 +109,8 @@ pub struct RenderOutput {
     pub stats: TraceStats,
     /// Wall-clock seconds of the render (tracing and integration).
     pub seconds: f64,
+    /// Where an adaptive render's wall-clock time went (`None` for other image drivers).
+    pub sampler: Option<SamplerTimes>,
 }
 
 /// The scalars a scene selects from a mesh: one value per point or per tet.

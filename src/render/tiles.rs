@@ -108,5 +108,6 @@ pub fn render_tiles<Src: RaySource>(
         depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: None,
     })
 }

@@ -54,6 +54,7 @@ pub(super) fn render_frame(
             depth: None,
             stats: Default::default(),
             seconds: 0.0,
+            sampler: None,
         });
     };
     rounds.finish()?;
