@@ -48,6 +48,35 @@ pub struct BenchArgs {
     /// "sampling"); `rays` then counts the rays traced, `pixels` the image's pixels.
     #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = super::render::parse_tolerance)]
     adaptive: Option<f64>,
+    /// The adaptive sampler's cost savings to use: `all` (default), `none`, or a
+    /// comma-separated list of `leaf` (the last level's samples not inserted) and `fill`
+    /// (the banded fill), to measure what each saves.
+    #[arg(long, value_name = "LIST", default_value = "all", value_parser = parse_levers)]
+    sampler_levers: tetcast::render::SamplerLevers,
+}
+
+/// `--sampler-levers`: `all`, `none`, or a comma-separated list of `leaf`, `fill`.
+fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, String> {
+    use tetcast::render::SamplerLevers;
+    match s {
+        "all" => return Ok(SamplerLevers::ALL),
+        "none" => return Ok(SamplerLevers::NONE),
+        _ => {}
+    }
+    let mut l = SamplerLevers::NONE;
+    for w in s.split(',') {
+        match w.trim() {
+            "leaf" => l.leaf_last_level = true,
+            "fill" => l.banded_fill = true,
+            other => {
+                return Err(format!(
+                    "unknown sampler lever '{}' (expected all, none, or a list of leaf, fill)",
+                    tetcast::text::short(other)
+                ))
+            }
+        }
+    }
+    Ok(l)
 }
 
 fn peak_rss_bytes() -> Option<u64> {
@@ -140,6 +169,10 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let dist = (centre - scene.camera.eye())
         .dot(scene.camera.forward())
         .max(1e-9);
+    let ropts = RenderOptions {
+        sampler: a.sampler_levers,
+        ..RenderOptions::default()
+    };
     let mut times = Vec::new();
     let mut stats = TraceStats::default();
     // Adaptive sampling: per frame, where the time went.
@@ -173,7 +206,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     x
                 })
         } else {
-            let out = render(tracer, &s, &RenderOptions::default())?;
+            let out = render(tracer, &s, &ropts)?;
             if f > 0 {
                 sampler.extend(out.sampler);
             }
@@ -209,7 +242,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let err = match (a.walk_only, scene.sampling) {
         (false, tetcast::scene::Sampling::Adaptive(_)) => {
             let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?;
-            let ad = render(&tr, &scene, &RenderOptions::default())?;
+            let ad = render(&tr, &scene, &ropts)?;
             let mut full = scene.clone();
             full.sampling = tetcast::scene::Sampling::Full;
             let t = Instant::now();

@@ -105,6 +105,40 @@ pub struct Refinement<'a> {
     pub last: bool,
 }
 
+/// Which of the adaptive sampler's cost savings are on ([`RenderOptions::sampler`]); all
+/// are on by default ([`SamplerLevers::ALL`]). Each keeps the error bounds; turning one off
+/// is for measuring what it saves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SamplerLevers {
+    /// The last level's samples, the midpoints of edges two pixels long whose ends differ,
+    /// are traced but not inserted into the triangulation: the triangles they would split
+    /// have no pixel left to interpolate along those edges, so they need them only as traced
+    /// pixels (off: inserted like every other sample, and their triangles checked again).
+    pub leaf_last_level: bool,
+    /// Fill the image in parallel bands of tile rows, straight into the image, every pixel
+    /// as the unbanded fill gives it (off: each tile into its own buffer, copied after).
+    pub banded_fill: bool,
+}
+
+impl SamplerLevers {
+    /// Every saving on (the default).
+    pub const ALL: SamplerLevers = SamplerLevers {
+        leaf_last_level: true,
+        banded_fill: true,
+    };
+    /// Every saving off: the sampler as first built.
+    pub const NONE: SamplerLevers = SamplerLevers {
+        leaf_last_level: false,
+        banded_fill: false,
+    };
+}
+
+impl Default for SamplerLevers {
+    fn default() -> SamplerLevers {
+        SamplerLevers::ALL
+    }
+}
+
 /// Where an adaptive render's wall-clock time went, in seconds (each phase runs on all
 /// threads; the phases follow each other, so they add up to about the render's time).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -156,12 +190,14 @@ fn differ(a: &Sample, b: &Sample, tolerance: f32) -> bool {
 /// spacing, so tile borders are lattice lines).
 pub const TILE_SIDE: u32 = 64;
 
-/// The samples so far: per pixel the sample index ([`NONE`], [`QUEUED`]), and the samples.
+/// The samples so far: per pixel the sample index ([`NONE`], [`QUEUED`]), and the samples;
+/// per pixel whether it is a leaf (traced, never inserted: [`SamplerLevers::leaf_last_level`]).
 struct Samples {
     w: u32,
     h: u32,
     index: Vec<u32>,
     list: Vec<Sample>,
+    leaf: Vec<bool>,
 }
 
 impl Samples {
@@ -185,6 +221,20 @@ impl Samples {
             self.index[k] = QUEUED;
             queue.push(p);
         }
+    }
+    /// Queue `p` as a leaf if it is neither traced nor queued.
+    #[inline]
+    fn enqueue_leaf(&mut self, p: Pixel, queue: &mut Vec<Pixel>) {
+        let k = p.row as usize * self.w as usize + p.col as usize;
+        if self.index[k] == NONE {
+            self.index[k] = QUEUED;
+            self.leaf[k] = true;
+            queue.push(p);
+        }
+    }
+    #[inline]
+    fn is_leaf(&self, p: Pixel) -> bool {
+        self.leaf[p.row as usize * self.w as usize + p.col as usize]
     }
 }
 
@@ -263,9 +313,17 @@ impl Tile {
     }
 }
 
-/// The pixels to trace for the faces (corner samples) whose corners differ.
-fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pixel> {
-    let mut out = Vec::new();
+/// Pixels to trace next: samples to insert, and leaves (traced only).
+#[derive(Default)]
+struct Candidates {
+    insert: Vec<Pixel>,
+    leaves: Vec<Pixel>,
+}
+
+/// The pixels to trace for the faces (corner samples) whose corners differ; with `leaves`,
+/// the midpoints of edges two pixels long are leaves.
+fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32, leaves: bool) -> Candidates {
+    let mut out = Candidates::default();
     for c in faces {
         let s = |k: usize| &samples.list[c[k] as usize];
         let d = [
@@ -274,7 +332,7 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pi
             differ(s(2), s(0), tolerance),
         ];
         if d.iter().any(|&x| x) {
-            refine(samples, c.map(|i| samples.pixel(i)), d, &mut out);
+            refine(samples, c.map(|i| samples.pixel(i)), d, leaves, &mut out);
         }
     }
     out
@@ -283,8 +341,16 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pi
 /// The pixels that refine the triangle with corners `px`: the midpoint of each edge whose
 /// ends differ (`differs[e]` for the edge from corner `e` to `e + 1`) and that spans two
 /// pixels or more; if none is new, the pixel nearest the centroid; if that is not new (or
-/// not inside), every untraced pixel inside.
-fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<Pixel>) {
+/// not inside), every untraced pixel inside. With `leaves`, the midpoint of an edge that
+/// spans two pixels is a leaf, and one already traced as a leaf counts as new (the edge is
+/// refined: its three pixels are traced).
+fn refine(
+    samples: &Samples,
+    px: [Pixel; 3],
+    differs: [bool; 3],
+    leaves: bool,
+    out: &mut Candidates,
+) {
     if corners_only(&px) {
         return;
     }
@@ -298,8 +364,15 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
                 row: ((a.row as u64 + b.row as u64) / 2) as u32,
                 col: ((a.col as u64 + b.col as u64) / 2) as u32,
             };
-            if samples.at(m) == NONE {
-                out.push(m);
+            if leaves && span(a, b) == 2 {
+                if samples.at(m) == NONE {
+                    out.leaves.push(m);
+                    added = true;
+                } else if samples.is_leaf(m) {
+                    added = true;
+                }
+            } else if samples.at(m) == NONE {
+                out.insert.push(m);
                 added = true;
             }
         }
@@ -315,10 +388,10 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
     if barycentric(&pos, centroid.col as f64, centroid.row as f64).is_some()
         && samples.at(centroid) == NONE
     {
-        out.push(centroid);
+        out.insert.push(centroid);
         return;
     }
-    out.extend(
+    out.insert.extend(
         pixels_inside(&pos, samples.w, samples.h)
             .map(|(p, _)| p)
             .filter(|&p| samples.at(p) == NONE),
@@ -440,7 +513,9 @@ pub fn render_adaptive<Src: RaySource>(
         h,
         index: vec![NONE; n],
         list: Vec::new(),
+        leaf: vec![false; n],
     };
+    let levers = opts.sampler;
     let side = TILE_SIDE.div_ceil(spacing) * spacing;
     let (tiles_x, tiles_y) = ((w - 1).div_ceil(side), (h - 1).div_ceil(side));
     let mut tiles = Vec::with_capacity((tiles_x * tiles_y) as usize);
@@ -475,7 +550,7 @@ pub fn render_adaptive<Src: RaySource>(
     let mut round = 0u32;
     let mut checked_all = false;
     loop {
-        let candidates: Vec<Vec<Pixel>> = if queue.is_empty() {
+        let candidates: Vec<Candidates> = if queue.is_empty() {
             let t = Instant::now();
             // Nothing new: every face is looked at once more (a refined face that its new
             // samples did not replace, a rounded midpoint outside its circumcircle, is found
@@ -486,7 +561,7 @@ pub fn render_adaptive<Src: RaySource>(
             checked_all = true;
             let c = tiles
                 .par_iter()
-                .map(|t| refine_faces(&samples, &t.all_faces(), tolerance))
+                .map(|t| refine_faces(&samples, &t.all_faces(), tolerance, levers.leaf_last_level))
                 .collect();
             times.triangulate_s += t.elapsed().as_secs_f64();
             c
@@ -513,6 +588,9 @@ pub fn render_adaptive<Src: RaySource>(
             // Each new sample goes to every tile whose closed rectangle holds it.
             for i in first..samples.list.len() as u32 {
                 let p = samples.pixel(i);
+                if samples.is_leaf(p) {
+                    continue;
+                }
                 let (tx, ty) = (
                     (p.col / side).min(tiles_x - 1),
                     (p.row / side).min(tiles_y - 1),
@@ -535,22 +613,32 @@ pub fn render_adaptive<Src: RaySource>(
                 .par_iter_mut()
                 .filter(|t| !t.incoming.is_empty())
                 .map(|t| {
-                    t.insert(&samples, first_round)
-                        .map(|faces| refine_faces(&samples, &faces, tolerance))
+                    t.insert(&samples, first_round).map(|faces| {
+                        refine_faces(&samples, &faces, tolerance, levers.leaf_last_level)
+                    })
                 })
                 .collect::<Result<_>>()?;
             times.triangulate_s += t.elapsed().as_secs_f64();
             c
         };
         let t = Instant::now();
-        for c in candidates.into_iter().flatten() {
-            samples.enqueue(c, &mut queue);
+        for c in candidates {
+            for p in c.insert {
+                samples.enqueue(p, &mut queue);
+            }
+            for p in c.leaves {
+                samples.enqueue_leaf(p, &mut queue);
+            }
         }
         times.serial_s += t.elapsed().as_secs_f64();
         if let Some(cb) = opts.refined {
             if !queue.is_empty() && !checked_all {
                 let t = Instant::now();
-                let f = fill(&samples, &tiles, frame.values, false);
+                let f = if levers.banded_fill {
+                    fill_banded(&samples, &tiles, tiles_x, frame.values, false)
+                } else {
+                    fill(&samples, &tiles, frame.values, false)
+                };
                 times.fill_s += t.elapsed().as_secs_f64();
                 cb(&Refinement {
                     round,
@@ -563,7 +651,11 @@ pub fn render_adaptive<Src: RaySource>(
         round += 1;
     }
     let t = Instant::now();
-    let mut filled = fill(&samples, &tiles, frame.values, opts.depth);
+    let mut filled = if levers.banded_fill {
+        fill_banded(&samples, &tiles, tiles_x, frame.values, opts.depth)
+    } else {
+        fill(&samples, &tiles, frame.values, opts.depth)
+    };
     times.fill_s += t.elapsed().as_secs_f64();
     // Pixels no triangle covered (none are expected: the tiles' corners are samples) are
     // traced rather than left empty.
@@ -879,6 +971,135 @@ fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled 
             }
         }
     }
+    f
+}
+
+/// The rows of the image one row of tiles fills, with its share of the outputs.
+struct Band<'a> {
+    /// First row.
+    y0: u32,
+    image: &'a mut [[f32; 4]],
+    values: Option<&'a mut [f32]>,
+    depth: Option<&'a mut [f32]>,
+    covered: &'a mut [bool],
+    /// The tiles of this row, left to right.
+    tiles: &'a [Tile],
+}
+
+impl Band<'_> {
+    /// Store `o` at `k`, the pixel's index in the band.
+    #[inline]
+    fn put(&mut self, k: usize, o: &PixelOut) {
+        self.image[k] = o.rgba;
+        if let Some(v) = self.values.as_deref_mut() {
+            v[k] = o.value;
+        }
+        if let Some(d) = self.depth.as_deref_mut() {
+            d[k] = o.depth;
+        }
+        self.covered[k] = true;
+    }
+}
+
+/// [`fill`], pixel for pixel, without the per-tile buffers: each row of tiles fills its
+/// rows of the image in parallel (the rows its tiles own: [`Owned`]), traced pixels first,
+/// then each tile's faces in order, a pixel taking the first face that covers it.
+fn fill_banded(
+    samples: &Samples,
+    tiles: &[Tile],
+    tiles_x: u32,
+    values: bool,
+    depth: bool,
+) -> Filled {
+    let (w, h) = (samples.w, samples.h);
+    let mut f = Filled::new(w, h, values, depth);
+    let mut bands = Vec::with_capacity(tiles.len() / tiles_x.max(1) as usize);
+    {
+        let mut image = f.image.pixels.as_mut_slice();
+        let mut vals = f.values.as_deref_mut();
+        let mut dep = f.depth.as_deref_mut();
+        let mut covered = f.covered.as_mut_slice();
+        for row in tiles.chunks(tiles_x as usize) {
+            let y0 = row[0].y0;
+            let rows = if row[0].y1 == h - 1 {
+                h - y0
+            } else {
+                row[0].y1 - y0
+            };
+            let m = rows as usize * w as usize;
+            let (a, rest) = std::mem::take(&mut image).split_at_mut(m);
+            image = rest;
+            let (c, rest) = std::mem::take(&mut covered).split_at_mut(m);
+            covered = rest;
+            let v = vals.take().map(|x| {
+                let (a, rest) = x.split_at_mut(m);
+                vals = Some(rest);
+                a
+            });
+            let d = dep.take().map(|x| {
+                let (a, rest) = x.split_at_mut(m);
+                dep = Some(rest);
+                a
+            });
+            bands.push(Band {
+                y0,
+                image: a,
+                values: v,
+                depth: d,
+                covered: c,
+                tiles: row,
+            });
+        }
+    }
+    bands.into_par_iter().for_each(|mut b| {
+        let base = b.y0 as usize * w as usize;
+        for k in 0..b.covered.len() {
+            let i = samples.index[base + k];
+            if i < QUEUED {
+                b.put(k, &samples.list[i as usize].out);
+            }
+        }
+        let rows = (b.covered.len() / w as usize) as u32;
+        for t in b.tiles {
+            let x_end = if t.x1 == w - 1 { w } else { t.x1 };
+            for face in t.tri.inner_faces() {
+                let c = face
+                    .vertices()
+                    .map(|v| &samples.list[v.data().sample as usize]);
+                if corners_only(&c.map(|s| Pixel {
+                    row: s.row,
+                    col: s.col,
+                })) {
+                    continue;
+                }
+                let pos = c.map(|s| [s.col as f64, s.row as f64]);
+                for (p, l) in pixels_inside(&pos, w, h) {
+                    if p.col < t.x0 || p.col >= x_end || p.row < b.y0 || p.row >= b.y0 + rows {
+                        continue;
+                    }
+                    let k = (p.row - b.y0) as usize * w as usize + p.col as usize;
+                    if b.covered[k] {
+                        continue;
+                    }
+                    let mut rgba = [0f32; 4];
+                    for (ch, out) in rgba.iter_mut().enumerate() {
+                        *out = (c[0].out.rgba[ch] as f64 * l[0]
+                            + c[1].out.rgba[ch] as f64 * l[1]
+                            + c[2].out.rgba[ch] as f64 * l[2])
+                            as f32;
+                    }
+                    b.put(
+                        k,
+                        &PixelOut {
+                            rgba,
+                            value: interpolate(c.map(|s| s.out.value), l),
+                            depth: interpolate(c.map(|s| s.out.depth), l),
+                        },
+                    );
+                }
+            }
+        }
+    });
     f
 }
 
