@@ -110,10 +110,11 @@ pub struct Refinement<'a> {
 /// is for measuring what it saves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SamplerLevers {
-    /// The last level's samples, the midpoints of edges two pixels long whose ends differ,
-    /// are traced but not inserted into the triangulation: the triangles they would split
-    /// have no pixel left to interpolate along those edges, so they need them only as traced
-    /// pixels (off: inserted like every other sample, and their triangles checked again).
+    /// The last level is traced without triangulating it: a triangle to refine whose edges
+    /// span two pixels or less has every pixel inside traced at once, and those samples are
+    /// not inserted into the triangulation (nothing is left to interpolate there; off: the
+    /// midpoints of its edges whose ends differ are traced and inserted, and the new
+    /// triangles checked again).
     pub leaf_last_level: bool,
     /// Fill the image in parallel bands of tile rows, straight into the image, every pixel
     /// as the unbanded fill gives it (off: each tile into its own buffer, copied after).
@@ -341,9 +342,9 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32, leaves: b
 /// The pixels that refine the triangle with corners `px`: the midpoint of each edge whose
 /// ends differ (`differs[e]` for the edge from corner `e` to `e + 1`) and that spans two
 /// pixels or more; if none is new, the pixel nearest the centroid; if that is not new (or
-/// not inside), every untraced pixel inside. With `leaves`, the midpoint of an edge that
-/// spans two pixels is a leaf, and one already traced as a leaf counts as new (the edge is
-/// refined: its three pixels are traced).
+/// not inside), every untraced pixel inside. With `leaves`, a triangle of the last level
+/// ([`small`]) has every untraced pixel inside traced as a leaf instead: nothing is left
+/// to interpolate in it, so its samples need not be inserted.
 fn refine(
     samples: &Samples,
     px: [Pixel; 3],
@@ -352,6 +353,15 @@ fn refine(
     out: &mut Candidates,
 ) {
     if corners_only(&px) {
+        return;
+    }
+    if leaves && small(&px) {
+        let pos = px.map(|p| [p.col as f64, p.row as f64]);
+        out.leaves.extend(
+            pixels_inside(&pos, samples.w, samples.h)
+                .map(|(p, _)| p)
+                .filter(|&p| samples.at(p) == NONE),
+        );
         return;
     }
     let mut added = false;
@@ -364,14 +374,7 @@ fn refine(
                 row: ((a.row as u64 + b.row as u64) / 2) as u32,
                 col: ((a.col as u64 + b.col as u64) / 2) as u32,
             };
-            if leaves && span(a, b) == 2 {
-                if samples.at(m) == NONE {
-                    out.leaves.push(m);
-                    added = true;
-                } else if samples.is_leaf(m) {
-                    added = true;
-                }
-            } else if samples.at(m) == NONE {
+            if samples.at(m) == NONE {
                 out.insert.push(m);
                 added = true;
             }
@@ -418,6 +421,14 @@ fn barycentric(pos: &[[f64; 2]; 3], x: f64, y: f64) -> Option<[f64; 3]> {
 #[inline]
 fn span(a: Pixel, b: Pixel) -> u32 {
     a.row.abs_diff(b.row).max(a.col.abs_diff(b.col))
+}
+
+/// Whether the triangle is of the last level: no edge spans more than two pixels (a
+/// refinement would leave only triangles of neighbouring corners, or of two-pixel edges
+/// whose midpoints are the only pixels left).
+#[inline]
+fn small(px: &[Pixel; 3]) -> bool {
+    span(px[0], px[1]) <= 2 && span(px[1], px[2]) <= 2 && span(px[2], px[0]) <= 2
 }
 
 /// Whether the triangle's corners are neighbouring pixels: no pixel inside but them.
