@@ -319,6 +319,42 @@ impl Tile {
 struct Candidates {
     insert: Vec<Pixel>,
     leaves: Vec<Pixel>,
+    checks: Vec<LeafCheck>,
+}
+
+/// A last-level triangle refined by a leaf at the midpoint of one of its edges: once the
+/// leaf is traced it is compared with the corner opposite that edge, and where they differ
+/// every pixel left inside the triangle is traced (as leaves) — what inserting the leaf and
+/// refining the new edge to that corner would have found.
+#[derive(Debug, Clone, Copy)]
+struct LeafCheck {
+    leaf: Pixel,
+    opposite: Pixel,
+    corners: [Pixel; 3],
+}
+
+/// The leaves that the checks call for (every sample of a check traced).
+fn run_checks(samples: &Samples, checks: &[LeafCheck], tolerance: f32) -> Vec<Pixel> {
+    let mut out = Vec::new();
+    for c in checks {
+        let (l, o) = (samples.at(c.leaf), samples.at(c.opposite));
+        if l >= QUEUED || o >= QUEUED {
+            continue;
+        }
+        if differ(
+            &samples.list[l as usize],
+            &samples.list[o as usize],
+            tolerance,
+        ) {
+            let pos = c.corners.map(|p| [p.col as f64, p.row as f64]);
+            out.extend(
+                pixels_inside(&pos, samples.w, samples.h)
+                    .map(|(p, _)| p)
+                    .filter(|&p| samples.at(p) == NONE),
+            );
+        }
+    }
+    out
 }
 
 /// The pixels to trace for the faces (corner samples) whose corners differ; with `leaves`,
@@ -356,6 +392,33 @@ fn refine(
         return;
     }
     if leaves && small(&px) {
+        // The midpoints of the two-pixel edges whose ends differ, as leaves, each checked
+        // against the opposite corner once traced.
+        let mut found = false;
+        for (e, (a, b)) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])]
+            .into_iter()
+            .enumerate()
+        {
+            if span(a, b) == 2 && differs[e] {
+                let m = Pixel {
+                    row: (a.row + b.row) / 2,
+                    col: (a.col + b.col) / 2,
+                };
+                if samples.at(m) == NONE {
+                    out.leaves.push(m);
+                }
+                out.checks.push(LeafCheck {
+                    leaf: m,
+                    opposite: px[(e + 2) % 3],
+                    corners: px,
+                });
+                found = true;
+            }
+        }
+        if found {
+            return;
+        }
+        // Only edges of neighbouring pixels differ: every pixel left inside.
         let pos = px.map(|p| [p.col as f64, p.row as f64]);
         out.leaves.extend(
             pixels_inside(&pos, samples.w, samples.h)
@@ -560,8 +623,26 @@ pub fn render_adaptive<Src: RaySource>(
     let mut times = SamplerTimes::default();
     let mut round = 0u32;
     let mut checked_all = false;
+    // Leaf checks whose samples are traced once the queue is.
+    let mut checks: Vec<LeafCheck> = Vec::new();
+    let checks_of = |samples: &Samples, checks: &[LeafCheck]| -> Candidates {
+        let leaves: Vec<Vec<Pixel>> = checks
+            .par_chunks(1024)
+            .map(|c| run_checks(samples, c, tolerance))
+            .collect();
+        Candidates {
+            leaves: leaves.concat(),
+            ..Candidates::default()
+        }
+    };
     loop {
-        let candidates: Vec<Candidates> = if queue.is_empty() {
+        let candidates: Vec<Candidates> = if queue.is_empty() && !checks.is_empty() {
+            let t = Instant::now();
+            let c = vec![checks_of(&samples, &checks)];
+            checks.clear();
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
+        } else if queue.is_empty() {
             let t = Instant::now();
             // Nothing new: every face is looked at once more (a refined face that its new
             // samples did not replace, a rounded midpoint outside its circumcircle, is found
@@ -620,7 +701,9 @@ pub fn render_adaptive<Src: RaySource>(
             times.serial_s += t.elapsed().as_secs_f64();
             let first_round = round == 0;
             let t = Instant::now();
-            let c = tiles
+            let pending = checks_of(&samples, &checks);
+            checks.clear();
+            let mut c: Vec<Candidates> = tiles
                 .par_iter_mut()
                 .filter(|t| !t.incoming.is_empty())
                 .map(|t| {
@@ -629,6 +712,7 @@ pub fn render_adaptive<Src: RaySource>(
                     })
                 })
                 .collect::<Result<_>>()?;
+            c.push(pending);
             times.triangulate_s += t.elapsed().as_secs_f64();
             c
         };
@@ -640,6 +724,7 @@ pub fn render_adaptive<Src: RaySource>(
             for p in c.leaves {
                 samples.enqueue_leaf(p, &mut queue);
             }
+            checks.extend(c.checks);
         }
         times.serial_s += t.elapsed().as_secs_f64();
         if let Some(cb) = opts.refined {
