@@ -214,13 +214,16 @@ impl Samples {
             col: s.col,
         }
     }
-    /// Queue `p` if it is neither traced nor queued.
+    /// Queue `p` if it is neither traced nor queued (queued as a leaf, it is inserted after
+    /// all: a triangle that is not of the last level needs it).
     #[inline]
     fn enqueue(&mut self, p: Pixel, queue: &mut Vec<Pixel>) {
         let k = p.row as usize * self.w as usize + p.col as usize;
         if self.index[k] == NONE {
             self.index[k] = QUEUED;
             queue.push(p);
+        } else if self.index[k] == QUEUED {
+            self.leaf[k] = false;
         }
     }
     /// Queue `p` as a leaf if it is neither traced nor queued.
@@ -392,39 +395,48 @@ fn refine(
         return;
     }
     if leaves && small(&px) {
-        // The midpoints of the two-pixel edges whose ends differ, as leaves, each checked
-        // against the opposite corner once traced.
-        let mut found = false;
-        for (e, (a, b)) in [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])]
-            .into_iter()
-            .enumerate()
-        {
-            if span(a, b) == 2 && differs[e] {
-                let m = Pixel {
+        // The midpoints of its two-pixel edges whose ends differ, as leaves, each checked
+        // against the opposite corner once traced — where every other pixel left inside is
+        // the exact midpoint of an edge whose ends agree; otherwise every pixel left inside.
+        let pos = px.map(|p| [p.col as f64, p.row as f64]);
+        let edges = [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])];
+        let midpoint = |e: usize| {
+            let (a, b) = edges[e];
+            ((a.row + b.row) % 2 == 0 && (a.col + b.col) % 2 == 0 && span(a, b) == 2).then_some(
+                Pixel {
                     row: (a.row + b.row) / 2,
                     col: (a.col + b.col) / 2,
-                };
-                if samples.at(m) == NONE {
-                    out.leaves.push(m);
+                },
+            )
+        };
+        let mids = [midpoint(0), midpoint(1), midpoint(2)];
+        let regular = pixels_inside(&pos, samples.w, samples.h)
+            .map(|(p, _)| p)
+            .filter(|&p| samples.at(p) == NONE)
+            .all(|p| mids.contains(&Some(p)));
+        let mut found = false;
+        if regular {
+            for e in 0..3 {
+                if let (Some(m), true) = (mids[e], differs[e]) {
+                    if samples.at(m) == NONE {
+                        out.leaves.push(m);
+                    }
+                    out.checks.push(LeafCheck {
+                        leaf: m,
+                        opposite: px[(e + 2) % 3],
+                        corners: px,
+                    });
+                    found = true;
                 }
-                out.checks.push(LeafCheck {
-                    leaf: m,
-                    opposite: px[(e + 2) % 3],
-                    corners: px,
-                });
-                found = true;
             }
         }
-        if found {
-            return;
+        if !found {
+            out.leaves.extend(
+                pixels_inside(&pos, samples.w, samples.h)
+                    .map(|(p, _)| p)
+                    .filter(|&p| samples.at(p) == NONE),
+            );
         }
-        // Only edges of neighbouring pixels differ: every pixel left inside.
-        let pos = px.map(|p| [p.col as f64, p.row as f64]);
-        out.leaves.extend(
-            pixels_inside(&pos, samples.w, samples.h)
-                .map(|(p, _)| p)
-                .filter(|&p| samples.at(p) == NONE),
-        );
         return;
     }
     let mut added = false;
