@@ -169,9 +169,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let dist = (centre - scene.camera.eye())
         .dot(scene.camera.forward())
         .max(1e-9);
-    let ropts = RenderOptions {
-        sampler: a.sampler_levers,
-        ..RenderOptions::default()
+    let ropts = RenderOptions::default();
+    let render = |t: &Tracer, s: &tetcast::scene::Scene, o: &RenderOptions| {
+        tetcast::render::with_sampler_levers(a.sampler_levers, || render(t, s, o))
     };
     let mut times = Vec::new();
     let mut stats = TraceStats::default();

@@ -105,8 +105,8 @@ pub struct Refinement<'a> {
     pub last: bool,
 }
 
-/// Which of the adaptive sampler's cost savings are on ([`RenderOptions::sampler`]); all
-/// are on by default ([`SamplerLevers::ALL`]). Each keeps the error bounds; turning one off
+/// Which of the adaptive sampler's cost savings are on ([`with_sampler_levers`]); all are
+/// on by default ([`SamplerLevers::ALL`]). Each keeps the error bounds; turning one off
 /// is for measuring what it saves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SamplerLevers {
@@ -138,6 +138,24 @@ impl Default for SamplerLevers {
     fn default() -> SamplerLevers {
         SamplerLevers::ALL
     }
+}
+
+thread_local! {
+    static LEVERS: std::cell::Cell<SamplerLevers> = const { std::cell::Cell::new(SamplerLevers::ALL) };
+}
+
+/// Run `f` with the adaptive sampler's cost savings set to `levers` for the renders it
+/// starts on this thread (other threads keep theirs; restored when `f` returns or
+/// unwinds). For measuring what each saving buys: the error bounds hold either way.
+pub fn with_sampler_levers<R>(levers: SamplerLevers, f: impl FnOnce() -> R) -> R {
+    struct Restore(SamplerLevers);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            LEVERS.with(|l| l.set(self.0));
+        }
+    }
+    let _restore = Restore(LEVERS.with(|l| l.replace(levers)));
+    f()
 }
 
 /// Where an adaptive render's wall-clock time went, in seconds (each phase runs on all
@@ -601,7 +619,7 @@ pub fn render_adaptive<Src: RaySource>(
         list: Vec::new(),
         leaf: vec![false; n],
     };
-    let levers = opts.sampler;
+    let levers = LEVERS.with(|l| l.get());
     let side = TILE_SIDE.div_ceil(spacing) * spacing;
     let (tiles_x, tiles_y) = ((w - 1).div_ceil(side), (h - 1).div_ceil(side));
     let mut tiles = Vec::with_capacity((tiles_x * tiles_y) as usize);

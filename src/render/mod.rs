@@ -27,7 +27,7 @@ pub(crate) mod volume;
 
 use std::sync::atomic::AtomicBool;
 
-pub use adaptive::{render_adaptive, Refinement, SamplerLevers, SamplerTimes};
+pub use adaptive::{render_adaptive, with_sampler_levers, Refinement, SamplerLevers, SamplerTimes};
 pub use checks::{check_image_memory, check_riemann_step, BYTES_PER_PIXEL};
 pub use diagnose::empty_image_diagnosis;
 pub use frame::Frame;
@@ -78,9 +78,6 @@ pub struct RenderOptions<'a> {
     /// where the compositing scheme allows it. The image is the same either way; `Off` is
     /// for measuring what skipping saves.
     pub skipping: Skipping,
-    /// Which of adaptive sampling's cost savings are on (all by default). The error bounds
-    /// hold either way; turning them off is for measuring what each saves.
-    pub sampler: SamplerLevers,
 }
 
 /// Whether a render skips empty space ([`RenderOptions::skipping`]).

@@ -508,3 +508,80 @@ fn surface_outlines_are_traced() {
     );
     assert!(ad.stats.rays < full.stats.rays, "{} rays", ad.stats.rays);
 }
+
+/// The sampler's cost savings ([`tetcast::render::SamplerLevers`]) against the sampler
+/// without them, on the committed meshes at 320² and τ = 0.002, 0.01, 0.03: the banded fill
+/// is the unbanded fill bit for bit (same rays, same image); tracing the last level as
+/// leaves (not inserted) traces at most 5 % more rays, inserts fewer samples, and its error
+/// against the full render is no worse than 1.25× (mean, 99.9th percentile) and 1.5× (max)
+/// the sampler's without it, plus 1e-4, and stays inside the τ bounds of
+/// `error_falls_with_tolerance`.
+#[test]
+fn sampler_levers_keep_the_image() {
+    use tetcast::render::SamplerLevers;
+    for (name, scene_path) in [
+        ("sphere_10k", "meshes/sphere_10k.scene.json"),
+        ("torus_8k", "meshes/torus_8k.scene.json"),
+        ("two_spheres", "meshes/two_spheres.scene.json"),
+        ("torus_8k", "docs/scenes/torus_8k.shaded.json"),
+    ] {
+        let m = mesh(name);
+        let s = scene(scene_path, 320);
+        let full = render(&m, &s, &opts(false)).unwrap();
+        for tol in [0.002, 0.01, 0.03] {
+            let with = |levers: SamplerLevers| {
+                tetcast::render::with_sampler_levers(levers, || {
+                    render(&m, &adaptive(&s, tol, 8), &opts(true))
+                })
+                .unwrap()
+            };
+            let none = with(SamplerLevers::NONE);
+            let fill = with(SamplerLevers {
+                banded_fill: true,
+                ..SamplerLevers::NONE
+            });
+            assert_identical_adaptive(&none, &fill, &format!("{name} τ {tol}: banded fill"));
+            let all = with(SamplerLevers::ALL);
+            let leaf = with(SamplerLevers {
+                leaf_last_level: true,
+                ..SamplerLevers::NONE
+            });
+            assert_identical_adaptive(&leaf, &all, &format!("{name} τ {tol}: banded fill, leaves"));
+            let [m0, p0, x0] = error_stats(diffs(&full, &none));
+            let [m1, p1, x1] = error_stats(diffs(&full, &all));
+            let (i0, i1) = (
+                none.sampler.unwrap().insertions,
+                all.sampler.unwrap().insertions,
+            );
+            eprintln!(
+                "{name} {scene_path} τ {tol}: rays {} → {}, insertions {i0} → {i1}, mean {m0:.2e} → {m1:.2e}, 99.9 % {p0:.2e} → {p1:.2e}, max {x0:.2e} → {x1:.2e}",
+                none.stats.rays, all.stats.rays
+            );
+            assert!(
+                all.stats.rays as f64 <= 1.05 * none.stats.rays as f64,
+                "{name} τ {tol}: rays {} → {}",
+                none.stats.rays,
+                all.stats.rays
+            );
+            assert!(i1 < i0, "{name} τ {tol}: insertions {i0} → {i1}");
+            assert!(m1 <= 1.25 * m0 + 1e-4, "{name} τ {tol}: mean {m0} → {m1}");
+            assert!(p1 <= 1.25 * p0 + 1e-4, "{name} τ {tol}: 99.9 % {p0} → {p1}");
+            assert!(x1 <= 1.5 * x0 + 1e-4, "{name} τ {tol}: max {x0} → {x1}");
+            assert!(m1 <= tol / 10.0 && p1 <= tol, "{name} τ {tol}: {m1}, {p1}");
+        }
+    }
+}
+
+/// Two adaptive renders with the same rays and the same image, values and depth, bit for
+/// bit.
+fn assert_identical_adaptive(a: &RenderOutput, b: &RenderOutput, what: &str) {
+    assert_eq!(a.stats.rays, b.stats.rays, "{what}: rays");
+    let fa: Vec<f32> = a.image.pixels.iter().flatten().copied().collect();
+    let fb: Vec<f32> = b.image.pixels.iter().flatten().copied().collect();
+    assert!(same_bits(&fa, &fb), "{what}: image differs");
+    match (&a.depth, &b.depth) {
+        (Some(x), Some(y)) => assert!(same_bits(x, y), "{what}: depth differs"),
+        (None, None) => {}
+        _ => panic!("{what}: depth present in one render only"),
+    }
+}
