@@ -19,6 +19,14 @@
 //! the last round every face is checked once more. Samples are pixel centres, so every
 //! traced pixel is exactly the full render's, and refinement ends at one pixel.
 //!
+//! **The last level** (a triangle to refine whose edges span two pixels or less) is traced
+//! without triangulating it ([`SamplerLevers::leaf_last_level`]): where every pixel left
+//! inside is the exact midpoint of one of its edges, the midpoints of the edges whose ends
+//! differ are traced as *leaves* (never inserted) and, once traced, each is compared with
+//! the corner opposite its edge; where they differ, or where the triangle has any other
+//! pixel left, every pixel left inside is traced. A leaf that a larger triangle asks for in
+//! the same round is inserted. Only the fill sees the leaves, as traced pixels.
+//!
 //! **τ = 0** traces every pixel, in lattices of halving spacing (coarse first, so with a
 //! refinement callback it is a progressive full render; no triangulation): the image is the
 //! full render's, bit for bit.
@@ -581,6 +589,8 @@ fn sort_coherent(p: &mut [Pixel]) {
 
 /// Render the frame with adaptive refinement. `opts.progress` is called with (rays traced,
 /// pixels) after each chunk of rays; `opts.refined` after each round with the image so far.
+/// The cost savings used are the calling thread's [`with_sampler_levers`] (all by default);
+/// the output's [`RenderOutput::sampler`] says where the time went.
 pub fn render_adaptive<Src: RaySource>(
     frame: &Frame<Src>,
     params: &AdaptiveSampling,
