@@ -249,6 +249,10 @@ fn bench_json_and_generate() {
     }
     assert_eq!(v["lost_rays"], 0);
     assert_eq!(v["rays"], 576);
+    assert!(
+        v.get("sampler_trace_s").is_none(),
+        "no sampler split for full sampling"
+    );
     let d = Scratch::new("cli-generate");
     let g = d.arg("gen.vtu");
     let out = run(&["generate", "--tets", "6000", "-o", &g]);
@@ -260,4 +264,65 @@ fn bench_json_and_generate() {
         s.contains("tets        6000") && s.contains("all topological invariants hold"),
         "{s}"
     );
+}
+
+/// `bench --adaptive --json` carries the sampler's split of the frame (the phases add up to
+/// no more than the frame, within timer noise), the same rays and error with every
+/// `--sampler-levers` choice that keeps the image, and a one-line error for an unknown one.
+#[test]
+fn bench_adaptive_sampler_split() {
+    let bench = |levers: &str| {
+        let out = run(&[
+            "bench",
+            "meshes/torus_8k.vtu",
+            "--scene",
+            "meshes/torus_8k.scene.json",
+            "--frames",
+            "1",
+            "--size",
+            "96x96",
+            "--json",
+            "--adaptive",
+            "0.01",
+            "--sampler-levers",
+            levers,
+        ]);
+        assert!(out.status.success(), "{levers}: {}", stderr(&out));
+        let s = stdout(&out);
+        let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap();
+        v
+    };
+    let none = bench("none");
+    let fill = bench("fill");
+    let all = bench("leaf,fill");
+    for v in [&none, &fill, &all] {
+        let f = |k: &str| {
+            v[k].as_f64()
+                .unwrap_or_else(|| panic!("missing {k} in {v}"))
+        };
+        let phases = f("sampler_trace_s")
+            + f("sampler_triangulate_s")
+            + f("sampler_serial_s")
+            + f("sampler_fill_s");
+        assert!(phases > 0.0 && phases <= f("frame_s") * 1.05 + 1e-3, "{v}");
+        assert!(
+            f("sampler_rounds") >= 3.0 && f("sampler_insertions") > 0.0,
+            "{v}"
+        );
+    }
+    assert_eq!(none["rays"], fill["rays"]);
+    assert_eq!(none["err_mean"], fill["err_mean"]);
+    assert!(all["sampler_insertions"].as_f64() < none["sampler_insertions"].as_f64());
+    let out = run(&[
+        "bench",
+        "meshes/torus_8k.vtu",
+        "--scene",
+        "meshes/torus_8k.scene.json",
+        "--adaptive",
+        "--sampler-levers",
+        "fast",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let e = stderr(&out);
+    assert!(e.contains("unknown sampler lever 'fast'"), "{e}");
 }
