@@ -56,9 +56,9 @@ use crate::traverse::{RaySource, TraceStats};
 pub const DEPTH_JUMP: f64 = 0.05;
 
 /// Peak bytes per pixel of an adaptive render when every pixel ends up traced: the pixel's
-/// sample index, the sample, the triangulation's vertex, edges and face, and the image,
-/// values and depth (checked against the memory budget before the first ray).
-pub const ADAPTIVE_BYTES_PER_PIXEL: u128 = 4 + 48 + 200 + super::BYTES_PER_PIXEL;
+/// sample index and leaf flag, the sample, the triangulation's vertex, edges and face, and
+/// the image, values and depth (checked against the memory budget before the first ray).
+pub const ADAPTIVE_BYTES_PER_PIXEL: u128 = 4 + 1 + 48 + 200 + super::BYTES_PER_PIXEL;
 
 /// Rays traced per parallel work item.
 const CHUNK: usize = 64;
