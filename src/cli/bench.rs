@@ -51,6 +51,35 @@ pub struct BenchArgs {
     /// "sampling"); `rays` then counts the rays traced, `pixels` the image's pixels.
     #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = super::render::parse_tolerance)]
     adaptive: Option<f64>,
+    /// The adaptive sampler's cost savings to use: `all` (default), `none`, or a
+    /// comma-separated list of `leaf` (the last level's samples not inserted) and `fill`
+    /// (the banded fill), to measure what each saves.
+    #[arg(long, value_name = "LIST", default_value = "all", value_parser = parse_levers)]
+    sampler_levers: tetcast::render::SamplerLevers,
+}
+
+/// `--sampler-levers`: `all`, `none`, or a comma-separated list of `leaf`, `fill`.
+fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, String> {
+    use tetcast::render::SamplerLevers;
+    match s {
+        "all" => return Ok(SamplerLevers::ALL),
+        "none" => return Ok(SamplerLevers::NONE),
+        _ => {}
+    }
+    let mut l = SamplerLevers::NONE;
+    for w in s.split(',') {
+        match w.trim() {
+            "leaf" => l.leaf_last_level = true,
+            "fill" => l.banded_fill = true,
+            other => {
+                return Err(format!(
+                    "unknown sampler lever '{}' (expected all, none, or a list of leaf, fill)",
+                    tetcast::text::short(other)
+                ))
+            }
+        }
+    }
+    Ok(l)
 }
 
 fn peak_rss_bytes() -> Option<u64> {
@@ -143,9 +172,15 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let dist = (centre - scene.camera.eye())
         .dot(scene.camera.forward())
         .max(1e-9);
+    let ropts = RenderOptions::default();
+    let render = |t: &Tracer, s: &tetcast::scene::Scene, o: &RenderOptions| {
+        tetcast::render::with_sampler_levers(a.sampler_levers, || render(t, s, o))
+    };
     let mut times = Vec::new();
     let mut prepare = Vec::new();
     let mut stats = TraceStats::default();
+    // Adaptive sampling: per frame, where the time went.
+    let mut sampler: Vec<tetcast::render::SamplerTimes> = Vec::new();
     for f in 0..=a.frames {
         let mut s = scene.clone();
         s.camera = orbit(&scene.camera, dist, 0.5 * f as f64)?;
@@ -179,7 +214,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                     x
                 })
         } else {
-            render(tracer, &s, &RenderOptions::default())?.stats
+            let out = render(tracer, &s, &ropts)?;
+            if f > 0 {
+                sampler.extend(out.sampler);
+            }
+            out.stats
         };
         let dt = t.elapsed().as_secs_f64();
         if f > 0 {
@@ -213,7 +252,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let err = match (a.walk_only, scene.sampling) {
         (false, tetcast::scene::Sampling::Adaptive(_)) => {
             let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?;
-            let ad = render(&tr, &scene, &RenderOptions::default())?;
+            let ad = render(&tr, &scene, &ropts)?;
             let mut full = scene.clone();
             full.sampling = tetcast::scene::Sampling::Full;
             let t = Instant::now();
@@ -256,9 +295,26 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             e.mean, e.p999, e.max, e.full_s
         )
     });
+    // The sampler's times: the frames' means.
+    let sampler_json = if sampler.is_empty() {
+        String::new()
+    } else {
+        let k = sampler.len() as f64;
+        let mean =
+            |f: fn(&tetcast::render::SamplerTimes) -> f64| sampler.iter().map(f).sum::<f64>() / k;
+        format!(
+            ",\"sampler_trace_s\":{:.6},\"sampler_triangulate_s\":{:.6},\"sampler_serial_s\":{:.6},\"sampler_fill_s\":{:.6},\"sampler_rounds\":{:.1},\"sampler_insertions\":{:.0}",
+            mean(|x| x.trace_s),
+            mean(|x| x.triangulate_s),
+            mean(|x| x.serial_s),
+            mean(|x| x.fill_s),
+            mean(|x| x.rounds as f64),
+            mean(|x| x.insertions as f64),
+        )
+    };
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{err_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{err_json}{sampler_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -318,6 +374,21 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             outln!(
                 "vs full render  mean {:.2e}, 99.9th percentile {:.2e}, max {:.2e} (largest channel difference per pixel; full frame {:.4} s)",
                 e.mean, e.p999, e.max, e.full_s
+            );
+        }
+        if !sampler.is_empty() {
+            let k = sampler.len() as f64;
+            let mean = |f: fn(&tetcast::render::SamplerTimes) -> f64| {
+                sampler.iter().map(f).sum::<f64>() / k
+            };
+            outln!(
+                "sampler         trace {:.4} s, triangulate {:.4} s, serial {:.4} s, fill {:.4} s (mean per frame; {:.1} rounds, {:.0} insertions)",
+                mean(|x| x.trace_s),
+                mean(|x| x.triangulate_s),
+                mean(|x| x.serial_s),
+                mean(|x| x.fill_s),
+                mean(|x| x.rounds as f64),
+                mean(|x| x.insertions as f64)
             );
         }
     }

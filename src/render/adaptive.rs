@@ -19,6 +19,14 @@
 //! the last round every face is checked once more. Samples are pixel centres, so every
 //! traced pixel is exactly the full render's, and refinement ends at one pixel.
 //!
+//! **The last level** (a triangle to refine whose edges span two pixels or less) is traced
+//! without triangulating it ([`SamplerLevers::leaf_last_level`]): where every pixel left
+//! inside is the exact midpoint of one of its edges, the midpoints of the edges whose ends
+//! differ are traced as *leaves* (never inserted) and, once traced, each is compared with
+//! the corner opposite its edge; where they differ, or where the triangle has any other
+//! pixel left, every pixel left inside is traced. A leaf that a larger triangle asks for in
+//! the same round is inserted. Only the fill sees the leaves, as traced pixels.
+//!
 //! **τ = 0** traces every pixel, in lattices of halving spacing (coarse first, so with a
 //! refinement callback it is a progressive full render; no triangulation): the image is the
 //! full render's, bit for bit.
@@ -48,9 +56,9 @@ use crate::traverse::{RaySource, TraceStats};
 pub const DEPTH_JUMP: f64 = 0.05;
 
 /// Peak bytes per pixel of an adaptive render when every pixel ends up traced: the pixel's
-/// sample index, the sample, the triangulation's vertex, edges and face, and the image,
-/// values and depth (checked against the memory budget before the first ray).
-pub const ADAPTIVE_BYTES_PER_PIXEL: u128 = 4 + 48 + 200 + super::BYTES_PER_PIXEL;
+/// sample index and leaf flag, the sample, the triangulation's vertex, edges and face, and
+/// the image, values and depth (checked against the memory budget before the first ray).
+pub const ADAPTIVE_BYTES_PER_PIXEL: u128 = 4 + 1 + 48 + 200 + super::BYTES_PER_PIXEL;
 
 /// Rays traced per parallel work item.
 const CHUNK: usize = 64;
@@ -105,6 +113,86 @@ pub struct Refinement<'a> {
     pub last: bool,
 }
 
+/// Which of the adaptive sampler's cost savings are on ([`with_sampler_levers`]); all are
+/// on by default ([`SamplerLevers::ALL`]). Each keeps the error bounds; turning one off
+/// is for measuring what it saves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SamplerLevers {
+    /// The last level is traced without triangulating it: a triangle to refine whose edges
+    /// span two pixels or less has every pixel inside traced at once, and those samples are
+    /// not inserted into the triangulation (nothing is left to interpolate there; off: the
+    /// midpoints of its edges whose ends differ are traced and inserted, and the new
+    /// triangles checked again).
+    pub leaf_last_level: bool,
+    /// Fill the image in parallel bands of tile rows, straight into the image, every pixel
+    /// as the unbanded fill gives it (off: each tile into its own buffer, copied after).
+    pub banded_fill: bool,
+}
+
+impl SamplerLevers {
+    /// Every saving on (the default).
+    pub const ALL: SamplerLevers = SamplerLevers {
+        leaf_last_level: true,
+        banded_fill: true,
+    };
+    /// Every saving off: the sampler as first built.
+    pub const NONE: SamplerLevers = SamplerLevers {
+        leaf_last_level: false,
+        banded_fill: false,
+    };
+}
+
+impl Default for SamplerLevers {
+    fn default() -> SamplerLevers {
+        SamplerLevers::ALL
+    }
+}
+
+thread_local! {
+    static LEVERS: std::cell::Cell<SamplerLevers> = const { std::cell::Cell::new(SamplerLevers::ALL) };
+}
+
+/// Run `f` with the adaptive sampler's cost savings set to `levers` for the renders it
+/// starts on this thread (other threads keep theirs; restored when `f` returns or
+/// unwinds). For measuring what each saving buys: the error bounds hold either way.
+pub fn with_sampler_levers<R>(levers: SamplerLevers, f: impl FnOnce() -> R) -> R {
+    struct Restore(SamplerLevers);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            LEVERS.with(|l| l.set(self.0));
+        }
+    }
+    let _restore = Restore(LEVERS.with(|l| l.replace(levers)));
+    f()
+}
+
+/// Where an adaptive render's wall-clock time went, in seconds (each phase runs on all
+/// threads; the phases follow each other, so they add up to about the render's time).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SamplerTimes {
+    /// Tracing the rays (every round's, and the pixels no triangle covered).
+    pub trace_s: f64,
+    /// Building the triangulations (inserting samples) and checking their faces.
+    pub triangulate_s: f64,
+    /// The serial steps between rounds: ordering the queue, storing the samples, handing
+    /// them to the tiles, queueing the next round's pixels.
+    pub serial_s: f64,
+    /// Filling the image from the samples (the final image and each round's).
+    pub fill_s: f64,
+    /// Rounds of tracing (the first lattice is round 0).
+    pub rounds: u32,
+    /// Vertices inserted into the triangulations (a sample on a tile border counts once per
+    /// tile).
+    pub insertions: u64,
+}
+
+impl SamplerTimes {
+    /// Everything but tracing: the sampler's own cost.
+    pub fn sampler_s(&self) -> f64 {
+        self.triangulate_s + self.serial_s + self.fill_s
+    }
+}
+
 /// Whether two samples differ enough to refine between them.
 #[inline]
 fn differ(a: &Sample, b: &Sample, tolerance: f32) -> bool {
@@ -129,12 +217,14 @@ fn differ(a: &Sample, b: &Sample, tolerance: f32) -> bool {
 /// spacing, so tile borders are lattice lines).
 pub const TILE_SIDE: u32 = 64;
 
-/// The samples so far: per pixel the sample index ([`NONE`], [`QUEUED`]), and the samples.
+/// The samples so far: per pixel the sample index ([`NONE`], [`QUEUED`]), and the samples;
+/// per pixel whether it is a leaf (traced, never inserted: [`SamplerLevers::leaf_last_level`]).
 struct Samples {
     w: u32,
     h: u32,
     index: Vec<u32>,
     list: Vec<Sample>,
+    leaf: Vec<bool>,
 }
 
 impl Samples {
@@ -150,14 +240,31 @@ impl Samples {
             col: s.col,
         }
     }
-    /// Queue `p` if it is neither traced nor queued.
+    /// Queue `p` if it is neither traced nor queued (queued as a leaf, it is inserted after
+    /// all: a triangle that is not of the last level needs it).
     #[inline]
     fn enqueue(&mut self, p: Pixel, queue: &mut Vec<Pixel>) {
         let k = p.row as usize * self.w as usize + p.col as usize;
         if self.index[k] == NONE {
             self.index[k] = QUEUED;
             queue.push(p);
+        } else if self.index[k] == QUEUED {
+            self.leaf[k] = false;
         }
+    }
+    /// Queue `p` as a leaf if it is neither traced nor queued.
+    #[inline]
+    fn enqueue_leaf(&mut self, p: Pixel, queue: &mut Vec<Pixel>) {
+        let k = p.row as usize * self.w as usize + p.col as usize;
+        if self.index[k] == NONE {
+            self.index[k] = QUEUED;
+            self.leaf[k] = true;
+            queue.push(p);
+        }
+    }
+    #[inline]
+    fn is_leaf(&self, p: Pixel) -> bool {
+        self.leaf[p.row as usize * self.w as usize + p.col as usize]
     }
 }
 
@@ -236,9 +343,53 @@ impl Tile {
     }
 }
 
-/// The pixels to trace for the faces (corner samples) whose corners differ.
-fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pixel> {
+/// Pixels to trace next: samples to insert, and leaves (traced only).
+#[derive(Default)]
+struct Candidates {
+    insert: Vec<Pixel>,
+    leaves: Vec<Pixel>,
+    checks: Vec<LeafCheck>,
+}
+
+/// A last-level triangle refined by a leaf at the midpoint of one of its edges: once the
+/// leaf is traced it is compared with the corner opposite that edge, and where they differ
+/// every pixel left inside the triangle is traced (as leaves) — what inserting the leaf and
+/// refining the new edge to that corner would have found.
+#[derive(Debug, Clone, Copy)]
+struct LeafCheck {
+    leaf: Pixel,
+    opposite: Pixel,
+    corners: [Pixel; 3],
+}
+
+/// The leaves that the checks call for (every sample of a check traced).
+fn run_checks(samples: &Samples, checks: &[LeafCheck], tolerance: f32) -> Vec<Pixel> {
     let mut out = Vec::new();
+    for c in checks {
+        let (l, o) = (samples.at(c.leaf), samples.at(c.opposite));
+        if l >= QUEUED || o >= QUEUED {
+            continue;
+        }
+        if differ(
+            &samples.list[l as usize],
+            &samples.list[o as usize],
+            tolerance,
+        ) {
+            let pos = c.corners.map(|p| [p.col as f64, p.row as f64]);
+            out.extend(
+                pixels_inside(&pos, samples.w, samples.h)
+                    .map(|(p, _)| p)
+                    .filter(|&p| samples.at(p) == NONE),
+            );
+        }
+    }
+    out
+}
+
+/// The pixels to trace for the faces (corner samples) whose corners differ; with `leaves`,
+/// the midpoints of edges two pixels long are leaves.
+fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32, leaves: bool) -> Candidates {
+    let mut out = Candidates::default();
     for c in faces {
         let s = |k: usize| &samples.list[c[k] as usize];
         let d = [
@@ -247,7 +398,7 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pi
             differ(s(2), s(0), tolerance),
         ];
         if d.iter().any(|&x| x) {
-            refine(samples, c.map(|i| samples.pixel(i)), d, &mut out);
+            refine(samples, c.map(|i| samples.pixel(i)), d, leaves, &mut out);
         }
     }
     out
@@ -256,9 +407,62 @@ fn refine_faces(samples: &Samples, faces: &[[u32; 3]], tolerance: f32) -> Vec<Pi
 /// The pixels that refine the triangle with corners `px`: the midpoint of each edge whose
 /// ends differ (`differs[e]` for the edge from corner `e` to `e + 1`) and that spans two
 /// pixels or more; if none is new, the pixel nearest the centroid; if that is not new (or
-/// not inside), every untraced pixel inside.
-fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<Pixel>) {
+/// not inside), every untraced pixel inside. With `leaves`, a triangle of the last level
+/// ([`small`]) has every untraced pixel inside traced as a leaf instead: nothing is left
+/// to interpolate in it, so its samples need not be inserted.
+fn refine(
+    samples: &Samples,
+    px: [Pixel; 3],
+    differs: [bool; 3],
+    leaves: bool,
+    out: &mut Candidates,
+) {
     if corners_only(&px) {
+        return;
+    }
+    if leaves && small(&px) {
+        // The midpoints of its two-pixel edges whose ends differ, as leaves, each checked
+        // against the opposite corner once traced — where every other pixel left inside is
+        // the exact midpoint of an edge whose ends agree; otherwise every pixel left inside.
+        let pos = px.map(|p| [p.col as f64, p.row as f64]);
+        let edges = [(px[0], px[1]), (px[1], px[2]), (px[2], px[0])];
+        let midpoint = |e: usize| {
+            let (a, b) = edges[e];
+            ((a.row + b.row) % 2 == 0 && (a.col + b.col) % 2 == 0 && span(a, b) == 2).then_some(
+                Pixel {
+                    row: (a.row + b.row) / 2,
+                    col: (a.col + b.col) / 2,
+                },
+            )
+        };
+        let mids = [midpoint(0), midpoint(1), midpoint(2)];
+        let regular = pixels_inside(&pos, samples.w, samples.h)
+            .map(|(p, _)| p)
+            .filter(|&p| samples.at(p) == NONE)
+            .all(|p| mids.contains(&Some(p)));
+        let mut found = false;
+        if regular {
+            for e in 0..3 {
+                if let (Some(m), true) = (mids[e], differs[e]) {
+                    if samples.at(m) == NONE {
+                        out.leaves.push(m);
+                    }
+                    out.checks.push(LeafCheck {
+                        leaf: m,
+                        opposite: px[(e + 2) % 3],
+                        corners: px,
+                    });
+                    found = true;
+                }
+            }
+        }
+        if !found {
+            out.leaves.extend(
+                pixels_inside(&pos, samples.w, samples.h)
+                    .map(|(p, _)| p)
+                    .filter(|&p| samples.at(p) == NONE),
+            );
+        }
         return;
     }
     let mut added = false;
@@ -272,7 +476,7 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
                 col: ((a.col as u64 + b.col as u64) / 2) as u32,
             };
             if samples.at(m) == NONE {
-                out.push(m);
+                out.insert.push(m);
                 added = true;
             }
         }
@@ -288,10 +492,10 @@ fn refine(samples: &Samples, px: [Pixel; 3], differs: [bool; 3], out: &mut Vec<P
     if barycentric(&pos, centroid.col as f64, centroid.row as f64).is_some()
         && samples.at(centroid) == NONE
     {
-        out.push(centroid);
+        out.insert.push(centroid);
         return;
     }
-    out.extend(
+    out.insert.extend(
         pixels_inside(&pos, samples.w, samples.h)
             .map(|(p, _)| p)
             .filter(|&p| samples.at(p) == NONE),
@@ -318,6 +522,14 @@ fn barycentric(pos: &[[f64; 2]; 3], x: f64, y: f64) -> Option<[f64; 3]> {
 #[inline]
 fn span(a: Pixel, b: Pixel) -> u32 {
     a.row.abs_diff(b.row).max(a.col.abs_diff(b.col))
+}
+
+/// Whether the triangle is of the last level: no edge spans more than two pixels (a
+/// refinement would leave only triangles of neighbouring corners, or of two-pixel edges
+/// whose midpoints are the only pixels left).
+#[inline]
+fn small(px: &[Pixel; 3]) -> bool {
+    span(px[0], px[1]) <= 2 && span(px[1], px[2]) <= 2 && span(px[2], px[0]) <= 2
 }
 
 /// Whether the triangle's corners are neighbouring pixels: no pixel inside but them.
@@ -377,6 +589,8 @@ fn sort_coherent(p: &mut [Pixel]) {
 
 /// Render the frame with adaptive refinement. `opts.progress` is called with (rays traced,
 /// pixels) after each chunk of rays; `opts.refined` after each round with the image so far.
+/// The cost savings used are the calling thread's [`with_sampler_levers`] (all by default);
+/// the output's [`RenderOutput::sampler`] says where the time went.
 pub fn render_adaptive<Src: RaySource>(
     frame: &Frame<Src>,
     params: &AdaptiveSampling,
@@ -413,7 +627,9 @@ pub fn render_adaptive<Src: RaySource>(
         h,
         index: vec![NONE; n],
         list: Vec::new(),
+        leaf: vec![false; n],
     };
+    let levers = LEVERS.with(|l| l.get());
     let side = TILE_SIDE.div_ceil(spacing) * spacing;
     let (tiles_x, tiles_y) = ((w - 1).div_ceil(side), (h - 1).div_ceil(side));
     let mut tiles = Vec::with_capacity((tiles_x * tiles_y) as usize);
@@ -444,10 +660,30 @@ pub fn render_adaptive<Src: RaySource>(
         }
     }
     let mut stats = TraceStats::default();
+    let mut times = SamplerTimes::default();
     let mut round = 0u32;
     let mut checked_all = false;
+    // Leaf checks whose samples are traced once the queue is.
+    let mut checks: Vec<LeafCheck> = Vec::new();
+    let checks_of = |samples: &Samples, checks: &[LeafCheck]| -> Candidates {
+        let leaves: Vec<Vec<Pixel>> = checks
+            .par_chunks(1024)
+            .map(|c| run_checks(samples, c, tolerance))
+            .collect();
+        Candidates {
+            leaves: leaves.concat(),
+            ..Candidates::default()
+        }
+    };
     loop {
-        let candidates: Vec<Vec<Pixel>> = if queue.is_empty() {
+        let candidates: Vec<Candidates> = if queue.is_empty() && !checks.is_empty() {
+            let t = Instant::now();
+            let c = vec![checks_of(&samples, &checks)];
+            checks.clear();
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
+        } else if queue.is_empty() {
+            let t = Instant::now();
             // Nothing new: every face is looked at once more (a refined face that its new
             // samples did not replace, a rounded midpoint outside its circumcircle, is found
             // here); done when that finds nothing either.
@@ -455,15 +691,24 @@ pub fn render_adaptive<Src: RaySource>(
                 break;
             }
             checked_all = true;
-            tiles
+            let c = tiles
                 .par_iter()
-                .map(|t| refine_faces(&samples, &t.all_faces(), tolerance))
-                .collect()
+                .map(|t| refine_faces(&samples, &t.all_faces(), tolerance, levers.leaf_last_level))
+                .collect();
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
         } else {
             checked_all = false;
+            let t = Instant::now();
             sort_coherent(&mut queue);
+            times.serial_s += t.elapsed().as_secs_f64();
             let first = samples.list.len() as u32;
-            for (chunk, st) in trace(frame, &queue, &tracing)? {
+            let t = Instant::now();
+            let traced = trace(frame, &queue, &tracing)?;
+            times.trace_s += t.elapsed().as_secs_f64();
+            times.rounds += 1;
+            let t = Instant::now();
+            for (chunk, st) in traced {
                 stats.merge(&st);
                 for x in chunk {
                     let i = samples.list.len() as u32;
@@ -475,6 +720,9 @@ pub fn render_adaptive<Src: RaySource>(
             // Each new sample goes to every tile whose closed rectangle holds it.
             for i in first..samples.list.len() as u32 {
                 let p = samples.pixel(i);
+                if samples.is_leaf(p) {
+                    continue;
+                }
                 let (tx, ty) = (
                     (p.col / side).min(tiles_x - 1),
                     (p.row / side).min(tiles_y - 1),
@@ -486,25 +734,48 @@ pub fn render_adaptive<Src: RaySource>(
                     let t = &mut tiles[((ty - dy) * tiles_x + tx - dx) as usize];
                     if (t.x0..=t.x1).contains(&p.col) && (t.y0..=t.y1).contains(&p.row) {
                         t.incoming.push(i);
+                        times.insertions += 1;
                     }
                 }
             }
+            times.serial_s += t.elapsed().as_secs_f64();
             let first_round = round == 0;
-            tiles
+            let t = Instant::now();
+            let pending = checks_of(&samples, &checks);
+            checks.clear();
+            let mut c: Vec<Candidates> = tiles
                 .par_iter_mut()
                 .filter(|t| !t.incoming.is_empty())
                 .map(|t| {
-                    t.insert(&samples, first_round)
-                        .map(|faces| refine_faces(&samples, &faces, tolerance))
+                    t.insert(&samples, first_round).map(|faces| {
+                        refine_faces(&samples, &faces, tolerance, levers.leaf_last_level)
+                    })
                 })
-                .collect::<Result<_>>()?
+                .collect::<Result<_>>()?;
+            c.push(pending);
+            times.triangulate_s += t.elapsed().as_secs_f64();
+            c
         };
-        for c in candidates.into_iter().flatten() {
-            samples.enqueue(c, &mut queue);
+        let t = Instant::now();
+        for c in candidates {
+            for p in c.insert {
+                samples.enqueue(p, &mut queue);
+            }
+            for p in c.leaves {
+                samples.enqueue_leaf(p, &mut queue);
+            }
+            checks.extend(c.checks);
         }
+        times.serial_s += t.elapsed().as_secs_f64();
         if let Some(cb) = opts.refined {
             if !queue.is_empty() && !checked_all {
-                let f = fill(&samples, &tiles, frame.values, false);
+                let t = Instant::now();
+                let f = if levers.banded_fill {
+                    fill_banded(&samples, &tiles, tiles_x, frame.values, false)
+                } else {
+                    fill(&samples, &tiles, frame.values, false)
+                };
+                times.fill_s += t.elapsed().as_secs_f64();
                 cb(&Refinement {
                     round,
                     rays: stats.rays,
@@ -515,7 +786,13 @@ pub fn render_adaptive<Src: RaySource>(
         }
         round += 1;
     }
-    let mut filled = fill(&samples, &tiles, frame.values, opts.depth);
+    let t = Instant::now();
+    let mut filled = if levers.banded_fill {
+        fill_banded(&samples, &tiles, tiles_x, frame.values, opts.depth)
+    } else {
+        fill(&samples, &tiles, frame.values, opts.depth)
+    };
+    times.fill_s += t.elapsed().as_secs_f64();
     // Pixels no triangle covered (none are expected: the tiles' corners are samples) are
     // traced rather than left empty.
     let left: Vec<Pixel> = (0..n)
@@ -525,7 +802,10 @@ pub fn render_adaptive<Src: RaySource>(
             col: (k % w as usize) as u32,
         })
         .collect();
-    for (chunk, st) in trace(frame, &left, &tracing)? {
+    let t = Instant::now();
+    let traced = trace(frame, &left, &tracing)?;
+    times.trace_s += t.elapsed().as_secs_f64();
+    for (chunk, st) in traced {
         stats.merge(&st);
         for x in chunk {
             filled.put(x.row as usize * w as usize + x.col as usize, &x.out);
@@ -546,6 +826,7 @@ pub fn render_adaptive<Src: RaySource>(
         depth: filled.depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: Some(times),
     })
 }
 
@@ -615,6 +896,7 @@ fn progressive_full<Src: RaySource>(
         depth: f.depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: None,
     })
 }
 
@@ -825,6 +1107,135 @@ fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled 
             }
         }
     }
+    f
+}
+
+/// The rows of the image one row of tiles fills, with its share of the outputs.
+struct Band<'a> {
+    /// First row.
+    y0: u32,
+    image: &'a mut [[f32; 4]],
+    values: Option<&'a mut [f32]>,
+    depth: Option<&'a mut [f32]>,
+    covered: &'a mut [bool],
+    /// The tiles of this row, left to right.
+    tiles: &'a [Tile],
+}
+
+impl Band<'_> {
+    /// Store `o` at `k`, the pixel's index in the band.
+    #[inline]
+    fn put(&mut self, k: usize, o: &PixelOut) {
+        self.image[k] = o.rgba;
+        if let Some(v) = self.values.as_deref_mut() {
+            v[k] = o.value;
+        }
+        if let Some(d) = self.depth.as_deref_mut() {
+            d[k] = o.depth;
+        }
+        self.covered[k] = true;
+    }
+}
+
+/// [`fill`], pixel for pixel, without the per-tile buffers: each row of tiles fills its
+/// rows of the image in parallel (the rows its tiles own: [`Owned`]), traced pixels first,
+/// then each tile's faces in order, a pixel taking the first face that covers it.
+fn fill_banded(
+    samples: &Samples,
+    tiles: &[Tile],
+    tiles_x: u32,
+    values: bool,
+    depth: bool,
+) -> Filled {
+    let (w, h) = (samples.w, samples.h);
+    let mut f = Filled::new(w, h, values, depth);
+    let mut bands = Vec::with_capacity(tiles.len() / tiles_x.max(1) as usize);
+    {
+        let mut image = f.image.pixels.as_mut_slice();
+        let mut vals = f.values.as_deref_mut();
+        let mut dep = f.depth.as_deref_mut();
+        let mut covered = f.covered.as_mut_slice();
+        for row in tiles.chunks(tiles_x as usize) {
+            let y0 = row[0].y0;
+            let rows = if row[0].y1 == h - 1 {
+                h - y0
+            } else {
+                row[0].y1 - y0
+            };
+            let m = rows as usize * w as usize;
+            let (a, rest) = std::mem::take(&mut image).split_at_mut(m);
+            image = rest;
+            let (c, rest) = std::mem::take(&mut covered).split_at_mut(m);
+            covered = rest;
+            let v = vals.take().map(|x| {
+                let (a, rest) = x.split_at_mut(m);
+                vals = Some(rest);
+                a
+            });
+            let d = dep.take().map(|x| {
+                let (a, rest) = x.split_at_mut(m);
+                dep = Some(rest);
+                a
+            });
+            bands.push(Band {
+                y0,
+                image: a,
+                values: v,
+                depth: d,
+                covered: c,
+                tiles: row,
+            });
+        }
+    }
+    bands.into_par_iter().for_each(|mut b| {
+        let base = b.y0 as usize * w as usize;
+        for k in 0..b.covered.len() {
+            let i = samples.index[base + k];
+            if i < QUEUED {
+                b.put(k, &samples.list[i as usize].out);
+            }
+        }
+        let rows = (b.covered.len() / w as usize) as u32;
+        for t in b.tiles {
+            let x_end = if t.x1 == w - 1 { w } else { t.x1 };
+            for face in t.tri.inner_faces() {
+                let c = face
+                    .vertices()
+                    .map(|v| &samples.list[v.data().sample as usize]);
+                if corners_only(&c.map(|s| Pixel {
+                    row: s.row,
+                    col: s.col,
+                })) {
+                    continue;
+                }
+                let pos = c.map(|s| [s.col as f64, s.row as f64]);
+                for (p, l) in pixels_inside(&pos, w, h) {
+                    if p.col < t.x0 || p.col >= x_end || p.row < b.y0 || p.row >= b.y0 + rows {
+                        continue;
+                    }
+                    let k = (p.row - b.y0) as usize * w as usize + p.col as usize;
+                    if b.covered[k] {
+                        continue;
+                    }
+                    let mut rgba = [0f32; 4];
+                    for (ch, out) in rgba.iter_mut().enumerate() {
+                        *out = (c[0].out.rgba[ch] as f64 * l[0]
+                            + c[1].out.rgba[ch] as f64 * l[1]
+                            + c[2].out.rgba[ch] as f64 * l[2])
+                            as f32;
+                    }
+                    b.put(
+                        k,
+                        &PixelOut {
+                            rgba,
+                            value: interpolate(c.map(|s| s.out.value), l),
+                            depth: interpolate(c.map(|s| s.out.depth), l),
+                        },
+                    );
+                }
+            }
+        }
+    });
     f
 }
 

@@ -123,5 +123,6 @@ pub fn render_tiles<Src: RaySource>(
         depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
+        sampler: None,
     })
 }
