@@ -19,6 +19,10 @@
 //! of nearly every camera ray from outside the mesh) walk in lanes; the others (a BVH stream
 //! of re-entries, an origin inside the mesh) are traced one by one.
 
+// The lane loops index several parallel arrays by lane (and by face vertex): the index is
+// the point, not an iterator over one of them.
+#![allow(clippy::needless_range_loop)]
+
 use super::crossing::FaceHit;
 use super::frame::RayFrame;
 use super::predicates::orient_edge;
@@ -292,7 +296,7 @@ fn walk_lanes<S: SegmentSink, A: LaneArith, const CELL: bool>(
     stats: &mut TraceStats,
 ) {
     let BatchScratch { pool, rays } = batch;
-    let mut st = Lanes::idle(m);
+    let mut st = Lanes::idle();
     let mut queue = 0usize;
     let mut out = StepOut {
         valid: [false; LANES],
@@ -338,8 +342,7 @@ fn walk_lanes<S: SegmentSink, A: LaneArith, const CELL: bool>(
 
 impl Lanes {
     /// Every lane idle, on tet 0.
-    fn idle<const CELL: bool>(m: &LaneMesh<CELL>) -> Lanes {
-        let _ = m;
+    fn idle() -> Lanes {
         Lanes {
             ray: [IDLE; LANES],
             tet: [0; LANES],
