@@ -229,22 +229,30 @@ fn add_layer(
 
 const NAN: f64 = f64::NAN;
 
-impl PixelIntegrator for super::ExactDvr<'_> {
-    const SKIPS_TRANSPARENT: bool = true;
-    const ORDERS_LAYERS: bool = true;
-    #[inline]
-    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
-        let et = self.early_termination();
-        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
-    }
-    fn finish(self) -> PixelValue {
-        PixelValue {
-            rgba: self.acc.rgba(),
-            value: NAN,
-            depth: self.depth.map_or(NAN, |d| d.t),
+/// The exact and the pre-integrated DVR integrators keep the same state (`acc`, `depth`,
+/// `early_termination()`): one implementation for both.
+macro_rules! dvr_pixel_integrator {
+    ($($t:ty),*) => {$(
+        impl PixelIntegrator for $t {
+            const SKIPS_TRANSPARENT: bool = true;
+            const ORDERS_LAYERS: bool = true;
+            #[inline]
+            fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+                let et = self.early_termination();
+                add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
+            }
+            fn finish(self) -> PixelValue {
+                PixelValue {
+                    rgba: self.acc.rgba(),
+                    value: NAN,
+                    depth: self.depth.map_or(NAN, |d| d.t),
+                }
+            }
         }
-    }
+    )*};
 }
+
+dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>);
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;
@@ -253,23 +261,6 @@ impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
             rgba: self.rgba(),
             value: NAN,
             depth: NAN,
-        }
-    }
-}
-
-impl PixelIntegrator for PreintDvr<'_> {
-    const SKIPS_TRANSPARENT: bool = true;
-    const ORDERS_LAYERS: bool = true;
-    #[inline]
-    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
-        let et = self.early_termination();
-        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
-    }
-    fn finish(self) -> PixelValue {
-        PixelValue {
-            rgba: self.acc.rgba(),
-            value: NAN,
-            depth: self.depth.map_or(NAN, |d| d.t),
         }
     }
 }

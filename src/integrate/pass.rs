@@ -70,33 +70,26 @@ pub trait PassState: SegmentSink {
     fn resume_behind(&mut self, transmittance: f64) -> bool;
 }
 
-impl PassState for ExactDvr<'_> {
-    fn payload(&self) -> Payload {
-        Payload::Colour {
-            rgb: self.acc.color,
-            transmittance: self.acc.transmittance,
-            first_hit: f64::NAN,
+/// The exact and the pre-integrated DVR integrators: the same accumulator and depth probe.
+macro_rules! dvr_pass_state {
+    ($($t:ty),*) => {$(
+        impl PassState for $t {
+            fn payload(&self) -> Payload {
+                Payload::Colour {
+                    rgb: self.acc.color,
+                    transmittance: self.acc.transmittance,
+                    first_hit: f64::NAN,
+                }
+            }
+            fn resume_behind(&mut self, transmittance: f64) -> bool {
+                self.acc.transmittance = transmittance;
+                self.depth.is_some()
+            }
         }
-    }
-    fn resume_behind(&mut self, transmittance: f64) -> bool {
-        self.acc.transmittance = transmittance;
-        self.depth.is_some()
-    }
+    )*};
 }
 
-impl PassState for PreintDvr<'_> {
-    fn payload(&self) -> Payload {
-        Payload::Colour {
-            rgb: self.acc.color,
-            transmittance: self.acc.transmittance,
-            first_hit: f64::NAN,
-        }
-    }
-    fn resume_behind(&mut self, transmittance: f64) -> bool {
-        self.acc.transmittance = transmittance;
-        self.depth.is_some()
-    }
-}
+dvr_pass_state!(ExactDvr<'_>, PreintDvr<'_>);
 
 impl PassState for RiemannDvr<'_> {
     fn payload(&self) -> Payload {

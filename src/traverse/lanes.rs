@@ -27,6 +27,7 @@ use super::crossing::FaceHit;
 use super::frame::RayFrame;
 use super::predicates::orient_edge;
 use super::tracer::{EntryStrategy, Scalars, TraceScratch, TraceStats, Tracer};
+use super::walk::push_crossing;
 use crate::base::ray::Ray;
 use crate::integrate::{Flow, Segment, SegmentSink};
 use crate::mesh::{FaceRef, BOUNDARY, FACE_VERTS};
@@ -155,28 +156,8 @@ struct StepOut {
     s_face: [f64; LANES],
 }
 
-/// The arrays a step reads (as the scalar walk's `WalkMesh`).
-struct LaneMesh<'m, const CELL: bool> {
-    points: &'m [glam::DVec3],
-    tets: &'m [[u32; 4]],
-    nbrs: &'m [[u32; 4]],
-    values: &'m [f64],
-}
-
-impl<const CELL: bool> LaneMesh<'_, CELL> {
-    #[inline(always)]
-    fn point_scalar(&self, id: u32) -> f64 {
-        if CELL {
-            0.0
-        } else {
-            self.values.get(id as usize).copied().unwrap_or(0.0)
-        }
-    }
-    #[inline(always)]
-    fn cell_scalar(&self, t: u32) -> f64 {
-        self.values.get(t as usize).copied().unwrap_or(0.0)
-    }
-}
+// The arrays a step reads are the scalar walk's.
+use super::walk::WalkMesh as LaneMesh;
 
 impl Tracer<'_> {
     /// Trace each of `rays` into the sink of the same index, as [`Tracer::trace`] would one
@@ -635,35 +616,17 @@ fn step_tail<S: SegmentSink, const CELL: bool>(
         (st.s_in[l], out.s_face[l])
     };
     stats.crossings += 1;
-    if t_out >= 0.0 {
-        let mut seg = Segment {
-            t0: t_in,
-            t1: t_out,
-            s0,
-            s1,
-            cell: tet,
-        };
-        if seg.t0 < 0.0 {
-            seg.s0 = seg.scalar_at(0.0);
-            seg.t0 = 0.0;
-        }
-        let t_max = st.t_max[l];
-        let sink = rays[st.ray[l]].sink;
-        if t_out >= t_max {
-            if seg.t0 < t_max {
-                seg.s1 = seg.scalar_at(t_max);
-                seg.t1 = t_max;
-                st.any[l] = true;
-                sinks[sink].segment(&seg);
-            }
-            end_pass(st, l, m, Flow::Stop, t_max, rays, pool, sinks, stats);
-            return;
-        }
-        st.any[l] = true;
-        if sinks[sink].segment(&seg) == Flow::Stop {
-            end_pass(st, l, m, Flow::Stop, t_out, rays, pool, sinks, stats);
-            return;
-        }
+    let seg = Segment {
+        t0: t_in,
+        t1: t_out,
+        s0,
+        s1,
+        cell: tet,
+    };
+    let sink = &mut sinks[rays[st.ray[l]].sink];
+    if let Some(t_end) = push_crossing(seg, st.t_max[l], sink, &mut st.any[l]) {
+        end_pass(st, l, m, Flow::Stop, t_end, rays, pool, sinks, stats);
+        return;
     }
     let ids = m.tets[tet as usize];
     let vk_id = out.vk_id[l];

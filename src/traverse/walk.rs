@@ -83,18 +83,18 @@ impl Tracer<'_> {
     }
 }
 
-/// The arrays a walk step reads.
-struct WalkMesh<'m, const CELL: bool> {
-    points: &'m [glam::DVec3],
-    tets: &'m [[u32; 4]],
-    nbrs: &'m [[u32; 4]],
+/// The arrays a walk step reads (the scalar walk's and the lane walk's).
+pub(super) struct WalkMesh<'m, const CELL: bool> {
+    pub(super) points: &'m [glam::DVec3],
+    pub(super) tets: &'m [[u32; 4]],
+    pub(super) nbrs: &'m [[u32; 4]],
     /// Scalars per point, or per tet when `CELL`.
-    values: &'m [f64],
+    pub(super) values: &'m [f64],
 }
 
 impl<const CELL: bool> WalkMesh<'_, CELL> {
     #[inline(always)]
-    fn point_scalar(&self, id: u32) -> f64 {
+    pub(super) fn point_scalar(&self, id: u32) -> f64 {
         if CELL {
             0.0
         } else {
@@ -102,9 +102,45 @@ impl<const CELL: bool> WalkMesh<'_, CELL> {
         }
     }
     #[inline(always)]
-    fn cell_scalar(&self, t: u32) -> f64 {
+    pub(super) fn cell_scalar(&self, t: u32) -> f64 {
         self.values.get(t as usize).copied().unwrap_or(0.0)
     }
+}
+
+/// Push the segment of one tet crossing (`seg`, from the entry to the exit distance) into
+/// `sink`, cut at `t = 0` and at the far limit `t_max`: nothing when it lies wholly behind
+/// the origin; `Some(t_end)` when the pass ends here (the far limit reached, or the sink said
+/// stop), `None` when it goes on. `any` is set when a segment was pushed. The scalar walk and
+/// the lane walk ([`super::lanes`]) both push through it.
+#[inline(always)]
+pub(super) fn push_crossing<S: SegmentSink>(
+    mut seg: Segment,
+    t_max: f64,
+    sink: &mut S,
+    any: &mut bool,
+) -> Option<f64> {
+    let t_out = seg.t1;
+    // Not `t_out < 0.0`: a NaN distance pushes nothing either.
+    let ahead = t_out >= 0.0;
+    if !ahead {
+        return None;
+    }
+    if seg.t0 < 0.0 {
+        seg.s0 = seg.scalar_at(0.0);
+        seg.t0 = 0.0;
+    }
+    if t_out >= t_max {
+        // The far limit: clip, and the ray ends here (no segment starts at or beyond it).
+        if seg.t0 < t_max {
+            seg.s1 = seg.scalar_at(t_max);
+            seg.t1 = t_max;
+            *any = true;
+            sink.segment(&seg);
+        }
+        return Some(t_max);
+    }
+    *any = true;
+    (sink.segment(&seg) == Flow::Stop).then_some(t_out)
 }
 
 /// How a step ended the pass: the flow and the distance where it ended.
@@ -276,33 +312,15 @@ impl WalkState {
             (self.s_in, s_face)
         };
         self.crossings += 1;
-        if t_out >= 0.0 {
-            let mut seg = Segment {
-                t0: t_in,
-                t1: t_out,
-                s0,
-                s1,
-                cell: tet,
-            };
-            if seg.t0 < 0.0 {
-                seg.s0 = seg.scalar_at(0.0);
-                seg.t0 = 0.0;
-            }
-            if t_out >= t_max {
-                // The far limit: clip, and the ray ends here (no segment starts at or
-                // beyond it).
-                if seg.t0 < t_max {
-                    seg.s1 = seg.scalar_at(t_max);
-                    seg.t1 = t_max;
-                    self.any = true;
-                    sink.segment(&seg);
-                }
-                return stop(t_max);
-            }
-            self.any = true;
-            if sink.segment(&seg) == Flow::Stop {
-                return stop(t_out);
-            }
+        let seg = Segment {
+            t0: t_in,
+            t1: t_out,
+            s0,
+            s1,
+            cell: tet,
+        };
+        if let Some(t_end) = push_crossing(seg, t_max, sink, &mut self.any) {
+            return stop(t_end);
         }
         // Local index of the exit face = local index of the vertex opposite it (v[k]).
         let f = (ids[1] == vk_id) as usize
