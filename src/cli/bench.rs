@@ -52,13 +52,13 @@ pub struct BenchArgs {
     #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = super::render::parse_tolerance)]
     adaptive: Option<f64>,
     /// The adaptive sampler's cost savings to use: `all` (default), `none`, or a
-    /// comma-separated list of `leaf` (the last level's samples not inserted) and `fill`
-    /// (the banded fill), to measure what each saves.
+    /// comma-separated list of them (`leaf`: the last level's samples not inserted), to
+    /// measure what each saves.
     #[arg(long, value_name = "LIST", default_value = "all", value_parser = parse_levers)]
     sampler_levers: tetcast::render::SamplerLevers,
 }
 
-/// `--sampler-levers`: `all`, `none`, or a comma-separated list of `leaf`, `fill`.
+/// `--sampler-levers`: `all`, `none`, or a comma-separated list of savings (`leaf`).
 fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, String> {
     use tetcast::render::SamplerLevers;
     match s {
@@ -70,10 +70,9 @@ fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, 
     for w in s.split(',') {
         match w.trim() {
             "leaf" => l.leaf_last_level = true,
-            "fill" => l.banded_fill = true,
             other => {
                 return Err(format!(
-                    "unknown sampler lever '{}' (expected all, none, or a list of leaf, fill)",
+                    "unknown sampler lever '{}' (expected all, none or leaf)",
                     tetcast::text::short(other)
                 ))
             }

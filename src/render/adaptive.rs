@@ -124,21 +124,16 @@ pub struct SamplerLevers {
     /// midpoints of its edges whose ends differ are traced and inserted, and the new
     /// triangles checked again).
     pub leaf_last_level: bool,
-    /// Fill the image in parallel bands of tile rows, straight into the image, every pixel
-    /// as the unbanded fill gives it (off: each tile into its own buffer, copied after).
-    pub banded_fill: bool,
 }
 
 impl SamplerLevers {
     /// Every saving on (the default).
     pub const ALL: SamplerLevers = SamplerLevers {
         leaf_last_level: true,
-        banded_fill: true,
     };
     /// Every saving off: the sampler as first built.
     pub const NONE: SamplerLevers = SamplerLevers {
         leaf_last_level: false,
-        banded_fill: false,
     };
 }
 
@@ -770,11 +765,7 @@ pub fn render_adaptive<Src: RaySource>(
         if let Some(cb) = opts.refined {
             if !queue.is_empty() && !checked_all {
                 let t = Instant::now();
-                let f = if levers.banded_fill {
-                    fill_banded(&samples, &tiles, tiles_x, frame.values, false)
-                } else {
-                    fill(&samples, &tiles, frame.values, false)
-                };
+                let f = fill(&samples, &tiles, tiles_x, frame.values, false);
                 times.fill_s += t.elapsed().as_secs_f64();
                 cb(&Refinement {
                     round,
@@ -787,11 +778,7 @@ pub fn render_adaptive<Src: RaySource>(
         round += 1;
     }
     let t = Instant::now();
-    let mut filled = if levers.banded_fill {
-        fill_banded(&samples, &tiles, tiles_x, frame.values, opts.depth)
-    } else {
-        fill(&samples, &tiles, frame.values, opts.depth)
-    };
+    let mut filled = fill(&samples, &tiles, tiles_x, frame.values, opts.depth);
     times.fill_s += t.elapsed().as_secs_f64();
     // Pixels no triangle covered (none are expected: the tiles' corners are samples) are
     // traced rather than left empty.
@@ -1023,93 +1010,6 @@ fn interpolate(x: [f32; 3], l: [f64; 3]) -> f32 {
     }
 }
 
-/// The pixels a tile fills: its rectangle without its right and bottom borders (the next
-/// tile's), except at the image's edge.
-struct Owned {
-    x0: u32,
-    y0: u32,
-    w: u32,
-    h: u32,
-    px: Vec<Option<PixelOut>>,
-}
-
-/// Every traced pixel as traced; every other pixel by barycentric interpolation of the
-/// corners of the triangle it is in (premultiplied RGBA, values, depth), tile by tile in
-/// parallel.
-fn fill(samples: &Samples, tiles: &[Tile], values: bool, depth: bool) -> Filled {
-    let (w, h) = (samples.w, samples.h);
-    let owned: Vec<Owned> = tiles
-        .par_iter()
-        .map(|t| {
-            let ow = if t.x1 == w - 1 {
-                t.x1 + 1 - t.x0
-            } else {
-                t.x1 - t.x0
-            };
-            let oh = if t.y1 == h - 1 {
-                t.y1 + 1 - t.y0
-            } else {
-                t.y1 - t.y0
-            };
-            let mut o = Owned {
-                x0: t.x0,
-                y0: t.y0,
-                w: ow,
-                h: oh,
-                px: vec![None; ow as usize * oh as usize],
-            };
-            for face in t.tri.inner_faces() {
-                let c = face
-                    .vertices()
-                    .map(|v| &samples.list[v.data().sample as usize]);
-                if corners_only(&c.map(|s| Pixel {
-                    row: s.row,
-                    col: s.col,
-                })) {
-                    continue;
-                }
-                let pos = c.map(|s| [s.col as f64, s.row as f64]);
-                for (p, l) in pixels_inside(&pos, w, h) {
-                    if p.col < o.x0 || p.row < o.y0 || p.col >= o.x0 + o.w || p.row >= o.y0 + o.h {
-                        continue;
-                    }
-                    let k = (p.row - o.y0) as usize * o.w as usize + (p.col - o.x0) as usize;
-                    if o.px[k].is_some() || samples.at(p) < QUEUED {
-                        continue;
-                    }
-                    let mut rgba = [0f32; 4];
-                    for (ch, out) in rgba.iter_mut().enumerate() {
-                        *out = (c[0].out.rgba[ch] as f64 * l[0]
-                            + c[1].out.rgba[ch] as f64 * l[1]
-                            + c[2].out.rgba[ch] as f64 * l[2])
-                            as f32;
-                    }
-                    o.px[k] = Some(PixelOut {
-                        rgba,
-                        value: interpolate(c.map(|s| s.out.value), l),
-                        depth: interpolate(c.map(|s| s.out.depth), l),
-                    });
-                }
-            }
-            o
-        })
-        .collect();
-    let mut f = Filled::new(w, h, values, depth);
-    for s in &samples.list {
-        f.put(s.row as usize * w as usize + s.col as usize, &s.out);
-    }
-    for o in &owned {
-        for r in 0..o.h {
-            for c in 0..o.w {
-                if let Some(p) = &o.px[(r * o.w + c) as usize] {
-                    f.put((o.y0 + r) as usize * w as usize + (o.x0 + c) as usize, p);
-                }
-            }
-        }
-    }
-    f
-}
-
 /// The rows of the image one row of tiles fills, with its share of the outputs.
 struct Band<'a> {
     /// First row.
@@ -1137,16 +1037,13 @@ impl Band<'_> {
     }
 }
 
-/// [`fill`], pixel for pixel, without the per-tile buffers: each row of tiles fills its
-/// rows of the image in parallel (the rows its tiles own: [`Owned`]), traced pixels first,
-/// then each tile's faces in order, a pixel taking the first face that covers it.
-fn fill_banded(
-    samples: &Samples,
-    tiles: &[Tile],
-    tiles_x: u32,
-    values: bool,
-    depth: bool,
-) -> Filled {
+/// Every traced pixel as traced; every other pixel by barycentric interpolation of the
+/// corners of the triangle it is in (premultiplied RGBA, values, depth). Each row of tiles
+/// fills its rows of the image in parallel, straight into the image (a tile owns its rectangle
+/// without its right and bottom borders, the next tile's, except at the image's edge), traced
+/// pixels first, then each tile's faces in order, a pixel taking the first
+/// face that covers it.
+fn fill(samples: &Samples, tiles: &[Tile], tiles_x: u32, values: bool, depth: bool) -> Filled {
     let (w, h) = (samples.w, samples.h);
     let mut f = Filled::new(w, h, values, depth);
     let mut bands = Vec::with_capacity(tiles.len() / tiles_x.max(1) as usize);

@@ -293,9 +293,9 @@ fn bench_adaptive_sampler_split() {
         v
     };
     let none = bench("none");
-    let fill = bench("fill");
-    let all = bench("leaf,fill");
-    for v in [&none, &fill, &all] {
+    let leaf = bench("leaf");
+    let all = bench("all");
+    for v in [&none, &leaf, &all] {
         let f = |k: &str| {
             v[k].as_f64()
                 .unwrap_or_else(|| panic!("missing {k} in {v}"))
@@ -310,8 +310,8 @@ fn bench_adaptive_sampler_split() {
             "{v}"
         );
     }
-    assert_eq!(none["rays"], fill["rays"]);
-    assert_eq!(none["err_mean"], fill["err_mean"]);
+    assert_eq!(leaf["rays"], all["rays"]);
+    assert_eq!(leaf["err_mean"], all["err_mean"]);
     assert!(all["sampler_insertions"].as_f64() < none["sampler_insertions"].as_f64());
     let out = run(&[
         "bench",

@@ -510,8 +510,7 @@ fn surface_outlines_are_traced() {
 }
 
 /// The sampler's cost savings ([`tetcast::render::SamplerLevers`]) against the sampler
-/// without them, on the committed meshes at 320² and τ = 0.002, 0.01, 0.03: the banded fill
-/// is the unbanded fill bit for bit (same rays, same image); tracing the last level as
+/// without them, on the committed meshes at 320² and τ = 0.002, 0.01, 0.03: tracing the last level as
 /// leaves (not inserted) traces at most 5 % more rays, inserts fewer samples, and its error
 /// against the full render is no worse than 1.25× (mean, 99.9th percentile) and 1.5× (max)
 /// the sampler's without it, plus 1e-4, and stays inside the τ bounds of
@@ -536,17 +535,11 @@ fn sampler_levers_keep_the_image() {
                 .unwrap()
             };
             let none = with(SamplerLevers::NONE);
-            let fill = with(SamplerLevers {
-                banded_fill: true,
-                ..SamplerLevers::NONE
-            });
-            assert_identical_adaptive(&none, &fill, &format!("{name} τ {tol}: banded fill"));
             let all = with(SamplerLevers::ALL);
             let leaf = with(SamplerLevers {
                 leaf_last_level: true,
-                ..SamplerLevers::NONE
             });
-            assert_identical_adaptive(&leaf, &all, &format!("{name} τ {tol}: banded fill, leaves"));
+            assert_identical_adaptive(&leaf, &all, &format!("{name} τ {tol}: leaves"));
             let [m0, p0, x0] = error_stats(diffs(&full, &none));
             let [m1, p1, x1] = error_stats(diffs(&full, &all));
             let (i0, i1) = (
