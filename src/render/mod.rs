@@ -22,6 +22,7 @@ pub mod iso_colors;
 pub mod occlusion;
 pub mod overlay;
 pub(crate) mod shade;
+pub mod st_contours;
 pub(crate) mod tiles;
 pub(crate) mod volume;
 

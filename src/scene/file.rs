@@ -87,6 +87,22 @@ struct SceneFile {
     boundary: Option<serde_json::Value>,
     #[serde(default)]
     slices: Option<Vec<SliceFile>>,
+    #[serde(default)]
+    st_contours: Option<StContoursFile>,
+}
+
+/// `st_contours`: spatio-temporal contour lines of a series.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StContoursFile {
+    #[serde(default)]
+    levels: Vec<f64>,
+    #[serde(default)]
+    color: Option<[f64; 3]>,
+    #[serde(default)]
+    width: Option<f64>,
+    #[serde(default)]
+    samples: Option<u32>,
 }
 
 /// `boundary` as an object (every key optional: [`crate::context::Boundary`]'s
@@ -1297,6 +1313,18 @@ impl SceneFile {
         }
         b = b.figure(fig).camera_path(path);
         b = b.boundary(ctx.boundary).slices(ctx.slices);
+        b = b.st_contours(self.st_contours.as_ref().map(|c| {
+            super::StContours {
+                style: crate::render::st_contours::ContourStyle {
+                    levels: c.levels.clone(),
+                    color: c.color.unwrap_or([1.0, 1.0, 1.0]),
+                    width: c.width.unwrap_or(1.5),
+                },
+                samples: c
+                    .samples
+                    .unwrap_or(crate::render::st_contours::DEFAULT_SAMPLES),
+            }
+        }));
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }

@@ -189,7 +189,25 @@ pub struct Scene {
     /// The mesh's boundary surface and plane slices drawn with the volume (none by default;
     /// see [`crate::context`]).
     pub context: Context,
+    /// Spatio-temporal contours of a series (`None` by default; see
+    /// [`crate::render::st_contours`]): drawn by the caller that renders the steps.
+    pub st_contours: Option<StContours>,
 }
+
+/// The settings of spatio-temporal contours (scene key `st_contours`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StContours {
+    /// The lines: levels of the distance (field units), colour and width.
+    pub style: crate::render::st_contours::ContourStyle,
+    /// Atoms per ray's distribution (1 to [`crate::render::st_contours::MAX_SAMPLES`]).
+    pub samples: u32,
+}
+
+/// Most levels in `st_contours.levels`.
+pub const MAX_ST_LEVELS: usize = 64;
+
+/// Widest contour line, in pixels.
+pub const MAX_ST_WIDTH: f64 = 32.0;
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
 pub const MAX_SAMPLES_PER_PIXEL: u32 = 256;
@@ -277,6 +295,7 @@ impl Scene {
                 figure: figure::Figure::default(),
                 camera_path: None,
                 context: Context::default(),
+                st_contours: None,
             },
         }
     }
@@ -489,6 +508,12 @@ impl SceneBuilder {
         self
     }
 
+    /// Spatio-temporal contours of a series (see [`StContours`]).
+    pub fn st_contours(mut self, c: Option<StContours>) -> Self {
+        self.scene.st_contours = c;
+        self
+    }
+
     /// Opaque surfaces (rays stop at the first one they hit).
     pub fn surfaces(mut self, s: Vec<SceneSurface>) -> Self {
         self.scene.surfaces = s;
@@ -607,6 +632,9 @@ fn check_options(s: &Scene) -> Result<()> {
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
     check_context(&s.context)?;
+    if let Some(c) = &s.st_contours {
+        check_st_contours(c)?;
+    }
     figure::check(&s.figure)?;
     if let Some(p) = &s.camera_path {
         camera_path::check(p, &s.camera)?;
@@ -671,6 +699,44 @@ pub fn check_clipping(c: &Clipping) -> Result<()> {
         return Err(Error::scene(
             "cap",
             "\"cap\" needs \"clip_planes\" or \"crop_box\" (there is no cut face to draw)",
+        ));
+    }
+    Ok(())
+}
+
+/// The checks of `st_contours`: finite levels (at most [`MAX_ST_LEVELS`]), a colour in
+/// [0, 1], a width in (0, [`MAX_ST_WIDTH`]] pixels, 1 to `MAX_SAMPLES` atoms.
+pub fn check_st_contours(c: &StContours) -> Result<()> {
+    use crate::render::st_contours::MAX_SAMPLES;
+    let st = &c.style;
+    if st.levels.len() > MAX_ST_LEVELS {
+        return Err(Error::scene(
+            "st_contours.levels",
+            format!("at most {MAX_ST_LEVELS} levels, not {}", st.levels.len()),
+        ));
+    }
+    if let Some((i, v)) = st.levels.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::scene(
+            format!("st_contours.levels[{i}]"),
+            format!("must be a finite number, not {v}"),
+        ));
+    }
+    if st.color.iter().any(|v| !(0.0..=1.0).contains(v)) {
+        return Err(Error::scene(
+            "st_contours.color",
+            "must be three numbers in [0, 1] (linear RGB)",
+        ));
+    }
+    if !(st.width > 0.0 && st.width <= MAX_ST_WIDTH) {
+        return Err(Error::scene(
+            "st_contours.width",
+            format!("must be in (0, {MAX_ST_WIDTH}] pixels, not {}", st.width),
+        ));
+    }
+    if c.samples == 0 || c.samples > MAX_SAMPLES {
+        return Err(Error::scene(
+            "st_contours.samples",
+            format!("must be 1 to {MAX_SAMPLES}, not {}", c.samples),
         ));
     }
     Ok(())

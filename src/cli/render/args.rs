@@ -39,6 +39,13 @@ pub struct RenderArgs {
     /// passes the scene's `depth_threshold` (default 0.5); NaN where it never does.
     #[arg(long)]
     pub(crate) depth: Option<PathBuf>,
+    /// With a series: for each pair of consecutive rendered steps, write the spatio-temporal
+    /// distance image (the Wasserstein distance between the two steps' value distributions
+    /// along each pixel's ray) as float32 .npy (H, W), named with the pair's first step
+    /// (a %d pattern: st/d_%04d.npy); NaN where the volume covers the pixel in neither
+    /// step, inf where in one. The scene's "st_contours" draws its contour lines.
+    #[arg(long, value_name = "PATTERN")]
+    pub(crate) st_contours: Option<PathBuf>,
     /// With --depth: write view-space depth (distance along the camera's forward axis)
     /// instead of the ray distance.
     #[arg(long, requires = "depth")]

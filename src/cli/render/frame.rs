@@ -10,6 +10,33 @@ use super::source::Data;
 use super::write::{FrameOutputs, Rounds};
 use super::RenderArgs;
 
+/// The previous step's value distributions, for spatio-temporal contours (`--st-contours`,
+/// the scene's `st_contours`).
+#[derive(Default)]
+pub(super) struct StTracker {
+    previous: Option<tetcast::render::st_contours::ValueDistributions>,
+}
+
+impl StTracker {
+    /// The distance of the previous step's distributions and this step's (`None` on the
+    /// first step); this step's are kept for the next.
+    fn step(&mut self, mesh: &tetcast::Mesh, scene: &Scene) -> Result<Option<Vec<f32>>> {
+        use tetcast::render::st_contours::{st_distance, value_distributions, DEFAULT_SAMPLES};
+        let samples = scene
+            .st_contours
+            .as_ref()
+            .map_or(DEFAULT_SAMPLES, |c| c.samples);
+        let current = value_distributions(mesh, scene, samples)?;
+        let d = self
+            .previous
+            .as_ref()
+            .map(|p| st_distance(p, &current))
+            .transpose()?;
+        self.previous = Some(current);
+        Ok(d)
+    }
+}
+
 /// A frame as rendered, with what the empty-image diagnosis needs: the data's bounds and
 /// the field's range.
 struct Traced {
@@ -27,6 +54,7 @@ pub(super) fn render_frame(
     scene: &Scene,
     paths: &FramePaths,
     tiles: Option<&(dyn Fn(u64, u64) + Sync)>,
+    st: Option<&mut StTracker>,
 ) -> Result<RenderOutput> {
     let a = plan.args;
     let root = data.is_root();
@@ -47,7 +75,16 @@ pub(super) fn render_frame(
         depth_in: depth_in.as_ref(),
         ..Default::default()
     };
-    let (Some(t), Some(outputs)) = (trace(a, data, scene, &opts)?, outputs) else {
+    let st_distance = match (st, data) {
+        (Some(tracker), Data::Mesh(m)) => tracker.step(m, scene)?,
+        (Some(_), _) => {
+            return Err(Error::Unsupported(
+                "spatio-temporal contours need a tet mesh on one process (not a grid or a distributed render)".into(),
+            ))
+        }
+        (None, _) => None,
+    };
+    let (Some(mut t), Some(outputs)) = (trace(a, data, scene, &opts)?, outputs) else {
         return Ok(RenderOutput {
             image: tetcast::image::Image::new(0, 0),
             values: None,
@@ -63,7 +100,12 @@ pub(super) fn render_frame(
             crate::cli::note(format!("tetcast: warning: {w}"));
         }
     }
-    outputs.write(plan, scene, &t.out)?;
+    if let (Some(d), Some(c)) = (&st_distance, &scene.st_contours) {
+        if !c.style.levels.is_empty() {
+            tetcast::render::st_contours::draw_contours(&mut t.out.image, d, &c.style)?;
+        }
+    }
+    outputs.write(plan, scene, &t.out, st_distance.as_deref())?;
     Ok(t.out)
 }
 

@@ -82,11 +82,19 @@ pub(super) struct FramePaths {
     pub raw: Option<PathBuf>,
     pub values: Option<PathBuf>,
     pub depth: Option<PathBuf>,
+    /// `--st-contours`'s distance of the previous frame's step and this one's (named with
+    /// the previous step's number; `None` on the first frame).
+    pub st: Option<PathBuf>,
 }
 
 impl FramePaths {
     /// The outputs of frame `index` (the frame's number, or the step's position).
-    fn of(a: &RenderArgs, output_is_animation: bool, index: usize) -> Result<FramePaths> {
+    fn of(
+        a: &RenderArgs,
+        output_is_animation: bool,
+        index: usize,
+        previous: Option<usize>,
+    ) -> Result<FramePaths> {
         let p = |o: &Option<PathBuf>| o.as_deref().map(|p| frame_path(p, index)).transpose();
         Ok(FramePaths {
             image: if output_is_animation {
@@ -97,6 +105,10 @@ impl FramePaths {
             raw: p(&a.raw)?,
             values: p(&a.values)?,
             depth: p(&a.depth)?,
+            st: match (&a.st_contours, previous) {
+                (Some(o), Some(i)) => Some(frame_path(o, i)?),
+                _ => None,
+            },
         })
     }
 
@@ -106,6 +118,7 @@ impl FramePaths {
         v.extend(self.raw.as_deref());
         v.extend(self.values.as_deref());
         v.extend(self.depth.as_deref());
+        v.extend(self.st.as_deref());
         v
     }
 }
@@ -154,9 +167,19 @@ impl<'a> Plan<'a> {
             (What::Series { steps, .. }, _) => steps.clone(),
             (What::Still, n) => (0..n.unwrap_or(1)).collect(),
         };
+        if a.st_contours.is_some() && !matches!(what, What::Series { .. }) {
+            return Err(Error::Unsupported(format!(
+                "--st-contours compares consecutive steps of a series: {} is rendered as one step here (give --steps, or leave --orbit and --time-step out)",
+                show_path(&a.mesh)
+            )));
+        }
         let paths = indices
             .iter()
-            .map(|&i| FramePaths::of(a, cam.output_is_animation, i))
+            .enumerate()
+            .map(|(k, &i)| {
+                let previous = k.checked_sub(1).map(|j| indices[j]);
+                FramePaths::of(a, cam.output_is_animation, i, previous)
+            })
             .collect::<Result<Vec<_>>>()?;
         let counting = match (&what, paths.len()) {
             (What::Series { .. }, _) => Counting::Steps,
@@ -270,6 +293,7 @@ fn frame_count(
         a.raw.as_ref(),
         a.values.as_ref(),
         a.depth.as_ref(),
+        a.st_contours.as_ref(),
     ];
     let patterned = outputs.iter().flatten().any(|p| has_pattern(p));
     let orbit_series = cam.orbit.is_some() && a.steps.is_some() && path_frames.is_none();
@@ -309,6 +333,7 @@ fn check_frame_names(
 ) -> Result<()> {
     let mut named = vec![("--raw", a.raw.as_ref()), ("--values", a.values.as_ref())];
     named.push(("--depth", a.depth.as_ref()));
+    named.push(("--st-contours", a.st_contours.as_ref()));
     if !output_is_animation {
         named.insert(0, ("-o", Some(&a.output)));
     }

@@ -8,7 +8,7 @@ use tetcast::distributed::Communicator;
 use tetcast::Result;
 
 use super::animation::Kept;
-use super::frame::render_frame;
+use super::frame::{render_frame, StTracker};
 use super::plan::{Counting, Plan, What};
 use super::source::{Source, Steps, Still};
 
@@ -37,13 +37,26 @@ fn render_frames(plan: &Plan, source: &mut impl Source) -> Result<()> {
         kept.start(w, h)?;
     }
     let mut last = None;
+    let series = matches!(plan.what, What::Series { .. });
+    let mut st: Option<StTracker> = None;
     for (k, paths) in plan.frames.iter().enumerate() {
         if let Some(unit) = plan.counting.unit() {
             progress.set(k as u64, n as u64, unit);
         }
         let (data, scene) = source.frame(k)?;
         kept.start(scene.width(), scene.height())?;
-        let out = render_frame(plan, data, &scene, paths, tiles)?;
+        if k == 0 && scene.st_contours.is_some() && !series && !plan.args.quiet {
+            crate::cli::note(
+                "tetcast: note: the scene's st_contours compares the steps of a series; one step is rendered here, so no contours are drawn".into(),
+            );
+        }
+        if st.is_none()
+            && series
+            && (plan.args.st_contours.is_some() || scene.st_contours.is_some())
+        {
+            st = Some(StTracker::default());
+        }
+        let out = render_frame(plan, data, &scene, paths, tiles, st.as_mut())?;
         kept.push(&out.image, scene.background);
         source.rendered(k, &out);
         last = Some(out);

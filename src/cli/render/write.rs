@@ -80,6 +80,7 @@ pub(super) struct FrameOutputs {
     raw: Option<OutputId>,
     values: Option<OutputId>,
     depth: Option<OutputId>,
+    st: Option<OutputId>,
 }
 
 impl FrameOutputs {
@@ -92,17 +93,26 @@ impl FrameOutputs {
         let raw = add(&paths.raw)?;
         let values = add(&paths.values)?;
         let depth = add(&paths.depth)?;
+        let st = add(&paths.st)?;
         Ok(FrameOutputs {
             outs,
             image,
             raw,
             values,
             depth,
+            st,
         })
     }
 
-    /// Write the rendered frame `out` of `scene` to every output, all or none.
-    pub(super) fn write(mut self, plan: &Plan, scene: &Scene, out: &RenderOutput) -> Result<()> {
+    /// Write the rendered frame `out` of `scene` to every output, all or none; `st`: the
+    /// spatio-temporal distance of the previous step and this one.
+    pub(super) fn write(
+        mut self,
+        plan: &Plan,
+        scene: &Scene,
+        out: &RenderOutput,
+        st: Option<&[f32]>,
+    ) -> Result<()> {
         let depth = depth_as_written(plan.args.depth_view_z, scene, out);
         if let (Some(id), Some(format)) = (self.image, plan.format) {
             let bytes = encode_image(plan.exr_extra, format, scene, out, depth.as_deref())?;
@@ -117,6 +127,10 @@ impl FrameOutputs {
                 .write(id, &tetcast::image::npy_bytes_f32(&shape, v))?;
         }
         if let (Some(id), Some(d)) = (self.depth, &depth) {
+            self.outs
+                .write(id, &tetcast::image::npy_bytes_f32(&shape, d))?;
+        }
+        if let (Some(id), Some(d)) = (self.st, st) {
             self.outs
                 .write(id, &tetcast::image::npy_bytes_f32(&shape, d))?;
         }

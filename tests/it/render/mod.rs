@@ -20,6 +20,7 @@ mod opacity_presets;
 mod preintegrated;
 mod scene_builder;
 mod slices;
+mod st_contours;
 mod stress;
 mod surfaces;
 mod walker_oracle;
