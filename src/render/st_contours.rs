@@ -34,7 +34,7 @@ use rayon::prelude::*;
 
 use crate::base::budget;
 use crate::base::image::Image;
-use crate::integrate::dvr::for_each_piece;
+use crate::integrate::dvr::{expm1_neg, for_each_piece};
 use crate::integrate::{Flow, Segment, SegmentSink};
 use crate::mesh::Mesh;
 use crate::scene::Scene;
@@ -109,22 +109,29 @@ impl SegmentSink for Collector<'_> {
         } else {
             *seg
         };
+        // The scalar along the segment, linear in t (the pieces' ends).
+        let slope = if seg.t1 > seg.t0 {
+            (seg.s1 - seg.s0) / (seg.t1 - seg.t0)
+        } else {
+            0.0
+        };
+        let (t0, s0) = (seg.t0, seg.s0);
         for_each_piece(self.tf, &seg, |p| {
             let a = p.ka * p.h;
             let b = 0.5 * (p.kb - p.ka) * p.h;
-            let tau = a + b;
-            let opacity = -(-tau).exp_m1();
+            let opacity = -expm1_neg(a + b);
             let t_front = self.transmittance;
             self.transmittance *= 1.0 - opacity;
-            let (s0, s1) = (seg.scalar_at(p.t), seg.scalar_at(p.t + p.h));
-            if opacity > 0.0 && s0.is_finite() && s1.is_finite() {
+            let sa = s0 + slope * (p.t - t0);
+            let sb = s0 + slope * (p.t + p.h - t0);
+            if opacity > 0.0 && sa.is_finite() && sb.is_finite() {
                 self.pieces.push(MassPiece {
                     t_front,
                     mass: t_front * opacity,
                     a,
                     b,
-                    s0,
-                    s1,
+                    s0: sa,
+                    s1: sb,
                 });
             }
             true
