@@ -130,6 +130,12 @@ fn check_supported(scene: &Scene) -> Result<()> {
             "a distributed render does not draw the boundary surface or slices: render the mesh on one process",
         ));
     }
+    if scene.shadows.is_some() {
+        return Err(Error::scene(
+            "shadows",
+            "a distributed render does not cast shadows (the light's path crosses other ranks' cells): render the mesh on one process",
+        ));
+    }
     if scene.samples_per_pixel > 1 {
         return Err(Error::Unsupported(
             "a distributed render traces one ray per pixel: set \"samples_per_pixel\" to 1".into(),

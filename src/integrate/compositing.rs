@@ -252,7 +252,7 @@ macro_rules! dvr_pixel_integrator {
     )*};
 }
 
-dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>);
+dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>, super::shadow::ShadowedDvr<'_>);
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;
@@ -410,6 +410,9 @@ pub struct PixelSetup<'a> {
     pub context: &'a crate::base::context::Context,
     /// Colours of the isosurfaces coloured by another field (`None`: their own colours).
     pub iso_colors: Option<&'a dyn super::iso::IsoColors>,
+    /// Self-shadowing of exact front-to-back DVR ([`Compositing::Dvr`]: its integrator is
+    /// then [`super::shadow::ShadowedDvr`]); `None`: none.
+    pub shadows: Option<super::shadow::ShadowSetup<'a>>,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -438,6 +441,19 @@ impl<'a> PixelSetup<'a> {
     /// The exact front-to-back integrator.
     pub fn dvr(&self, early_termination: f64) -> super::ExactDvr<'a> {
         let mut s = super::ExactDvr::new(self.tf, early_termination);
+        s.depth = self.probe();
+        s.transparent = self.transparent;
+        s
+    }
+
+    /// The shadowed exact front-to-back integrator for `ray`.
+    pub fn shadowed(
+        &self,
+        shadow: super::shadow::ShadowSetup<'a>,
+        ray: Ray,
+        early_termination: f64,
+    ) -> super::shadow::ShadowedDvr<'a> {
+        let mut s = super::shadow::ShadowedDvr::new(self.tf, early_termination, shadow, ray);
         s.depth = self.probe();
         s.transparent = self.transparent;
         s
@@ -472,7 +488,10 @@ impl<'a> PixelSetup<'a> {
         };
         let tf = self.tf;
         match self.compositing {
-            Compositing::Dvr { early_termination } => user.with(self.dvr(et(*early_termination))),
+            Compositing::Dvr { early_termination } => match self.shadows {
+                Some(sh) => user.with(self.shadowed(sh, *ray, et(*early_termination))),
+                None => user.with(self.dvr(et(*early_termination))),
+            },
             Compositing::DvrBackToFront => user.with(BackToFront::new(tf)),
             Compositing::DvrPreintegrated {
                 early_termination, ..
@@ -658,6 +677,7 @@ mod tests {
                 preintegration: table,
                 context: &crate::base::context::Context::NONE,
                 iso_colors: None,
+                shadows: None,
             };
             for termination in [Termination::Scene, Termination::Off] {
                 let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));

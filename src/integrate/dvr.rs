@@ -173,6 +173,94 @@ fn quadrature_p(a: f64, b: f64, m: f64) -> f64 {
     p
 }
 
+/// Premultiplied colour and transmittance of one linear piece whose emission is also scaled
+/// by a factor linear along it, `f(x) = fa + (fb − fa) x` (the shadow factor of
+/// [`super::shadow`]): `C = ∫₀¹ c(x) f(x) κ(x) h e^{−E(x)} dx`. With the moments
+/// `M_k = ∫₀¹ x^k κ h e^{−E} dx` (integrating by parts, `M₀ = 1 − T`, `M₁ = Q`,
+/// `M₂ = 1 − T − 2R`, `R = ∫₀¹ x (1 − e^{−E}) dx`) and `c·f` quadratic in `x`:
+/// `C = ca·fa·M₀ + (ca·(fb − fa) + (cb − ca)·fa)·M₁ + (cb − ca)(fb − fa)·M₂`, exact up to
+/// the evaluation of `P` and `R` (the same series and quadrature as [`integrate_piece`],
+/// with the same accuracy). `fa = fb = 1` gives [`integrate_piece`] exactly.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_piece_scaled(
+    h: f64,
+    ka: f64,
+    kb: f64,
+    ca: [f64; 3],
+    cb: [f64; 3],
+    fa: f64,
+    fb: f64,
+) -> ([f64; 3], f64) {
+    if fa == fb {
+        let (c, t) = integrate_piece(h, ka, kb, ca, cb);
+        return ([c[0] * fa, c[1] * fa, c[2] * fa], t);
+    }
+    let a = ka * h;
+    let b = 0.5 * (kb - ka) * h;
+    let tau = a + b;
+    let em = expm1_neg(tau);
+    let (o, t) = (-em, 1.0 + em);
+    let m = ka.max(kb) * h;
+    let (_, q) = pq(a, b, tau, o, m);
+    let df = fb - fa;
+    if ca == cb {
+        let w = fa * o + df * q;
+        return ([ca[0] * w, ca[1] * w, ca[2] * w], t);
+    }
+    let r = moment_r(a, b, tau, m);
+    let m2 = (o - 2.0 * r).max(0.0);
+    let mut c = [0.0; 3];
+    for k in 0..3 {
+        let dc = cb[k] - ca[k];
+        c[k] = ca[k] * fa * o + (ca[k] * df + dc * fa) * q + dc * df * m2;
+    }
+    (c, t)
+}
+
+/// `R = ∫₀¹ x (1 − e^{−E(x)}) dx` for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`:
+/// below optical depth [`SERIES_TAU`] from its moment series
+/// `R = Σ_{n≥1} (−1)^{n+1}/n! Σ_j C(n, j) a^{n−j} b^j / (n + j + 2)` cut after `n = 6`
+/// (alternating, truncation below `τ⁷/(2·7!)` ≤ 1e-11), else by 3-point Gauss–Legendre on
+/// sub-intervals of optical depth ≤ 0.25 as for `P`.
+#[inline(never)]
+fn moment_r(a: f64, b: f64, tau: f64, m: f64) -> f64 {
+    if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
+        let mut r = 0.0;
+        let mut fact = 1.0;
+        for n in 1..=6usize {
+            fact *= n as f64;
+            let mut inner = 0.0;
+            let mut binom = 1.0;
+            for j in 0..=n {
+                inner +=
+                    binom * a.powi((n - j) as i32) * b.powi(j as i32) / (n + j + 2) as f64;
+                binom = binom * (n - j) as f64 / (j + 1) as f64;
+            }
+            let sign = if n % 2 == 1 { 1.0 } else { -1.0 };
+            r += sign * inner / fact;
+        }
+        return r;
+    }
+    let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
+    let w = 1.0 / n as f64;
+    let mut r = 0.0;
+    for j in 0..n {
+        let x0 = j as f64 * w;
+        let e0 = a * x0 + b * x0 * x0;
+        if e0 > 46.0 {
+            r += 0.5 * (1.0 - x0 * x0);
+            break;
+        }
+        for k in 0..3 {
+            let x = x0 + GL_X[k] * w;
+            let e = a * x + b * x * x;
+            r += GL_W[k] * w * x * -(-e).exp_m1();
+        }
+    }
+    r
+}
+
 /// Records the ray distance where the accumulated opacity first reaches a threshold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DepthProbe {
@@ -552,6 +640,70 @@ mod tests {
                 "{x}: {a} vs {b}"
             );
         }
+    }
+
+    /// Brute-force reference of the scaled piece: midpoint rule.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_scaled(
+        h: f64,
+        ka: f64,
+        kb: f64,
+        ca: [f64; 3],
+        cb: [f64; 3],
+        fa: f64,
+        fb: f64,
+    ) -> [f64; 3] {
+        let n = 200_000;
+        let dt = h / n as f64;
+        let mut tau = 0.0;
+        let mut c = [0.0; 3];
+        for i in 0..n {
+            let x = (i as f64 + 0.5) / n as f64;
+            let k = ka + (kb - ka) * x;
+            let f = fa + (fb - fa) * x;
+            let tm = (-(tau + 0.5 * k * dt)).exp();
+            for j in 0..3 {
+                c[j] += (ca[j] + (cb[j] - ca[j]) * x) * f * k * tm * dt;
+            }
+            tau += k * dt;
+        }
+        c
+    }
+
+    #[test]
+    fn scaled_piece_matches_reference() {
+        // Series branch (thin), quadrature branch, the early break (opaque), constant colour.
+        for &(h, ka, kb, fa, fb) in &[
+            (0.05, 0.0, 3.0, 0.2, 1.0),
+            (0.01, 1.0, 1.0, 1.0, 0.3),
+            (0.09, 2.0, 0.1, 0.0, 1.0),
+            (1.0, 0.0, 3.0, 0.9, 0.1),
+            (5.0, 10.0, 0.1, 0.5, 0.6),
+            (2.0, 40.0, 40.0, 0.0, 1.0),
+            (0.3, 1e-6, 2e-6, 1.0, 0.0),
+        ] {
+            for (ca, cb) in [
+                ([1.0, 0.2, 0.0], [0.0, 0.7, 1.0]),
+                ([0.4, 0.4, 0.4], [0.4, 0.4, 0.4]),
+            ] {
+                let (c, t) = integrate_piece_scaled(h, ka, kb, ca, cb, fa, fb);
+                let rc = reference_scaled(h, ka, kb, ca, cb, fa, fb);
+                let (_, rt) = reference(h, ka, kb, ca, cb);
+                assert!((t - rt).abs() < 1e-9, "T {t} vs {rt}");
+                for k in 0..3 {
+                    // The midpoint reference is good to about 1e-9 here; the closed form
+                    // to 1e-10.
+                    assert!(
+                        (c[k] - rc[k]).abs() < 1e-8 * (1.0 + rc[k]),
+                        "C {c:?} vs {rc:?} for {h} {ka} {kb} {fa} {fb}"
+                    );
+                }
+            }
+        }
+        // A constant factor is the plain piece scaled.
+        let (c1, t1) = integrate_piece(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
+        let (c2, t2) = integrate_piece_scaled(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5], 1.0, 1.0);
+        assert_eq!((c1, t1), (c2, t2));
     }
 
     #[test]

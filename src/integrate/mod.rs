@@ -26,6 +26,7 @@ pub mod preint;
 pub(crate) mod riemann;
 pub(crate) mod segment;
 pub mod shading;
+pub mod shadow;
 pub mod skip;
 
 pub use compositing::{Compositing, PixelIntegrator, PixelValue, Termination, WithIntegrator};

@@ -89,7 +89,7 @@ macro_rules! dvr_pass_state {
     )*};
 }
 
-dvr_pass_state!(ExactDvr<'_>, PreintDvr<'_>);
+dvr_pass_state!(ExactDvr<'_>, PreintDvr<'_>, super::shadow::ShadowedDvr<'_>);
 
 impl PassState for RiemannDvr<'_> {
     fn payload(&self) -> Payload {

@@ -22,6 +22,7 @@ pub mod iso_colors;
 pub mod occlusion;
 pub mod overlay;
 pub(crate) mod shade;
+pub mod shadows;
 pub(crate) mod tiles;
 pub(crate) mod volume;
 
@@ -349,10 +350,46 @@ pub(crate) fn prepare_frame<R>(
         ),
         Sampling::Full => None,
     };
+    // Self-shadowing: the light's transmittance at the vertices (cached in the mesh) or by
+    // secondary walks per sample point.
+    let vertex_t;
+    let vertex_field;
+    let exact_field;
+    let shadow = match &scene.shadows {
+        None => None,
+        Some(sh) => {
+            let field: &dyn crate::integrate::shadow::ShadowField = match sh.method {
+                crate::integrate::shadow::ShadowMethod::Vertex => {
+                    vertex_t = shadows::vertex_transmittance(
+                        tracer,
+                        &scene.transfer_function,
+                        sh,
+                        &scene.clipping,
+                    )?;
+                    vertex_field = shadows::VertexShadowField::new(tracer.mesh(), &vertex_t.values);
+                    &vertex_field
+                }
+                crate::integrate::shadow::ShadowMethod::Exact => {
+                    exact_field = shadows::ExactShadowField::new(
+                        tracer,
+                        &scene.transfer_function,
+                        &scene.clipping,
+                        sh.direction,
+                    );
+                    &exact_field
+                }
+            };
+            Some(crate::integrate::shadow::ShadowSetup {
+                field,
+                ambient: sh.ambient,
+            })
+        }
+    };
     let no_figure = FigureData::default();
     frame_source(
         tracer,
         over.figure.unwrap_or(&no_figure),
+        shadow,
         bound.as_ref().map(|b| b as &dyn GradientField),
         iso_colors
             .as_ref()
@@ -420,6 +457,7 @@ pub fn render_source<Src: RaySource>(
     frame_source(
         src,
         figure,
+        None,
         data.gradients,
         None,
         data.regions,
@@ -459,6 +497,7 @@ fn drive<Src: RaySource>(
 fn frame_source<Src: RaySource, R>(
     src: &Src,
     figure: &FigureData,
+    shadows: Option<crate::integrate::shadow::ShadowSetup<'_>>,
     grads: Option<&dyn GradientField>,
     iso_colors: Option<&dyn crate::integrate::iso::IsoColors>,
     regions: Option<&[u32]>,
@@ -468,6 +507,12 @@ fn frame_source<Src: RaySource, R>(
     max_grad: Option<f64>,
     f: impl FnOnce(&Frame<'_, Src>, &Scene) -> Result<R>,
 ) -> Result<R> {
+    if shadows.is_none() && scene.shadows.is_some() {
+        return Err(Error::scene(
+            "shadows",
+            "shadows are cast through tetrahedral meshes only (not this data source)",
+        ));
+    }
     if grads.is_none() && compositing.needs_gradients() {
         return Err(Error::Unsupported(
             "shading and isosurfaces need gradients of the field".into(),
@@ -529,6 +574,7 @@ fn frame_source<Src: RaySource, R>(
         preintegration: table.as_deref(),
         context: &scene.context,
         iso_colors,
+        shadows,
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

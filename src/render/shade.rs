@@ -425,6 +425,7 @@ pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
         && occluders.outline().is_none()
         && setup.clip.is_empty()
         && setup.context.is_empty()
+        && setup.shadows.is_none()
         && !matches!(
             setup.compositing,
             crate::integrate::Compositing::Surfaces { .. }

@@ -22,6 +22,9 @@ use crate::integrate::iso::{ColorBy, IsoSurface, MAX_ISOSURFACES};
 use crate::integrate::shading::{Light, Shading};
 use crate::mesh::Component;
 
+/// `shadows.ambient` when not given.
+pub const DEFAULT_SHADOW_AMBIENT: f64 = 0.2;
+
 /// The whole file.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -87,6 +90,26 @@ struct SceneFile {
     boundary: Option<serde_json::Value>,
     #[serde(default)]
     slices: Option<Vec<SliceFile>>,
+    #[serde(default)]
+    shadows: Option<ShadowsFile>,
+}
+
+/// `shadows`: the light's direction, the ambient fraction and the method.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShadowsFile {
+    direction: [f64; 3],
+    #[serde(default)]
+    ambient: Option<f64>,
+    #[serde(default)]
+    method: Option<ShadowMethodName>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum ShadowMethodName {
+    Vertex,
+    Exact,
 }
 
 /// `boundary` as an object (every key optional: [`crate::context::Boundary`]'s
@@ -1300,6 +1323,14 @@ impl SceneFile {
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }
+        b = b.shadows(self.shadows.as_ref().map(|s| crate::integrate::shadow::Shadows {
+            direction: DVec3::from_array(s.direction),
+            ambient: s.ambient.unwrap_or(DEFAULT_SHADOW_AMBIENT),
+            method: match s.method {
+                None | Some(ShadowMethodName::Vertex) => crate::integrate::shadow::ShadowMethod::Vertex,
+                Some(ShadowMethodName::Exact) => crate::integrate::shadow::ShadowMethod::Exact,
+            },
+        }));
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

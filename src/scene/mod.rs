@@ -189,6 +189,9 @@ pub struct Scene {
     /// The mesh's boundary surface and plane slices drawn with the volume (none by default;
     /// see [`crate::context`]).
     pub context: Context,
+    /// Self-shadowing of the volume by a directional light (`None` by default; see
+    /// [`crate::integrate::shadow`]): unshaded exact front-to-back DVR of a tet mesh only.
+    pub shadows: Option<crate::integrate::shadow::Shadows>,
 }
 
 /// Largest `samples_per_pixel` (16 × 16 rays per pixel).
@@ -277,6 +280,7 @@ impl Scene {
                 figure: figure::Figure::default(),
                 camera_path: None,
                 context: Context::default(),
+                shadows: None,
             },
         }
     }
@@ -412,6 +416,18 @@ impl SceneBuilder {
     /// Isosurfaces (iso mode, or transparent surfaces with DVR).
     pub fn isosurfaces(mut self, s: Vec<IsoSurface>) -> Self {
         self.scene.isosurfaces = s;
+        self
+    }
+    /// Self-shadowing (default none); the direction is normalised here (a zero or
+    /// non-finite one is an error of [`SceneBuilder::build`]).
+    pub fn shadows(mut self, s: Option<crate::integrate::shadow::Shadows>) -> Self {
+        self.scene.shadows = s.map(|mut s| {
+            let len = s.direction.length();
+            if len > 0.0 && len.is_finite() {
+                s.direction /= len;
+            }
+            s
+        });
         self
     }
     /// Blinn–Phong shading.
@@ -604,6 +620,9 @@ fn check_options(s: &Scene) -> Result<()> {
             ));
         }
     }
+    if let Some(sh) = &s.shadows {
+        check_shadows(sh)?;
+    }
     check_surfaces(s)?;
     check_clipping(&s.clipping)?;
     check_context(&s.context)?;
@@ -757,6 +776,30 @@ fn check_surfaces(s: &Scene) -> Result<()> {
     Ok(())
 }
 
+/// The ranges of `shadows`: a finite, non-zero direction and an ambient fraction in [0, 1].
+pub fn check_shadows(sh: &crate::integrate::shadow::Shadows) -> Result<()> {
+    let d = sh.direction;
+    let len = d.length();
+    if !(d.is_finite() && len > 0.0 && len.is_finite()) {
+        return Err(Error::scene(
+            "shadows.direction",
+            format!(
+                "[{}, {}, {}] must be a finite, non-zero vector (the direction the light travels)",
+                num(d.x),
+                num(d.y),
+                num(d.z)
+            ),
+        ));
+    }
+    if !(0.0..=1.0).contains(&sh.ambient) {
+        return Err(Error::scene(
+            "shadows.ambient",
+            format!("{} is outside [0, 1]", num(sh.ambient)),
+        ));
+    }
+    Ok(())
+}
+
 /// The rules that tie options to the mode.
 fn check_combination(s: &Scene) -> Result<()> {
     if s.mode == Mode::Iso && s.isosurfaces.is_empty() {
@@ -776,6 +819,27 @@ fn check_combination(s: &Scene) -> Result<()> {
             "shading",
             "shading applies to the \"dvr\" and \"iso\" modes (and to surfaces)",
         ));
+    }
+    if s.shadows.is_some() {
+        let why = if s.mode != Mode::Dvr {
+            Some("the \"dvr\" mode")
+        } else if s.shading.is_some() {
+            Some("DVR without \"shading\" (shaded lights do not cast shadows yet)")
+        } else if !s.isosurfaces.is_empty() {
+            Some("DVR without isosurfaces")
+        } else if s.integrator != Integrator::Exact {
+            Some("the exact integrator")
+        } else if s.order != Order::FrontToBack {
+            Some("front-to-back compositing")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(Error::scene(
+                "shadows",
+                format!("shadows are cast in {why} only"),
+            ));
+        }
     }
     if s.order == Order::BackToFront
         && (s.mode != Mode::Dvr || s.shading.is_some() || !s.isosurfaces.is_empty())

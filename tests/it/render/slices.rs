@@ -116,6 +116,7 @@ fn pixel64(mesh: &Mesh, field: &str, scene: &Scene, r: u32, c: u32) -> [f64; 4] 
         preintegration: None,
         context: &scene.context,
         iso_colors: None,
+        shadows: None,
     };
     let shading = Default::default();
     let occ = Occluders::new(&[], &shading, None);

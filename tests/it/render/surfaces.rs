@@ -342,6 +342,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         preintegration: None,
         context: &sc.context,
         iso_colors: None,
+        shadows: None,
     };
     let mut hits = 0;
     for r in 0..scene.height() {

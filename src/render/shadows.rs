@@ -1,0 +1,292 @@
+//! The light's transmittance `T` for self-shadowing ([`crate::integrate::shadow`]) on a tet
+//! mesh: secondary walks toward the light through every part of the mesh, exact optical
+//! depth per piece of the transfer function.
+//!
+//! **Secondary rays.** `T(x)` is the transmittance of the path from `x` toward the light.
+//! The walk traces that path from the light's side: the ray starts at
+//! `q = x − R·d̂` (`d̂` the direction the light travels, `R` large enough that `q` lies
+//! outside the mesh's bounding sphere), travels along `d̂` and ends at `t_max = R`, i.e. at
+//! `x`. Optical depth does not depend on the direction a path is walked, and a ray that
+//! starts outside the mesh finds every entry (re-entries of non-convex meshes, several
+//! components) through the boundary BVH, so a point on a vertex, edge or face of the mesh is
+//! no degenerate start: it is where the ray ends. Rays through vertices and along edges and
+//! faces on the way are resolved by the walk's symbolic perturbation. With clipping, only
+//! the part of the path in the kept region counts (clipped-away material casts no shadow).
+//!
+//! **Vertex method.** `T` at every vertex (one secondary walk each, in parallel), linear in
+//! each tet ([`VertexShadowField`]). The values depend on the light direction, the transfer
+//! function, the scalar values and the clipping, not on the camera: the mesh keeps the last
+//! set in its derived slot ([`vertex_transmittance`]), so an orbit or repeated frames build
+//! once, and a change of any of those (a field swap, a series step) rebuilds.
+//!
+//! **Exact method.** `T` by a secondary walk from each sample point ([`ExactShadowField`]).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::base::clip::Clipping;
+use crate::base::error::Result;
+use crate::base::ray::Ray;
+use crate::base::transfer::TransferFunction;
+use crate::integrate::shadow::{OpticalDepth, ShadowField, ShadowMethod, Shadows};
+use crate::mesh::Mesh;
+use crate::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
+
+/// The distance `R` of a secondary ray's start from its end point `p`: beyond the mesh's
+/// bounding sphere in every direction.
+fn reach(mesh: &Mesh, p: DVec3) -> f64 {
+    let (lo, hi) = mesh.bounds();
+    let c = 0.5 * (lo + hi);
+    let diag = (hi - lo).length();
+    (p - c).length() + 1.01 * diag + 1e-300
+}
+
+/// `T` at `p` for light travelling along the unit vector `direction`: the optical depth of
+/// `tracer`'s scalars through `tf` on the path from `p` toward the light, through every part
+/// of the mesh, restricted to `clip`'s kept region (see the module documentation).
+pub fn transmittance_to_light(
+    tracer: &Tracer,
+    tf: &TransferFunction,
+    clip: &Clipping,
+    direction: DVec3,
+    p: DVec3,
+    scratch: &mut TraceScratch,
+    stats: &mut TraceStats,
+) -> f64 {
+    let direction = direction.normalize();
+    let r = reach(tracer.mesh(), p);
+    let ray = Ray {
+        origin: p - r * direction,
+        dir: direction,
+        t_max: r,
+    };
+    let (t_lo, t_hi) = if clip.is_empty() {
+        (0.0, r)
+    } else {
+        match clip.kept(&ray) {
+            Some(k) => (k.t0, k.t1),
+            None => return 1.0,
+        }
+    };
+    let mut sink = OpticalDepth::new(tf, t_lo, t_hi);
+    tracer.trace(&ray, &mut sink, scratch, stats);
+    sink.transmittance()
+}
+
+/// What one set of vertex transmittances depends on.
+#[derive(Debug, Clone, PartialEq)]
+struct VertexKey {
+    direction: [u64; 3],
+    tf: TransferFunction,
+    clip: Clipping,
+    cell_scalars: bool,
+    values: usize,
+    values_hash: u64,
+}
+
+/// The mesh's last set of vertex transmittances (kept in [`Mesh::derived`]) and how many
+/// sets were built for it.
+#[derive(Debug, Default)]
+struct VertexCache {
+    last: Mutex<Option<(VertexKey, Arc<VertexTransmittance>)>>,
+    builds: AtomicU64,
+}
+
+/// `T` at every vertex of a mesh for one light direction, transfer function, field and
+/// clipping, with the secondary walks' counters.
+#[derive(Debug, Clone)]
+pub struct VertexTransmittance {
+    /// `T` per mesh point, in [0, 1].
+    pub values: Vec<f64>,
+    /// The counters of the secondary walks (`lost_rays` is 0 on a valid mesh).
+    pub stats: TraceStats,
+    /// Wall-clock seconds the build took.
+    pub seconds: f64,
+}
+
+/// How many vertex-transmittance sets [`vertex_transmittance`] built for `mesh` (and its
+/// clones): a frame that reuses the cached set does not count.
+pub fn vertex_transmittance_builds(mesh: &Mesh) -> u64 {
+    mesh.derived(|_| VertexCache::default())
+        .builds
+        .load(Ordering::Relaxed)
+}
+
+fn hash_values(v: &[f64]) -> u64 {
+    // FNV-1a over the bit patterns, 8 bytes at a time.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for x in v {
+        h ^= x.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        h ^= h >> 29;
+    }
+    h
+}
+
+/// `T` at every vertex of `tracer`'s mesh for `shadows.direction`, `tf` and `clip`: the
+/// mesh's cached set when it was built for the same direction, transfer function, scalar
+/// values and clipping, else built now (one secondary walk per vertex, in parallel; an
+/// array of one `f64` per vertex, charged to the memory budget first) and cached.
+pub fn vertex_transmittance(
+    tracer: &Tracer,
+    tf: &TransferFunction,
+    shadows: &Shadows,
+    clip: &Clipping,
+) -> Result<Arc<VertexTransmittance>> {
+    let mesh = tracer.mesh();
+    let (cell_scalars, values) = match tracer.scalars() {
+        Scalars::Point(v) => (false, v),
+        Scalars::Cell(v) => (true, v),
+    };
+    let d = shadows.direction;
+    let key = VertexKey {
+        direction: [d.x.to_bits(), d.y.to_bits(), d.z.to_bits()],
+        tf: tf.clone(),
+        clip: clip.clone(),
+        cell_scalars,
+        values: values.len(),
+        values_hash: hash_values(values),
+    };
+    let cache = mesh.derived(|_| VertexCache::default());
+    let mut last = match cache.last.lock() {
+        Ok(l) => l,
+        Err(p) => p.into_inner(),
+    };
+    if let Some((k, v)) = last.as_ref() {
+        if *k == key {
+            return Ok(v.clone());
+        }
+    }
+    let n = mesh.points().len();
+    crate::base::budget::check_items(
+        || format!("the shadows' vertex transmittances of {n} points"),
+        n as u128,
+        8,
+    )?;
+    let start = std::time::Instant::now();
+    let mut out = vec![1.0; n];
+    let points = mesh.points();
+    const CHUNK: usize = 256;
+    let stats = out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(ci, chunk)| {
+            let mut scratch = TraceScratch::default();
+            let mut stats = TraceStats::default();
+            for (k, t) in chunk.iter_mut().enumerate() {
+                let p = points[ci * CHUNK + k];
+                *t = transmittance_to_light(tracer, tf, clip, d, p, &mut scratch, &mut stats);
+            }
+            stats
+        })
+        .reduce(TraceStats::default, |mut a, b| {
+            a.merge(&b);
+            a
+        });
+    let built = Arc::new(VertexTransmittance {
+        values: out,
+        stats,
+        seconds: start.elapsed().as_secs_f64(),
+    });
+    cache.builds.fetch_add(1, Ordering::Relaxed);
+    *last = Some((key, built.clone()));
+    Ok(built)
+}
+
+/// `T` interpolated linearly in each tet from vertex values ([`ShadowMethod::Vertex`]).
+#[derive(Debug, Clone, Copy)]
+pub struct VertexShadowField<'a> {
+    mesh: &'a Mesh,
+    values: &'a [f64],
+}
+
+impl<'a> VertexShadowField<'a> {
+    /// The field of `values` (one per point of `mesh`).
+    pub fn new(mesh: &'a Mesh, values: &'a [f64]) -> Self {
+        VertexShadowField { mesh, values }
+    }
+}
+
+impl ShadowField for VertexShadowField<'_> {
+    fn subdivisions(&self) -> usize {
+        1
+    }
+    fn transmittance(&self, cell: u32, p: DVec3) -> f64 {
+        let tet = self.mesh.tets()[cell as usize];
+        let v = tet.map(|i| self.values[i as usize]);
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            });
+        match crate::mesh::gradient::barycentric(self.mesh.tet_points(cell), p) {
+            Some(l) => (l[0] * v[0] + l[1] * v[1] + l[2] * v[2] + l[3] * v[3]).clamp(lo, hi),
+            None => 0.25 * (v[0] + v[1] + v[2] + v[3]),
+        }
+    }
+}
+
+/// `T` by a secondary walk from every sample point ([`ShadowMethod::Exact`]).
+pub struct ExactShadowField<'a> {
+    tracer: &'a Tracer<'a>,
+    tf: &'a TransferFunction,
+    clip: &'a Clipping,
+    direction: DVec3,
+    lost: AtomicU64,
+}
+
+impl<'a> ExactShadowField<'a> {
+    /// Secondary walks through `tracer` with `tf`, `clip` and the light direction.
+    pub fn new(
+        tracer: &'a Tracer<'a>,
+        tf: &'a TransferFunction,
+        clip: &'a Clipping,
+        direction: DVec3,
+    ) -> Self {
+        ExactShadowField {
+            tracer,
+            tf,
+            clip,
+            direction,
+            lost: AtomicU64::new(0),
+        }
+    }
+    /// Secondary rays lost so far (0 on a valid mesh).
+    pub fn lost_rays(&self) -> u64 {
+        self.lost.load(Ordering::Relaxed)
+    }
+}
+
+impl ShadowField for ExactShadowField<'_> {
+    fn subdivisions(&self) -> usize {
+        crate::integrate::shadow::EXACT_SUBDIVISIONS
+    }
+    fn transmittance(&self, _cell: u32, p: DVec3) -> f64 {
+        let mut scratch = TraceScratch::default();
+        let mut stats = TraceStats::default();
+        let t = transmittance_to_light(
+            self.tracer,
+            self.tf,
+            self.clip,
+            self.direction,
+            p,
+            &mut scratch,
+            &mut stats,
+        );
+        if stats.lost_rays > 0 {
+            self.lost.fetch_add(stats.lost_rays, Ordering::Relaxed);
+        }
+        t
+    }
+}
+
+/// The method's name in messages.
+pub fn method_name(m: ShadowMethod) -> &'static str {
+    match m {
+        ShadowMethod::Vertex => "vertex",
+        ShadowMethod::Exact => "exact",
+    }
+}
