@@ -19,6 +19,7 @@ mod modes;
 mod opacity_presets;
 mod preintegrated;
 mod scene_builder;
+mod shadows;
 mod slices;
 mod stress;
 mod surfaces;
