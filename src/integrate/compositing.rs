@@ -252,7 +252,11 @@ macro_rules! dvr_pixel_integrator {
     )*};
 }
 
-dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>, super::shadow::ShadowedDvr<'_>);
+dvr_pixel_integrator!(
+    super::ExactDvr<'_>,
+    PreintDvr<'_>,
+    super::shadow::ShadowedDvr<'_>
+);
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;

@@ -233,8 +233,7 @@ fn moment_r(a: f64, b: f64, tau: f64, m: f64) -> f64 {
             let mut inner = 0.0;
             let mut binom = 1.0;
             for j in 0..=n {
-                inner +=
-                    binom * a.powi((n - j) as i32) * b.powi(j as i32) / (n + j + 2) as f64;
+                inner += binom * a.powi((n - j) as i32) * b.powi(j as i32) / (n + j + 2) as f64;
                 binom = binom * (n - j) as f64 / (j + 1) as f64;
             }
             let sign = if n % 2 == 1 { 1.0 } else { -1.0 };
@@ -702,7 +701,8 @@ mod tests {
         }
         // A constant factor is the plain piece scaled.
         let (c1, t1) = integrate_piece(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
-        let (c2, t2) = integrate_piece_scaled(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5], 1.0, 1.0);
+        let (c2, t2) =
+            integrate_piece_scaled(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5], 1.0, 1.0);
         assert_eq!((c1, t1), (c2, t2));
     }
 

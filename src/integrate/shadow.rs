@@ -231,7 +231,11 @@ impl SegmentSink for ShadowedDvr<'_> {
             let u0 = k as f64 / n as f64;
             let u1 = (k + 1) as f64 / n as f64;
             let ta = seg.t0 + len * u0;
-            let tb = if k + 1 == n { seg.t1 } else { seg.t0 + len * u1 };
+            let tb = if k + 1 == n {
+                seg.t1
+            } else {
+                seg.t0 + len * u1
+            };
             let s_at = |u: f64| {
                 if seg.s0 == seg.s1 {
                     seg.s0

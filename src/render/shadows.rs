@@ -41,22 +41,42 @@ fn reach(mesh: &Mesh, p: DVec3) -> f64 {
     let (lo, hi) = mesh.bounds();
     let c = 0.5 * (lo + hi);
     let diag = (hi - lo).length();
-    (p - c).length() + 1.01 * diag + 1e-300
+    (p - c).length() + 1.01 * diag
 }
 
-/// `T` at `p` for light travelling along the unit vector `direction`: the optical depth of
-/// `tracer`'s scalars through `tf` on the path from `p` toward the light, through every part
-/// of the mesh, restricted to `clip`'s kept region (see the module documentation).
+/// How far a sample point is moved toward the centroid of its tet, relative to their
+/// distance (see [`transmittance_to_light`]).
+pub const NUDGE: f64 = 1e-10;
+
+/// `T` at `p` for light travelling along `direction` (normalised here): the optical depth
+/// of `tracer`'s scalars through `tf` on the path from `p` toward the light, through every
+/// part of the mesh, restricted to `clip`'s kept region (see the module documentation).
+///
+/// `p` on the mesh's boundary with the path running inside a boundary face's plane (a
+/// vertex or face of an axis-aligned grid lit along an axis) has two limits, inside and
+/// outside the mesh; the value wanted is the one seen from inside `cell`, the tet `p` is
+/// used in. So `p` is first moved toward `cell`'s centroid by [`NUDGE`] of their distance:
+/// the path ends strictly inside `cell` (T changes by about `NUDGE·κ·h`, h the tet's size).
+#[allow(clippy::too_many_arguments)]
 pub fn transmittance_to_light(
     tracer: &Tracer,
     tf: &TransferFunction,
     clip: &Clipping,
     direction: DVec3,
     p: DVec3,
+    cell: Option<u32>,
     scratch: &mut TraceScratch,
     stats: &mut TraceStats,
 ) -> f64 {
     let direction = direction.normalize();
+    let p = match cell {
+        Some(c) if (c as usize) < tracer.mesh().num_tets() => {
+            let q = tracer.mesh().tet_points(c);
+            let centroid = 0.25 * (q[0] + q[1] + q[2] + q[3]);
+            p + NUDGE * (centroid - p)
+        }
+        _ => p,
+    };
     let r = reach(tracer.mesh(), p);
     let ray = Ray {
         origin: p - r * direction,
@@ -161,14 +181,25 @@ pub fn vertex_transmittance(
         }
     }
     let n = mesh.points().len();
+    // One f64 (T) and one u32 (a tet holding the vertex) per point.
     crate::base::budget::check_items(
         || format!("the shadows' vertex transmittances of {n} points"),
         n as u128,
-        8,
+        12,
     )?;
     let start = std::time::Instant::now();
     let mut out = vec![1.0; n];
     let points = mesh.points();
+    // The lowest tet holding each vertex (u32::MAX: none; such a point is never drawn).
+    let mut tet_of = vec![u32::MAX; n];
+    for (t, tet) in mesh.tets().iter().enumerate() {
+        for &v in tet {
+            let slot = &mut tet_of[v as usize];
+            if *slot == u32::MAX {
+                *slot = t as u32;
+            }
+        }
+    }
     const CHUNK: usize = 256;
     let stats = out
         .par_chunks_mut(CHUNK)
@@ -177,8 +208,20 @@ pub fn vertex_transmittance(
             let mut scratch = TraceScratch::default();
             let mut stats = TraceStats::default();
             for (k, t) in chunk.iter_mut().enumerate() {
-                let p = points[ci * CHUNK + k];
-                *t = transmittance_to_light(tracer, tf, clip, d, p, &mut scratch, &mut stats);
+                let i = ci * CHUNK + k;
+                if tet_of[i] == u32::MAX {
+                    continue;
+                }
+                *t = transmittance_to_light(
+                    tracer,
+                    tf,
+                    clip,
+                    d,
+                    points[i],
+                    Some(tet_of[i]),
+                    &mut scratch,
+                    &mut stats,
+                );
             }
             stats
         })
@@ -264,7 +307,7 @@ impl ShadowField for ExactShadowField<'_> {
     fn subdivisions(&self) -> usize {
         crate::integrate::shadow::EXACT_SUBDIVISIONS
     }
-    fn transmittance(&self, _cell: u32, p: DVec3) -> f64 {
+    fn transmittance(&self, cell: u32, p: DVec3) -> f64 {
         let mut scratch = TraceScratch::default();
         let mut stats = TraceStats::default();
         let t = transmittance_to_light(
@@ -273,6 +316,7 @@ impl ShadowField for ExactShadowField<'_> {
             self.clip,
             self.direction,
             p,
+            Some(cell),
             &mut scratch,
             &mut stats,
         );

@@ -1323,14 +1323,22 @@ impl SceneFile {
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }
-        b = b.shadows(self.shadows.as_ref().map(|s| crate::integrate::shadow::Shadows {
-            direction: DVec3::from_array(s.direction),
-            ambient: s.ambient.unwrap_or(DEFAULT_SHADOW_AMBIENT),
-            method: match s.method {
-                None | Some(ShadowMethodName::Vertex) => crate::integrate::shadow::ShadowMethod::Vertex,
-                Some(ShadowMethodName::Exact) => crate::integrate::shadow::ShadowMethod::Exact,
-            },
-        }));
+        b = b.shadows(
+            self.shadows
+                .as_ref()
+                .map(|s| crate::integrate::shadow::Shadows {
+                    direction: DVec3::from_array(s.direction),
+                    ambient: s.ambient.unwrap_or(DEFAULT_SHADOW_AMBIENT),
+                    method: match s.method {
+                        None | Some(ShadowMethodName::Vertex) => {
+                            crate::integrate::shadow::ShadowMethod::Vertex
+                        }
+                        Some(ShadowMethodName::Exact) => {
+                            crate::integrate::shadow::ShadowMethod::Exact
+                        }
+                    },
+                }),
+        );
         let mut scene = b.build()?;
         scene.fit = fit;
         Ok(scene)

@@ -39,10 +39,7 @@ fn block_and_slab() -> Mesh {
 /// κ = a (attenuation model, unit distance 1): the block KB with colour CB, the slab K0.
 fn tf() -> TransferFunction {
     TransferFunction::from_points(
-        &[
-            [0.0, CB[0], CB[1], CB[2], KB],
-            [1.0, 0.1, 0.9, 0.2, K0],
-        ],
+        &[[0.0, CB[0], CB[1], CB[2], KB], [1.0, 0.1, 0.9, 0.2, K0]],
         1.0,
         OpacityModel::Attenuation,
         "tf",
@@ -192,8 +189,10 @@ fn ambient_one_is_the_unshadowed_image() {
 
 /// A constant field on a Kuhn grid of the unit cube, the light along axes and the cube's
 /// main diagonal: every secondary ray runs along edges of the grid through vertices, and
-/// ends on a vertex. T at vertex p is `exp(−κ ℓ(p))`, ℓ the length inside the cube from p
-/// toward the light; no ray is lost (tolerance 1e-12).
+/// ends on a vertex (rays from vertices on the cube's faces run inside the face planes: the
+/// value seen from inside the mesh is wanted). T at vertex p is `exp(−κ ℓ(p))`, ℓ the length
+/// inside the cube from p toward the light; no ray is lost (tolerance 1e-9: the end point is
+/// moved 1e-10 of the way to its tet's centroid).
 #[test]
 fn secondary_rays_through_vertices_edges_and_faces() {
     let n = 5;
@@ -244,7 +243,7 @@ fn secondary_rays_through_vertices_edges_and_faces() {
             assert!((0.0..=1.0).contains(&t));
             worst = worst.max((t - want).abs());
         }
-        assert!(worst < 1e-12, "{d}: worst {worst}");
+        assert!(worst < 1e-9, "{d}: worst {worst}");
     }
 }
 
@@ -258,7 +257,7 @@ fn committed(name: &str) -> (Mesh, Scene) {
 /// The torus (non-convex: secondary rays leave it and come back) with the light along an
 /// axis: no lost rays, T in [0, 1], finite images; the vertex and exact methods agree to
 /// within 0.03 per channel (the vertex method interpolates T linearly across a tet, the
-/// exact one samples it at two sub-intervals per segment; measured below 0.01), and the
+/// exact one samples it at two sub-intervals per segment; measured 0.016), and the
 /// shadowed image is darker than the unshadowed one.
 #[test]
 fn torus_vertex_and_exact_agree_without_lost_rays() {
@@ -271,25 +270,28 @@ fn torus_vertex_and_exact_agree_without_lost_rays() {
     let mut images = Vec::new();
     for method in [ShadowMethod::Vertex, ShadowMethod::Exact] {
         let mut s = sc.clone();
-        s.shadows = shadows(DVec3::new(0.0, 0.0, -1.0), 0.1, method);
+        s.shadows = shadows(DVec3::X, 0.1, method);
         let out = draw(&mesh, &s);
         assert_eq!(out.stats.lost_rays, 0);
-        assert!(out
-            .image
-            .pixels
+        assert!(out.image.pixels.iter().all(|p| p
             .iter()
-            .all(|p| p.iter().all(|x| x.is_finite() && (0.0..=1.0 + 1e-6).contains(x))));
+            .all(|x| x.is_finite() && (0.0..=1.0 + 1e-6).contains(x))));
         images.push(out);
     }
     let field = tetcast::render::scene_scalars(&mesh, &sc).unwrap();
     let tracer = Tracer::new(&mesh, field.scalars()).unwrap();
-    let sh = shadows(DVec3::new(0.0, 0.0, -1.0), 0.1, ShadowMethod::Vertex).unwrap();
-    let fitted = sc.fitted(mesh.field(&sc.field).unwrap().range(sc.component)).unwrap();
+    let sh = shadows(DVec3::X, 0.1, ShadowMethod::Vertex).unwrap();
+    let fitted = sc
+        .fitted(mesh.field(&sc.field).unwrap().range(sc.component))
+        .unwrap();
     let vt = vertex_transmittance(&tracer, &fitted.transfer_function, &sh, &sc.clipping).unwrap();
     assert_eq!(vt.stats.lost_rays, 0);
     assert!(vt.stats.reentries > 0, "secondary rays re-enter the torus");
     assert!(vt.values.iter().all(|t| (0.0..=1.0).contains(t)));
-    assert!(vt.values.iter().any(|&t| t < 0.9), "some vertices are in shadow");
+    assert!(
+        vt.values.iter().any(|&t| t < 0.9),
+        "some vertices are in shadow"
+    );
     let d = images[0]
         .image
         .pixels
@@ -297,6 +299,7 @@ fn torus_vertex_and_exact_agree_without_lost_rays() {
         .zip(&images[1].image.pixels)
         .flat_map(|(p, q)| (0..4).map(move |k| (p[k] as f64 - q[k] as f64).abs()))
         .fold(0.0, f64::max);
+    eprintln!("torus vertex vs exact: max channel difference {d}");
     assert!(d < 0.03, "vertex vs exact: {d}");
     let sum = |o: &RenderOutput| o.image.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
     assert!(sum(&images[0]) < sum(&plain));
@@ -352,12 +355,24 @@ fn shadow_scene_errors_are_one_line() {
         "field":"s","transfer_function":{"points":[[0,1,1,1,0.5],[1,1,1,1,0.5]]}"#;
     let cases = [
         (r#","shadows":{"direction":[0,0,0]}"#, "shadows.direction"),
-        (r#","shadows":{"direction":[0,0,-1],"ambient":1.5}"#, "shadows.ambient"),
-        (r#","shadows":{"direction":[0,0,-1],"ambient":-0.1}"#, "shadows.ambient"),
-        (r#","shadows":{"direction":[0,0,-1],"method":"fast"}"#, "fast"),
+        (
+            r#","shadows":{"direction":[0,0,-1],"ambient":1.5}"#,
+            "shadows.ambient",
+        ),
+        (
+            r#","shadows":{"direction":[0,0,-1],"ambient":-0.1}"#,
+            "shadows.ambient",
+        ),
+        (
+            r#","shadows":{"direction":[0,0,-1],"method":"fast"}"#,
+            "fast",
+        ),
         (r#","shadows":{"direction":[0,0,-1],"colour":1}"#, "colour"),
         (r#","shadows":{"ambient":0.5}"#, "direction"),
-        (r#","shadows":{"direction":[0,0,-1]},"mode":"mip""#, "shadows"),
+        (
+            r#","shadows":{"direction":[0,0,-1]},"mode":"mip""#,
+            "shadows",
+        ),
         (
             r#","shadows":{"direction":[0,0,-1]},"shading":{}"#,
             "shadows",
@@ -383,7 +398,11 @@ fn shadow_scene_errors_are_one_line() {
     // The builder checks the same.
     let cam = side_camera();
     let e = Scene::builder(cam, "s", tf())
-        .shadows(shadows(DVec3::new(f64::NAN, 0.0, 1.0), 0.2, ShadowMethod::Vertex))
+        .shadows(shadows(
+            DVec3::new(f64::NAN, 0.0, 1.0),
+            0.2,
+            ShadowMethod::Vertex,
+        ))
         .build()
         .unwrap_err()
         .to_string();
@@ -403,8 +422,7 @@ fn shadows_refused_on_grids_and_distributed_renders() {
         shadows(DVec3::new(0.0, 0.0, -1.0), 0.2, ShadowMethod::Vertex),
     );
     let opts = ResampleOptions::new(Resolution::Dims([5, 5, 5]));
-    let (vol, _) =
-        resample_field(&mesh, "s", tetcast::mesh::Component::Magnitude, &opts).unwrap();
+    let (vol, _) = resample_field(&mesh, "s", tetcast::mesh::Component::Magnitude, &opts).unwrap();
     let e = render(&vol, &sc, &RenderOptions::default())
         .unwrap_err()
         .to_string();
