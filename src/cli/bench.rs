@@ -285,6 +285,28 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
         _ => None,
     };
+    // Self-shadowing by the vertex method: the vertex transmittances' build (in the first,
+    // untimed frame; the timed frames reuse them), its time, rays and lost rays.
+    let shadow_json = match (&scene.shadows, a.walk_only) {
+        (Some(sh), false) if sh.method == tetcast::integrate::shadow::ShadowMethod::Vertex => {
+            let range = mesh
+                .field(&scene.field)
+                .ok()
+                .and_then(|f| f.range(scene.component));
+            let fitted = scene.fitted(range)?;
+            let vt = tetcast::render::shadows::vertex_transmittance(
+                &tracer,
+                &fitted.transfer_function,
+                sh,
+                &fitted.clipping,
+            )?;
+            format!(
+                ",\"shadow_build_s\":{:.6},\"shadow_rays\":{},\"shadow_lost_rays\":{}",
+                vt.seconds, vt.stats.rays, vt.stats.lost_rays
+            )
+        }
+        _ => String::new(),
+    };
     let preint_json = preint.map_or(String::new(), |(s, b)| {
         format!(",\"preint_build_s\":{s:.6},\"preint_bytes\":{b}")
     });
@@ -313,7 +335,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{err_json}{sampler_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,

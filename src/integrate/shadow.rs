@@ -110,7 +110,8 @@ impl<'a> OpticalDepth<'a> {
 impl SegmentSink for OpticalDepth<'_> {
     fn segment(&mut self, seg: &Segment) -> Flow {
         let (t0, t1) = (seg.t0.max(self.t_lo), seg.t1.min(self.t_hi));
-        if !(t1 > t0) {
+        let overlaps = t1 > t0;
+        if !overlaps {
             return if seg.t0 >= self.t_hi {
                 Flow::Stop
             } else {

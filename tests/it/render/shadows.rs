@@ -114,9 +114,9 @@ fn slab_between_light_and_block_matches_the_closed_form() {
                 let ray = cam.ray(row, col);
                 let z = ray.origin.z;
                 let px = out.image.pixels[(row * 8 + col) as usize];
-                for k in 0..3 {
+                for (k, &x) in px.iter().take(3).enumerate() {
                     let want = emit(k, t_of(z));
-                    worst = worst.max((px[k] as f64 - want).abs());
+                    worst = worst.max((x as f64 - want).abs());
                 }
             }
         }
@@ -134,9 +134,9 @@ fn slab_between_light_and_block_matches_the_closed_form() {
             for col in 0..8 {
                 let y = cam.ray(row, col).origin.y;
                 let px = out.image.pixels[(row * 8 + col) as usize];
-                for k in 0..3 {
+                for (k, &x) in px.iter().take(3).enumerate() {
                     let want = emit(k, (-KB * (w - y)).exp());
-                    worst = worst.max((px[k] as f64 - want).abs());
+                    worst = worst.max((x as f64 - want).abs());
                 }
             }
         }
@@ -433,7 +433,10 @@ fn shadows_refused_on_grids_and_distributed_renders() {
         render(&Distributed { comm: c, local: p }, &sc, &Default::default())
     });
     for o in outs {
-        let e = o.err().expect("refused").to_string();
+        let e = match o {
+            Ok(_) => panic!("a distributed render with shadows is refused"),
+            Err(e) => e.to_string(),
+        };
         assert!(e.contains("shadows") && !e.contains('\n'), "{e}");
     }
 }
