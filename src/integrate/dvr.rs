@@ -202,13 +202,18 @@ pub fn integrate_piece_scaled(
     let em = expm1_neg(tau);
     let (o, t) = (-em, 1.0 + em);
     let m = ka.max(kb) * h;
-    let (_, q) = pq(a, b, tau, o, m);
     let df = fb - fa;
+    let series = tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU;
+    let (p, r) = if series {
+        (series_p::<6>(a, b), series_r(a, b))
+    } else {
+        quadrature_pr(a, b, m)
+    };
+    let q = (o - p).max(0.0);
     if ca == cb {
         let w = fa * o + df * q;
         return ([ca[0] * w, ca[1] * w, ca[2] * w], t);
     }
-    let r = moment_r(a, b, tau, m);
     let m2 = (o - 2.0 * r).max(0.0);
     let mut c = [0.0; 3];
     for k in 0..3 {
@@ -218,46 +223,59 @@ pub fn integrate_piece_scaled(
     (c, t)
 }
 
-/// `R = ∫₀¹ x (1 − e^{−E(x)}) dx` for `E(x) = a x + b x²`, `τ = a + b`, maximum rate `m`:
-/// below optical depth [`SERIES_TAU`] from its moment series
-/// `R = Σ_{n≥1} (−1)^{n+1}/n! Σ_j C(n, j) a^{n−j} b^j / (n + j + 2)` cut after `n = 6`
-/// (alternating, truncation below `τ⁷/(2·7!)` ≤ 1e-11), else by 3-point Gauss–Legendre on
-/// sub-intervals of optical depth ≤ 0.25 as for `P`.
+/// `R = ∫₀¹ x (1 − e^{−E(x)}) dx` for `E(x) = a x + b x²` from its moment series
+/// `R = Σ_{n≥1} (−1)^{n+1}/n! Σ_j C(n, j) a^{n−j} b^j / (n + j + 2)`, cut after `n = 6`
+/// (alternating with decreasing terms for `τ < 1`: truncation below `τ⁷/(2·7!)`, at most
+/// 1e-11 at [`SERIES_TAU`]); regrouped as `Σ_j b^j R_j(a)`, each `R_j` in Horner form with
+/// the coefficients `(−1)^{n+1} C(n, j) / (n! (n + j + 2))`, `n = j + k`.
+#[inline(always)]
+fn series_r(a: f64, b: f64) -> f64 {
+    let r0 = a
+        * (0.3333333333333333
+            + a * (-0.125
+                + a * (0.03333333333333333
+                    + a * (-0.006944444444444444
+                        + a * (0.0011904761904761906 + a * -0.00017361111111111112)))));
+    let r1 = 0.25
+        + a * (-0.2
+            + a * (0.08333333333333333
+                + a * (-0.023809523809523808
+                    + a * (0.005208333333333333 + a * -0.000925925925925926))));
+    let r2 = -0.08333333333333333
+        + a * (0.07142857142857142
+            + a * (-0.03125 + a * (0.009259259259259259 + a * -0.0020833333333333333)));
+    let r3 = 0.020833333333333332
+        + a * (-0.018518518518518517 + a * (0.008333333333333333 + a * -0.0025252525252525255));
+    let r4 = -0.004166666666666667 + a * (0.003787878787878788 + a * -0.001736111111111111);
+    let r5 = 0.0006944444444444445 + a * -0.000641025641025641;
+    let r6 = -9.92063492063492e-05;
+    r0 + b * (r1 + b * (r2 + b * (r3 + b * (r4 + b * (r5 + b * r6)))))
+}
+
+/// `P` and `R` (see [`series_r`]) by 3-point Gauss–Legendre on sub-intervals of optical
+/// depth ≤ 0.25, as [`quadrature_p`] (the same exponentials for both).
 #[inline(never)]
-fn moment_r(a: f64, b: f64, tau: f64, m: f64) -> f64 {
-    if tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU {
-        let mut r = 0.0;
-        let mut fact = 1.0;
-        for n in 1..=6usize {
-            fact *= n as f64;
-            let mut inner = 0.0;
-            let mut binom = 1.0;
-            for j in 0..=n {
-                inner += binom * a.powi((n - j) as i32) * b.powi(j as i32) / (n + j + 2) as f64;
-                binom = binom * (n - j) as f64 / (j + 1) as f64;
-            }
-            let sign = if n % 2 == 1 { 1.0 } else { -1.0 };
-            r += sign * inner / fact;
-        }
-        return r;
-    }
+fn quadrature_pr(a: f64, b: f64, m: f64) -> (f64, f64) {
     let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
     let w = 1.0 / n as f64;
-    let mut r = 0.0;
+    let (mut p, mut r) = (0.0, 0.0);
     for j in 0..n {
         let x0 = j as f64 * w;
         let e0 = a * x0 + b * x0 * x0;
         if e0 > 46.0 {
+            p += 1.0 - x0;
             r += 0.5 * (1.0 - x0 * x0);
             break;
         }
         for k in 0..3 {
             let x = x0 + GL_X[k] * w;
             let e = a * x + b * x * x;
-            r += GL_W[k] * w * x * -(-e).exp_m1();
+            let g = GL_W[k] * w * -(-e).exp_m1();
+            p += g;
+            r += g * x;
         }
     }
-    r
+    (p, r)
 }
 
 /// Records the ray distance where the accumulated opacity first reaches a threshold.
