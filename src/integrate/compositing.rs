@@ -205,6 +205,13 @@ pub trait PixelIntegrator: SegmentSink {
     }
     /// The pixel.
     fn finish(self) -> PixelValue;
+    /// Make a copy of an integrator built for another ray this one's (a batch driver
+    /// clones one integrator per ray). Nothing to do for the schemes that do not depend on
+    /// the ray; the shadowed DVR integrator keeps the ray to place its sample points.
+    #[inline]
+    fn for_ray(&mut self, ray: &Ray) {
+        let _ = ray;
+    }
 }
 
 /// Composite layer `rgba` at `t` into `acc` (front to back), recording the depth.
@@ -252,11 +259,28 @@ macro_rules! dvr_pixel_integrator {
     )*};
 }
 
-dvr_pixel_integrator!(
-    super::ExactDvr<'_>,
-    PreintDvr<'_>,
-    super::shadow::ShadowedDvr<'_>
-);
+dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>);
+
+impl PixelIntegrator for super::shadow::ShadowedDvr<'_> {
+    const SKIPS_TRANSPARENT: bool = true;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        let et = self.early_termination();
+        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
+    }
+    fn finish(self) -> PixelValue {
+        PixelValue {
+            rgba: self.acc.rgba(),
+            value: NAN,
+            depth: self.depth.map_or(NAN, |d| d.t),
+        }
+    }
+    #[inline]
+    fn for_ray(&mut self, ray: &Ray) {
+        self.set_ray(*ray);
+    }
+}
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;

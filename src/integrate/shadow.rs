@@ -200,6 +200,12 @@ impl<'a> ShadowedDvr<'a> {
         self.early_termination
     }
 
+    /// Integrate along `ray` from now on (the sample points are `ray.at(t)`).
+    pub fn set_ray(&mut self, ray: Ray) {
+        self.ray = ray;
+        self.last = None;
+    }
+
     /// `T` at ray distance `t` in `cell`.
     fn t_at(&mut self, cell: u32, t: f64) -> f64 {
         let p = self.ray.at(t);

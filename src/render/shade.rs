@@ -418,14 +418,14 @@ pub fn shade_ray<Src: RaySource>(
 
 /// Whether [`shade_batch`] shades pixel centres of `camera` as [`shade_pixel`] does: one
 /// ray per pixel, no occluder, outline, clipping or context, and a scheme whose per-ray
-/// integrator does not depend on the ray (every one but the surfaces compositor).
+/// integrator does not depend on the ray beyond [`PixelIntegrator::for_ray`] (every one
+/// but the surfaces compositor).
 pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
     setup.samples_per_pixel <= 1
         && occluders.is_empty()
         && occluders.outline().is_none()
         && setup.clip.is_empty()
         && setup.context.is_empty()
-        && setup.shadows.is_none()
         && !matches!(
             setup.compositing,
             crate::integrate::Compositing::Surfaces { .. }
@@ -460,8 +460,8 @@ pub(crate) fn shade_batch<Src: RaySource>(
     )
 }
 
-/// The rays of a batch traced into copies of the scheme's integrator (which does not
-/// depend on the ray: [`batch_applies`]).
+/// The rays of a batch traced into copies of the scheme's integrator, each made its ray's
+/// ([`PixelIntegrator::for_ray`]).
 struct ShadeBatch<'r, Src: RaySource> {
     src: &'r Src,
     rays: &'r [Ray],
@@ -475,7 +475,15 @@ impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
 
     #[inline(always)]
     fn with<P: PixelIntegrator + PassState + Clone>(self, p: P) {
-        let mut sinks = vec![p; self.rays.len()];
+        let mut sinks: Vec<P> = self
+            .rays
+            .iter()
+            .map(|r| {
+                let mut q = p.clone();
+                q.for_ray(r);
+                q
+            })
+            .collect();
         self.src
             .trace_batch(self.rays, &mut sinks, self.scratch, self.stats);
         self.out.extend(sinks.into_iter().map(|s| s.finish()));
