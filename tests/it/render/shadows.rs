@@ -483,3 +483,45 @@ fn cell_field_casts_shadows() {
     }
     assert!(worst < 2e-6, "worst {worst}");
 }
+
+/// Clipped-away material casts no shadow: with the slab clipped off (the plane z = 1.5
+/// keeping z ≤ 1.5) the block is shadowed by itself only, `T(z) = exp(−KB (1 − z))`
+/// (exact method, tolerance 2e-6); the vertex transmittances are rebuilt for the clipping.
+#[test]
+fn clipped_material_casts_no_shadow() {
+    let mesh = block_and_slab();
+    let cam = side_camera();
+    let a = 0.25;
+    let down = DVec3::new(0.0, 0.0, -1.0);
+    for method in [ShadowMethod::Exact, ShadowMethod::Vertex] {
+        let mut sc = scene(cam, tf(), shadows(down, a, method));
+        sc.clipping = tetcast::scene::Clipping {
+            planes: vec![tetcast::scene::ClipPlane {
+                origin: DVec3::new(0.0, 0.0, 1.5),
+                normal: DVec3::new(0.0, 0.0, -1.0),
+            }],
+            ..Default::default()
+        };
+        let out = draw(&mesh, &sc);
+        let t_vertex = |z: f64| {
+            let (t0, t1) = ((-KB).exp(), 1.0);
+            t0 + (t1 - t0) * z
+        };
+        let mut worst: f64 = 0.0;
+        for row in 0..8 {
+            for col in 0..8 {
+                let z = cam.ray(row, col).origin.z;
+                let t = match method {
+                    ShadowMethod::Exact => (-KB * (1.0 - z)).exp(),
+                    ShadowMethod::Vertex => t_vertex(z),
+                };
+                let px = out.image.pixels[(row * 8 + col) as usize];
+                for (k, &x) in px.iter().take(3).enumerate() {
+                    let want = CB[k] * (1.0 - (-KB * 4.0).exp()) * (a + (1.0 - a) * t);
+                    worst = worst.max((x as f64 - want).abs());
+                }
+            }
+        }
+        assert!(worst < 2e-6, "{method:?}: worst {worst}");
+    }
+}
