@@ -173,6 +173,111 @@ fn quadrature_p(a: f64, b: f64, m: f64) -> f64 {
     p
 }
 
+/// Premultiplied colour and transmittance of one linear piece whose emission is also scaled
+/// by a factor linear along it, `f(x) = fa + (fb − fa) x` (the shadow factor of
+/// [`super::shadow`]): `C = ∫₀¹ c(x) f(x) κ(x) h e^{−E(x)} dx`. With the moments
+/// `M_k = ∫₀¹ x^k κ h e^{−E} dx` (integrating by parts, `M₀ = 1 − T`, `M₁ = Q`,
+/// `M₂ = 1 − T − 2R`, `R = ∫₀¹ x (1 − e^{−E}) dx`) and `c·f` quadratic in `x`:
+/// `C = ca·fa·M₀ + (ca·(fb − fa) + (cb − ca)·fa)·M₁ + (cb − ca)(fb − fa)·M₂`, exact up to
+/// the evaluation of `P` and `R` (the same series and quadrature as [`integrate_piece`],
+/// with the same accuracy). `fa = fb = 1` gives [`integrate_piece`] exactly.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_piece_scaled(
+    h: f64,
+    ka: f64,
+    kb: f64,
+    ca: [f64; 3],
+    cb: [f64; 3],
+    fa: f64,
+    fb: f64,
+) -> ([f64; 3], f64) {
+    if fa == fb {
+        let (c, t) = integrate_piece(h, ka, kb, ca, cb);
+        return ([c[0] * fa, c[1] * fa, c[2] * fa], t);
+    }
+    let a = ka * h;
+    let b = 0.5 * (kb - ka) * h;
+    let tau = a + b;
+    let em = expm1_neg(tau);
+    let (o, t) = (-em, 1.0 + em);
+    let m = ka.max(kb) * h;
+    let df = fb - fa;
+    let series = tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU;
+    let (p, r) = if series {
+        (series_p::<6>(a, b), series_r(a, b))
+    } else {
+        quadrature_pr(a, b, m)
+    };
+    let q = (o - p).max(0.0);
+    if ca == cb {
+        let w = fa * o + df * q;
+        return ([ca[0] * w, ca[1] * w, ca[2] * w], t);
+    }
+    let m2 = (o - 2.0 * r).max(0.0);
+    let mut c = [0.0; 3];
+    for k in 0..3 {
+        let dc = cb[k] - ca[k];
+        c[k] = ca[k] * fa * o + (ca[k] * df + dc * fa) * q + dc * df * m2;
+    }
+    (c, t)
+}
+
+/// `R = ∫₀¹ x (1 − e^{−E(x)}) dx` for `E(x) = a x + b x²` from its moment series
+/// `R = Σ_{n≥1} (−1)^{n+1}/n! Σ_j C(n, j) a^{n−j} b^j / (n + j + 2)`, cut after `n = 6`
+/// (alternating with decreasing terms for `τ < 1`: truncation below `τ⁷/(2·7!)`, at most
+/// 1e-11 at [`SERIES_TAU`]); regrouped as `Σ_j b^j R_j(a)`, each `R_j` in Horner form with
+/// the coefficients `(−1)^{n+1} C(n, j) / (n! (n + j + 2))`, `n = j + k`.
+#[inline(always)]
+fn series_r(a: f64, b: f64) -> f64 {
+    let r0 = a
+        * (0.3333333333333333
+            + a * (-0.125
+                + a * (0.03333333333333333
+                    + a * (-0.006944444444444444
+                        + a * (0.0011904761904761906 + a * -0.00017361111111111112)))));
+    let r1 = 0.25
+        + a * (-0.2
+            + a * (0.08333333333333333
+                + a * (-0.023809523809523808
+                    + a * (0.005208333333333333 + a * -0.000925925925925926))));
+    let r2 = -0.08333333333333333
+        + a * (0.07142857142857142
+            + a * (-0.03125 + a * (0.009259259259259259 + a * -0.0020833333333333333)));
+    let r3 = 0.020833333333333332
+        + a * (-0.018518518518518517 + a * (0.008333333333333333 + a * -0.0025252525252525255));
+    let r4 = -0.004166666666666667 + a * (0.003787878787878788 + a * -0.001736111111111111);
+    let r5 = 0.0006944444444444445 + a * -0.000641025641025641;
+    let r6 = -9.92063492063492e-05;
+    r0 + b * (r1 + b * (r2 + b * (r3 + b * (r4 + b * (r5 + b * r6)))))
+}
+
+/// `P` and `R` (see [`series_r`]) by 3-point Gauss–Legendre on sub-intervals of optical
+/// depth ≤ 0.25, as [`quadrature_p`] (the same exponentials for both).
+#[inline(never)]
+fn quadrature_pr(a: f64, b: f64, m: f64) -> (f64, f64) {
+    let n = ((m / 0.25).ceil() as usize).clamp(1, 4096);
+    let w = 1.0 / n as f64;
+    let (mut p, mut r) = (0.0, 0.0);
+    for j in 0..n {
+        let x0 = j as f64 * w;
+        let e0 = a * x0 + b * x0 * x0;
+        if e0 > 46.0 {
+            p += 1.0 - x0;
+            r += 0.5 * (1.0 - x0 * x0);
+            break;
+        }
+        for k in 0..3 {
+            let x = x0 + GL_X[k] * w;
+            let e = a * x + b * x * x;
+            let g = GL_W[k] * w * -(-e).exp_m1();
+            p += g;
+            r += g * x;
+        }
+    }
+    (p, r)
+}
+
 /// Records the ray distance where the accumulated opacity first reaches a threshold.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DepthProbe {
@@ -552,6 +657,71 @@ mod tests {
                 "{x}: {a} vs {b}"
             );
         }
+    }
+
+    /// Brute-force reference of the scaled piece: midpoint rule.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_scaled(
+        h: f64,
+        ka: f64,
+        kb: f64,
+        ca: [f64; 3],
+        cb: [f64; 3],
+        fa: f64,
+        fb: f64,
+    ) -> [f64; 3] {
+        let n = 200_000;
+        let dt = h / n as f64;
+        let mut tau = 0.0;
+        let mut c = [0.0; 3];
+        for i in 0..n {
+            let x = (i as f64 + 0.5) / n as f64;
+            let k = ka + (kb - ka) * x;
+            let f = fa + (fb - fa) * x;
+            let tm = (-(tau + 0.5 * k * dt)).exp();
+            for j in 0..3 {
+                c[j] += (ca[j] + (cb[j] - ca[j]) * x) * f * k * tm * dt;
+            }
+            tau += k * dt;
+        }
+        c
+    }
+
+    #[test]
+    fn scaled_piece_matches_reference() {
+        // Series branch (thin), quadrature branch, the early break (opaque), constant colour.
+        for &(h, ka, kb, fa, fb) in &[
+            (0.05, 0.0, 3.0, 0.2, 1.0),
+            (0.01, 1.0, 1.0, 1.0, 0.3),
+            (0.09, 2.0, 0.1, 0.0, 1.0),
+            (1.0, 0.0, 3.0, 0.9, 0.1),
+            (5.0, 10.0, 0.1, 0.5, 0.6),
+            (2.0, 40.0, 40.0, 0.0, 1.0),
+            (0.3, 1e-6, 2e-6, 1.0, 0.0),
+        ] {
+            for (ca, cb) in [
+                ([1.0, 0.2, 0.0], [0.0, 0.7, 1.0]),
+                ([0.4, 0.4, 0.4], [0.4, 0.4, 0.4]),
+            ] {
+                let (c, t) = integrate_piece_scaled(h, ka, kb, ca, cb, fa, fb);
+                let rc = reference_scaled(h, ka, kb, ca, cb, fa, fb);
+                let (_, rt) = reference(h, ka, kb, ca, cb);
+                assert!((t - rt).abs() < 1e-9, "T {t} vs {rt}");
+                for k in 0..3 {
+                    // The midpoint reference is good to about 1e-9 here; the closed form
+                    // to 1e-10.
+                    assert!(
+                        (c[k] - rc[k]).abs() < 1e-8 * (1.0 + rc[k]),
+                        "C {c:?} vs {rc:?} for {h} {ka} {kb} {fa} {fb}"
+                    );
+                }
+            }
+        }
+        // A constant factor is the plain piece scaled.
+        let (c1, t1) = integrate_piece(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
+        let (c2, t2) =
+            integrate_piece_scaled(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5], 1.0, 1.0);
+        assert_eq!((c1, t1), (c2, t2));
     }
 
     #[test]
