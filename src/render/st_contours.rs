@@ -148,7 +148,7 @@ impl SegmentSink for Collector<'_> {
 /// The `n` sorted equal-mass atoms of a ray's pieces into `out` (NaN when the mass is 0).
 fn atoms_of(pieces: &[MassPiece], out: &mut [f32]) {
     let total: f64 = pieces.iter().map(|p| p.mass).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         out.iter_mut().for_each(|a| *a = f32::NAN);
         return;
     }
