@@ -677,6 +677,7 @@ fn protocol<C: Communicator + ?Sized, Src: RaySource>(
             stats,
             seconds: job.start.elapsed().as_secs_f64(),
             sampler: None,
+            walk_cache: Default::default(),
         }),
         times,
         ranks: all_times.iter().map(|w| RankTimes::from_words(w)).collect(),

@@ -32,7 +32,7 @@ pub use compositing::{Compositing, PixelIntegrator, PixelValue, Termination, Wit
 pub use dvr::ExactDvr;
 pub use preint::{PreintDvr, PreintResolution, PreintTable};
 pub use riemann::{RiemannDvr, MAX_SAMPLES_PER_RAY};
-pub use segment::{Counter, Flow, Recorder, Segment, SegmentSink};
+pub use segment::{Counter, Flow, Recorder, ScalarRecipe, Segment, SegmentSink};
 
 /// Front-to-back accumulation state shared by the DVR integrators: premultiplied colour and
 /// the transmittance of everything in front.

@@ -53,6 +53,54 @@ pub trait SegmentSink {
     fn segment(&mut self, seg: &Segment) -> Flow;
     /// The ray left the mesh (end of a pass; more passes may follow on non-convex meshes).
     fn pass_end(&mut self) {}
+    /// The tet walker starts a pass (or a walk from a tet's neighbour) with the scalar at
+    /// its first point computed as `s_in` says: what a sink recording the walk keeps so that
+    /// the same segments can be made again for other field values. Nothing by default.
+    #[inline(always)]
+    fn walk_start(&mut self, s_in: &ScalarRecipe) {
+        let _ = s_in;
+    }
+    /// The tet walker crossed a tet: `raw` is the crossing before it is cut at `t = 0` and
+    /// at the far limit `t_max` (it is then pushed with [`SegmentSink::segment`], or not at
+    /// all when it lies behind the origin), its `s1` computed as `s1` says. Nothing by
+    /// default.
+    #[inline(always)]
+    fn walk_crossing(&mut self, raw: &Segment, s1: &ScalarRecipe, t_max: f64) {
+        let _ = (raw, s1, t_max);
+    }
+}
+
+/// How the tet walker computed one scalar from the field's values (`s[i]`: the value at
+/// point `i`; `c[t]`: at tet `t`), so that the same IEEE operations in the same order give
+/// the same bits for other values of the field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ScalarRecipe {
+    /// A face's exit point: with `sum = w[0] + w[1] + w[2]`, when `sum > 0` and finite
+    /// `(w[0]·s[ids[0]] + w[1]·s[ids[1]] + w[2]·s[ids[2]]) · (1 / sum)`, else
+    /// `(s[ids[0]] + s[ids[1]] + s[ids[2]]) / 3`.
+    Face {
+        /// Point ids, in the order of the sum.
+        ids: [u32; 3],
+        /// Unnormalised barycentric weights.
+        w: [f64; 3],
+    },
+    /// A boundary entry (or an exit seen from the origin's tet):
+    /// `w[0]·s[ids[0]] + w[1]·s[ids[1]] + w[2]·s[ids[2]]`.
+    Bary {
+        /// Point ids, in the order of the sum.
+        ids: [u32; 3],
+        /// Barycentric weights (sum 1).
+        w: [f64; 3],
+    },
+    /// A point inside a tet: `Σ_i w[i]·s[ids[i]]` summed as `Iterator::sum` sums.
+    Lambda {
+        /// The tet's point ids.
+        ids: [u32; 4],
+        /// Barycentric weights.
+        w: [f64; 4],
+    },
+    /// A cell field: the value of the segment's tet.
+    Cell,
 }
 
 /// A sink that only counts the segments it receives (the walk alone: `tetcast bench

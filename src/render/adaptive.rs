@@ -814,6 +814,7 @@ pub fn render_adaptive<Src: RaySource>(
         stats,
         seconds: start.elapsed().as_secs_f64(),
         sampler: Some(times),
+        walk_cache: Default::default(),
     })
 }
 
@@ -884,6 +885,7 @@ fn progressive_full<Src: RaySource>(
         stats,
         seconds: start.elapsed().as_secs_f64(),
         sampler: None,
+        walk_cache: Default::default(),
     })
 }
 

@@ -46,6 +46,7 @@ use crate::mesh::gradient::{Gradients, MeshGradients};
 use crate::mesh::{Association, Mesh};
 use crate::scene::{Integrator, Sampling, Scene};
 use crate::traverse::{RaySource, Scalars, TraceStats, Tracer};
+pub use crate::traverse::{WalkCacheUse, WalkCaching};
 
 /// Progress callback: `(done, total)` — tiles for the tile driver, rays traced and pixels
 /// for adaptive sampling — called from worker threads.
@@ -78,6 +79,15 @@ pub struct RenderOptions<'a> {
     /// where the compositing scheme allows it. The image is the same either way; `Off` is
     /// for measuring what skipping saves.
     pub skipping: Skipping,
+    /// Whether the tile driver records a frame's walks and replays them in later frames of
+    /// the same mesh, camera and field association, evaluating only the new field values
+    /// ([`crate::traverse::coherent`]; default [`WalkCaching::Auto`]: from the third such
+    /// frame on). Images are the same bit for bit either way.
+    pub walk_cache: WalkCaching,
+    /// The most bytes a record of a frame's walks may hold (`None`: half the memory budget,
+    /// [`crate::base::budget::max_memory`]); a record that would exceed it is dropped and
+    /// the frames walk ([`WalkCacheUse::OverBudget`]).
+    pub walk_cache_limit: Option<u64>,
 }
 
 /// Whether a render skips empty space ([`RenderOptions::skipping`]).
@@ -111,6 +121,8 @@ pub struct RenderOutput {
     pub seconds: f64,
     /// Where an adaptive render's wall-clock time went (`None` for other image drivers).
     pub sampler: Option<SamplerTimes>,
+    /// What the frame did with the record of its walks ([`RenderOptions::walk_cache`]).
+    pub walk_cache: WalkCacheUse,
 }
 
 /// The scalars a scene selects from a mesh: one value per point or per tet.

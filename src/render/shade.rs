@@ -431,11 +431,15 @@ pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
         )
 }
 
-/// Shade `rays` (pixel centres, when [`batch_applies`]) with one integrator each, traced
-/// together ([`RaySource::trace_batch`]: the tet walker's SIMD lanes), into `out` (cleared
-/// first): the same values [`shade_pixel`] gives ray by ray, bit for bit.
+/// Shade `rays` (pixel centres of tile `tile`, when [`batch_applies`]) with one integrator
+/// each, traced together ([`RaySource::trace_tile`]: the tet walker's SIMD lanes, or the
+/// frame's record of its walks under `plan`), into `out` (cleared first): the same values
+/// [`shade_pixel`] gives ray by ray, bit for bit.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn shade_batch<Src: RaySource>(
     src: &Src,
+    plan: &crate::traverse::WalkPlan,
+    tile: usize,
     rays: &[Ray],
     setup: &PixelSetup,
     scratch: &mut Src::Scratch,
@@ -451,6 +455,8 @@ pub(crate) fn shade_batch<Src: RaySource>(
         Termination::Scene,
         ShadeBatch {
             src,
+            plan,
+            tile,
             rays,
             scratch,
             stats,
@@ -463,6 +469,9 @@ pub(crate) fn shade_batch<Src: RaySource>(
 /// depend on the ray: [`batch_applies`]).
 struct ShadeBatch<'r, Src: RaySource> {
     src: &'r Src,
+    /// The frame's use of the walk cache, and the tile's index.
+    plan: &'r crate::traverse::WalkPlan,
+    tile: usize,
     rays: &'r [Ray],
     scratch: &'r mut Src::Scratch,
     stats: &'r mut TraceStats,
@@ -475,8 +484,14 @@ impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
     #[inline(always)]
     fn with<P: PixelIntegrator + PassState + Clone>(self, p: P) {
         let mut sinks = vec![p; self.rays.len()];
-        self.src
-            .trace_batch(self.rays, &mut sinks, self.scratch, self.stats);
+        self.src.trace_tile(
+            self.plan,
+            self.tile,
+            self.rays,
+            &mut sinks,
+            self.scratch,
+            self.stats,
+        );
         self.out.extend(sinks.into_iter().map(|s| s.finish()));
     }
 }

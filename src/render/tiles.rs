@@ -42,6 +42,15 @@ pub fn render_tiles<Src: RaySource>(
     // Pixel centres with nothing but the volume: a tile's rays are traced together (the
     // tet walker's SIMD lanes), bit for bit what `shade_pixel` gives one by one.
     let batch = super::shade::batch_applies(setup, occluders);
+    // The walk cache: only pixel centres with nothing but the volume.
+    let plan = if batch {
+        let limit = opts
+            .walk_cache_limit
+            .unwrap_or_else(|| crate::base::budget::max_memory() / 2);
+        src.walk_plan(camera, opts.walk_cache, (tx * ty) as usize, limit)
+    } else {
+        crate::traverse::WalkPlan::Walk
+    };
     let tiles: Vec<(u32, Vec<PixelOut>, TraceStats)> = (0..tx * ty)
         .into_par_iter()
         .map_init(Src::Scratch::default, |scratch, tile| {
@@ -61,7 +70,16 @@ pub fn render_tiles<Src: RaySource>(
                     }
                 }
                 let mut vals = Vec::with_capacity(rays.len());
-                super::shade::shade_batch(src, &rays, setup, scratch, &mut stats, &mut vals);
+                super::shade::shade_batch(
+                    src,
+                    &plan,
+                    tile as usize,
+                    &rays,
+                    setup,
+                    scratch,
+                    &mut stats,
+                    &mut vals,
+                );
                 px.extend(vals.into_iter().map(PixelOut::from));
             } else {
                 for r in y0..y1 {
@@ -80,7 +98,15 @@ pub fn render_tiles<Src: RaySource>(
             (tile, px, stats)
         })
         .collect();
-    if cancelled.load(Ordering::Relaxed) {
+    let cancel = cancelled.load(Ordering::Relaxed);
+    let walk_cache = if batch {
+        src.walk_done(&plan, !cancel)
+    } else if opts.walk_cache != crate::traverse::WalkCaching::Off {
+        crate::traverse::WalkCacheUse::NotApplicable
+    } else {
+        crate::traverse::WalkCacheUse::None
+    };
+    if cancel {
         return Err(Error::Cancelled);
     }
     let n = w as usize * h as usize;
@@ -124,5 +150,6 @@ pub fn render_tiles<Src: RaySource>(
         stats,
         seconds: start.elapsed().as_secs_f64(),
         sampler: None,
+        walk_cache,
     })
 }

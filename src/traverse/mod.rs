@@ -21,6 +21,7 @@
 //! it visits each tet at most once per ray, and it ends on a boundary face.
 
 pub mod bvh;
+pub mod coherent;
 pub mod crossing;
 pub mod frame;
 pub mod lanes;
@@ -30,6 +31,7 @@ pub mod tracer;
 pub mod walk;
 
 pub use crate::base::ray::Ray;
+pub use coherent::{WalkCacheUse, WalkCaching, WalkPlan};
 pub use tracer::{EntryStrategy, Scalars, TraceScratch, TraceStats, Tracer};
 
 use crate::base::transfer::TransparentRange;
@@ -69,6 +71,40 @@ pub trait RaySource: Sync {
         for (r, s) in rays.iter().zip(sinks.iter_mut()) {
             self.trace_ray(r, s, scratch, stats);
         }
+    }
+    /// How a frame of `camera`'s pixel centres (`tiles` tiles of the tile driver) uses a
+    /// record of its walks ([`coherent`]), under `caching`, the record holding at most
+    /// `limit` bytes. [`WalkPlan::Walk`] by default (a source that does not record).
+    fn walk_plan(
+        &self,
+        camera: &crate::base::camera::Camera,
+        caching: WalkCaching,
+        tiles: usize,
+        limit: u64,
+    ) -> WalkPlan {
+        let _ = (camera, caching, tiles, limit);
+        WalkPlan::Walk
+    }
+    /// Trace tile `tile`'s rays into the sinks of the same index under `plan` (replayed,
+    /// recorded or walked): every sink receives the segments [`RaySource::trace_batch`]
+    /// gives (the default).
+    #[allow(clippy::too_many_arguments)]
+    fn trace_tile<S: SegmentSink>(
+        &self,
+        plan: &WalkPlan,
+        tile: usize,
+        rays: &[Ray],
+        sinks: &mut [S],
+        scratch: &mut Self::Scratch,
+        stats: &mut TraceStats,
+    ) {
+        let _ = (plan, tile);
+        self.trace_batch(rays, sinks, scratch, stats)
+    }
+    /// End a frame's `plan` (`complete`: every tile traced) and say what it did.
+    fn walk_done(&self, plan: &WalkPlan, complete: bool) -> WalkCacheUse {
+        let _ = (plan, complete);
+        WalkCacheUse::None
     }
     /// The cells (numbered as in this source's segments) whose whole scalar range lies in
     /// one of `ranges`, for the exact integrator to skip; `None` when there are none or the
@@ -153,6 +189,29 @@ impl RaySource for Tracer<'_> {
         stats: &mut TraceStats,
     ) {
         Tracer::trace_batch(self, rays, sinks, scratch, stats)
+    }
+    fn walk_plan(
+        &self,
+        camera: &crate::base::camera::Camera,
+        caching: WalkCaching,
+        tiles: usize,
+        limit: u64,
+    ) -> WalkPlan {
+        Tracer::walk_plan(self, camera, caching, tiles, limit)
+    }
+    fn trace_tile<S: SegmentSink>(
+        &self,
+        plan: &WalkPlan,
+        tile: usize,
+        rays: &[Ray],
+        sinks: &mut [S],
+        scratch: &mut TraceScratch,
+        stats: &mut TraceStats,
+    ) {
+        Tracer::trace_tile(self, plan, tile, rays, sinks, scratch, stats)
+    }
+    fn walk_done(&self, plan: &WalkPlan, complete: bool) -> WalkCacheUse {
+        Tracer::walk_done(self, plan, complete)
     }
     fn transparent_cells(&self, ranges: &[TransparentRange]) -> Option<TransparentCells> {
         let mesh = self.mesh();

@@ -26,7 +26,7 @@ use super::raster::EntryRaster;
 use super::walk::{PassArgs, PassEnd};
 use crate::base::error::{Error, Result};
 use crate::base::ray::Ray;
-use crate::integrate::{Flow, Segment, SegmentSink};
+use crate::integrate::{Flow, ScalarRecipe, Segment, SegmentSink};
 use crate::mesh::{FaceRef, Mesh, BOUNDARY, FACE_VERTS};
 
 /// The scalar the walk interpolates: one value per vertex (linear in each tet) or per tet.
@@ -749,6 +749,18 @@ impl<'a> Tracer<'a> {
             s1,
             cell: t0,
         };
+        let (start, exit_recipe) = match self.scalars {
+            Scalars::Point(_) => (
+                ScalarRecipe::Lambda { ids, w: lambda },
+                ScalarRecipe::Bary {
+                    ids: l.map(|k| ids[k]),
+                    w: exit.bary,
+                },
+            ),
+            Scalars::Cell(_) => (ScalarRecipe::Cell, ScalarRecipe::Cell),
+        };
+        sink.walk_start(&start);
+        sink.walk_crossing(&seg, &exit_recipe, t_max);
         if seg.t1 >= t_max {
             // The far limit lies inside the origin's tet.
             seg.s1 = seg.scalar_at(t_max);

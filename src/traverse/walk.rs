@@ -8,7 +8,7 @@ use super::crossing::FaceHit;
 use super::frame::RayFrame;
 use super::predicates::orient_edge;
 use super::tracer::{Scalars, TraceStats, Tracer};
-use crate::integrate::{Flow, Segment, SegmentSink};
+use crate::integrate::{Flow, ScalarRecipe, Segment, SegmentSink};
 use crate::mesh::{FaceRef, BOUNDARY, FACE_VERTS};
 
 /// How one pass ended.
@@ -74,6 +74,14 @@ impl Tracer<'_> {
             values,
         };
         let mut st = WalkState::start(&m, a.hit, a.t_floor, *a.steps_left);
+        a.sink.walk_start(&if CELL {
+            ScalarRecipe::Cell
+        } else {
+            ScalarRecipe::Bary {
+                ids: [st.v[0].id, st.v[1].id, st.v[2].id],
+                w: a.hit.bary,
+            }
+        });
         let end = loop {
             if let Some(e) = st.step(&m, a.frame, a.t_max, a.sink) {
                 break e;
@@ -319,6 +327,18 @@ impl WalkState {
             s1,
             cell: tet,
         };
+        sink.walk_crossing(
+            &seg,
+            &if CELL {
+                ScalarRecipe::Cell
+            } else {
+                ScalarRecipe::Face {
+                    ids: [v[i0].id, v[i1].id, v[i2].id],
+                    w: wt,
+                }
+            },
+            t_max,
+        );
         if let Some(t_end) = push_crossing(seg, t_max, sink, &mut self.any) {
             return stop(t_end);
         }

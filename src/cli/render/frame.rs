@@ -55,6 +55,7 @@ pub(super) fn render_frame(
             stats: Default::default(),
             seconds: 0.0,
             sampler: None,
+            walk_cache: Default::default(),
         });
     };
     rounds.finish()?;

@@ -27,6 +27,8 @@ const RO: RenderOptions = RenderOptions {
     refined: None,
     depth_in: None,
     skipping: tetcast::render::Skipping::On,
+    walk_cache: tetcast::render::WalkCaching::Auto,
+    walk_cache_limit: None,
 };
 
 /// Kuhn cubes of side 1/n over [0,1]³ (vertex coordinates `i / n`), keeping the cubes
