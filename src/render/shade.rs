@@ -417,18 +417,14 @@ pub fn shade_ray<Src: RaySource>(
 }
 
 /// Whether [`shade_batch`] shades pixel centres of `camera` as [`shade_pixel`] does: one
-/// ray per pixel, no occluder, outline, clipping or context, and a scheme whose per-ray
-/// integrator does not depend on the ray (every one but the surfaces compositor).
+/// ray per pixel, no occluder, outline, clipping or context (the surfaces compositor,
+/// whose integrator depends on the ray, is built per ray there).
 pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
     setup.samples_per_pixel <= 1
         && occluders.is_empty()
         && occluders.outline().is_none()
         && setup.clip.is_empty()
         && setup.context.is_empty()
-        && !matches!(
-            setup.compositing,
-            crate::integrate::Compositing::Surfaces { .. }
-        )
 }
 
 /// Shade `rays` (pixel centres of tile `tile`, when [`batch_applies`]) with one integrator
@@ -450,6 +446,33 @@ pub(crate) fn shade_batch<Src: RaySource>(
     let Some(first) = rays.first() else {
         return;
     };
+    if let crate::integrate::Compositing::Surfaces {
+        volume,
+        volume_shading,
+        surface_shading,
+        isosurfaces,
+        early_termination,
+    } = setup.compositing
+    {
+        // The surfaces compositor depends on its ray: one built per ray, as
+        // `PixelSetup::with_integrator` builds it.
+        let mut sinks: Vec<_> = rays
+            .iter()
+            .map(|r| {
+                setup.surfaces(
+                    *r,
+                    *volume,
+                    volume_shading,
+                    surface_shading,
+                    isosurfaces,
+                    *early_termination,
+                )
+            })
+            .collect();
+        src.trace_tile(plan, tile, rays, &mut sinks, scratch, stats);
+        out.extend(sinks.into_iter().map(|s| s.finish()));
+        return;
+    }
     setup.with_integrator(
         first,
         Termination::Scene,

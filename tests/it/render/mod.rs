@@ -7,6 +7,7 @@ mod analytic;
 mod antialias;
 mod boundary;
 mod clipping;
+mod coherent;
 mod committed_oracle;
 mod distributed;
 mod empty_space;
