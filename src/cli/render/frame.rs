@@ -1,11 +1,11 @@
 //! One frame: its outputs planned, the render (the tet walk, the grid marcher, or the
 //! distributed render), its outputs written (all or none).
 
-use tetcast::render::{render, DepthImage, Refinement, RenderOptions, RenderOutput};
+use tetcast::render::{render, DepthImage, Refinement, RenderOptions, RenderOutput, WalkCaching};
 use tetcast::scene::Scene;
 use tetcast::{Error, Result};
 
-use super::plan::{FramePaths, Plan};
+use super::plan::{FramePaths, Plan, What};
 use super::source::Data;
 use super::write::{FrameOutputs, Rounds};
 use super::RenderArgs;
@@ -45,6 +45,14 @@ pub(super) fn render_frame(
             .progressive
             .then_some(&write_round as &(dyn Fn(&Refinement) + Sync)),
         depth_in: depth_in.as_ref(),
+        // A series under a fixed camera records its first step's walks; other runs of
+        // frames record from the second frame of a camera on.
+        walk_cache: match plan.what {
+            What::Series { .. } if plan.frames.len() > 1 && plan.orbit.is_none() => {
+                WalkCaching::Always
+            }
+            _ => WalkCaching::Auto,
+        },
         ..Default::default()
     };
     let (Some(t), Some(outputs)) = (trace(a, data, scene, &opts)?, outputs) else {

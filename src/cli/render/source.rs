@@ -5,7 +5,7 @@ use tetcast::distributed::Communicator;
 use tetcast::io::series::{Series, StepBuild, StepMeshes};
 use tetcast::io::RawMesh;
 use tetcast::io::{LoadNote, LoadOptions};
-use tetcast::render::RenderOutput;
+use tetcast::render::{RenderOutput, WalkCacheUse};
 use tetcast::scene::Scene;
 use tetcast::text::{num, show_path};
 use tetcast::{Error, Mesh, Result};
@@ -240,6 +240,8 @@ pub(super) struct Steps<'p> {
     total: (f64, f64, f64),
     built: usize,
     swapped: usize,
+    /// The walk cache's fallback was noted.
+    over_budget_noted: bool,
 }
 
 impl<'p> Steps<'p> {
@@ -272,6 +274,7 @@ impl<'p> Steps<'p> {
             total: (0.0, 0.0, 0.0),
             built: 0,
             swapped: 0,
+            over_budget_noted: false,
         };
         if steps.first().is_some_and(|&i| i != 0) {
             let (mesh, _) = s.meshes.next(series.read(0)?)?;
@@ -321,14 +324,30 @@ impl Source for Steps<'_> {
     }
 
     fn rendered(&mut self, k: usize, out: &RenderOutput) {
+        if let WalkCacheUse::OverBudget { limit } = out.walk_cache {
+            if !self.over_budget_noted && !self.plan.args.quiet {
+                self.over_budget_noted = true;
+                note(format!(
+                    "tetcast: note: the record of a step's walks would need more than {} (half the memory budget): every step walks its rays",
+                    tetcast::budget::human(limit)
+                ));
+            }
+        }
         let (read_s, setup_s, how) = self.current;
         self.total.0 += read_s;
         self.total.1 += setup_s;
         self.total.2 += out.seconds;
         if self.plan.args.stats {
             let i = self.steps[k];
+            let walks = match out.walk_cache {
+                WalkCacheUse::Recorded { bytes, .. } => {
+                    format!(", walks recorded ({})", tetcast::budget::human(bytes))
+                }
+                WalkCacheUse::Replayed { .. } => ", walks replayed".to_string(),
+                _ => String::new(),
+            };
             outln!(
-                "step {i} (t = {}): read {:.3} s, {} {:.3} s, render {:.3} s, {} crossings, {} lost rays",
+                "step {i} (t = {}): read {:.3} s, {} {:.3} s, render {:.3} s, {} crossings, {} lost rays{walks}",
                 num(self.series.times()[i]),
                 read_s,
                 if how == StepBuild::Built { "build" } else { "field swap" },
