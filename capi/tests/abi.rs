@@ -194,6 +194,27 @@ fn set_field_renders_as_a_fresh_mesh_with_those_values() {
 }
 
 #[test]
+fn per_step_renders_reuse_the_walks_and_match_fresh_meshes() {
+    // A solver's loop through the ABI: set the field, render, with one camera. From the
+    // third render on the library replays the walks it recorded on the second; every image
+    // must still be a fresh mesh's bit for bit.
+    let g = grid(5);
+    let m = new_mesh(&g);
+    assert_eq!(add_point(m, "T", &field_of(&g, 0.0)), 0);
+    let mut images = Vec::new();
+    for k in 0..5 {
+        let t = field_of(&g, -0.4 + 0.2 * k as f64);
+        let rc = unsafe { tetcast_mesh_set_field(m, c("T").as_ptr(), t.as_ptr(), t.len()) };
+        assert_eq!(rc, 0, "{}", last());
+        let img = c_render(m, SCENE);
+        assert_eq!(bits(&img), bits(&rust_render(&g, "T", &t, SCENE)), "step {k}");
+        images.push(img);
+    }
+    assert_ne!(bits(&images[0]), bits(&images[4]));
+    unsafe { tetcast_mesh_free(m) };
+}
+
+#[test]
 fn points_come_back_in_the_callers_order() {
     let g = grid(3);
     let m = new_mesh(&g);

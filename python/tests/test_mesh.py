@@ -197,6 +197,30 @@ def test_set_field_renders_like_a_fresh_mesh():
     assert np.array_equal(m.render(s), fresh.render(s))
 
 
+def test_per_step_renders_reuse_the_walks_and_match_fresh_meshes():
+    # A solver's loop: set_field, render, with one camera. From the third render on the
+    # library replays the walks it recorded on the second; every image must still be a
+    # fresh mesh's (which walks its rays) bit for bit, for point and cell fields.
+    pts, tets = cube_tets(5, jitter=0.3)
+    m = tetcast.Mesh(pts, tets)
+    m.add_point_field("f", pts[:, 0])
+    m.add_cell_field("c", np.zeros(len(tets)))
+    images = []
+    for k in range(5):
+        f = np.sin(3 * pts[:, 1] + k) * 0.5 + 0.5
+        c = np.cos(np.linspace(0, 3, len(tets)) + k) * 0.5 + 0.5
+        m.set_field("f", f)
+        m.set_field("c", c)
+        fresh = tetcast.Mesh(pts, tets)
+        fresh.add_point_field("f", f)
+        fresh.add_cell_field("c", c)
+        for s in (scene_for("f"), scene_for("c")):
+            got = m.render(s)
+            assert np.array_equal(got.view(np.uint32), fresh.render(s).view(np.uint32)), k
+            images.append(got)
+    assert not np.array_equal(images[0], images[8])
+
+
 def test_render_outputs_and_default_scene():
     pts, tets = cube_tets(4)
     m = tetcast.Mesh(pts, tets)
