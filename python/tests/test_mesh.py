@@ -205,20 +205,22 @@ def test_per_step_renders_reuse_the_walks_and_match_fresh_meshes():
     m = tetcast.Mesh(pts, tets)
     m.add_point_field("f", pts[:, 0])
     m.add_cell_field("c", np.zeros(len(tets)))
-    images = []
-    for k in range(5):
-        f = np.sin(3 * pts[:, 1] + k) * 0.5 + 0.5
-        c = np.cos(np.linspace(0, 3, len(tets)) + k) * 0.5 + 0.5
-        m.set_field("f", f)
-        m.set_field("c", c)
-        fresh = tetcast.Mesh(pts, tets)
-        fresh.add_point_field("f", f)
-        fresh.add_cell_field("c", c)
-        for s in (scene_for("f"), scene_for("c")):
+    for name in ("f", "c"):
+        s = scene_for(name)
+        images = []
+        for k in range(5):
+            f = np.sin(3 * pts[:, 1] + k) * 0.5 + 0.5
+            c = np.cos(np.linspace(0, 3, len(tets)) + k) * 0.5 + 0.5
+            m.set_field("f", f)
+            m.set_field("c", c)
+            fresh = tetcast.Mesh(pts, tets)
+            fresh.add_point_field("f", f)
+            fresh.add_cell_field("c", c)
             got = m.render(s)
-            assert np.array_equal(got.view(np.uint32), fresh.render(s).view(np.uint32)), k
+            want = fresh.render(s)
+            assert np.array_equal(got.view(np.uint32), want.view(np.uint32)), (name, k)
             images.append(got)
-    assert not np.array_equal(images[0], images[8])
+        assert not np.array_equal(images[0], images[4]), name
 
 
 def test_render_outputs_and_default_scene():

@@ -85,6 +85,9 @@ pub struct WalkKey {
     pub camera: Camera,
     /// The field is per tet (the walk pushes the tet's value, no weights).
     pub cell_field: bool,
+    /// The tet the rays from the eye start in, if the tracer located it
+    /// ([`Tracer::with_origin`]; a tracer that did not walks the first pass otherwise).
+    pub origin_tet: Option<u32>,
 }
 
 /// One record of a walk: 40 bytes. `meta` holds the kind (bits 0–2), the local indices in
@@ -191,6 +194,7 @@ impl Tracer<'_> {
         WalkKey {
             camera: *camera,
             cell_field: matches!(self.scalars(), Scalars::Cell(_)),
+            origin_tet: self.origin_tet_id(),
         }
     }
 
@@ -326,12 +330,15 @@ impl Tracer<'_> {
         if stopped() {
             return self.trace_batch(rays, sinks, scratch, stats);
         }
-        let mut recs: Vec<Rec> = Vec::new();
+        // The tile's records go into the thread's scratch (its capacity kept from tile to
+        // tile), then into a vector of their exact size: no growth per tile.
+        let mut recs = std::mem::take(&mut scratch.records);
+        recs.clear();
         let mut ends = Vec::with_capacity(rays.len());
         let mut tstats = TraceStats::default();
         let mut segments = 0u64;
+        let mut counted = 0usize;
         for i in 0..rays.len().min(sinks.len()) {
-            let before = recs.capacity();
             let mut rec =
                 Recording::new(&mut sinks[i], self.mesh().tets(), self.scalars(), &mut recs);
             self.trace(&rays[i], &mut rec, scratch, &mut tstats);
@@ -340,8 +347,10 @@ impl Tracer<'_> {
             if failed {
                 r.failed.store(true, Ordering::Relaxed);
             }
+            // What the tile's record will hold: its records and the ray's end.
             let grown =
-                (recs.capacity() - before) as u64 * REC_BYTES + std::mem::size_of::<usize>() as u64;
+                (recs.len() - counted) as u64 * REC_BYTES + std::mem::size_of::<usize>() as u64;
+            counted = recs.len();
             let total = r.bytes.fetch_add(grown, Ordering::Relaxed) + grown;
             if total > r.limit {
                 r.over_budget.store(true, Ordering::Relaxed);
@@ -350,15 +359,15 @@ impl Tracer<'_> {
             if stopped() {
                 // The rest of the tile walks as usual; the record is dropped.
                 stats.merge(&tstats);
+                scratch.records = recs;
                 let rest = i + 1;
                 return self.trace_batch(&rays[rest..], &mut sinks[rest..], scratch, stats);
             }
         }
         stats.merge(&tstats);
-        let cap = recs.capacity();
-        recs.shrink_to_fit();
-        let freed = (cap - recs.capacity()) as u64 * REC_BYTES;
-        r.bytes.fetch_sub(freed, Ordering::Relaxed);
+        let kept = recs.to_vec();
+        scratch.records = recs;
+        let recs = kept;
         r.segments.fetch_add(segments, Ordering::Relaxed);
         if let Some(slot) = r.tiles.get(tile) {
             let _ = slot.set(TileRecord {

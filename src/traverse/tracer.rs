@@ -134,6 +134,8 @@ pub struct TraceScratch {
     pub(super) last_entry: Option<FaceRef>,
     /// The lane walk's batch ([`Tracer::trace_batch`]).
     pub(super) batch: super::lanes::BatchScratch,
+    /// A tile's walk records while they are made ([`super::coherent`]).
+    pub(super) records: Vec<super::coherent::Rec>,
 }
 
 /// A point known to lie strictly inside a tet (the perspective eye), with that tet and the
@@ -331,6 +333,11 @@ impl<'a> Tracer<'a> {
             raster: self.raster.clone(),
         });
         self
+    }
+
+    /// The tet containing the origin that rays from there start in ([`Tracer::with_origin`]).
+    pub(super) fn origin_tet_id(&self) -> Option<u32> {
+        self.origin_tet.map(|o| o.tet)
     }
 
     /// Whether [`Tracer::for_camera`] found its camera's preparation in the mesh's cache.
