@@ -207,7 +207,11 @@ fn per_step_renders_reuse_the_walks_and_match_fresh_meshes() {
         let rc = unsafe { tetcast_mesh_set_field(m, c("T").as_ptr(), t.as_ptr(), t.len()) };
         assert_eq!(rc, 0, "{}", last());
         let img = c_render(m, SCENE);
-        assert_eq!(bits(&img), bits(&rust_render(&g, "T", &t, SCENE)), "step {k}");
+        assert_eq!(
+            bits(&img),
+            bits(&rust_render(&g, "T", &t, SCENE)),
+            "step {k}"
+        );
         images.push(img);
     }
     assert_ne!(bits(&images[0]), bits(&images[4]));
