@@ -19,10 +19,11 @@
 //! The record of one frame ([`WalkRecord`]) lives in the mesh's derived slot next to the
 //! entry raster's frame cache, keyed by what changes the walk ([`WalkKey`]: the camera with
 //! its image size, and whether the field is per point or per tet; the mesh's geometry and
-//! topology never change once built, and a new mesh has its own slot). Only frames whose
-//! rays are the camera's pixel centres with nothing but the volume use it (the tile
-//! driver's batch path: no clipping, occluders, outline, context, several rays per pixel,
-//! or the surfaces compositor), so the rays' far limits are the camera's.
+//! topology never change once built, and a new mesh has its own slot; the eye's tet, when
+//! the tracer located it, since rays then start there). Only frames whose rays are the
+//! camera's pixel centres with nothing but the volume use it (the tile driver's batch path:
+//! no clipping, occluders, outline, context or several rays per pixel), so the rays' far
+//! limits are the camera's. A record holds one key per mesh: a new key replaces it.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -507,7 +508,8 @@ impl<'r, S: SegmentSink> Recording<'r, S> {
                 (w, local_bits(self.tets, p.raw.cell, &ids))
             }
             ScalarRecipe::Cell => ([0.0; 3], Some(0)),
-            ScalarRecipe::Lambda { .. } => (w_none(), None),
+            // The walk never ends a segment inside a tet.
+            ScalarRecipe::Lambda { .. } => ([0.0; 3], None),
         };
         let Some(bits) = bits else {
             return false;
@@ -541,10 +543,6 @@ impl<'r, S: SegmentSink> Recording<'r, S> {
         let again = self.replay.segment(self.tets, self.scalars, &r, t_max);
         same_bits(&again, seg)
     }
-}
-
-fn w_none() -> [f64; 3] {
-    [0.0; 3]
 }
 
 /// Bit equality of two segments.
