@@ -36,9 +36,10 @@ use crate::integrate::{Flow, ScalarRecipe, Segment, SegmentSink};
 /// Whether a render records and replays its walks ([`crate::render::RenderOptions`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WalkCaching {
-    /// Record the second frame with the same key on the same mesh and replay it from the
-    /// third on: a single render pays nothing, a series of renders after
-    /// `Mesh::replace_field_values` reuses its walks (default).
+    /// Record the second frame with the same key on the same mesh when its field values
+    /// differ from the first's, and replay from the third on: a single render, or the same
+    /// values rendered again (another mode, another transfer function), pays nothing; a
+    /// series of renders after `Mesh::replace_field_values` reuses its walks (default).
     #[default]
     Auto,
     /// Record the first frame of a key (a series known to follow: the CLI's series render).
@@ -181,8 +182,8 @@ struct WalkSlot {
 enum SlotState {
     #[default]
     Empty,
-    /// A frame with this key was rendered (not recorded).
-    Seen(WalkKey),
+    /// A frame with this key was rendered (not recorded), with field values of this hash.
+    Seen(WalkKey, u64),
     /// A complete record.
     Ready(Arc<WalkRecord>),
     /// A record for this key did not fit its limit.
@@ -222,11 +223,12 @@ impl Tracer<'_> {
             SlotState::OverBudget(k, l) if *k == key && *l == limit => {
                 return WalkPlan::OverBudget(*l)
             }
-            SlotState::Seen(k) if *k == key => true,
-            _ => caching == WalkCaching::Always,
+            _ if caching == WalkCaching::Always => true,
+            SlotState::Seen(k, h) if *k == key => *h != values_hash(self.scalars()),
+            _ => false,
         };
         if !record {
-            *st = SlotState::Seen(key);
+            *st = SlotState::Seen(key, values_hash(self.scalars()));
             return WalkPlan::Walk;
         }
         let each = std::mem::size_of::<OnceLock<TileRecord>>() as u64;
@@ -235,7 +237,7 @@ impl Tracer<'_> {
             return WalkPlan::OverBudget(limit);
         }
         // The previous record goes now, before the new one grows.
-        *st = SlotState::Seen(key);
+        *st = SlotState::Empty;
         WalkPlan::Record(Arc::new(WalkRecord {
             key,
             tiles: (0..tiles).map(|_| OnceLock::new()).collect(),
@@ -274,7 +276,7 @@ impl Tracer<'_> {
                         segments: r.segments(),
                     };
                 }
-                *st = SlotState::Seen(r.key);
+                *st = SlotState::Empty;
                 WalkCacheUse::None
             }
         }
@@ -378,6 +380,19 @@ impl Tracer<'_> {
             });
         }
     }
+}
+
+/// A hash of the field's values (their bits), telling a frame of new values from the same
+/// values rendered again.
+fn values_hash(scalars: Scalars) -> u64 {
+    let v = match scalars {
+        Scalars::Point(v) | Scalars::Cell(v) => v,
+    };
+    v.iter().fold(v.len() as u64, |h, x| {
+        (h ^ x.to_bits())
+            .wrapping_mul(0x100_0000_01b3)
+            .rotate_left(29)
+    })
 }
 
 /// Local index in `tet`'s points of each of `ids` (2 bits each, from bit 3); `None` when
