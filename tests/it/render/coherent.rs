@@ -293,9 +293,17 @@ fn any_change_of_the_walk_is_not_replayed() {
 }
 
 #[test]
-fn automatic_caching_records_the_second_frame_and_replays_the_third() {
+fn automatic_caching_records_the_second_step_and_replays_the_third() {
     let mut mesh = torus();
     let s = scene(40, 32, INSIDE, "f", serde_json::json!({}));
+    // The same values rendered again (another look at one step) record nothing: those
+    // frames walk, with their own counters.
+    for _ in 0..3 {
+        assert_eq!(
+            draw(&mesh, &s, WalkCaching::Auto).walk_cache,
+            WalkCacheUse::None
+        );
+    }
     let mut uses = Vec::new();
     for k in 0..4 {
         let v = point_values(&mesh, k);
