@@ -316,10 +316,26 @@ fn automatic_caching_records_the_second_step_and_replays_the_third() {
         );
         uses.push(got.walk_cache);
     }
-    assert_eq!(uses[0], WalkCacheUse::None);
-    assert!(matches!(uses[1], WalkCacheUse::Recorded { .. }), "{uses:?}");
+    // The first new values after those frames record; the steps after replay.
+    assert!(matches!(uses[0], WalkCacheUse::Recorded { .. }), "{uses:?}");
+    assert!(matches!(uses[1], WalkCacheUse::Replayed { .. }), "{uses:?}");
     assert!(matches!(uses[2], WalkCacheUse::Replayed { .. }), "{uses:?}");
     assert!(matches!(uses[3], WalkCacheUse::Replayed { .. }), "{uses:?}");
+    // A new camera is a first frame again: nothing recorded until its values change.
+    let other = scene(40, 32, OUTSIDE, "f", serde_json::json!({}));
+    assert_eq!(
+        draw(&mesh, &other, WalkCaching::Auto).walk_cache,
+        WalkCacheUse::None
+    );
+    let v = point_values(&mesh, 5);
+    mesh.replace_field_values("f", &v).unwrap();
+    let got = draw(&mesh, &other, WalkCaching::Auto);
+    assert!(
+        matches!(got.walk_cache, WalkCacheUse::Recorded { .. }),
+        "{:?}",
+        got.walk_cache
+    );
+    assert_same(&got, &draw(&mesh, &other, WalkCaching::Off), "other camera");
 }
 
 #[test]
