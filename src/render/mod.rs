@@ -81,8 +81,9 @@ pub struct RenderOptions<'a> {
     pub skipping: Skipping,
     /// Whether the tile driver records a frame's walks and replays them in later frames of
     /// the same mesh, camera and field association, evaluating only the new field values
-    /// ([`crate::traverse::coherent`]; default [`WalkCaching::Auto`]: from the third such
-    /// frame on). Images are the same bit for bit either way.
+    /// ([`crate::traverse::coherent`]; default [`WalkCaching::Auto`]: recorded when a frame
+    /// has the last frame's key and other field values, replayed from the next on). Images
+    /// are the same bit for bit either way.
     pub walk_cache: WalkCaching,
     /// The most bytes a record of a frame's walks may hold (`None`: half the memory budget,
     /// [`crate::base::budget::max_memory`]); a record that would exceed it is dropped and
