@@ -417,26 +417,26 @@ pub fn shade_ray<Src: RaySource>(
 }
 
 /// Whether [`shade_batch`] shades pixel centres of `camera` as [`shade_pixel`] does: one
-/// ray per pixel, no occluder, outline, clipping or context, and a scheme whose per-ray
-/// integrator does not depend on the ray beyond [`PixelIntegrator::for_ray`] (every one
-/// but the surfaces compositor).
+/// ray per pixel, no occluder, outline, clipping or context (the surfaces compositor,
+/// whose integrator depends on the ray, is built per ray there; the others are given their
+/// ray by [`PixelIntegrator::for_ray`]).
 pub(crate) fn batch_applies(setup: &PixelSetup, occluders: &Occluders) -> bool {
     setup.samples_per_pixel <= 1
         && occluders.is_empty()
         && occluders.outline().is_none()
         && setup.clip.is_empty()
         && setup.context.is_empty()
-        && !matches!(
-            setup.compositing,
-            crate::integrate::Compositing::Surfaces { .. }
-        )
 }
 
-/// Shade `rays` (pixel centres, when [`batch_applies`]) with one integrator each, traced
-/// together ([`RaySource::trace_batch`]: the tet walker's SIMD lanes), into `out` (cleared
-/// first): the same values [`shade_pixel`] gives ray by ray, bit for bit.
+/// Shade `rays` (pixel centres of tile `tile`, when [`batch_applies`]) with one integrator
+/// each, traced together ([`RaySource::trace_tile`]: the tet walker's SIMD lanes, or the
+/// frame's record of its walks under `plan`), into `out` (cleared first): the same values
+/// [`shade_pixel`] gives ray by ray, bit for bit.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn shade_batch<Src: RaySource>(
     src: &Src,
+    plan: &crate::traverse::WalkPlan,
+    tile: usize,
     rays: &[Ray],
     setup: &PixelSetup,
     scratch: &mut Src::Scratch,
@@ -447,11 +447,40 @@ pub(crate) fn shade_batch<Src: RaySource>(
     let Some(first) = rays.first() else {
         return;
     };
+    if let crate::integrate::Compositing::Surfaces {
+        volume,
+        volume_shading,
+        surface_shading,
+        isosurfaces,
+        early_termination,
+    } = setup.compositing
+    {
+        // The surfaces compositor depends on its ray: one built per ray, as
+        // `PixelSetup::with_integrator` builds it.
+        let mut sinks: Vec<_> = rays
+            .iter()
+            .map(|r| {
+                setup.surfaces(
+                    *r,
+                    *volume,
+                    volume_shading,
+                    surface_shading,
+                    isosurfaces,
+                    *early_termination,
+                )
+            })
+            .collect();
+        src.trace_tile(plan, tile, rays, &mut sinks, scratch, stats);
+        out.extend(sinks.into_iter().map(|s| s.finish()));
+        return;
+    }
     setup.with_integrator(
         first,
         Termination::Scene,
         ShadeBatch {
             src,
+            plan,
+            tile,
             rays,
             scratch,
             stats,
@@ -464,6 +493,9 @@ pub(crate) fn shade_batch<Src: RaySource>(
 /// ([`PixelIntegrator::for_ray`]).
 struct ShadeBatch<'r, Src: RaySource> {
     src: &'r Src,
+    /// The frame's use of the walk cache, and the tile's index.
+    plan: &'r crate::traverse::WalkPlan,
+    tile: usize,
     rays: &'r [Ray],
     scratch: &'r mut Src::Scratch,
     stats: &'r mut TraceStats,
@@ -484,8 +516,14 @@ impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
                 q
             })
             .collect();
-        self.src
-            .trace_batch(self.rays, &mut sinks, self.scratch, self.stats);
+        self.src.trace_tile(
+            self.plan,
+            self.tile,
+            self.rays,
+            &mut sinks,
+            self.scratch,
+            self.stats,
+        );
         self.out.extend(sinks.into_iter().map(|s| s.finish()));
     }
 }

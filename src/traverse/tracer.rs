@@ -26,7 +26,7 @@ use super::raster::EntryRaster;
 use super::walk::{PassArgs, PassEnd};
 use crate::base::error::{Error, Result};
 use crate::base::ray::Ray;
-use crate::integrate::{Flow, Segment, SegmentSink};
+use crate::integrate::{Flow, ScalarRecipe, Segment, SegmentSink};
 use crate::mesh::{FaceRef, Mesh, BOUNDARY, FACE_VERTS};
 
 /// The scalar the walk interpolates: one value per vertex (linear in each tet) or per tet.
@@ -134,6 +134,8 @@ pub struct TraceScratch {
     pub(super) last_entry: Option<FaceRef>,
     /// The lane walk's batch ([`Tracer::trace_batch`]).
     pub(super) batch: super::lanes::BatchScratch,
+    /// A tile's walk records while they are made ([`super::coherent`]).
+    pub(super) records: Vec<super::coherent::Rec>,
 }
 
 /// A point known to lie strictly inside a tet (the perspective eye), with that tet and the
@@ -331,6 +333,11 @@ impl<'a> Tracer<'a> {
             raster: self.raster.clone(),
         });
         self
+    }
+
+    /// The tet containing the origin that rays from there start in ([`Tracer::with_origin`]).
+    pub(super) fn origin_tet_id(&self) -> Option<u32> {
+        self.origin_tet.map(|o| o.tet)
     }
 
     /// Whether [`Tracer::for_camera`] found its camera's preparation in the mesh's cache.
@@ -749,6 +756,18 @@ impl<'a> Tracer<'a> {
             s1,
             cell: t0,
         };
+        let (start, exit_recipe) = match self.scalars {
+            Scalars::Point(_) => (
+                ScalarRecipe::Lambda { ids, w: lambda },
+                ScalarRecipe::Bary {
+                    ids: l.map(|k| ids[k]),
+                    w: exit.bary,
+                },
+            ),
+            Scalars::Cell(_) => (ScalarRecipe::Cell, ScalarRecipe::Cell),
+        };
+        sink.walk_start(&start);
+        sink.walk_crossing(&seg, &exit_recipe, t_max);
         if seg.t1 >= t_max {
             // The far limit lies inside the origin's tet.
             seg.s1 = seg.scalar_at(t_max);
