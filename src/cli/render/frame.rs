@@ -10,6 +10,12 @@ use super::source::Data;
 use super::write::{FrameOutputs, Rounds};
 use super::RenderArgs;
 
+/// The fewest steps of a series for which recording the first step's walks pays: on
+/// sphere_100k at 512² the recording step took 2.1× a walked step and each replayed step
+/// 0.58× (docs/performance.md), so 3 steps cost 2.1 + 2 × 0.58 = 3.3 walked steps, 4 cost
+/// 3.8 against 4.
+const RECORD_FROM_STEPS: usize = 4;
+
 /// The previous step's value distributions, for spatio-temporal contours (`--st-contours`,
 /// the scene's `st_contours`).
 #[derive(Default)]
@@ -73,11 +79,16 @@ pub(super) fn render_frame(
             .progressive
             .then_some(&write_round as &(dyn Fn(&Refinement) + Sync)),
         depth_in: depth_in.as_ref(),
-        // A series under a fixed camera records its first step's walks; other runs of
-        // frames record from the second frame of a camera on.
+        // A series of at least `RECORD_FROM_STEPS` steps under a fixed camera records its
+        // first step's walks; a shorter one walks every step; other runs of frames record
+        // from the second frame of a camera on.
         walk_cache: match plan.what {
-            What::Series { .. } if plan.frames.len() > 1 && plan.orbit.is_none() => {
-                WalkCaching::Always
+            What::Series { .. } if plan.orbit.is_none() => {
+                if plan.frames.len() >= RECORD_FROM_STEPS {
+                    WalkCaching::Always
+                } else {
+                    WalkCaching::Off
+                }
             }
             _ => WalkCaching::Auto,
         },
