@@ -236,10 +236,11 @@ fn add_layer(
 
 const NAN: f64 = f64::NAN;
 
-/// The exact and the pre-integrated DVR integrators keep the same state (`acc`, `depth`,
-/// `early_termination()`): one implementation for both.
+/// The exact, the pre-integrated and the shadowed DVR integrators keep the same state
+/// (`acc`, `depth`, `early_termination()`): one implementation for all, with the items a
+/// scheme adds (the shadowed one keeps its ray) in braces after its type.
 macro_rules! dvr_pixel_integrator {
-    ($($t:ty),*) => {$(
+    ($($t:ty { $($extra:item)* }),*) => {$(
         impl PixelIntegrator for $t {
             const SKIPS_TRANSPARENT: bool = true;
             const ORDERS_LAYERS: bool = true;
@@ -255,32 +256,21 @@ macro_rules! dvr_pixel_integrator {
                     depth: self.depth.map_or(NAN, |d| d.t),
                 }
             }
+            $($extra)*
         }
     )*};
 }
 
-dvr_pixel_integrator!(super::ExactDvr<'_>, PreintDvr<'_>);
-
-impl PixelIntegrator for super::shadow::ShadowedDvr<'_> {
-    const SKIPS_TRANSPARENT: bool = true;
-    const ORDERS_LAYERS: bool = true;
-    #[inline]
-    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
-        let et = self.early_termination();
-        add_layer(&mut self.acc, self.depth.as_mut(), et, t, rgba)
-    }
-    fn finish(self) -> PixelValue {
-        PixelValue {
-            rgba: self.acc.rgba(),
-            value: NAN,
-            depth: self.depth.map_or(NAN, |d| d.t),
+dvr_pixel_integrator!(
+    super::ExactDvr<'_> {},
+    PreintDvr<'_> {},
+    super::shadow::ShadowedDvr<'_> {
+        #[inline]
+        fn for_ray(&mut self, ray: &Ray) {
+            self.set_ray(*ray);
         }
     }
-    #[inline]
-    fn for_ray(&mut self, ray: &Ray) {
-        self.set_ray(*ray);
-    }
-}
+);
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;

@@ -173,6 +173,23 @@ impl<'a> Plan<'a> {
                 show_path(&a.mesh)
             )));
         }
+        if let (Some(o), What::Series { .. }) = (&a.st_contours, &what) {
+            let pairs = indices.len().saturating_sub(1);
+            if pairs == 0 {
+                return Err(Error::Unsupported(format!(
+                    "--st-contours compares consecutive steps: the selection of {} has {} step{}",
+                    show_path(&a.mesh),
+                    indices.len(),
+                    if indices.len() == 1 { "" } else { "s" }
+                )));
+            }
+            if pairs > 1 && !has_pattern(o) {
+                return Err(Error::Unsupported(format!(
+                    "--st-contours writes one file per pair of consecutive steps ({pairs} pairs), all of which would be written to {}: give a name with %d or %04d (st/d_%04d.npy)",
+                    show_path(o)
+                )));
+            }
+        }
         let paths = indices
             .iter()
             .enumerate()

@@ -328,4 +328,41 @@ fn the_command_line_writes_each_pairs_distance_and_draws_its_lines() {
         &["--st-contours", "series"],
     );
     assert!(!e.trim().contains('\n'), "{e}");
+    // One step of the series selected, or one name for several pairs: refused before any
+    // work, nothing written.
+    expect_error(
+        &run(&[
+            "render",
+            &pvd,
+            "--scene",
+            &d.arg("plain.json"),
+            "-o",
+            &d.arg("one_%d.png"),
+            "--steps",
+            "1",
+            "--st-contours",
+            &d.arg("one_%d.npy"),
+        ]),
+        &["--st-contours", "1 step"],
+    );
+    expect_error(
+        &run(&[
+            "render",
+            &pvd,
+            "--scene",
+            &d.arg("plain.json"),
+            "-o",
+            &d.arg("two_%d.png"),
+            "--st-contours",
+            &d.arg("same.npy"),
+        ]),
+        &["--st-contours", "2 pairs", "%d"],
+    );
+    let files = d.entries();
+    assert!(
+        !files
+            .iter()
+            .any(|f| f.starts_with("one_") || f.starts_with("two_") || f == "same.npy"),
+        "{files:?}"
+    );
 }
