@@ -374,3 +374,78 @@ fn a_record_over_its_limit_falls_back_to_walking() {
         got.walk_cache
     );
 }
+
+/// The command line: a series of 4 steps records step 0's walks and replays the others
+/// (`--stats` says which), each frame byte for byte the frame of that step rendered alone
+/// (walked); a selection of 3 steps walks every step.
+#[test]
+fn a_series_of_four_steps_records_once_and_draws_what_walking_draws() {
+    use crate::common::bin::{expect_ok, repo, run, stdout, Scratch};
+    use crate::common::images::png_rgba;
+    let d = Scratch::new("coherent-cli");
+    let raw = tetcast::io::read_mesh(std::path::Path::new(&repo("meshes/sphere_5k.vtu"))).unwrap();
+    let enc = tetcast::io::vtu_write::VtuEncoding::Ascii;
+    let mut list = String::new();
+    for k in 0..4 {
+        let mut step = raw.clone();
+        for (i, v) in step.point_fields[0].values.iter_mut().enumerate() {
+            *v = *v * (1.0 + 0.1 * k as f64) + 0.05 * ((i % 7) as f64) * k as f64;
+        }
+        tetcast::io::vtu_write::write_vtu(&d.path(&format!("s{k}.vtu")), &step, enc).unwrap();
+        list.push_str(&format!("<DataSet timestep=\"{k}\" file=\"s{k}.vtu\"/>\n"));
+    }
+    std::fs::write(
+        d.path("s.pvd"),
+        format!("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\"><Collection>\n{list}</Collection></VTKFile>\n"),
+    )
+    .unwrap();
+    let scene = repo("meshes/sphere_5k.scene.json");
+    let pvd = d.arg("s.pvd");
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &scene,
+        "--stats",
+        "-q",
+        "-o",
+        &d.arg("f_%d.png"),
+    ]);
+    expect_ok(&out);
+    let text = stdout(&out);
+    assert_eq!(text.matches("walks recorded").count(), 1, "{text}");
+    assert_eq!(text.matches("walks replayed").count(), 3, "{text}");
+    for k in 0..4 {
+        let one = run(&[
+            "render",
+            &pvd,
+            "--scene",
+            &scene,
+            "-q",
+            "--steps",
+            &k.to_string(),
+            "-o",
+            &d.arg("g_%d.png"),
+        ]);
+        expect_ok(&one);
+        assert_eq!(
+            png_rgba(&d.path(&format!("f_{k}.png"))),
+            png_rgba(&d.path(&format!("g_{k}.png"))),
+            "step {k}"
+        );
+    }
+    let out = run(&[
+        "render",
+        &pvd,
+        "--scene",
+        &scene,
+        "--stats",
+        "-q",
+        "--steps",
+        "0:3",
+        "-o",
+        &d.arg("h_%d.png"),
+    ]);
+    expect_ok(&out);
+    assert!(!stdout(&out).contains("walks"), "{}", stdout(&out));
+}
