@@ -41,11 +41,9 @@ use crate::scene::Scene;
 use crate::traverse::TraceStats;
 use crate::{Error, Result};
 
-/// Default number of atoms per ray.
-pub const DEFAULT_SAMPLES: u32 = 64;
-
-/// Most atoms per ray.
-pub const MAX_SAMPLES: u32 = 1024;
+pub use crate::scene::{
+    ContourStyle, DEFAULT_ST_SAMPLES as DEFAULT_SAMPLES, MAX_ST_SAMPLES as MAX_SAMPLES,
+};
 
 /// Every ray's value distribution of one step, as sorted equal-mass atoms.
 #[derive(Debug, Clone, PartialEq)]
@@ -289,17 +287,6 @@ pub fn st_distance(a: &ValueDistributions, b: &ValueDistributions) -> Result<Vec
             }
         })
         .collect())
-}
-
-/// How contour lines are drawn.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ContourStyle {
-    /// Levels of the distance (field units) at which lines are drawn.
-    pub levels: Vec<f64>,
-    /// Line colour, linear RGB in [0, 1].
-    pub color: [f64; 3],
-    /// Line width in pixels (> 0).
-    pub width: f64,
 }
 
 /// Draw the contour lines of `distance` (H×W, as [`st_distance`] gives) at `style.levels`

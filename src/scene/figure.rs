@@ -1,7 +1,7 @@
 //! What a figure adds to the volume: a colour legend (scalar bar), the bounding-box
 //! outline, an axes triad and a title. These are the scene's settings only; the outline is
-//! drawn by the ray caster as an opaque occluder ([`crate::render::occlusion`]), the rest
-//! by [`crate::render::overlay`] on the finished image. With [`Figure::default`] (nothing
+//! drawn by the ray caster as an opaque occluder (the renderer's `occlusion`), the rest
+//! by its `overlay` on the finished image. With [`Figure::default`] (nothing
 //! on) images are exactly those of a scene without these keys.
 //!
 //! ```json

@@ -981,7 +981,7 @@ fn fitted_tf(
         }
         (None, None) => FitOpacity::Map,
     };
-    // Only the scene's own `nan_color` draws NaN (see `crate::render::scene_scalars`): a
+    // Only the scene's own `nan_color` draws NaN (see the renderer's `scene_scalars`): a
     // preset's or a file's NaN colour does not.
     let fit = TfFit {
         map,
@@ -1336,17 +1336,13 @@ impl SceneFile {
         }
         b = b.figure(fig).camera_path(path);
         b = b.boundary(ctx.boundary).slices(ctx.slices);
-        b = b.st_contours(self.st_contours.as_ref().map(|c| {
-            super::StContours {
-                style: crate::render::st_contours::ContourStyle {
-                    levels: c.levels.clone(),
-                    color: c.color.unwrap_or([1.0, 1.0, 1.0]),
-                    width: c.width.unwrap_or(1.5),
-                },
-                samples: c
-                    .samples
-                    .unwrap_or(crate::render::st_contours::DEFAULT_SAMPLES),
-            }
+        b = b.st_contours(self.st_contours.as_ref().map(|c| super::StContours {
+            style: super::ContourStyle {
+                levels: c.levels.clone(),
+                color: c.color.unwrap_or([1.0, 1.0, 1.0]),
+                width: c.width.unwrap_or(1.5),
+            },
+            samples: c.samples.unwrap_or(super::DEFAULT_ST_SAMPLES),
         }));
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);

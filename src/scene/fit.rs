@@ -270,7 +270,7 @@ pub struct TfFit {
     /// How the colours (and every opacity but points) are spread over the range.
     pub scale: ColorScale,
     /// The scene's `nan_color` (colour and opacity), if it sets one; the map's own NaN
-    /// colour is not used (see [`crate::render::check_non_finite`]).
+    /// colour is not used (see the renderer's `check_non_finite`).
     pub nan_color: Option<([f64; 3], f64)>,
     /// Which isosurfaces take their colour from the transfer function (those given none).
     pub iso_colors_from_tf: Vec<bool>,

@@ -171,8 +171,8 @@ pub struct Scene {
     /// without a range): [`Scene::fitted`] makes it; until then `transfer_function` is the
     /// map over [0, 1].
     pub fit: Option<fit::TfFit>,
-    /// Opaque surfaces: every ray stops at the first one it hits (see
-    /// [`crate::render::Occluders`]).
+    /// Opaque surfaces: every ray stops at the first one it hits (see the renderer's
+    /// `Occluders`).
     pub surfaces: Vec<SceneSurface>,
     /// Clip planes, crop box and cap (nothing cut by default).
     pub clipping: Clipping,
@@ -189,8 +189,8 @@ pub struct Scene {
     /// The mesh's boundary surface and plane slices drawn with the volume (none by default;
     /// see [`crate::context`]).
     pub context: Context,
-    /// Spatio-temporal contours of a series (`None` by default; see
-    /// [`crate::render::st_contours`]): drawn by the caller that renders the steps.
+    /// Spatio-temporal contours of a series (`None` by default; see the renderer's
+    /// `st_contours` module): drawn by the caller that renders the steps.
     pub st_contours: Option<StContours>,
     /// Self-shadowing of the volume by a directional light (`None` by default; see
     /// [`crate::integrate::shadow`]): unshaded exact front-to-back DVR of a tet mesh only.
@@ -201,10 +201,27 @@ pub struct Scene {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StContours {
     /// The lines: levels of the distance (field units), colour and width.
-    pub style: crate::render::st_contours::ContourStyle,
-    /// Atoms per ray's distribution (1 to [`crate::render::st_contours::MAX_SAMPLES`]).
+    pub style: ContourStyle,
+    /// Atoms per ray's distribution (1 to [`MAX_ST_SAMPLES`]).
     pub samples: u32,
 }
+
+/// How contour lines are drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContourStyle {
+    /// Levels of the distance (field units) at which lines are drawn.
+    pub levels: Vec<f64>,
+    /// Line colour, linear RGB in [0, 1].
+    pub color: [f64; 3],
+    /// Line width in pixels (> 0).
+    pub width: f64,
+}
+
+/// Default number of atoms per ray's value distribution.
+pub const DEFAULT_ST_SAMPLES: u32 = 64;
+
+/// Most atoms per ray's value distribution.
+pub const MAX_ST_SAMPLES: u32 = 1024;
 
 /// Most levels in `st_contours.levels`.
 pub const MAX_ST_LEVELS: usize = 64;
@@ -380,7 +397,7 @@ impl Scene {
     /// Check every rule a scene file's values obey (errors name the JSON path the value
     /// has in a scene file). A scene from a file or from [`SceneBuilder::build`] passes;
     /// its fields are plain data that a caller may change afterwards, so
-    /// [`crate::render::render`] checks again before it draws (a few hundred nanoseconds).
+    /// the renderer's `render` checks again before it draws (a few hundred nanoseconds).
     pub fn check(&self) -> Result<()> {
         check_options(self)?;
         check_combination(self)
@@ -724,9 +741,8 @@ pub fn check_clipping(c: &Clipping) -> Result<()> {
 }
 
 /// The checks of `st_contours`: finite levels (at most [`MAX_ST_LEVELS`]), a colour in
-/// [0, 1], a width in (0, [`MAX_ST_WIDTH`]] pixels, 1 to `MAX_SAMPLES` atoms.
+/// [0, 1], a width in (0, [`MAX_ST_WIDTH`]] pixels, 1 to [`MAX_ST_SAMPLES`] atoms.
 pub fn check_st_contours(c: &StContours) -> Result<()> {
-    use crate::render::st_contours::MAX_SAMPLES;
     let st = &c.style;
     if st.levels.len() > MAX_ST_LEVELS {
         return Err(Error::scene(
@@ -752,10 +768,10 @@ pub fn check_st_contours(c: &StContours) -> Result<()> {
             format!("must be in (0, {MAX_ST_WIDTH}] pixels, not {}", st.width),
         ));
     }
-    if c.samples == 0 || c.samples > MAX_SAMPLES {
+    if c.samples == 0 || c.samples > MAX_ST_SAMPLES {
         return Err(Error::scene(
             "st_contours.samples",
-            format!("must be 1 to {MAX_SAMPLES}, not {}", c.samples),
+            format!("must be 1 to {MAX_ST_SAMPLES}, not {}", c.samples),
         ));
     }
     Ok(())

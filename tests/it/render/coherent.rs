@@ -281,15 +281,28 @@ fn any_change_of_the_walk_is_not_replayed() {
     assert!(recorded(&got.walk_cache), "topology: {:?}", got.walk_cache);
     assert_same(&got, &draw(&other, &base, WalkCaching::Off), "topology");
     // And the first mesh, back with its camera, replays its own record again once made.
-    let v = point_values(&mesh, 2);
-    mesh.replace_field_values("f", &v).unwrap();
-    let got = draw(&mesh, &base, WalkCaching::Always);
+    let got = new_step(&mut mesh, 2, &base, WalkCaching::Always, "back");
     assert!(
         matches!(got.walk_cache, WalkCacheUse::Replayed { .. }),
         "{:?}",
         got.walk_cache
     );
-    assert_same(&got, &draw(&mesh, &base, WalkCaching::Off), "back");
+}
+
+/// Step `k`'s values swapped into `mesh`, drawn under `caching`, checked equal to the walked
+/// frame (`what` names the case), returned.
+fn new_step(
+    mesh: &mut Mesh,
+    k: usize,
+    s: &Scene,
+    caching: WalkCaching,
+    what: &str,
+) -> RenderOutput {
+    let v = point_values(mesh, k);
+    mesh.replace_field_values("f", &v).unwrap();
+    let got = draw(mesh, s, caching);
+    assert_same(&got, &draw(mesh, s, WalkCaching::Off), what);
+    got
 }
 
 #[test]
@@ -304,18 +317,9 @@ fn automatic_caching_records_the_second_step_and_replays_the_third() {
             WalkCacheUse::None
         );
     }
-    let mut uses = Vec::new();
-    for k in 0..4 {
-        let v = point_values(&mesh, k);
-        mesh.replace_field_values("f", &v).unwrap();
-        let got = draw(&mesh, &s, WalkCaching::Auto);
-        assert_same(
-            &got,
-            &draw(&mesh, &s, WalkCaching::Off),
-            &format!("step {k}"),
-        );
-        uses.push(got.walk_cache);
-    }
+    let uses: Vec<_> = (0..4)
+        .map(|k| new_step(&mut mesh, k, &s, WalkCaching::Auto, &format!("step {k}")).walk_cache)
+        .collect();
     // The first new values after those frames record; the steps after replay.
     assert!(matches!(uses[0], WalkCacheUse::Recorded { .. }), "{uses:?}");
     assert!(matches!(uses[1], WalkCacheUse::Replayed { .. }), "{uses:?}");
@@ -327,15 +331,12 @@ fn automatic_caching_records_the_second_step_and_replays_the_third() {
         draw(&mesh, &other, WalkCaching::Auto).walk_cache,
         WalkCacheUse::None
     );
-    let v = point_values(&mesh, 5);
-    mesh.replace_field_values("f", &v).unwrap();
-    let got = draw(&mesh, &other, WalkCaching::Auto);
+    let got = new_step(&mut mesh, 5, &other, WalkCaching::Auto, "other camera");
     assert!(
         matches!(got.walk_cache, WalkCacheUse::Recorded { .. }),
         "{:?}",
         got.walk_cache
     );
-    assert_same(&got, &draw(&mesh, &other, WalkCaching::Off), "other camera");
 }
 
 #[test]

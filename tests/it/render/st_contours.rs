@@ -330,34 +330,26 @@ fn the_command_line_writes_each_pairs_distance_and_draws_its_lines() {
     assert!(!e.trim().contains('\n'), "{e}");
     // One step of the series selected, or one name for several pairs: refused before any
     // work, nothing written.
-    expect_error(
-        &run(&[
-            "render",
-            &pvd,
-            "--scene",
-            &d.arg("plain.json"),
-            "-o",
-            &d.arg("one_%d.png"),
-            "--steps",
-            "1",
-            "--st-contours",
-            &d.arg("one_%d.npy"),
-        ]),
-        &["--st-contours", "1 step"],
+    let (scene, one_png, one_npy) = (
+        d.arg("plain.json"),
+        d.arg("one_%d.png"),
+        d.arg("one_%d.npy"),
     );
-    expect_error(
-        &run(&[
-            "render",
-            &pvd,
-            "--scene",
-            &d.arg("plain.json"),
-            "-o",
-            &d.arg("two_%d.png"),
-            "--st-contours",
-            &d.arg("same.npy"),
-        ]),
-        &["--st-contours", "2 pairs", "%d"],
-    );
+    let (two_png, same) = (d.arg("two_%d.png"), d.arg("same.npy"));
+    for (args, frags) in [
+        (
+            vec!["-o", &one_png, "--steps", "1", "--st-contours", &one_npy],
+            vec!["--st-contours", "1 step"],
+        ),
+        (
+            vec!["-o", &two_png, "--st-contours", &same],
+            vec!["--st-contours", "2 pairs", "%d"],
+        ),
+    ] {
+        let mut all = vec!["render", &pvd, "--scene", &scene];
+        all.extend(args);
+        expect_error(&run(&all), &frags);
+    }
     let files = d.entries();
     assert!(
         !files
