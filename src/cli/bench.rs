@@ -287,8 +287,21 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     // Self-shadowing by the vertex method: the vertex transmittances' build (in the first,
     // untimed frame; the timed frames reuse them), its time, rays and lost rays.
-    let shadow_json = match (&scene.shadows, a.walk_only) {
-        (Some(sh), false) if sh.method == tetcast::integrate::shadow::ShadowMethod::Vertex => {
+    // With shading, the first directional light's set.
+    let light = scene.shadows.as_ref().and_then(|sh| {
+        sh.direction.or_else(|| {
+            scene.shading.as_ref()?.lights.iter().find_map(|l| match *l {
+                tetcast::integrate::shading::Light::Directional { direction, .. } => {
+                    Some(direction)
+                }
+                tetcast::integrate::shading::Light::Headlight { .. } => None,
+            })
+        })
+    });
+    let shadow_json = match (&scene.shadows, light, a.walk_only) {
+        (Some(sh), Some(direction), false)
+            if sh.method == tetcast::integrate::shadow::ShadowMethod::Vertex =>
+        {
             let range = mesh
                 .field(&scene.field)
                 .ok()
@@ -297,7 +310,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             let vt = tetcast::render::shadows::vertex_transmittance(
                 &tracer,
                 &fitted.transfer_function,
-                sh,
+                direction,
                 &fitted.clipping,
             )?;
             format!(

@@ -431,6 +431,9 @@ pub struct PixelSetup<'a> {
     /// Self-shadowing of exact front-to-back DVR ([`Compositing::Dvr`]: its integrator is
     /// then [`super::shadow::ShadowedDvr`]); `None`: none.
     pub shadows: Option<super::shadow::ShadowSetup<'a>>,
+    /// Shadows of the surfaces compositor ([`Compositing::Surfaces`]: shaded DVR, DVR with
+    /// isosurfaces, the iso mode); `None`: none.
+    pub surface_shadows: Option<super::shadow::SurfaceShadowSetup<'a>>,
 }
 
 impl std::fmt::Debug for PixelSetup<'_> {
@@ -570,6 +573,7 @@ impl<'a> PixelSetup<'a> {
         );
         inner.depth = self.probe();
         inner.iso_colors = self.iso_colors;
+        inner.shadows = self.surface_shadows;
         SurfacesPixel {
             inner,
             iso_value: !volume,
@@ -696,6 +700,7 @@ mod tests {
                 context: &crate::base::context::Context::NONE,
                 iso_colors: None,
                 shadows: None,
+                surface_shadows: None,
             };
             for termination in [Termination::Scene, Termination::Off] {
                 let (ty, flow) = setup.with_integrator(&ray, termination, Probe(seg));

@@ -57,21 +57,42 @@ impl Default for Shading {
     }
 }
 
+/// The most lights a [`Shading`] may have.
+pub const MAX_LIGHTS: usize = 16;
+
+/// Each light's terms at one point, before the coefficients: what [`Shading::factors`]
+/// sums, kept per light so that a light's share can be scaled by its shadow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightTerms {
+    /// `I·max(n·L, 0)` per light, in the order of [`Shading::lights`] (0 past `count`, and
+    /// for every light where the gradient is zero).
+    pub diffuse: [f64; MAX_LIGHTS],
+    /// `I·max(n·H, 0)^shininess` per light (0 where `n·H ≤ 0`).
+    pub specular: [f64; MAX_LIGHTS],
+    /// How many lights (at most [`MAX_LIGHTS`]; lights past it are ignored).
+    pub count: usize,
+}
+
 impl Shading {
-    /// `(colour factor, added specular)` for gradient `g` seen along ray direction `d`.
-    pub fn factors(&self, g: DVec3, d: DVec3) -> (f64, f64) {
+    /// Each light's diffuse and specular term for gradient `g` seen along ray direction
+    /// `d` (see the module documentation); a zero or non-finite gradient has none.
+    pub fn terms(&self, g: DVec3, d: DVec3) -> LightTerms {
+        let count = self.lights.len().min(MAX_LIGHTS);
+        let mut out = LightTerms {
+            diffuse: [0.0; MAX_LIGHTS],
+            specular: [0.0; MAX_LIGHTS],
+            count,
+        };
         let len = g.length();
         if len.is_nan() || len <= 0.0 || !len.is_finite() {
-            return (self.ambient, 0.0);
+            return out;
         }
         let v = -d;
         let mut n = g / len;
         if n.dot(v) < 0.0 {
             n = -n;
         }
-        let mut diff = 0.0;
-        let mut spec = 0.0;
-        for l in &self.lights {
+        for (k, l) in self.lights.iter().take(count).enumerate() {
             let (lv, i) = match *l {
                 Light::Headlight { intensity } => (v, intensity),
                 Light::Directional {
@@ -79,12 +100,32 @@ impl Shading {
                     intensity,
                 } => (-direction, intensity),
             };
-            diff += i * n.dot(lv).max(0.0);
+            out.diffuse[k] = i * n.dot(lv).max(0.0);
             let h = (lv + v).normalize_or_zero();
             let nh = n.dot(h).max(0.0);
             if nh > 0.0 {
-                spec += i * nh.powf(self.shininess);
+                out.specular[k] = i * nh.powf(self.shininess);
             }
+        }
+        out
+    }
+
+    /// `(colour factor, added specular)` for gradient `g` seen along ray direction `d`:
+    /// `(k_a + k_d Σ diffuse, k_s Σ specular)` of [`Shading::terms`].
+    pub fn factors(&self, g: DVec3, d: DVec3) -> (f64, f64) {
+        self.lit_factors(&self.terms(g, d), |_| 1.0)
+    }
+
+    /// `(colour factor, added specular)` from `terms` with light `k`'s diffuse and specular
+    /// shares scaled by `shadow(k)` (its transmittance, in [0, 1]; the ambient term is
+    /// never scaled).
+    #[inline]
+    pub fn lit_factors(&self, terms: &LightTerms, shadow: impl Fn(usize) -> f64) -> (f64, f64) {
+        let (mut diff, mut spec) = (0.0, 0.0);
+        for k in 0..terms.count {
+            let s = shadow(k);
+            diff += terms.diffuse[k] * s;
+            spec += terms.specular[k] * s;
         }
         (self.ambient + self.diffuse * diff, self.specular * spec)
     }

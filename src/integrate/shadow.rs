@@ -38,12 +38,19 @@ pub enum ShadowMethod {
 pub const EXACT_SUBDIVISIONS: usize = 2;
 
 /// A scene's self-shadowing (the `shadows` key).
+///
+/// Without shading, the one light is `direction` and everything drawn (the volume's
+/// emission, an isosurface's colour) is scaled by `ambient + (1 − ambient)·T`. With
+/// shading, every directional light of the shading casts its own shadow (its diffuse and
+/// specular terms are scaled by its `T`; the headlight casts none): `direction` is then
+/// `None` and `ambient` unused (the shading's ambient term is never shadowed).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shadows {
     /// Unit direction the light travels (world coordinates; the convention of a
-    /// directional light of `shading.lights`).
-    pub direction: DVec3,
-    /// Fraction of the emission kept in full shadow, in [0, 1] (default 0.2).
+    /// directional light of `shading.lights`); `None` with shading.
+    pub direction: Option<DVec3>,
+    /// Fraction of the emission kept in full shadow, in [0, 1] (default 0.2; unshaded
+    /// scenes only).
     pub ambient: f64,
     /// How `T` is evaluated.
     pub method: ShadowMethod,
@@ -55,6 +62,111 @@ pub trait ShadowField: Sync {
     fn subdivisions(&self) -> usize;
     /// `T` at world point `p`, which lies in tet `cell` (or on its boundary).
     fn transmittance(&self, cell: u32, p: DVec3) -> f64;
+}
+
+/// One light's sources of `T` for the surfaces compositor: for the volume's emission
+/// (the volume's extinction alone, linear per sub-interval as for [`ShadowedDvr`]) and at
+/// an isosurface hit (the volume's extinction, when the volume is drawn, times
+/// `1 − opacity` of every isosurface on the way: [`SurfaceOcclusion`]).
+#[derive(Clone, Copy)]
+pub struct LightShadow<'a> {
+    /// `T` for the volume (`None`: the volume is not drawn).
+    pub volume: Option<&'a dyn ShadowField>,
+    /// `T` at isosurface hits (`None`: the scene has no isosurfaces).
+    pub surface: Option<&'a dyn ShadowField>,
+}
+
+/// What the surfaces compositor ([`super::composite::Composite`]: shaded DVR, DVR with
+/// isosurfaces, the iso mode) needs for shadows.
+#[derive(Clone, Copy)]
+pub struct SurfaceShadowSetup<'a> {
+    /// Shaded: one entry per light of the shading, in its order (`None`: the headlight,
+    /// which casts no shadow). Unshaded: one entry, the `shadows.direction` light.
+    pub lights: &'a [Option<LightShadow<'a>>],
+    /// `Some(a)`: unshaded, everything drawn is scaled by `a + (1 − a)·T` of `lights[0]`;
+    /// `None`: shaded, each light's diffuse and specular terms by its own `T`.
+    pub ambient: Option<f64>,
+}
+
+impl std::fmt::Debug for SurfaceShadowSetup<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SurfaceShadowSetup")
+            .field("lights", &self.lights.len())
+            .field("ambient", &self.ambient)
+            .finish()
+    }
+}
+
+/// The sink of a secondary walk to an isosurface hit: the transmittance toward the light
+/// through the volume (when it is drawn: the optical depth of `tf` exactly per piece, as
+/// [`OpticalDepth`]) and through every isosurface crossed on the way (`1 − opacity`
+/// each), over the kept range `[t_lo, t_hi]`. Crossings within `end_gap` of `t_hi` are
+/// the hit's own surface and do not count; a crossing at a segment end shared by two
+/// segments counts once. It stops once `T` is below `e^{−60}`.
+#[derive(Debug, Clone)]
+pub struct SurfaceOcclusion<'a> {
+    depth: Option<OpticalDepth<'a>>,
+    isos: &'a [super::iso::IsoSurface],
+    last: [f64; super::iso::MAX_ISOSURFACES],
+    t_lo: f64,
+    t_hi: f64,
+    end_gap: f64,
+    /// Product of `1 − opacity` of the surfaces crossed so far.
+    pub surfaces: f64,
+}
+
+impl<'a> SurfaceOcclusion<'a> {
+    /// A sink over `[t_lo, t_hi]`; `tf`: the volume's transfer function when the volume is
+    /// drawn (`None`: only the surfaces shadow).
+    pub fn new(
+        tf: Option<&'a TransferFunction>,
+        isos: &'a [super::iso::IsoSurface],
+        t_lo: f64,
+        t_hi: f64,
+        end_gap: f64,
+    ) -> Self {
+        SurfaceOcclusion {
+            depth: tf.map(|tf| OpticalDepth::new(tf, t_lo, t_hi)),
+            isos: &isos[..isos.len().min(super::iso::MAX_ISOSURFACES)],
+            last: [f64::NAN; super::iso::MAX_ISOSURFACES],
+            t_lo,
+            t_hi,
+            end_gap,
+            surfaces: 1.0,
+        }
+    }
+    /// The transmittance found, in [0, 1].
+    pub fn transmittance(&self) -> f64 {
+        let v = self.depth.as_ref().map_or(1.0, |d| d.transmittance());
+        (v * self.surfaces).clamp(0.0, 1.0)
+    }
+}
+
+impl SegmentSink for SurfaceOcclusion<'_> {
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        if seg.t0 >= self.t_hi {
+            return Flow::Stop;
+        }
+        for (i, iso) in self.isos.iter().enumerate() {
+            if let Some(t) = super::iso::crossing(seg, iso.value) {
+                let inside = t >= self.t_lo && t < self.t_hi - self.end_gap;
+                if inside && t != self.last[i] {
+                    self.surfaces *= 1.0 - iso.opacity.clamp(0.0, 1.0);
+                }
+                self.last[i] = t;
+            }
+        }
+        if let Some(d) = self.depth.as_mut() {
+            // Its own stop (past the range, or opaque) is decided below with the surfaces.
+            let _ = d.segment(seg);
+        }
+        let dark = self.surfaces <= 0.0 || self.transmittance() < (-OpticalDepth::OPAQUE).exp();
+        if dark || seg.t1 >= self.t_hi {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
 }
 
 /// What a shadowed integrator needs: the source of `T` and the ambient fraction.

@@ -364,40 +364,43 @@ pub(crate) fn prepare_frame<R>(
         ),
         Sampling::Full => None,
     };
-    // Self-shadowing: the light's transmittance at the vertices (cached in the mesh) or by
-    // secondary walks per sample point.
-    let vertex_t;
-    let vertex_field;
-    let exact_field;
-    let shadow = match &scene.shadows {
+    // Self-shadowing: each light's transmittance at the vertices (cached in the mesh) or by
+    // secondary walks per sample point, and at isosurface hits.
+    let frame_shadows = match &scene.shadows {
         None => None,
         Some(sh) => {
-            let field: &dyn crate::integrate::shadow::ShadowField = match sh.method {
-                crate::integrate::shadow::ShadowMethod::Vertex => {
-                    vertex_t = shadows::vertex_transmittance(
-                        tracer,
-                        &scene.transfer_function,
-                        sh,
-                        &scene.clipping,
-                    )?;
-                    vertex_field = shadows::VertexShadowField::new(tracer.mesh(), &vertex_t.values);
-                    &vertex_field
-                }
-                crate::integrate::shadow::ShadowMethod::Exact => {
-                    exact_field = shadows::ExactShadowField::new(
-                        tracer,
-                        &scene.transfer_function,
-                        &scene.clipping,
-                        sh.direction,
-                    );
-                    &exact_field
-                }
+            let (lights, volume, isosurfaces): (_, _, &[_]) = match &compositing {
+                Compositing::Surfaces {
+                    volume,
+                    isosurfaces,
+                    ..
+                } => (
+                    scene.shading.as_ref().map(|s| s.lights.as_slice()),
+                    *volume,
+                    isosurfaces,
+                ),
+                _ => (None, true, &[]),
             };
-            Some(crate::integrate::shadow::ShadowSetup {
-                field,
-                ambient: sh.ambient,
-            })
+            Some(shadows::FrameShadows::new(
+                tracer,
+                shadows::ShadowScene {
+                    shadows: sh,
+                    tf: &scene.transfer_function,
+                    clip: &scene.clipping,
+                    lights,
+                    volume,
+                    isosurfaces,
+                },
+            )?)
         }
+    };
+    let shadow_lights = frame_shadows.as_ref().map(|f| f.lights());
+    let shadow = match (&frame_shadows, &shadow_lights) {
+        (Some(f), Some(l)) => Some(ShadowSources {
+            lights: l,
+            ambient: f.ambient(),
+        }),
+        _ => None,
     };
     let no_figure = FigureData::default();
     frame_source(
@@ -505,13 +508,20 @@ fn drive<Src: RaySource>(
     Ok(out)
 }
 
+/// A frame's shadow sources, per light ([`shadows::FrameShadows`]).
+#[derive(Clone, Copy)]
+struct ShadowSources<'a> {
+    lights: &'a [Option<crate::integrate::shadow::LightShadow<'a>>],
+    ambient: Option<f64>,
+}
+
 /// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`; `figure`
 /// gives the outline's box (an occluder).
 #[allow(clippy::too_many_arguments)]
 fn frame_source<Src: RaySource, R>(
     src: &Src,
     figure: &FigureData,
-    shadows: Option<crate::integrate::shadow::ShadowSetup<'_>>,
+    shadows: Option<ShadowSources<'_>>,
     grads: Option<&dyn GradientField>,
     iso_colors: Option<&dyn crate::integrate::iso::IsoColors>,
     regions: Option<&[u32]>,
@@ -588,7 +598,18 @@ fn frame_source<Src: RaySource, R>(
         preintegration: table.as_deref(),
         context: &scene.context,
         iso_colors,
-        shadows,
+        shadows: shadows.and_then(|s| {
+            // Unshaded DVR without isosurfaces: the shadowed exact integrator.
+            let l = s.lights.first().copied().flatten()?;
+            Some(crate::integrate::shadow::ShadowSetup {
+                field: l.volume?,
+                ambient: s.ambient?,
+            })
+        }),
+        surface_shadows: shadows.map(|s| crate::integrate::shadow::SurfaceShadowSetup {
+            lights: s.lights,
+            ambient: s.ambient,
+        }),
     };
     // Opaque surfaces and the depth input (see `occlusion`): every ray ends at the first.
     if let Some(d) = opts.depth_in {

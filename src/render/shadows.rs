@@ -31,7 +31,8 @@ use crate::base::clip::Clipping;
 use crate::base::error::Result;
 use crate::base::ray::Ray;
 use crate::base::transfer::TransferFunction;
-use crate::integrate::shadow::{OpticalDepth, ShadowField, ShadowMethod, Shadows};
+use crate::integrate::iso::IsoSurface;
+use crate::integrate::shadow::{OpticalDepth, ShadowField, ShadowMethod, SurfaceOcclusion};
 use crate::mesh::Mesh;
 use crate::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
 
@@ -68,16 +69,45 @@ pub fn transmittance_to_light(
     scratch: &mut TraceScratch,
     stats: &mut TraceStats,
 ) -> f64 {
-    let direction = direction.normalize();
-    let p = match cell {
-        Some(c) if (c as usize) < tracer.mesh().num_tets() => {
-            let q = tracer.mesh().tet_points(c);
-            let centroid = 0.25 * (q[0] + q[1] + q[2] + q[3]);
-            p + NUDGE * (centroid - p)
-        }
-        _ => p,
+    let Some(path) = path_to_light(tracer.mesh(), clip, direction, p, cell) else {
+        return 1.0;
     };
-    let r = reach(tracer.mesh(), p);
+    let mut sink = OpticalDepth::new(tf, path.t_lo, path.t_hi);
+    tracer.trace(&path.ray, &mut sink, scratch, stats);
+    sink.transmittance()
+}
+
+/// A secondary ray from the light's side to a point (see the module documentation).
+struct LightPath {
+    /// Starts outside the mesh, ends (`t_max`) at the point.
+    ray: Ray,
+    /// The kept range of the clipping on it.
+    t_lo: f64,
+    t_hi: f64,
+    /// The size of the point's tet (its largest distance from the centroid; 0 without one).
+    cell_size: f64,
+}
+
+/// The path from the light to `p` (moved toward `cell`'s centroid by [`NUDGE`]); `None`
+/// when the clipping removes all of it.
+fn path_to_light(
+    mesh: &Mesh,
+    clip: &Clipping,
+    direction: DVec3,
+    p: DVec3,
+    cell: Option<u32>,
+) -> Option<LightPath> {
+    let direction = direction.normalize();
+    let (p, cell_size) = match cell {
+        Some(c) if (c as usize) < mesh.num_tets() => {
+            let q = mesh.tet_points(c);
+            let centroid = 0.25 * (q[0] + q[1] + q[2] + q[3]);
+            let size = q.iter().map(|v| (*v - centroid).length()).fold(0.0, f64::max);
+            (p + NUDGE * (centroid - p), size)
+        }
+        _ => (p, 0.0),
+    };
+    let r = reach(mesh, p);
     let ray = Ray {
         origin: p - r * direction,
         dir: direction,
@@ -86,13 +116,45 @@ pub fn transmittance_to_light(
     let (t_lo, t_hi) = if clip.is_empty() {
         (0.0, r)
     } else {
-        match clip.kept(&ray) {
-            Some(k) => (k.t0, k.t1),
-            None => return 1.0,
-        }
+        let k = clip.kept(&ray)?;
+        (k.t0, k.t1)
     };
-    let mut sink = OpticalDepth::new(tf, t_lo, t_hi);
-    tracer.trace(&ray, &mut sink, scratch, stats);
+    Some(LightPath {
+        ray,
+        t_lo,
+        t_hi,
+        cell_size,
+    })
+}
+
+/// How far before its end a secondary ray to an isosurface hit ignores crossings, relative
+/// to the size of the hit's tet: the hit's own surface (the end point is moved by
+/// [`NUDGE`] of that size, far less than this).
+pub const SURFACE_END_GAP: f64 = 1e-6;
+
+/// `T` at an isosurface hit `p` in `cell` for light travelling along `direction`: the
+/// volume's optical depth of `tf` (when `tf` is given: the volume is drawn) and
+/// `1 − opacity` of every isosurface of `isos` crossed on the path toward the light, within
+/// `clip`'s kept region ([`SurfaceOcclusion`]). Crossings within [`SURFACE_END_GAP`] of the
+/// tet's size before `p` are `p`'s own surface.
+#[allow(clippy::too_many_arguments)]
+pub fn surface_transmittance_to_light(
+    tracer: &Tracer,
+    tf: Option<&TransferFunction>,
+    isos: &[IsoSurface],
+    clip: &Clipping,
+    direction: DVec3,
+    p: DVec3,
+    cell: u32,
+    scratch: &mut TraceScratch,
+    stats: &mut TraceStats,
+) -> f64 {
+    let Some(path) = path_to_light(tracer.mesh(), clip, direction, p, Some(cell)) else {
+        return 1.0;
+    };
+    let gap = SURFACE_END_GAP * path.cell_size;
+    let mut sink = SurfaceOcclusion::new(tf, isos, path.t_lo, path.t_hi, gap);
+    tracer.trace(&path.ray, &mut sink, scratch, stats);
     sink.transmittance()
 }
 
@@ -107,11 +169,16 @@ struct VertexKey {
     values_hash: u64,
 }
 
-/// The mesh's last set of vertex transmittances (kept in [`Mesh::derived`]) and how many
-/// sets were built for it.
+/// How many sets of vertex transmittances a mesh keeps: one per directional light a
+/// shading may have, so that a scene lit by several lights rebuilds none between frames.
+pub const CACHED_SETS: usize = crate::integrate::shading::MAX_LIGHTS;
+
+/// The mesh's last sets of vertex transmittances (kept in [`Mesh::derived`], at most
+/// [`CACHED_SETS`], the least recently used dropped first) and how many sets were built
+/// for it.
 #[derive(Debug, Default)]
 struct VertexCache {
-    last: Mutex<Option<(VertexKey, Arc<VertexTransmittance>)>>,
+    last: Mutex<Vec<(VertexKey, Arc<VertexTransmittance>)>>,
     builds: AtomicU64,
 }
 
@@ -146,14 +213,15 @@ fn hash_values(v: &[f64]) -> u64 {
     h
 }
 
-/// `T` at every vertex of `tracer`'s mesh for `shadows.direction`, `tf` and `clip`: the
-/// mesh's cached set when it was built for the same direction, transfer function, scalar
-/// values and clipping, else built now (one secondary walk per vertex, in parallel; an
-/// array of one `f64` per vertex, charged to the memory budget first) and cached.
+/// `T` at every vertex of `tracer`'s mesh for light travelling along `direction` (unit),
+/// `tf` and `clip`: a set the mesh keeps when it was built for the same direction,
+/// transfer function, scalar values and clipping, else built now (one secondary walk per
+/// vertex, in parallel; an array of one `f64` per vertex, charged to the memory budget
+/// first) and kept (see [`CACHED_SETS`]).
 pub fn vertex_transmittance(
     tracer: &Tracer,
     tf: &TransferFunction,
-    shadows: &Shadows,
+    direction: DVec3,
     clip: &Clipping,
 ) -> Result<Arc<VertexTransmittance>> {
     let mesh = tracer.mesh();
@@ -161,7 +229,7 @@ pub fn vertex_transmittance(
         Scalars::Point(v) => (false, v),
         Scalars::Cell(v) => (true, v),
     };
-    let d = shadows.direction;
+    let d = direction;
     let key = VertexKey {
         direction: [d.x.to_bits(), d.y.to_bits(), d.z.to_bits()],
         tf: tf.clone(),
@@ -175,17 +243,18 @@ pub fn vertex_transmittance(
         Ok(l) => l,
         Err(p) => p.into_inner(),
     };
-    if let Some((k, v)) = last.as_ref() {
-        if *k == key {
-            return Ok(v.clone());
-        }
+    if let Some(i) = last.iter().position(|(k, _)| *k == key) {
+        let hit = last.remove(i);
+        let v = hit.1.clone();
+        last.push(hit);
+        return Ok(v);
     }
     let n = mesh.points().len();
-    // One f64 (T) and one u32 (a tet holding the vertex) per point.
+    // One f64 (T) and one u32 (a tet holding the vertex) per point, beside the sets kept.
     crate::base::budget::check_items(
         || format!("the shadows' vertex transmittances of {n} points"),
         n as u128,
-        12,
+        12 + 8 * last.len().min(CACHED_SETS - 1) as u128,
     )?;
     let start = std::time::Instant::now();
     let mut out = vec![1.0; n];
@@ -235,7 +304,10 @@ pub fn vertex_transmittance(
         seconds: start.elapsed().as_secs_f64(),
     });
     cache.builds.fetch_add(1, Ordering::Relaxed);
-    *last = Some((key, built.clone()));
+    if last.len() >= CACHED_SETS {
+        last.remove(0);
+    }
+    last.push((key, built.clone()));
     Ok(built)
 }
 
@@ -332,5 +404,191 @@ pub fn method_name(m: ShadowMethod) -> &'static str {
     match m {
         ShadowMethod::Vertex => "vertex",
         ShadowMethod::Exact => "exact",
+    }
+}
+
+/// `T` at isosurface hits by a secondary walk from each ([`surface_transmittance_to_light`]).
+pub struct SurfaceShadowField<'a> {
+    tracer: &'a Tracer<'a>,
+    /// The volume's transfer function when the volume is drawn.
+    tf: Option<&'a TransferFunction>,
+    isos: &'a [IsoSurface],
+    clip: &'a Clipping,
+    direction: DVec3,
+    lost: AtomicU64,
+}
+
+impl<'a> SurfaceShadowField<'a> {
+    /// Secondary walks through `tracer` for light along `direction`: the volume of `tf`
+    /// (when drawn) and `isos` shadow, within `clip`'s kept region.
+    pub fn new(
+        tracer: &'a Tracer<'a>,
+        tf: Option<&'a TransferFunction>,
+        isos: &'a [IsoSurface],
+        clip: &'a Clipping,
+        direction: DVec3,
+    ) -> Self {
+        SurfaceShadowField {
+            tracer,
+            tf,
+            isos,
+            clip,
+            direction,
+            lost: AtomicU64::new(0),
+        }
+    }
+    /// Secondary rays lost so far (0 on a valid mesh).
+    pub fn lost_rays(&self) -> u64 {
+        self.lost.load(Ordering::Relaxed)
+    }
+}
+
+impl ShadowField for SurfaceShadowField<'_> {
+    fn subdivisions(&self) -> usize {
+        1
+    }
+    fn transmittance(&self, cell: u32, p: DVec3) -> f64 {
+        let mut scratch = TraceScratch::default();
+        let mut stats = TraceStats::default();
+        let t = surface_transmittance_to_light(
+            self.tracer,
+            self.tf,
+            self.isos,
+            self.clip,
+            self.direction,
+            p,
+            cell,
+            &mut scratch,
+            &mut stats,
+        );
+        if stats.lost_rays > 0 {
+            self.lost.fetch_add(stats.lost_rays, Ordering::Relaxed);
+        }
+        t
+    }
+}
+
+/// One light's source of `T` for the volume: a kept vertex set or secondary walks.
+pub(crate) enum VolumeLight<'a> {
+    Vertex {
+        mesh: &'a Mesh,
+        set: Arc<VertexTransmittance>,
+    },
+    Exact(ExactShadowField<'a>),
+}
+
+impl ShadowField for VolumeLight<'_> {
+    fn subdivisions(&self) -> usize {
+        match self {
+            VolumeLight::Vertex { mesh, set } => {
+                VertexShadowField::new(mesh, &set.values).subdivisions()
+            }
+            VolumeLight::Exact(f) => f.subdivisions(),
+        }
+    }
+    fn transmittance(&self, cell: u32, p: DVec3) -> f64 {
+        match self {
+            VolumeLight::Vertex { mesh, set } => {
+                VertexShadowField::new(mesh, &set.values).transmittance(cell, p)
+            }
+            VolumeLight::Exact(f) => f.transmittance(cell, p),
+        }
+    }
+}
+
+/// The shadow sources of one frame of a tet mesh: per light (the shading's lights in their
+/// order, `None` for the headlight; or the one `shadows.direction` light of an unshaded
+/// scene), the volume's and the isosurfaces'.
+pub(crate) struct FrameShadows<'a> {
+    volume: Vec<Option<VolumeLight<'a>>>,
+    surface: Vec<Option<SurfaceShadowField<'a>>>,
+    /// The unshaded scene's ambient fraction (`None`: shaded).
+    ambient: Option<f64>,
+}
+
+/// What a frame's shadows are cast for.
+pub(crate) struct ShadowScene<'a> {
+    pub shadows: &'a crate::integrate::shadow::Shadows,
+    pub tf: &'a TransferFunction,
+    pub clip: &'a Clipping,
+    /// The shading's lights (`None`: unshaded).
+    pub lights: Option<&'a [crate::integrate::shading::Light]>,
+    /// The volume is drawn (DVR).
+    pub volume: bool,
+    pub isosurfaces: &'a [IsoSurface],
+}
+
+impl<'a> FrameShadows<'a> {
+    /// Build (or take from the mesh's cache) every light's sources.
+    pub(crate) fn new(tracer: &'a Tracer<'a>, sc: ShadowScene<'a>) -> Result<Self> {
+        use crate::integrate::shading::Light;
+        let directions: Vec<Option<DVec3>> = match sc.lights {
+            Some(ls) => ls
+                .iter()
+                .map(|l| match *l {
+                    Light::Headlight { .. } => None,
+                    Light::Directional { direction, .. } => Some(direction),
+                })
+                .collect(),
+            None => vec![sc.shadows.direction],
+        };
+        let mut volume = Vec::with_capacity(directions.len());
+        let mut surface = Vec::with_capacity(directions.len());
+        for d in &directions {
+            let Some(d) = *d else {
+                volume.push(None);
+                surface.push(None);
+                continue;
+            };
+            volume.push(if sc.volume {
+                Some(match sc.shadows.method {
+                    ShadowMethod::Vertex => VolumeLight::Vertex {
+                        mesh: tracer.mesh(),
+                        set: vertex_transmittance(tracer, sc.tf, d, sc.clip)?,
+                    },
+                    ShadowMethod::Exact => {
+                        VolumeLight::Exact(ExactShadowField::new(tracer, sc.tf, sc.clip, d))
+                    }
+                })
+            } else {
+                None
+            });
+            surface.push((!sc.isosurfaces.is_empty()).then(|| {
+                SurfaceShadowField::new(
+                    tracer,
+                    sc.volume.then_some(sc.tf),
+                    sc.isosurfaces,
+                    sc.clip,
+                    d,
+                )
+            }));
+        }
+        Ok(FrameShadows {
+            volume,
+            surface,
+            ambient: sc.lights.is_none().then_some(sc.shadows.ambient),
+        })
+    }
+
+    /// The sources as the integrators take them.
+    pub(crate) fn lights(&self) -> Vec<Option<crate::integrate::shadow::LightShadow<'_>>> {
+        self.volume
+            .iter()
+            .zip(&self.surface)
+            .map(|(v, s)| {
+                if v.is_none() && s.is_none() {
+                    return None;
+                }
+                Some(crate::integrate::shadow::LightShadow {
+                    volume: v.as_ref().map(|f| f as &dyn ShadowField),
+                    surface: s.as_ref().map(|f| f as &dyn ShadowField),
+                })
+            })
+            .collect()
+    }
+
+    /// The unshaded scene's ambient fraction (`None`: shaded).
+    pub(crate) fn ambient(&self) -> Option<f64> {
+        self.ambient
     }
 }

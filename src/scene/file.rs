@@ -114,7 +114,8 @@ struct StContoursFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ShadowsFile {
-    direction: [f64; 3],
+    #[serde(default)]
+    direction: Option<[f64; 3]>,
     #[serde(default)]
     ambient: Option<f64>,
     #[serde(default)]
@@ -1347,11 +1348,17 @@ impl SceneFile {
         if let Some(PixelFilterName::Tent) = self.pixel_filter {
             b = b.pixel_filter(crate::base::camera::PixelFilter::Tent);
         }
+        if self.shading.is_some() && self.shadows.as_ref().is_some_and(|s| s.ambient.is_some()) {
+            return Err(Error::scene(
+                "shadows.ambient",
+                "with \"shading\" the part no shadow reaches is shading.ambient: omit it",
+            ));
+        }
         b = b.shadows(
             self.shadows
                 .as_ref()
                 .map(|s| crate::integrate::shadow::Shadows {
-                    direction: DVec3::from_array(s.direction),
+                    direction: s.direction.map(DVec3::from_array),
                     ambient: s.ambient.unwrap_or(DEFAULT_SHADOW_AMBIENT),
                     method: match s.method {
                         None | Some(ShadowMethodName::Vertex) => {

@@ -36,7 +36,7 @@ use crate::base::text::num;
 use crate::base::transfer::TransferFunction;
 use crate::integrate::compositing::Compositing;
 use crate::integrate::iso::{IsoSurface, MAX_ISOSURFACES};
-use crate::integrate::shading::Shading;
+use crate::integrate::shading::{Light, Shading};
 use crate::mesh::Component;
 use crate::surface::{Lighting, Surface};
 
@@ -44,7 +44,7 @@ use crate::base::camera::MAX_IMAGE_SIDE;
 use crate::grid::Interpolation;
 
 /// Most lights in `shading.lights` (each is evaluated at every shaded sample).
-pub const MAX_LIGHTS: usize = 16;
+pub const MAX_LIGHTS: usize = crate::integrate::shading::MAX_LIGHTS;
 
 /// The compositing mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -458,9 +458,11 @@ impl SceneBuilder {
     /// non-finite one is an error of [`SceneBuilder::build`]).
     pub fn shadows(mut self, s: Option<crate::integrate::shadow::Shadows>) -> Self {
         self.scene.shadows = s.map(|mut s| {
-            let len = s.direction.length();
-            if len > 0.0 && len.is_finite() {
-                s.direction /= len;
+            if let Some(d) = s.direction.as_mut() {
+                let len = d.length();
+                if len > 0.0 && len.is_finite() {
+                    *d /= len;
+                }
             }
             s
         });
@@ -858,9 +860,10 @@ fn check_surfaces(s: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// The ranges of `shadows`: a finite, non-zero direction and an ambient fraction in [0, 1].
+/// The ranges of `shadows`: a finite, non-zero direction (when given) and an ambient
+/// fraction in [0, 1].
 pub fn check_shadows(sh: &crate::integrate::shadow::Shadows) -> Result<()> {
-    let d = sh.direction;
+    let d = sh.direction.unwrap_or(glam::DVec3::Z);
     let len = d.length();
     if !(d.is_finite() && len > 0.0 && len.is_finite()) {
         return Err(Error::scene(
@@ -880,6 +883,48 @@ pub fn check_shadows(sh: &crate::integrate::shadow::Shadows) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Where shadows are cast: DVR (exact, front to back) and the iso mode; the light is
+/// `shadows.direction` without shading and the shading's directional lights with it.
+fn check_shadow_combination(s: &Scene, sh: &crate::integrate::shadow::Shadows) -> Result<()> {
+    let why = if !matches!(s.mode, Mode::Dvr | Mode::Iso) {
+        Some("the \"dvr\" and \"iso\" modes")
+    } else if s.mode == Mode::Dvr && s.integrator != Integrator::Exact {
+        Some("DVR with the exact integrator")
+    } else if s.order != Order::FrontToBack {
+        Some("front-to-back compositing")
+    } else {
+        None
+    };
+    if let Some(why) = why {
+        return Err(Error::scene(
+            "shadows",
+            format!("shadows are cast in {why} only"),
+        ));
+    }
+    match (&s.shading, sh.direction) {
+        (None, None) => Err(Error::scene(
+            "shadows.direction",
+            "is needed without \"shading\" (the direction the light travels)",
+        )),
+        (Some(_), Some(_)) => Err(Error::scene(
+            "shadows.direction",
+            "with \"shading\" the directional lights of shading.lights cast the shadows: omit it",
+        )),
+        (Some(shading), None)
+            if !shading
+                .lights
+                .iter()
+                .any(|l| matches!(l, Light::Directional { .. })) =>
+        {
+            Err(Error::scene(
+                "shadows",
+                "with \"shading\" shadows are cast by its directional lights, and shading.lights has none (the headlight casts no visible shadow)",
+            ))
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The rules that tie options to the mode.
@@ -902,26 +947,8 @@ fn check_combination(s: &Scene) -> Result<()> {
             "shading applies to the \"dvr\" and \"iso\" modes (and to surfaces)",
         ));
     }
-    if s.shadows.is_some() {
-        let why = if s.mode != Mode::Dvr {
-            Some("the \"dvr\" mode")
-        } else if s.shading.is_some() {
-            Some("DVR without \"shading\" (shaded lights do not cast shadows yet)")
-        } else if !s.isosurfaces.is_empty() {
-            Some("DVR without isosurfaces")
-        } else if s.integrator != Integrator::Exact {
-            Some("the exact integrator")
-        } else if s.order != Order::FrontToBack {
-            Some("front-to-back compositing")
-        } else {
-            None
-        };
-        if let Some(why) = why {
-            return Err(Error::scene(
-                "shadows",
-                format!("shadows are cast in {why} only"),
-            ));
-        }
+    if let Some(sh) = &s.shadows {
+        check_shadow_combination(s, sh)?;
     }
     if s.order == Order::BackToFront
         && (s.mode != Mode::Dvr || s.shading.is_some() || !s.isosurfaces.is_empty())

@@ -84,6 +84,7 @@ fn check(mesh: &Mesh, json: &str, want: impl Fn(DVec3) -> Option<[f64; 3]>) -> u
         context: &sc.context,
         iso_colors: Some(&colors),
         shadows: None,
+        surface_shadows: None,
     };
     let mut checked = 0;
     for row in 0..sc.height() {

@@ -16,6 +16,7 @@ mod frame_cache;
 mod invariants;
 mod iso_color;
 mod lanes;
+mod lit_shadows;
 mod modes;
 mod opacity_presets;
 mod preintegrated;

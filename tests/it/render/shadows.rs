@@ -70,7 +70,7 @@ fn scene(camera: Camera, tf: TransferFunction, shadows: Option<Shadows>) -> Scen
 
 fn shadows(direction: DVec3, ambient: f64, method: ShadowMethod) -> Option<Shadows> {
     Some(Shadows {
-        direction,
+        direction: Some(direction),
         ambient,
         method,
     })
@@ -218,12 +218,7 @@ fn secondary_rays_through_vertices_edges_and_faces() {
         DVec3::new(1.0, 1.0, 0.0).normalize(),
     ];
     for d in dirs {
-        let sh = Shadows {
-            direction: d,
-            ambient: 0.2,
-            method: ShadowMethod::Vertex,
-        };
-        let vt = vertex_transmittance(&tracer, &tf, &sh, &Default::default()).unwrap();
+        let vt = vertex_transmittance(&tracer, &tf, d, &Default::default()).unwrap();
         assert_eq!(vt.stats.lost_rays, 0, "{d}");
         assert_eq!(vt.stats.rays, pts.len() as u64);
         let mut worst: f64 = 0.0;
@@ -280,11 +275,10 @@ fn torus_vertex_and_exact_agree_without_lost_rays() {
     }
     let field = tetcast::render::scene_scalars(&mesh, &sc).unwrap();
     let tracer = Tracer::new(&mesh, field.scalars()).unwrap();
-    let sh = shadows(DVec3::X, 0.1, ShadowMethod::Vertex).unwrap();
     let fitted = sc
         .fitted(mesh.field(&sc.field).unwrap().range(sc.component))
         .unwrap();
-    let vt = vertex_transmittance(&tracer, &fitted.transfer_function, &sh, &sc.clipping).unwrap();
+    let vt = vertex_transmittance(&tracer, &fitted.transfer_function, DVec3::X, &sc.clipping).unwrap();
     assert_eq!(vt.stats.lost_rays, 0);
     assert!(vt.stats.reentries > 0, "secondary rays re-enter the torus");
     assert!(vt.values.iter().all(|t| (0.0..=1.0).contains(t)));
@@ -393,7 +387,7 @@ fn shadow_scene_errors_are_one_line() {
     ))
     .unwrap();
     let sh = ok.shadows.unwrap();
-    assert_eq!(sh.direction, DVec3::new(0.0, 0.0, -1.0), "normalised");
+    assert_eq!(sh.direction, Some(DVec3::new(0.0, 0.0, -1.0)), "normalised");
     assert_eq!((sh.ambient, sh.method), (0.2, ShadowMethod::Exact));
     // The builder checks the same.
     let cam = side_camera();

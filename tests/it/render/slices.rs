@@ -117,6 +117,7 @@ fn pixel64(mesh: &Mesh, field: &str, scene: &Scene, r: u32, c: u32) -> [f64; 4] 
         context: &scene.context,
         iso_colors: None,
         shadows: None,
+        surface_shadows: None,
     };
     let shading = Default::default();
     let occ = Occluders::new(&[], &shading, None);

@@ -343,6 +343,7 @@ fn the_grid_marcher_stops_at_surfaces_too() {
         context: &sc.context,
         iso_colors: None,
         shadows: None,
+        surface_shadows: None,
     };
     let mut hits = 0;
     for r in 0..scene.height() {
