@@ -290,12 +290,17 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     // With shading, the first directional light's set.
     let light = scene.shadows.as_ref().and_then(|sh| {
         sh.direction.or_else(|| {
-            scene.shading.as_ref()?.lights.iter().find_map(|l| match *l {
-                tetcast::integrate::shading::Light::Directional { direction, .. } => {
-                    Some(direction)
-                }
-                tetcast::integrate::shading::Light::Headlight { .. } => None,
-            })
+            scene
+                .shading
+                .as_ref()?
+                .lights
+                .iter()
+                .find_map(|l| match *l {
+                    tetcast::integrate::shading::Light::Directional { direction, .. } => {
+                        Some(direction)
+                    }
+                    tetcast::integrate::shading::Light::Headlight { .. } => None,
+                })
         })
     });
     let shadow_json = match (&scene.shadows, light, a.walk_only) {

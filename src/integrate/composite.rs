@@ -166,7 +166,11 @@ impl<'a> Composite<'a> {
                 t0: ta,
                 t1: tb,
                 s0: if k == 0 { sub.s0 } else { sub.scalar_at(ta) },
-                s1: if k + 1 == n { sub.s1 } else { sub.scalar_at(tb) },
+                s1: if k + 1 == n {
+                    sub.s1
+                } else {
+                    sub.scalar_at(tb)
+                },
                 cell: sub.cell,
             };
             let w = tb - ta;

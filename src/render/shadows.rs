@@ -102,7 +102,10 @@ fn path_to_light(
         Some(c) if (c as usize) < mesh.num_tets() => {
             let q = mesh.tet_points(c);
             let centroid = 0.25 * (q[0] + q[1] + q[2] + q[3]);
-            let size = q.iter().map(|v| (*v - centroid).length()).fold(0.0, f64::max);
+            let size = q
+                .iter()
+                .map(|v| (*v - centroid).length())
+                .fold(0.0, f64::max);
             (p + NUDGE * (centroid - p), size)
         }
         _ => (p, 0.0),

@@ -8,12 +8,12 @@ use crate::common;
 
 use common::*;
 use glam::DVec3;
+use tetcast::integrate::iso::IsoSurface;
+use tetcast::integrate::shading::{Light, Shading};
 use tetcast::render::shadows::{surface_transmittance_to_light, vertex_transmittance_builds};
 use tetcast::render::{render, RenderOptions, RenderOutput};
 use tetcast::scene::Scene;
 use tetcast::traverse::{Scalars, TraceScratch, TraceStats, Tracer};
-use tetcast::integrate::iso::IsoSurface;
-use tetcast::integrate::shading::{Light, Shading};
 use tetcast::Mesh;
 
 fn draw(mesh: &Mesh, sc: &Scene) -> RenderOutput {

@@ -278,7 +278,8 @@ fn torus_vertex_and_exact_agree_without_lost_rays() {
     let fitted = sc
         .fitted(mesh.field(&sc.field).unwrap().range(sc.component))
         .unwrap();
-    let vt = vertex_transmittance(&tracer, &fitted.transfer_function, DVec3::X, &sc.clipping).unwrap();
+    let vt =
+        vertex_transmittance(&tracer, &fitted.transfer_function, DVec3::X, &sc.clipping).unwrap();
     assert_eq!(vt.stats.lost_rays, 0);
     assert!(vt.stats.reentries > 0, "secondary rays re-enter the torus");
     assert!(vt.values.iter().all(|t| (0.0..=1.0).contains(t)));
