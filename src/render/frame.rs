@@ -20,6 +20,9 @@ pub struct Frame<'a, Src> {
     pub regions: Option<&'a [u32]>,
     /// Keep the value image (the scheme's quantity per pixel).
     pub values: bool,
+    /// Secondary rays (shadows) lost so far, added to the frame's `lost_rays` when it is
+    /// done; `None`: no secondary rays.
+    pub secondary_lost: Option<&'a (dyn Fn() -> u64 + Sync)>,
 }
 
 /// One pixel's results, as stored in the outputs: premultiplied RGBA, the mode's value,

@@ -395,10 +395,12 @@ pub(crate) fn prepare_frame<R>(
         }
     };
     let shadow_lights = frame_shadows.as_ref().map(|f| f.lights());
+    let lost = || frame_shadows.as_ref().map_or(0, |f| f.lost_rays());
     let shadow = match (&frame_shadows, &shadow_lights) {
         (Some(f), Some(l)) => Some(ShadowSources {
             lights: l,
             ambient: f.ambient(),
+            lost: &lost,
         }),
         _ => None,
     };
@@ -498,6 +500,9 @@ fn drive<Src: RaySource>(
         Sampling::Full => render_tiles(frame, opts),
         Sampling::Adaptive(a) => render_adaptive(frame, a, opts),
     }?;
+    if let Some(lost) = frame.secondary_lost {
+        out.stats.lost_rays += lost();
+    }
     if scene.figure.has_overlay() {
         let label = figure
             .label
@@ -513,6 +518,8 @@ fn drive<Src: RaySource>(
 struct ShadowSources<'a> {
     lights: &'a [Option<crate::integrate::shadow::LightShadow<'a>>],
     ambient: Option<f64>,
+    /// Secondary rays lost so far.
+    lost: &'a (dyn Fn() -> u64 + Sync),
 }
 
 /// The [`Frame`] of `scene` for `src` (see [`render_source`]), handed to `f`; `figure`
@@ -644,6 +651,7 @@ fn frame_source<Src: RaySource, R>(
         occluders: &occluders,
         regions,
         values: compositing.has_values(),
+        secondary_lost: shadows.map(|s| s.lost),
     };
     f(&frame, scene)
 }

@@ -594,4 +594,20 @@ impl<'a> FrameShadows<'a> {
     pub(crate) fn ambient(&self) -> Option<f64> {
         self.ambient
     }
+
+    /// Secondary rays lost so far: by the walks per sample point and per isosurface hit,
+    /// and by the builds of the vertex sets in use (0 on a valid mesh).
+    pub(crate) fn lost_rays(&self) -> u64 {
+        let volume: u64 = self
+            .volume
+            .iter()
+            .flatten()
+            .map(|f| match f {
+                VolumeLight::Vertex { set, .. } => set.stats.lost_rays,
+                VolumeLight::Exact(e) => e.lost_rays(),
+            })
+            .sum();
+        let surface: u64 = self.surface.iter().flatten().map(|f| f.lost_rays()).sum();
+        volume + surface
+    }
 }

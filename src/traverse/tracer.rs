@@ -55,6 +55,7 @@ pub struct TraceStats {
     /// along edges or inside face planes).
     pub degenerate_resolved: u64,
     /// Rays whose walk failed (no exit face found, or the step bound hit). 0 on valid meshes.
+    /// A rendered frame's counters include its secondary (shadow) rays lost.
     pub lost_rays: u64,
     /// Re-entries: passes after a ray's first (it left the mesh and the entry search found
     /// where it comes back: non-convex meshes, holes, components, cracks).
