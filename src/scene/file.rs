@@ -602,7 +602,7 @@ struct TfFile {
 
 /// `transfer_function.opacity`: points `[[s, a], …]`, opacities evenly spaced over the
 /// range `[a0, …, an]` (with a colour map), or a preset name (with a colour map).
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(untagged)]
 enum OpacityFile {
     Points(Vec<[f64; 2]>),
@@ -866,7 +866,6 @@ fn transfer_function(t: &TfFile, dir: Option<&Path>) -> Result<(TransferFunction
         return fitted_tf(t, dir, unit, model, nan);
     }
     for (given, key) in [
-        (t.range.is_some(), "range"),
         (t.opacity_ramp.is_some(), "opacity_ramp"),
         (t.use_file_range.is_some(), "use_file_range"),
         (t.scale.is_some(), "scale"),
@@ -878,7 +877,21 @@ fn transfer_function(t: &TfFile, dir: Option<&Path>) -> Result<(TransferFunction
             ));
         }
     }
-    let tf = match (&t.points, &t.color, &t.opacity) {
+    // `range` with explicit points rescales their positions onto it (ParaView's "Rescale
+    // to Custom Range" of a colour map with control points).
+    let mut points = t.points.clone();
+    let mut color = t.color.clone();
+    let mut opacity = t.opacity.clone();
+    if let Some(r) = t.range {
+        let mut xs: Vec<&mut f64> = Vec::new();
+        xs.extend(points.iter_mut().flatten().map(|p| &mut p[0]));
+        xs.extend(color.iter_mut().flatten().map(|p| &mut p[0]));
+        if let Some(OpacityFile::Points(o)) = opacity.as_mut() {
+            xs.extend(o.iter_mut().map(|p| &mut p[0]));
+        }
+        rescale_positions(r, xs)?;
+    }
+    let tf = match (&points, &color, &opacity) {
         (Some(p), None, None) => TransferFunction::from_points(p, unit, model, path)?,
         (None, Some(c), Some(OpacityFile::Points(o))) => {
             TransferFunction::from_split(c, o, unit, model, path)?
@@ -907,6 +920,49 @@ fn transfer_function(t: &TfFile, dir: Option<&Path>) -> Result<(TransferFunction
         Some((rgb, a)) => tf.with_nan_color(rgb, a, unit, model, "transfer_function.nan_color")?,
     };
     Ok((tf, None))
+}
+
+/// Move the positions `xs` linearly from their own span `[min, max]` onto `range`
+/// (`transfer_function.range` with explicit points): the lowest lands on `range[0]`, the
+/// highest on `range[1]` exactly. Errors: a range that is not finite or not increasing, or
+/// points that span no interval. Positions that are not finite are left for the transfer
+/// function's own check.
+fn rescale_positions(range: [f64; 2], xs: Vec<&mut f64>) -> Result<()> {
+    let [lo, hi] = range;
+    if !(lo.is_finite() && hi.is_finite() && lo < hi && lo.abs() <= 1e300 && hi.abs() <= 1e300) {
+        return Err(Error::scene(
+            "transfer_function.range",
+            format!(
+                "[{}, {}] must be finite with low < high (it rescales the points onto it)",
+                num(lo),
+                num(hi)
+            ),
+        ));
+    }
+    let finite = xs.iter().map(|x| **x).filter(|x| x.is_finite());
+    let (x0, x1) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    if !(x0 < x1) {
+        return Err(Error::scene(
+            "transfer_function.range",
+            "the points span no interval to rescale onto the range",
+        ));
+    }
+    let k = (hi - lo) / (x1 - x0);
+    for x in xs {
+        if !x.is_finite() {
+            continue;
+        }
+        *x = if *x == x0 {
+            lo
+        } else if *x == x1 {
+            hi
+        } else {
+            (lo + (*x - x0) * k).clamp(lo, hi)
+        };
+    }
+    Ok(())
 }
 
 /// A transfer function from a colour map: `preset` (a name) or `file` (ParaView's

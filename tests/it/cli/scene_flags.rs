@@ -313,3 +313,55 @@ fn bad_flags_are_one_line_errors() {
     let msg = expect_error(&out, &["partial.json", "at mode", "sideways"]);
     assert!(!msg.contains("--set"), "{msg}");
 }
+
+/// `--range` with explicit transfer-function points moves them linearly onto the range:
+/// the image equals, bit for bit, the scene with the points written at their rescaled
+/// positions (points at 0, 0.5, 1 onto [0.2, 1.2]: 0.2, 0.7, 1.2), for `points` and for
+/// `color` + `opacity` points; a range points cannot be moved onto is a one-line error.
+#[test]
+fn range_rescales_explicit_points() {
+    let s = Scratch::new("range_points");
+    let write = |name: &str, text: &str| {
+        let p = s.path(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let pairs = [
+        (
+            r#"{"field":"speed","transfer_function":{"points":[[0,0,0,1,0],[0.5,0,1,0,0.3],[1,1,0,0,0.8]]}}"#,
+            r#"{"field":"speed","transfer_function":{"points":[[0.2,0,0,1,0],[0.7,0,1,0,0.3],[1.2,1,0,0,0.8]]}}"#,
+        ),
+        (
+            r#"{"field":"speed","transfer_function":{"color":[[0,0,0,1],[1,1,0,0]],"opacity":[[0,0],[0.5,0.3],[1,0.8]]}}"#,
+            r#"{"field":"speed","transfer_function":{"color":[[0.2,0,0,1],[1.2,1,0,0]],"opacity":[[0.2,0],[0.7,0.3],[1.2,0.8]]}}"#,
+        ),
+    ];
+    for (k, (given, moved)) in pairs.iter().enumerate() {
+        let a = write(&format!("given{k}.json"), given);
+        let b = write(&format!("moved{k}.json"), moved);
+        let ranged = render(&s, &format!("r{k}"), &["--scene", &a, "--range", "0.2,1.2"]);
+        let written = render(&s, &format!("m{k}"), &["--scene", &b]);
+        let plain = render(&s, &format!("p{k}"), &["--scene", &a]);
+        assert!(
+            ranged == written,
+            "case {k}: --range equals the moved points"
+        );
+        assert!(ranged != plain, "case {k}: the range changes the picture");
+    }
+    let a = write("bad.json", pairs[0].0);
+    // The flag itself refuses a decreasing range; an empty one reaches the points.
+    for (bad, key) in [("1,1", "transfer_function.range"), ("2,1", "--range")] {
+        let out = run(&[
+            "render",
+            &repo(MESH),
+            "-q",
+            "-o",
+            &s.arg("bad.png"),
+            "--scene",
+            &a,
+            "--range",
+            bad,
+        ]);
+        expect_error(&out, &[key]);
+    }
+}
