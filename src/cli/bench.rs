@@ -286,7 +286,8 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         _ => None,
     };
     // Self-shadowing by the vertex method: the vertex transmittances' build (in the first,
-    // untimed frame; the timed frames reuse them), its time, rays and lost rays.
+    // untimed frame; the timed frames reuse them), its time, rays and lost rays (of the
+    // first directional light with shading).
     // With shading, the first directional light's set.
     let light = scene.shadows.as_ref().and_then(|sh| {
         sh.direction.or_else(|| {
@@ -304,8 +305,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         })
     });
     let shadow_json = match (&scene.shadows, light, a.walk_only) {
+        // Only DVR draws the volume and uses the vertex sets (the iso mode's shadows are
+        // walks per hit).
         (Some(sh), Some(direction), false)
-            if sh.method == tetcast::integrate::shadow::ShadowMethod::Vertex =>
+            if sh.method == tetcast::integrate::shadow::ShadowMethod::Vertex
+                && scene.mode == tetcast::scene::Mode::Dvr =>
         {
             let range = mesh
                 .field(&scene.field)
