@@ -943,7 +943,8 @@ fn rescale_positions(range: [f64; 2], xs: Vec<&mut f64>) -> Result<()> {
     let (x0, x1) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
         (a.min(x), b.max(x))
     });
-    if !(x0 < x1) {
+    // No finite position (x0 = +∞) or a single one: no span.
+    if x0.is_nan() || x1.is_nan() || x0 >= x1 {
         return Err(Error::scene(
             "transfer_function.range",
             "the points span no interval to rescale onto the range",
