@@ -52,6 +52,7 @@ pub mod render;
 pub mod scene;
 pub mod surface;
 pub mod traverse;
+pub mod view;
 
 pub use base::error::{Error, Location, Result};
 pub use base::{budget, camera, colormap, context, image, orbit, palette, ray, text, transfer};

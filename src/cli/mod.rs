@@ -52,6 +52,7 @@ mod info;
 mod render;
 mod scene;
 mod scene_flags;
+mod view;
 
 use clap::{Parser, Subcommand};
 use tetcast::text::show_path;
@@ -114,13 +115,22 @@ pub(crate) fn use_threads(threads: Option<usize>) {
     }
 }
 
-/// On SIGINT, SIGTERM or SIGHUP: remove the temporary files of outputs not yet in place,
+/// Set while `view` serves: a signal then ends the process with code 0.
+pub(crate) static VIEWING: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// On SIGINT, SIGTERM or SIGHUP (while `view` serves: exit 0 with a one-line note): remove the temporary files of outputs not yet in place,
 /// then exit with 128 + the signal number (what a shell reports for a killed process).
 fn install_signal_cleanup() {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     if let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
         std::thread::spawn(move || {
             if let Some(sig) = signals.forever().next() {
+                if VIEWING.load(std::sync::atomic::Ordering::Relaxed) {
+                    // `view` serves until stopped: a stop is its normal end.
+                    errln!("tetcast: view: stopped (signal {sig})");
+                    std::process::exit(0);
+                }
                 tetcast::io::output::remove_staged_files();
                 std::process::exit(128 + sig);
             }
@@ -185,6 +195,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Write a jittered structured tet grid of any size with analytic fields (no Python).
     Generate(generate::GenerateArgs),
+    /// Explore a mesh or a series in a web browser: serve a page on this machine (printed as
+    /// http://HOST:PORT/) with the exact renderer behind it, until Ctrl-C.
+    View(view::ViewArgs),
     /// Compare the tet path with resample-and-march on a regular grid (RMSE, max error, PSNR;
     /// difference image; convergence sweep).
     Compare(compare::CompareArgs),
@@ -217,6 +230,7 @@ pub fn run() -> i32 {
         Command::Bench(a) => bench::run(a),
         Command::Generate(a) => generate::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::View(a) => view::run(a),
     };
     match res {
         Ok(()) => {
