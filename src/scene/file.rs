@@ -726,7 +726,7 @@ pub fn from_json_str_in(text: &str, dir: Option<&Path>) -> Result<Scene> {
     raw.validate(dir)
 }
 
-fn strip_position(s: &str) -> String {
+pub(crate) fn strip_position(s: &str) -> String {
     match s.rfind(" at line ") {
         Some(i) => s[..i].to_string(),
         None => s.to_string(),

@@ -313,7 +313,7 @@ impl Viewer {
         let patch: Value = serde_json::from_str(text).map_err(|e| Error::Scene {
             path: None,
             location: Location::Element(format!("line {}, column {}", e.line(), e.column())),
-            message: crate::text::one_line(&strip_position(&e.to_string())),
+            message: crate::text::one_line(&crate::scene::file::strip_position(&e.to_string())),
         })?;
         if !patch.is_object() {
             return Err(Error::scene(
@@ -339,7 +339,12 @@ impl Viewer {
                 "the viewer reads no file a request names: the surfaces are the starting scene's",
             ));
         }
-        self.scene_of(&v)?;
+        let scene = self.scene_of(&v)?;
+        crate::render::check_image_memory(scene.width(), scene.height())?;
+        self.mesh(None)?
+            .0
+            .field(&scene.field)
+            .map_err(|e| field_error(&self.input, e))?;
         Ok(v)
     }
 
@@ -454,16 +459,7 @@ impl Viewer {
             cancel: Some(cancel),
             ..Default::default()
         };
-        let out = render(&*mesh, &scene, &opts).map_err(|e| match e {
-            // A field the mesh lacks (or of the wrong kind) is the scene's `field` key, as
-            // `render` says it.
-            Error::Field(msg) => Error::Scene {
-                path: None,
-                location: Location::JsonPath("field".into()),
-                message: format!("{}: {msg}", show_path(&self.input)),
-            },
-            other => other,
-        })?;
+        let out = render(&*mesh, &scene, &opts).map_err(|e| field_error(&self.input, e))?;
         let png = out.image.encode(ImageFormat::Png, scene.background)?;
         Ok(Frame {
             png,
@@ -723,6 +719,19 @@ impl Viewer {
     }
 }
 
+/// A field the mesh lacks (or of the wrong kind) is the scene's `field` key, as `render`
+/// says it.
+fn field_error(input: &Path, e: Error) -> Error {
+    match e {
+        Error::Field(msg) => Error::Scene {
+            path: None,
+            location: Location::JsonPath("field".into()),
+            message: format!("{}: {msg}", show_path(input)),
+        },
+        other => other,
+    }
+}
+
 /// An error as a one-line `text/plain` response: `409` when cancelled, `500` for the
 /// system's errors (files that cannot be read), `400` for everything a request controls.
 fn error_response(e: &Error) -> Response {
@@ -759,14 +768,6 @@ fn finite(x: f64) -> Value {
         json!(x)
     } else {
         Value::Null
-    }
-}
-
-/// serde_json's message without its " at line L column C" (given as the location).
-fn strip_position(msg: &str) -> String {
-    match msg.rfind(" at line ") {
-        Some(i) => msg[..i].to_string(),
-        None => msg.to_string(),
     }
 }
 
