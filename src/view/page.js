@@ -157,7 +157,10 @@ function orbit(dx, dy) {
 // World units per displayed pixel at the target.
 function worldPerPixel() {
   const cam = state.scene.camera, img = $("frame");
-  const hPx = img.clientHeight || state.scene.image.height;
+  // The image is fitted into its box keeping its aspect: its displayed height in pixels.
+  const { width: w, height: h } = state.scene.image;
+  const fit = Math.min((img.clientWidth || w) / w, (img.clientHeight || h) / h);
+  const hPx = h * fit;
   if (cam.projection === "orthographic") return cam.height / hPx;
   const fov = (cam.fov_y_deg || 30) * Math.PI / 180;
   return 2 * len(sub(cam.eye, cam.target)) * Math.tan(fov / 2) / hPx;
