@@ -95,6 +95,8 @@ def test_view_in_a_browser(server, tmp_path):
             headless=True,
             args=ARGS,
             accept_downloads=True,
+            # Playwright evaluates its waits with eval(), which the page's policy forbids.
+            bypass_csp=True,
             viewport={"width": 1100, "height": 640},
         )
         try:
