@@ -471,10 +471,10 @@ function setupControls() {
     if (m === "iso") {
       const [lo, hi] = tfRange();
       if (typeof state.scene.isovalue !== "number") state.scene.isovalue = (lo + hi) / 2;
-      delete state.scene.shadows;
     } else {
       delete state.scene.isovalue;
     }
+    if (m !== "dvr") delete state.scene.shadows; // shadows are cast in DVR only
     syncControls();
     changed();
   });
@@ -493,7 +493,10 @@ function setupControls() {
     if ($("shadows").checked) {
       const { f, r, u } = frameOf(state.scene.camera);
       state.scene.shadows = { direction: norm(add(add(f, mul(u, -0.6)), mul(r, 0.3))) };
+      // Shadows go with unshaded DVR only.
       delete state.scene.shading;
+      delete state.scene.isovalue;
+      state.scene.mode = "dvr";
     } else delete state.scene.shadows;
     syncControls();
     changed();
