@@ -16,7 +16,7 @@
 //! | `?step=K` | a series' step at position `K` (one of the selected steps; default the first) |
 //! | `?client=ID` | a newer frame request with the same `ID` (default: none) cancels this one, which then answers `409` |
 //! | `GET /api/steps` | `{"steps": [{"index", "time"}, …]}` (one step, index 0, for a mesh) |
-//! | `GET /api/info` | what `tetcast info` reports, as JSON |
+//! | `GET /api/info` | what `tetcast info` reports, as JSON (with each field's range, of its magnitude and of each component) |
 //! | `GET /api/presets`, `GET /api/colormap?preset=NAME` | the colour-map presets; 64 colours of one over its range (for the legend) |
 //!
 //! Frame responses carry `X-Tetcast-Frame-Ms` (render time, milliseconds), `X-Tetcast-Rays`,
@@ -483,12 +483,23 @@ impl Viewer {
             .fields()
             .iter()
             .map(|f| {
-                let range = f.range(Component::Magnitude);
+                let range = |c| {
+                    f.range(c)
+                        .map(|(a, b): (f64, f64)| json!([finite(a), finite(b)]))
+                };
+                let per_component: Vec<Value> = if f.components > 1 {
+                    (0..f.components.min(16))
+                        .map(|i| range(Component::Index(i)).unwrap_or(Value::Null))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
                 json!({
                     "name": f.name,
                     "association": f.association.to_string(),
                     "components": f.components,
-                    "range": range.map(|(a, b)| json!([finite(a), finite(b)])),
+                    "range": range(Component::Magnitude),
+                    "component_ranges": per_component,
                     "non_finite": f.non_finite.map_or(0, |n| n.count),
                 })
             })

@@ -373,6 +373,16 @@ function fieldInfo() {
   return (state.info.fields || []).find((f) => f.name === state.scene.field);
 }
 
+// The data range of the field's rendered component (its magnitude by default).
+function dataRange() {
+  const fi = fieldInfo();
+  if (!fi) return null;
+  const c = state.scene.component;
+  const r = typeof c === "number" && fi.component_ranges && fi.component_ranges[c] ? fi.component_ranges[c] : fi.range;
+  if (!r || r[0] === null || r[1] === null) return null;
+  return [r[0], r[1] > r[0] ? r[1] : r[0] + 1];
+}
+
 function fillSelect(sel, items, value) {
   sel.innerHTML = "";
   for (const [v, label] of items) {
@@ -456,14 +466,16 @@ function setupControls() {
   $("field").addEventListener("change", () => {
     state.scene.field = $("field").value;
     delete state.scene.component;
-    const fi = fieldInfo();
-    if (fi && fi.range) setRange(fi.range[0], fi.range[1] > fi.range[0] ? fi.range[1] : fi.range[0] + 1);
-    else changed();
+    const r = dataRange();
+    if (r) setRange(r[0], r[1]);
+    else { syncControls(); changed(); }
   });
   $("component").addEventListener("change", () => {
     const v = $("component").value;
     state.scene.component = v === "magnitude" ? "magnitude" : parseInt(v, 10);
-    changed();
+    const r = dataRange();
+    if (r) setRange(r[0], r[1]);
+    else changed();
   });
   $("mode").addEventListener("change", () => {
     const m = $("mode").value;
@@ -518,8 +530,8 @@ function setupControls() {
   $("range-min").addEventListener("change", range);
   $("range-max").addEventListener("change", range);
   $("range-data").addEventListener("click", () => {
-    const fi = fieldInfo();
-    if (fi && fi.range) setRange(fi.range[0], fi.range[1] > fi.range[0] ? fi.range[1] : fi.range[0] + 1);
+    const r = dataRange();
+    if (r) setRange(r[0], r[1]);
   });
   $("reset").addEventListener("click", () => { state.scene.camera = clone(state.initialCamera); changed(); });
   $("save-png").addEventListener("click", () => {
