@@ -278,7 +278,7 @@ impl Viewer {
         };
         let scene = viewer.scene_of(&v).map_err(in_file)?;
         if let Data::Series { range0, cache, .. } = &mut viewer.data {
-            let c = cache.lock().unwrap_or_else(|e| e.into_inner());
+            let c = cache.get_mut().unwrap_or_else(|e| e.into_inner());
             *range0 = c.first().and_then(|s| {
                 s.mesh
                     .field(&scene.field)
