@@ -7,9 +7,10 @@
 //! - The request line and headers are at most [`Limits::header_bytes`] (`431` over), the body
 //!   at most [`Limits::body_bytes`] (`413` over, refused from its `Content-Length` before it
 //!   is read); a body needs a `Content-Length` (`411` for a chunked one).
-//! - Reading the request may take at most [`Limits::read_timeout`] per read (`408`), writing
-//!   the response [`Limits::write_timeout`] per write; a client that goes away mid-response
-//!   only ends its own connection.
+//! - Receiving the whole request may take at most [`Limits::read_timeout`] (`408` after it,
+//!   however slowly the bytes trickle in), sending the whole response at most
+//!   [`Limits::write_timeout`]; a client that goes away mid-response only ends its own
+//!   connection.
 //!
 //! The handler sees a parsed [`Request`] and returns a [`Response`]; it never sees a
 //! malformed request (`400`).
@@ -18,7 +19,7 @@ use std::io::{Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
 use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The bounds of the server.
 #[derive(Debug, Clone, Copy)]
@@ -31,15 +32,15 @@ pub struct Limits {
     pub header_bytes: usize,
     /// Most bytes of a request body.
     pub body_bytes: usize,
-    /// Longest wait for each read of the request.
+    /// Longest time to receive a request, from the connection's first byte on.
     pub read_timeout: Duration,
-    /// Longest wait for each write of the response.
+    /// Longest time to send a response.
     pub write_timeout: Duration,
 }
 
 impl Default for Limits {
-    /// 4 workers, 32 waiting connections, 16 KiB of headers, 1 MiB of body, 10 s per read,
-    /// 30 s per write.
+    /// 4 workers, 32 waiting connections, 16 KiB of headers, 1 MiB of body, 10 s to receive
+    /// a request, 30 s to send a response.
     fn default() -> Limits {
         Limits {
             workers: 4,
@@ -214,7 +215,7 @@ pub fn serve(listener: TcpListener, limits: Limits, handler: Arc<Handler>) -> st
             Err(TrySendError::Full(mut s)) => {
                 let _ = s.set_write_timeout(Some(Duration::from_secs(1)));
                 let r = Response::text(503, "the viewer is busy: try again");
-                let _ = write_response(&mut s, &r);
+                let _ = write_response(&mut s, &r, Duration::from_secs(1));
                 let _ = s.shutdown(Shutdown::Both);
             }
             Err(TrySendError::Disconnected(_)) => {
@@ -238,8 +239,6 @@ fn worker(rx: &Mutex<Receiver<TcpStream>>, limits: Limits, handler: &Handler) {
 
 /// One connection: read the request, answer it, close.
 fn connection(mut stream: TcpStream, limits: Limits, handler: &Handler) {
-    let _ = stream.set_read_timeout(Some(limits.read_timeout));
-    let _ = stream.set_write_timeout(Some(limits.write_timeout));
     let _ = stream.set_nodelay(true);
     let response = match read_request(&mut stream, &limits) {
         Ok(req) => match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| handler(&req))) {
@@ -249,7 +248,7 @@ fn connection(mut stream: TcpStream, limits: Limits, handler: &Handler) {
         Err(Refusal::Gone) => return,
         Err(Refusal::Status(code, msg)) => Response::text(code, &msg),
     };
-    if write_response(&mut stream, &response).is_err() {
+    if write_response(&mut stream, &response, limits.write_timeout).is_err() {
         return; // the client went away
     }
     linger(&mut stream);
@@ -286,6 +285,16 @@ fn read_request(stream: &mut TcpStream, limits: &Limits) -> Result<Request, Refu
             std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
         )
     };
+    let deadline = Instant::now() + limits.read_timeout;
+    // Each read waits at most until the deadline; none is left: `TimedOut`.
+    let read = |stream: &mut TcpStream, into: &mut [u8]| -> std::io::Result<usize> {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(std::io::ErrorKind::TimedOut.into());
+        }
+        stream.set_read_timeout(Some(left))?;
+        stream.read(into)
+    };
     let mut buf: Vec<u8> = Vec::with_capacity(2048);
     let mut chunk = [0u8; 4096];
     let head_end = loop {
@@ -298,7 +307,7 @@ fn read_request(stream: &mut TcpStream, limits: &Limits) -> Result<Request, Refu
                 format!("the request's headers exceed {} bytes", limits.header_bytes),
             ));
         }
-        match stream.read(&mut chunk) {
+        match read(stream, &mut chunk) {
             Ok(0) => return Err(Refusal::Gone),
             Ok(n) => buf.extend_from_slice(&chunk[..n]),
             Err(e) if timeout(&e) && !buf.is_empty() => {
@@ -384,7 +393,7 @@ fn read_request(stream: &mut TcpStream, limits: &Limits) -> Result<Request, Refu
     }
     while body.len() < length {
         let want = (length - body.len()).min(chunk.len());
-        match stream.read(&mut chunk[..want]) {
+        match read(stream, &mut chunk[..want]) {
             Ok(0) => return Err(Refusal::Gone),
             Ok(n) => body.extend_from_slice(&chunk[..n]),
             Err(e) if timeout(&e) => {
@@ -456,7 +465,7 @@ fn percent_decode(s: &str, plus_is_space: bool) -> Option<String> {
 /// Write `r` with its length, `Connection: close` and the fixed headers: no caching, no
 /// content sniffing, no framing by other sites, and a content security policy allowing only
 /// this server's own scripts, styles and images.
-fn write_response(stream: &mut TcpStream, r: &Response) -> std::io::Result<()> {
+fn write_response(stream: &mut TcpStream, r: &Response, limit: Duration) -> std::io::Result<()> {
     let mut head = format!(
         "HTTP/1.1 {} {}\r\nContent-Type: {}\r\nContent-Length: {}\r\nConnection: close\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nX-Frame-Options: DENY\r\nContent-Security-Policy: default-src 'self'; img-src 'self' blob: data:; frame-ancestors 'none'\r\n",
         r.status,
@@ -471,8 +480,17 @@ fn write_response(stream: &mut TcpStream, r: &Response) -> std::io::Result<()> {
         head.push_str("\r\n");
     }
     head.push_str("\r\n");
-    stream.write_all(head.as_bytes())?;
-    stream.write_all(&r.body)?;
+    let deadline = Instant::now() + limit;
+    for part in [head.as_bytes(), &r.body] {
+        for piece in part.chunks(64 << 10) {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(std::io::ErrorKind::TimedOut.into());
+            }
+            stream.set_write_timeout(Some(left))?;
+            stream.write_all(piece)?;
+        }
+    }
     stream.flush()
 }
 

@@ -2,7 +2,8 @@
 // `--scene` schema, as GET /api/scene gives it), changes it from the controls, and asks the
 // server for frames of it: POST /api/frame.png with the scene as the body, so that every
 // request is self-contained (several tabs work at once). While the user drags, preview
-// frames (?preview=1, a quarter of each side) are asked for with at most one in flight;
+// frames (?scale=N, N adapted so that one renders in about 60 ms) are asked for with at most
+// one in flight;
 // when the input stops, the scene is stored (PUT /api/scene) and the full frame is asked
 // for. A newer request of this page (its ?client= id) cancels its older one on the server.
 //
@@ -46,7 +47,11 @@ const state = {
   fullFrames: 0,      // full (converged) frames shown
   lastFull: null,     // the last full frame, a Blob
   playing: false,
+  // The preview's divisor of the image's sides (?scale=N), adapted so that a preview takes
+  // about PREVIEW_MS to render: from 2 to 16.
+  previewScale: 4,
 };
+const PREVIEW_MS = 60;
 window.tetcast = state; // for scripts and tests
 
 const clone = (x) => JSON.parse(JSON.stringify(x));
@@ -68,7 +73,7 @@ function stepQuery() {
 
 async function requestFrame(preview) {
   const my = ++seq;
-  const url = "/api/frame.png?client=" + client + (preview ? "&preview=1" : "") + stepQuery();
+  const url = "/api/frame.png?client=" + client + (preview ? "&scale=" + state.previewScale : "") + stepQuery();
   let r;
   try {
     r = await fetch(url, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(state.scene) });
@@ -92,6 +97,11 @@ async function requestFrame(preview) {
   const w = r.headers.get("X-Tetcast-Width"), h = r.headers.get("X-Tetcast-Height");
   $("timing").textContent = `${preview ? "preview" : "full"} ${w}×${h}: ${ms.toFixed(1)} ms, ${(rays / (ms / 1e3) / 1e6).toFixed(2)} Mrays/s`;
   state.frames++;
+  if (preview && isFinite(ms)) {
+    // Render time goes with the number of pixels, 1/scale²: aim at PREVIEW_MS.
+    const k = Math.sqrt(ms / PREVIEW_MS);
+    if (k > 1.3 || k < 0.6) state.previewScale = Math.max(2, Math.min(16, Math.round(state.previewScale * k)));
+  }
   if (!preview) {
     state.fullFrames++;
     state.lastFull = blob;

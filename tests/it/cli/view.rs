@@ -547,3 +547,40 @@ fn view_exits_0_on_sigterm() {
     assert_eq!(err.lines().count(), 1, "{err:?}");
     assert!(err.contains("stopped"), "{err:?}");
 }
+
+#[test]
+fn view_answers_408_to_a_request_that_trickles_in() {
+    let srv = Server::start(&[&repo(MESH)]);
+    let mut c = TcpStream::connect(&srv.addr).unwrap();
+    c.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    c.write_all(b"GET /api/scene HTTP/1.1\r\n").unwrap();
+    let start = Instant::now();
+    let mut raw = Vec::new();
+    // A header byte every 300 ms: each read is quick, the whole request never ends.
+    while start.elapsed() < Duration::from_secs(40) {
+        if c.write_all(b"X").is_err() {
+            break;
+        }
+        let mut buf = [0u8; 4096];
+        match c.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => raw.extend_from_slice(&buf[..n]),
+            Err(_) => {}
+        }
+        if raw.windows(4).any(|w| w == b"\r\n\r\n") {
+            break;
+        }
+        // Meanwhile the other workers answer.
+        if start.elapsed() < Duration::from_secs(2) {
+            assert_eq!(srv.request("GET", "/api/steps", b"").status, 200);
+        }
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    let elapsed = start.elapsed();
+    assert!(
+        elapsed > Duration::from_secs(5) && elapsed < Duration::from_secs(30),
+        "answered after {elapsed:?}"
+    );
+    assert_eq!(Reply::parse(&raw).status, 408);
+}
