@@ -515,6 +515,10 @@ fn view_survives_clients_that_go_away_and_cancels_stale_frames() {
         Reply::parse(&raw)
     });
     std::thread::sleep(Duration::from_millis(700));
+    // Another client (another tab) is not disturbed and does not disturb it.
+    let other = srv.request("GET", "/api/frame.png?client=b&preview=1", b"");
+    assert_eq!(other.status, 200, "{}", other.text());
+    assert!(!slow.is_finished(), "client b's frame ended client a's");
     let t0 = Instant::now();
     let newer = srv.request("GET", "/api/frame.png?client=a&preview=1", b"");
     assert_eq!(newer.status, 200, "{}", newer.text());
