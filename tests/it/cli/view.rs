@@ -526,6 +526,29 @@ fn view_survives_clients_that_go_away_and_cancels_stale_frames() {
     assert_eq!(stale.status, 409, "{}", stale.text());
     assert!(stale.text().contains("cancelled"));
     assert!(t0.elapsed() < Duration::from_secs(60));
+
+    // A new scene (PUT) cancels the frame of the scene it replaces.
+    assert_eq!(srv.request("PUT", "/api/scene", heavy).status, 200);
+    let addr = srv.addr.clone();
+    let slow = std::thread::spawn(move || {
+        let mut st = TcpStream::connect(&addr).unwrap();
+        st.set_read_timeout(Some(Duration::from_secs(120))).unwrap();
+        let head = format!("GET /api/frame.png HTTP/1.1\r\nHost: {addr}\r\n\r\n");
+        st.write_all(head.as_bytes()).unwrap();
+        let mut raw = Vec::new();
+        let _ = st.read_to_end(&mut raw);
+        Reply::parse(&raw)
+    });
+    std::thread::sleep(Duration::from_millis(700));
+    let r = srv.request(
+        "PUT",
+        "/api/scene",
+        br#"{"image": {"width": 32, "height": 32}}"#,
+    );
+    assert_eq!(r.status, 200, "{}", r.text());
+    assert_eq!(slow.join().unwrap().status, 409);
+    let f = srv.request("GET", "/api/frame.png", b"");
+    assert_eq!(png_size(&f.body), (32, 32));
 }
 
 #[test]
