@@ -94,11 +94,11 @@ enum Data {
     Series {
         series: Series,
         steps: Vec<usize>,
-        /// The most recently shown steps' meshes, newest last.
+        /// The most recently shown steps' meshes besides step 0, newest last.
         cache: Mutex<Vec<CachedStep>>,
-        /// The range of the scene's field on step 0 (which fixes the scene, as `render` of a
-        /// series does).
-        range0: Option<(f64, f64)>,
+        /// Step 0, which fixes the scene (a colour map without a range is fitted to the
+        /// field's range on it, as `render` of a series does).
+        mesh0: Arc<Mesh>,
     },
 }
 
@@ -220,15 +220,12 @@ impl Viewer {
             }
             let mesh0 = Arc::new(crate::io::mesh_from_raw(series.read(0)?, &input, &load)?);
             let summary = DataSummary::of_mesh(&mesh0);
-            let cache = vec![CachedStep {
-                index: 0,
-                mesh: Arc::clone(&mesh0),
-            }];
+            let cache = Vec::new();
             let data = Data::Series {
                 series,
                 steps,
                 cache: Mutex::new(cache),
-                range0: None,
+                mesh0,
             };
             (data, summary)
         } else {
@@ -277,15 +274,6 @@ impl Viewer {
             next_id: AtomicU64::new(0),
         };
         let scene = viewer.scene_of(&v).map_err(in_file)?;
-        if let Data::Series { range0, cache, .. } = &mut viewer.data {
-            let c = cache.get_mut().unwrap_or_else(|e| e.into_inner());
-            *range0 = c.first().and_then(|s| {
-                s.mesh
-                    .field(&scene.field)
-                    .ok()
-                    .and_then(|f| f.range(scene.component))
-            });
-        }
         crate::render::check_image_memory(scene.width(), scene.height())?;
         viewer.info = viewer.info_json()?;
         viewer.scene = Mutex::new(v);
@@ -380,7 +368,7 @@ impl Viewer {
                 series,
                 steps,
                 cache,
-                ..
+                mesh0,
             } => {
                 let k = step.unwrap_or(steps[0]);
                 if !steps.contains(&k) {
@@ -394,6 +382,9 @@ impl Viewer {
                     time: series.times().get(k).copied().unwrap_or(0.0),
                     index: k,
                 };
+                if k == 0 {
+                    return Ok((Arc::clone(mesh0), Some(time), k));
+                }
                 {
                     let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
                     if let Some(i) = c.iter().position(|s| s.index == k) {
@@ -435,9 +426,13 @@ impl Viewer {
     ) -> Result<Frame> {
         let mut scene = self.scene_of(v)?;
         let (mesh, time, index) = self.mesh(step)?;
-        if let Data::Series { range0, .. } = &self.data {
+        if let Data::Series { mesh0, .. } = &self.data {
             // The scene of a series is fixed by its step 0, as `render` of a series does.
-            scene = scene.fitted(*range0)?.into_owned();
+            let range0 = mesh0
+                .field(&scene.field)
+                .ok()
+                .and_then(|f| f.range(scene.component));
+            scene = scene.fitted(range0)?.into_owned();
         }
         if let Some(t) = &scene.figure.title {
             scene.figure.title = Some(crate::scene::figure::substitute(
