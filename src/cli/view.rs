@@ -33,7 +33,7 @@ pub struct ViewArgs {
     /// Open the page in the desktop's browser (xdg-open, or open on macOS).
     #[arg(long)]
     open: bool,
-    /// Worker threads of the renderer, 1 to 1024 (default: all cores).
+    /// Threads of each frame's render, 1 to 1024 (default: all cores).
     #[arg(long, value_parser = crate::cli::parse_threads)]
     threads: Option<usize>,
 }
@@ -52,7 +52,7 @@ fn parse_host(s: &str) -> std::result::Result<IpAddr, String> {
 }
 
 pub fn run(a: ViewArgs) -> Result<()> {
-    super::use_threads(a.threads);
+    super::use_threads(a.threads); // loading; each frame renders on threads of its own
     let select = |n: usize| match &a.steps {
         Some(r) => r.select(n),
         None => Ok((0..n).collect()),
@@ -68,6 +68,7 @@ pub fn run(a: ViewArgs) -> Result<()> {
             .is_some()
             .then_some(&select as tetcast::view::StepSelect<'_>),
         on_note: Some(&on_note),
+        threads: a.threads,
     };
     let viewer = std::sync::Arc::new(tetcast::view::Viewer::open(&opts)?);
     let host = a.host.unwrap_or(IpAddr::V4(Ipv4Addr::LOCALHOST));

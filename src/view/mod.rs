@@ -78,6 +78,10 @@ pub struct ViewerOptions<'a> {
     pub steps: Option<StepSelect<'a>>,
     /// Called with the notes of loading (skipped cells, welding, the time step read).
     pub on_note: Option<crate::io::load::NoteFn<'a>>,
+    /// Threads of each frame's render (`None`: one per core). Every request renders on
+    /// threads of its own, so that frames of several pages share the cores instead of
+    /// waiting for each other.
+    pub threads: Option<usize>,
 }
 
 /// A series' steps chosen from its number of steps.
@@ -141,6 +145,8 @@ pub struct Viewer {
     inflight: Mutex<Vec<Inflight>>,
     next_id: AtomicU64,
     info: Value,
+    /// Threads of each render.
+    threads: usize,
 }
 
 /// The keys of a scene that name files.
@@ -272,6 +278,10 @@ impl Viewer {
             scene: Mutex::new(Value::Null),
             inflight: Mutex::new(Vec::new()),
             next_id: AtomicU64::new(0),
+            threads: opts
+                .threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+                .clamp(1, 1024),
         };
         let scene = viewer.scene_of(&v).map_err(in_file)?;
         crate::render::check_image_memory(scene.width(), scene.height())?;
@@ -454,7 +464,15 @@ impl Viewer {
             cancel: Some(cancel),
             ..Default::default()
         };
-        let out = render(&*mesh, &scene, &opts).map_err(|e| field_error(&self.input, e))?;
+        // A pool of its own: a render on the shared pool would wait for every tile of a
+        // render of another page queued before it.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .map_err(|e| Error::Unsupported(format!("cannot start the render's threads: {e}")))?;
+        let out = pool
+            .install(|| render(&*mesh, &scene, &opts))
+            .map_err(|e| field_error(&self.input, e))?;
         let png = out.image.encode(ImageFormat::Png, scene.background)?;
         Ok(Frame {
             png,
