@@ -496,7 +496,7 @@ function setupControls() {
     } else {
       delete state.scene.isovalue;
     }
-    if (m !== "dvr") delete state.scene.shadows; // shadows are cast in DVR only
+    if (m !== "dvr" && m !== "iso") delete state.scene.shadows; // shadows are cast in DVR and iso only
     syncControls();
     changed();
   });
@@ -506,7 +506,7 @@ function setupControls() {
     changed();
   });
   $("shading").addEventListener("change", () => {
-    if ($("shading").checked) { state.scene.shading = {}; delete state.scene.shadows; }
+    if ($("shading").checked) state.scene.shading = {};
     else delete state.scene.shading;
     syncControls();
     changed();
@@ -515,10 +515,8 @@ function setupControls() {
     if ($("shadows").checked) {
       const { f, r, u } = frameOf(state.scene.camera);
       state.scene.shadows = { direction: norm(add(add(f, mul(u, -0.6)), mul(r, 0.3))) };
-      // Shadows go with unshaded DVR only.
-      delete state.scene.shading;
-      delete state.scene.isovalue;
-      state.scene.mode = "dvr";
+      // Shadows go with DVR (shaded or not) and iso; a shading's lights cast them then.
+      if (state.scene.mode !== "iso") state.scene.mode = "dvr";
     } else delete state.scene.shadows;
     syncControls();
     changed();
