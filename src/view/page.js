@@ -496,7 +496,10 @@ function setupControls() {
     } else {
       delete state.scene.isovalue;
     }
-    if (m !== "dvr" && m !== "iso") delete state.scene.shadows; // shadows are cast in DVR and iso only
+    if (m !== "dvr" && m !== "iso") { // shading and shadows are DVR's and iso's only
+      delete state.scene.shadows;
+      delete state.scene.shading;
+    }
     syncControls();
     changed();
   });
@@ -505,22 +508,32 @@ function setupControls() {
     $("isovalue-out").textContent = fmt(state.scene.isovalue);
     changed();
   });
-  $("shading").addEventListener("change", () => {
-    if ($("shading").checked) state.scene.shading = {};
-    else delete state.scene.shading;
+  // Shading alone: a headlight. Shadows alone: `shadows.direction`, a light from the upper
+  // left of the current view. Both: that light is the shading's (directional) light, which
+  // casts the shadows. Either turns a mode other than DVR and iso into DVR.
+  const lighting = () => {
+    const shade = $("shading").checked, shadow = $("shadows").checked;
+    const { f, r, u } = frameOf(state.scene.camera);
+    const light = norm(add(add(f, mul(u, -0.6)), mul(r, 0.3)));
+    if ((shade || shadow) && state.scene.mode !== "iso") state.scene.mode = "dvr";
+    if (shade && shadow) {
+      state.scene.shading = { lights: [{ direction: light }] };
+      state.scene.shadows = {};
+    } else if (shade) {
+      if (!state.scene.shading || state.scene.shadows) state.scene.shading = {};
+      delete state.scene.shadows;
+    } else if (shadow) {
+      delete state.scene.shading;
+      state.scene.shadows = { direction: light };
+    } else {
+      delete state.scene.shading;
+      delete state.scene.shadows;
+    }
     syncControls();
     changed();
-  });
-  $("shadows").addEventListener("change", () => {
-    if ($("shadows").checked) {
-      const { f, r, u } = frameOf(state.scene.camera);
-      state.scene.shadows = { direction: norm(add(add(f, mul(u, -0.6)), mul(r, 0.3))) };
-      // Shadows go with DVR (shaded or not) and iso; a shading's lights cast them then.
-      if (state.scene.mode !== "iso") state.scene.mode = "dvr";
-    } else delete state.scene.shadows;
-    syncControls();
-    changed();
-  });
+  };
+  $("shading").addEventListener("change", lighting);
+  $("shadows").addEventListener("change", lighting);
   $("preset").addEventListener("change", () => {
     const name = $("preset").value;
     if (!name) return;
