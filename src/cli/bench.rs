@@ -10,6 +10,7 @@ use clap::Args;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 use tetcast::camera::Camera;
+use tetcast::integrate::homogeneous::{HomogeneityCount, HomogeneityTotals};
 use tetcast::integrate::Counter;
 use tetcast::render::{render, scene_scalars, RenderOptions};
 use tetcast::traverse::{TraceScratch, TraceStats, Tracer};
@@ -127,6 +128,36 @@ fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
     let q = DQuat::from_axis_angle(c.up(), deg.to_radians());
     let eye = target + q * (c.eye() - target);
     Camera::new(eye, target, c.up(), c.projection(), c.width(), c.height())
+}
+
+/// The separate, untimed counting pass of exact front-to-back DVR: every pixel centre's ray of
+/// `scene`'s camera through `tracer`, its pieces counted as the exact integrator with `tf` and
+/// the scene's early termination would composite them (no clipping, context or depth).
+fn count_homogeneity(
+    tracer: &Tracer,
+    scene: &tetcast::scene::Scene,
+    tf: &tetcast::transfer::TransferFunction,
+) -> HomogeneityTotals {
+    let (w, h) = (scene.width(), scene.height());
+    let proto = HomogeneityCount::new(tf, scene.early_termination);
+    (0..h)
+        .into_par_iter()
+        .map(|row| {
+            let mut st = TraceStats::default();
+            let mut sc = TraceScratch::default();
+            let rays: Vec<_> = (0..w).map(|c| scene.camera.ray(row, c)).collect();
+            let mut k = vec![proto.clone(); rays.len()];
+            tracer.trace_batch(&rays, &mut k, &mut sc, &mut st);
+            let mut out = HomogeneityTotals::default();
+            for c in &k {
+                out.add(&c.totals);
+            }
+            out
+        })
+        .reduce(HomogeneityTotals::default, |mut x, y| {
+            x.add(&y);
+            x
+        })
 }
 
 pub fn run(a: BenchArgs) -> tetcast::Result<()> {
@@ -329,6 +360,31 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
         _ => String::new(),
     };
+    // Homogeneous pieces of exact front-to-back DVR: a separate, untimed pass with the first
+    // frame's camera.
+    let homog = match (scene.compositing(), a.walk_only, &scene.shadows) {
+        (tetcast::integrate::Compositing::Dvr { .. }, false, None) => {
+            let range = mesh
+                .field(&scene.field)
+                .ok()
+                .and_then(|f| f.range(scene.component));
+            let fitted = scene.fitted(range)?;
+            let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?
+                .with_lanes(!a.scalar_walk);
+            Some(count_homogeneity(&tr, &scene, &fitted.transfer_function))
+        }
+        _ => None,
+    };
+    let share = |n: u64, of: u64| n as f64 / of.max(1) as f64;
+    let homog_json = homog.as_ref().map_or(String::new(), |h| {
+        format!(
+            ",\"homogeneous_share\":{:.6},\"continuing_share\":{:.6},\"homogeneous_runs\":{},\"integrated_pieces\":{}",
+            share(h.homogeneous, h.pieces),
+            share(h.continuing, h.pieces),
+            h.runs,
+            h.pieces
+        )
+    });
     let preint_json = preint.map_or(String::new(), |(s, b)| {
         format!(",\"preint_build_s\":{s:.6},\"preint_bytes\":{b}")
     });
@@ -357,7 +413,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{homog_json}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -413,6 +469,15 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         );
         outln!("peak RSS        {:.1} MB", rss as f64 / 1e6);
         outln!("lost rays       {}", stats.lost_rays);
+        if let Some(h) = &homog {
+            outln!(
+                "homogeneous     {:.1} % of the {} pieces composited (first frame) have constant colour and extinction; {:.1} % continue a run of equal ones ({} runs)",
+                100.0 * share(h.homogeneous, h.pieces),
+                h.pieces,
+                100.0 * share(h.continuing, h.pieces),
+                h.runs
+            );
+        }
         if let Some(e) = &err {
             outln!(
                 "vs full render  mean {:.2e}, 99.9th percentile {:.2e}, max {:.2e} (largest channel difference per pixel; full frame {:.4} s)",

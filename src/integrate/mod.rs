@@ -19,6 +19,7 @@ pub mod back_to_front;
 pub mod composite;
 pub mod compositing;
 pub mod dvr;
+pub mod homogeneous;
 pub mod iso;
 pub mod mip;
 pub mod pass;

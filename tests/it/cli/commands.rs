@@ -326,3 +326,43 @@ fn bench_adaptive_sampler_split() {
     let e = stderr(&out);
     assert!(e.contains("unknown sampler lever 'fast'"), "{e}");
 }
+
+/// `bench --json` counts the homogeneous pieces of exact DVR in a separate pass: every
+/// composited piece of a cell field is homogeneous (constant per tet), some continue a run of
+/// equal cells; a point field varying in every tet has almost none.
+#[test]
+fn bench_counts_homogeneous_pieces() {
+    let d = Scratch::new("cli-bench-homog");
+    let scene =
+        std::fs::read_to_string(common::bin::root().join("meshes/torus_8k.scene.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&scene).unwrap();
+    let mut shares = |field: &str| {
+        v["field"] = serde_json::Value::String(field.into());
+        let p = d.path(&format!("{field}.json"));
+        std::fs::write(&p, v.to_string()).unwrap();
+        let out = run(&[
+            "bench",
+            "meshes/torus_8k.vtu",
+            "--scene",
+            p.to_str().unwrap(),
+            "--frames",
+            "1",
+            "--size",
+            "32x32",
+            "--json",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let j: serde_json::Value = serde_json::from_str(stdout(&out).trim()).unwrap();
+        let f = |k: &str| {
+            j[k].as_f64()
+                .unwrap_or_else(|| panic!("missing {k} in {j}"))
+        };
+        assert!(f("integrated_pieces") > 100.0, "{j}");
+        (f("homogeneous_share"), f("continuing_share"))
+    };
+    let (cell, cell_cont) = shares("cellid_mod7");
+    assert_eq!(cell, 1.0, "every piece of a cell field is constant");
+    assert!(cell_cont > 0.0 && cell_cont < 1.0, "{cell_cont}");
+    let (point, _) = shares("f");
+    assert!(point < 0.05, "{point}");
+}
