@@ -236,7 +236,7 @@ fn add_layer(
 
 const NAN: f64 = f64::NAN;
 
-/// The exact, the pre-integrated and the shadowed DVR integrators keep the same state
+/// The pre-integrated and the shadowed DVR integrators keep the same state
 /// (`acc`, `depth`, `early_termination()`): one implementation for all, with the items a
 /// scheme adds (the shadowed one keeps its ray) in braces after its type.
 macro_rules! dvr_pixel_integrator {
@@ -262,7 +262,6 @@ macro_rules! dvr_pixel_integrator {
 }
 
 dvr_pixel_integrator!(
-    super::ExactDvr<'_> {},
     PreintDvr<'_> {},
     super::shadow::ShadowedDvr<'_> {
         #[inline]
@@ -271,6 +270,25 @@ dvr_pixel_integrator!(
         }
     }
 );
+
+/// The exact integrator: as [`dvr_pixel_integrator`]'s, with its open homogeneous run closed
+/// before a layer and before the pixel is read.
+impl PixelIntegrator for super::ExactDvr<'_> {
+    const SKIPS_TRANSPARENT: bool = true;
+    const ORDERS_LAYERS: bool = true;
+    #[inline]
+    fn layer(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        self.layer_behind(t, rgba)
+    }
+    fn finish(mut self) -> PixelValue {
+        let _ = self.close_run();
+        PixelValue {
+            rgba: self.acc.rgba(),
+            value: NAN,
+            depth: self.depth.map_or(NAN, |d| d.t),
+        }
+    }
+}
 
 impl PixelIntegrator for super::back_to_front::BackToFront<'_> {
     const SKIPS_TRANSPARENT: bool = true;
@@ -456,11 +474,13 @@ impl<'a> PixelSetup<'a> {
         self.depth_threshold.map(DepthProbe::new)
     }
 
-    /// The exact front-to-back integrator.
+    /// The exact front-to-back integrator, merging homogeneous runs
+    /// ([`super::ExactDvr::merge_runs`]).
     pub fn dvr(&self, early_termination: f64) -> super::ExactDvr<'a> {
         let mut s = super::ExactDvr::new(self.tf, early_termination);
         s.depth = self.probe();
         s.transparent = self.transparent;
+        s.merge_runs = true;
         s
     }
 

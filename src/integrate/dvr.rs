@@ -326,17 +326,87 @@ impl DepthProbe {
 
 /// The exact DVR integrator: a [`SegmentSink`] compositing front to back, with early ray
 /// termination when the accumulated opacity reaches `early_termination` (`>= 1` disables).
+///
+/// **Homogeneous runs** (when [`ExactDvr::merge_runs`]): consecutive pieces along the ray of
+/// the same constant extinction κ and colour c (`κa == κb`, `ca == cb`: a cell field, a
+/// flat part of the transfer function, a NaN style) only add their lengths to an open run;
+/// the run is composited with one closed-form term `T = exp(−κ·L)`, `C = c·(1 − T)` when a
+/// different piece arrives, at the end of a pass ([`SegmentSink::pass_end`]), before a
+/// surface layer, and when the pixel is read ([`ExactDvr::close_run`]). Transparent pieces
+/// and skipped cells in between leave the run open (they add nothing). A run is only kept
+/// open while its optical depth stays below what early termination (and a depth probe that
+/// has not found its depth yet) would need, less [`RUN_MARGIN`], so the ray stops at the
+/// same piece and the probe finds the same point as without runs; the result differs from
+/// the piece-by-piece product only by rounding (`exp` of a sum instead of a product of
+/// `exp`s).
 #[derive(Debug, Clone)]
 pub struct ExactDvr<'a> {
     tf: &'a TransferFunction,
     early_termination: f64,
-    /// The accumulated colour and transmittance.
+    /// The accumulated colour and transmittance. With [`ExactDvr::merge_runs`] an open run is
+    /// not in it yet: read it after [`ExactDvr::close_run`] (or through
+    /// [`super::PixelIntegrator::finish`], which closes the run).
     pub acc: Accum,
     /// Optional depth output.
     pub depth: Option<DepthProbe>,
     /// Cells whose segments are dropped unseen (transparent over their scalar range).
     pub transparent: Option<&'a TransparentCells>,
+    /// Merge homogeneous runs (see the type's documentation). Off for [`ExactDvr::new`]
+    /// (`acc` is then up to date after every segment); on for the renderers' integrator
+    /// (`PixelSetup::dvr`).
+    pub merge_runs: bool,
+    /// What the run merging did on this ray.
+    pub run_counts: RunCounts,
     hint: usize,
+    run: Run,
+    /// `Σ τ` of everything composited into `acc` (so `acc.transmittance ≈ exp(−tau_acc)`),
+    /// the bound a run is checked against without a logarithm.
+    tau_acc: f64,
+    /// The optical depth a run must stay below (see [`ExactDvr::run_limit`]); NaN: not
+    /// computed yet.
+    tau_limit: f64,
+}
+
+/// Below the optical depth at which early termination or the depth probe would trigger, the
+/// margin a homogeneous run keeps (dimensionless). The accumulated `Σ τ` and the product of
+/// the pieces' transmittances differ by less than `2ε/(1 − α*) + 2nε` in relative terms (`n`
+/// pieces, `α*` the stopping opacity, `ε` the unit roundoff), far below this margin for
+/// `1 − α* ≥` [`RUN_MIN_CLEARANCE`] and any ray shorter than 10⁸ pieces.
+pub const RUN_MARGIN: f64 = 1e-6;
+
+/// Runs are not merged when the stopping opacity `α*` (early termination or the depth
+/// probe's threshold) is closer to 1 than this (the transmittance at the stop would be too
+/// small for [`RUN_MARGIN`] to cover the rounding of the per-piece product).
+pub const RUN_MIN_CLEARANCE: f64 = 1e-6;
+
+/// Counters of [`ExactDvr`]'s homogeneous-run merging along one ray (or summed over rays).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunCounts {
+    /// Non-transparent pieces of constant extinction and colour received.
+    pub homogeneous: u64,
+    /// Of those, the pieces added to an already open run (no integral of their own).
+    pub merged: u64,
+    /// Runs composited (each one closed-form term).
+    pub runs: u64,
+}
+
+impl RunCounts {
+    /// Add `o`'s counts.
+    pub fn merge(&mut self, o: &RunCounts) {
+        self.homogeneous += o.homogeneous;
+        self.merged += o.merged;
+        self.runs += o.runs;
+    }
+}
+
+/// An open homogeneous run: its first piece starts at `t`, its pieces sum to `length`
+/// (0: none open), extinction `kappa`, colour `color`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Run {
+    t: f64,
+    length: f64,
+    kappa: f64,
+    color: [f64; 3],
 }
 
 impl<'a> ExactDvr<'a> {
@@ -344,7 +414,7 @@ impl<'a> ExactDvr<'a> {
     pub fn early_termination(&self) -> f64 {
         self.early_termination
     }
-    /// A fresh integrator for one ray.
+    /// A fresh integrator for one ray (no run merging: see [`ExactDvr::merge_runs`]).
     pub fn new(tf: &'a TransferFunction, early_termination: f64) -> Self {
         ExactDvr {
             tf,
@@ -352,7 +422,17 @@ impl<'a> ExactDvr<'a> {
             acc: Accum::default(),
             depth: None,
             transparent: None,
+            merge_runs: false,
+            run_counts: RunCounts::default(),
             hint: 0,
+            run: Run {
+                t: 0.0,
+                length: 0.0,
+                kappa: 0.0,
+                color: [0.0; 3],
+            },
+            tau_acc: 0.0,
+            tau_limit: f64::NAN,
         }
     }
 }
@@ -515,16 +595,152 @@ impl ExactDvr<'_> {
             // Fully transparent piece: nothing is emitted or absorbed.
             return Flow::Continue;
         }
+        if self.merge_runs && p.ka == p.kb && p.ca == p.cb {
+            return self.homogeneous(p);
+        }
+        if self.run.length > 0.0 && self.close_run() == Flow::Stop {
+            return Flow::Stop;
+        }
+        self.composite(p)
+    }
+
+    /// Integrate one piece into `acc` (and the depth probe); `Stop` once saturated.
+    #[inline(always)]
+    fn composite(&mut self, p: &Piece) -> Flow {
         let (c, t) = integrate_piece(p.h, p.ka, p.kb, p.ca, p.cb);
         if let Some(d) = self.depth.as_mut() {
+            let open = d.t.is_nan();
             d.piece(self.acc.transmittance, p, t);
+            if open && !d.t.is_nan() {
+                // The probe is done: the run limit may rise to early termination's.
+                self.tau_limit = f64::NAN;
+            }
         }
         self.acc.add(c, t);
+        self.tau_acc += p.ka * p.h + 0.5 * (p.kb - p.ka) * p.h;
         if self.acc.saturated(self.early_termination) {
             Flow::Stop
         } else {
             Flow::Continue
         }
+    }
+
+    /// A piece of constant extinction and colour: extend the open run when it has the same
+    /// κ and c and stays below the run limit; else close the open run and open one with this
+    /// piece, or composite the piece alone when even it would reach the limit.
+    #[inline(always)]
+    fn homogeneous(&mut self, p: &Piece) -> Flow {
+        self.run_counts.homogeneous += 1;
+        let k = p.ka;
+        if self.run.length > 0.0 {
+            if k == self.run.kappa && p.ca == self.run.color {
+                let length = self.run.length + p.h;
+                if self.tau_acc + k * length <= self.run_limit() {
+                    self.run.length = length;
+                    self.run_counts.merged += 1;
+                    return Flow::Continue;
+                }
+            }
+            if self.close_run() == Flow::Stop {
+                return Flow::Stop;
+            }
+        }
+        if self.tau_acc + k * p.h <= self.run_limit() {
+            self.run = Run {
+                t: p.t,
+                length: p.h,
+                kappa: k,
+                color: p.ca,
+            };
+            return Flow::Continue;
+        }
+        self.composite(p)
+    }
+
+    /// The optical depth (of everything composited plus the open run) below which no
+    /// decision of early termination or of the unfinished depth probe can fall:
+    /// `−ln(1 − α*) −` [`RUN_MARGIN`] for the smallest stopping opacity `α*` in play; `∞`
+    /// when none (`α* ≥ 1`), `−∞` (no runs) when `α*` is within [`RUN_MIN_CLEARANCE`] of 1
+    /// or is not a number.
+    #[inline(always)]
+    fn run_limit(&mut self) -> f64 {
+        if self.tau_limit.is_nan() {
+            self.tau_limit = self.compute_run_limit();
+        }
+        self.tau_limit
+    }
+
+    #[inline(never)]
+    fn compute_run_limit(&self) -> f64 {
+        let mut stop = self.early_termination;
+        if let Some(d) = &self.depth {
+            if d.t.is_nan() {
+                stop = stop.min(d.threshold);
+            }
+        }
+        if stop >= 1.0 {
+            f64::INFINITY
+        } else if 1.0 - stop >= RUN_MIN_CLEARANCE {
+            -(1.0 - stop).ln() - RUN_MARGIN
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+
+    /// Composite the open homogeneous run, if any, as one piece of length `L` (the sum of
+    /// its pieces' lengths): `T = exp(−κ·L)`, `C = c·(1 − T)`. `Stop` once saturated (which
+    /// the run limit keeps from happening). Nothing to do without [`ExactDvr::merge_runs`].
+    #[inline]
+    pub fn close_run(&mut self) -> Flow {
+        let r = self.run;
+        if r.length <= 0.0 {
+            return Flow::Continue;
+        }
+        self.run.length = 0.0;
+        self.run_counts.runs += 1;
+        self.composite(&Piece {
+            t: r.t,
+            h: r.length,
+            ka: r.kappa,
+            kb: r.kappa,
+            ca: r.color,
+            cb: r.color,
+        })
+    }
+
+    /// Composite a surface layer of premultiplied `rgba` at `t` behind what was received
+    /// (the open run first); `Stop` once saturated.
+    #[inline]
+    pub(crate) fn layer_behind(&mut self, t: f64, rgba: [f64; 4]) -> Flow {
+        if self.close_run() == Flow::Stop {
+            return Flow::Stop;
+        }
+        if let Some(d) = self.depth.as_mut() {
+            d.surface(self.acc.transmittance, rgba[3], t);
+        }
+        self.acc.add([rgba[0], rgba[1], rgba[2]], 1.0 - rgba[3]);
+        self.resync_depth();
+        if self.acc.saturated(self.early_termination) {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+
+    /// Start behind a part of the ray of transmittance `transmittance` (see
+    /// [`super::pass::PassState::resume_behind`]).
+    pub(crate) fn set_transmittance(&mut self, transmittance: f64) {
+        self.close_run();
+        self.acc.transmittance = transmittance;
+        self.resync_depth();
+    }
+
+    /// Recompute the optical-depth bookkeeping from `acc` after it was changed from outside
+    /// the pieces (a layer, a resumed ray).
+    #[inline]
+    fn resync_depth(&mut self) {
+        self.tau_acc = -self.acc.transmittance.ln();
+        self.tau_limit = f64::NAN;
     }
 
     /// The general case: split `seg` at transfer-function knots (kept out of line so that
@@ -553,6 +769,12 @@ impl SegmentSink for ExactDvr<'_> {
             Some(p) => self.piece(&p),
             None => self.split_segment(seg),
         }
+    }
+    #[inline]
+    fn pass_end(&mut self) {
+        // The run limit keeps an open run below the stopping opacity: closing it here cannot
+        // stop the ray.
+        let _ = self.close_run();
     }
 }
 

@@ -70,7 +70,7 @@ pub trait PassState: SegmentSink {
     fn resume_behind(&mut self, transmittance: f64) -> bool;
 }
 
-/// The exact and the pre-integrated DVR integrators: the same accumulator and depth probe.
+/// The pre-integrated and the shadowed DVR integrators: the same accumulator and depth probe.
 macro_rules! dvr_pass_state {
     ($($t:ty),*) => {$(
         impl PassState for $t {
@@ -89,7 +89,24 @@ macro_rules! dvr_pass_state {
     )*};
 }
 
-dvr_pass_state!(ExactDvr<'_>, PreintDvr<'_>, super::shadow::ShadowedDvr<'_>);
+dvr_pass_state!(PreintDvr<'_>, super::shadow::ShadowedDvr<'_>);
+
+/// The exact integrator: its open homogeneous run is part of the pass.
+impl PassState for ExactDvr<'_> {
+    fn payload(&self) -> Payload {
+        let mut closed = self.clone();
+        let _ = closed.close_run();
+        Payload::Colour {
+            rgb: closed.acc.color,
+            transmittance: closed.acc.transmittance,
+            first_hit: f64::NAN,
+        }
+    }
+    fn resume_behind(&mut self, transmittance: f64) -> bool {
+        self.set_transmittance(transmittance);
+        self.depth.is_some()
+    }
+}
 
 impl PassState for RiemannDvr<'_> {
     fn payload(&self) -> Payload {
