@@ -952,4 +952,191 @@ mod tests {
         assert!((t - (-1.4f64).exp()).abs() < 1e-15);
         assert!((c[0] - 0.5 * (1.0 - (-1.4f64).exp())).abs() < 1e-15);
     }
+
+    use crate::base::transfer::OpacityModel;
+
+    /// Flat red over [0, 0.4] (κ 2.5), a ramp to green, flat green over [0.6, 0.8] (κ 4.5),
+    /// a colour step to flat blue of the same κ over [0.8, 1].
+    fn flat_tf() -> TransferFunction {
+        TransferFunction::from_points(
+            &[
+                [0.0, 1.0, 0.0, 0.0, 0.5],
+                [0.4, 1.0, 0.0, 0.0, 0.5],
+                [0.6, 0.0, 1.0, 0.0, 0.9],
+                [0.8, 0.0, 1.0, 0.0, 0.9],
+                [0.8, 0.0, 0.0, 1.0, 0.9],
+                [1.0, 0.0, 0.0, 1.0, 0.9],
+            ],
+            0.2,
+            OpacityModel::Attenuation,
+            "tf",
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Contiguous segments from (s0, s1, length) triples.
+    fn segments(spec: &[(f64, f64, f64)]) -> Vec<Segment> {
+        let mut t = 0.25;
+        spec.iter()
+            .enumerate()
+            .map(|(i, &(s0, s1, h))| {
+                let seg = Segment {
+                    t0: t,
+                    t1: t + h,
+                    s0,
+                    s1,
+                    cell: i as u32,
+                };
+                t += h;
+                seg
+            })
+            .collect()
+    }
+
+    /// Feed `segs` until `Stop`; the number consumed and the finished integrator.
+    fn feed<'a>(mut d: ExactDvr<'a>, segs: &[Segment]) -> (usize, ExactDvr<'a>) {
+        for (i, s) in segs.iter().enumerate() {
+            if d.segment(s) == Flow::Stop {
+                return (i + 1, d);
+            }
+        }
+        d.pass_end();
+        (segs.len(), d)
+    }
+
+    /// Cell-field runs (equal neighbours), flat pieces of a point field, a colour step at the
+    /// same κ, ramps, transparent gaps (s > 1 clamps to blue: not transparent; NaN without a
+    /// NaN style: dropped).
+    fn mixed() -> Vec<Segment> {
+        let mut spec = Vec::new();
+        for i in 0..100 {
+            let h = 0.01 + 0.005 * ((i * 7 % 5) as f64);
+            let (s0, s1) = match i % 10 {
+                0..=2 => (0.1, 0.1),
+                3 => (0.05, 0.35),
+                4 => (0.35, 0.5),
+                5 | 6 => (0.7, 0.7),
+                7 => (0.85, 0.85),
+                8 => (f64::NAN, f64::NAN),
+                _ => (0.9, 0.82),
+            };
+            spec.push((s0, s1, h));
+        }
+        segments(&spec)
+    }
+
+    #[test]
+    fn runs_match_piece_by_piece() {
+        let tf = flat_tf();
+        let segs = mixed();
+        for (et, probe) in [
+            (1.0, None),
+            (0.95, None),
+            (1.0, Some(0.6)),
+            (0.9, Some(0.3)),
+            (0.3, Some(0.9)),
+        ] {
+            let mut plain = ExactDvr::new(&tf, et);
+            plain.depth = probe.map(DepthProbe::new);
+            let mut merged = plain.clone();
+            merged.merge_runs = true;
+            let (n0, a) = feed(plain, &segs);
+            let (n1, mut b) = feed(merged, &segs);
+            let _ = b.close_run();
+            assert_eq!(n0, n1, "early termination at the same segment ({et})");
+            assert_eq!(n0 < segs.len(), et < 1.0, "the ray stops ({et})");
+            for k in 0..3 {
+                assert!(
+                    (a.acc.color[k] - b.acc.color[k]).abs() <= 1e-12,
+                    "{et} {probe:?}"
+                );
+            }
+            assert!((a.acc.transmittance - b.acc.transmittance).abs() <= 1e-12);
+            match (a.depth, b.depth) {
+                (Some(x), Some(y)) => {
+                    // Found unless the ray stopped first.
+                    assert_eq!(x.t.is_nan(), x.threshold > et, "{et} {probe:?}");
+                    assert_eq!(x.t.is_nan(), y.t.is_nan());
+                    assert!(
+                        x.t.is_nan() || (x.t - y.t).abs() <= 1e-12,
+                        "{} vs {}",
+                        x.t,
+                        y.t
+                    );
+                }
+                (None, None) => {}
+                _ => panic!("probe lost"),
+            }
+            assert_eq!(a.run_counts, RunCounts::default());
+            assert!(b.run_counts.merged > 0, "{:?}", b.run_counts);
+            assert!(b.run_counts.merged < b.run_counts.homogeneous);
+        }
+    }
+
+    #[test]
+    fn run_is_the_closed_form() {
+        // 50 cells of one value: one run, α = 1 − exp(−κ·L), C = c·α.
+        let tf = flat_tf();
+        let spec: Vec<_> = (0..50)
+            .map(|i| (0.2, 0.2, 0.01 + 0.001 * (i % 3) as f64))
+            .collect();
+        let segs = segments(&spec);
+        let l: f64 = spec.iter().map(|x| x.2).sum();
+        let mut d = ExactDvr::new(&tf, 1.0);
+        d.merge_runs = true;
+        let (_, d) = feed(d, &segs);
+        let want = -(-2.5 * l).exp_m1();
+        assert!(
+            (d.acc.alpha() - want).abs() < 1e-15,
+            "{} vs {want}",
+            d.acc.alpha()
+        );
+        assert!((d.acc.color[0] - want).abs() < 1e-15 && d.acc.color[1] == 0.0);
+        let expected = RunCounts {
+            homogeneous: 50,
+            merged: 49,
+            runs: 1,
+        };
+        assert_eq!(d.run_counts, expected);
+    }
+
+    #[test]
+    fn runs_split_at_other_values_and_stop_below_the_limit() {
+        let tf = flat_tf();
+        // Red, green, blue (same κ as green), red: four runs, never one across a change.
+        let spec: Vec<_> = [0.2, 0.7, 0.9, 0.2]
+            .iter()
+            .flat_map(|&s| std::iter::repeat((s, s, 0.02)).take(5))
+            .collect();
+        let segs = segments(&spec);
+        let mut d = ExactDvr::new(&tf, 1.0);
+        d.merge_runs = true;
+        let (_, d) = feed(d, &segs);
+        assert_eq!(d.run_counts.runs, 4);
+        // The closed form of four slabs of length 0.1 each.
+        let t = [(-0.25f64).exp(), (-0.45f64).exp(), (-0.45f64).exp()];
+        let (r, g, b) = (1.0 - t[0], t[0] * (1.0 - t[1]), t[0] * t[1] * (1.0 - t[2]));
+        let tt = t[0] * t[1] * t[2];
+        let want = [r + tt * (1.0 - t[0]), g, b];
+        for k in 0..3 {
+            assert!(
+                (d.acc.color[k] - want[k]).abs() < 1e-15,
+                "{:?} vs {want:?}",
+                d.acc
+            );
+        }
+        // Early termination at 0.5 on a run of red: the run is closed before reaching it,
+        // the ray stops at the segment where the piece-by-piece integrator stops.
+        let spec: Vec<_> = (0..100).map(|_| (0.2, 0.2, 0.02)).collect();
+        let segs = segments(&spec);
+        let mut m = ExactDvr::new(&tf, 0.5);
+        m.merge_runs = true;
+        let (n1, m) = feed(m, &segs);
+        let (n0, p) = feed(ExactDvr::new(&tf, 0.5), &segs);
+        assert_eq!(n0, n1);
+        // α = 1 − exp(−2.5·0.02·n) ≥ 0.5 first at n = 14.
+        assert_eq!(n0, 14);
+        assert!((m.acc.alpha() - p.acc.alpha()).abs() < 1e-15);
+        assert!(m.run_counts.merged > 0);
+    }
 }
