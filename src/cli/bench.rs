@@ -10,7 +10,8 @@ use clap::Args;
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 use tetcast::camera::Camera;
-use tetcast::integrate::Counter;
+use tetcast::integrate::dvr::RunCounts;
+use tetcast::integrate::{Counter, ExactDvr, Flow, Segment, SegmentSink};
 use tetcast::render::{render, scene_scalars, RenderOptions};
 use tetcast::traverse::{TraceScratch, TraceStats, Tracer};
 use tetcast::Mesh;
@@ -127,6 +128,76 @@ fn orbit(c: &Camera, target_dist: f64, deg: f64) -> tetcast::Result<Camera> {
     let q = DQuat::from_axis_angle(c.up(), deg.to_radians());
     let eye = target + q * (c.eye() - target);
     Camera::new(eye, target, c.up(), c.projection(), c.width(), c.height())
+}
+
+/// The exact integrator as the renderer builds it (merging homogeneous runs), counting the
+/// segments it receives.
+#[derive(Clone)]
+struct CountingDvr<'a> {
+    dvr: ExactDvr<'a>,
+    segments: u64,
+}
+
+impl SegmentSink for CountingDvr<'_> {
+    #[inline]
+    fn segment(&mut self, seg: &Segment) -> Flow {
+        self.segments += 1;
+        self.dvr.segment(seg)
+    }
+    fn pass_end(&mut self) {
+        self.dvr.pass_end()
+    }
+}
+
+/// What the homogeneous-run merging does on one frame: segments received, and the run
+/// counters summed over the rays.
+struct HomogeneityCount {
+    segments: u64,
+    runs: RunCounts,
+}
+
+/// The separate, untimed counting pass of exact front-to-back DVR: every pixel centre's ray of
+/// `scene`'s camera through `tracer` into the exact integrator with `tf` and the scene's early
+/// termination (no clipping, context or depth: the bench scenes have none).
+fn count_homogeneity(
+    tracer: &Tracer,
+    scene: &tetcast::scene::Scene,
+    tf: &tetcast::transfer::TransferFunction,
+) -> HomogeneityCount {
+    let (w, h) = (scene.width(), scene.height());
+    let mut dvr = ExactDvr::new(tf, scene.early_termination);
+    dvr.merge_runs = true;
+    let proto = CountingDvr { dvr, segments: 0 };
+    (0..h)
+        .into_par_iter()
+        .map(|row| {
+            let mut st = TraceStats::default();
+            let mut sc = TraceScratch::default();
+            let rays: Vec<_> = (0..w).map(|c| scene.camera.ray(row, c)).collect();
+            let mut k = vec![proto.clone(); rays.len()];
+            tracer.trace_batch(&rays, &mut k, &mut sc, &mut st);
+            let mut out = HomogeneityCount {
+                segments: 0,
+                runs: RunCounts::default(),
+            };
+            for mut s in k {
+                let _ = s.dvr.close_run();
+                out.segments += s.segments;
+                out.runs.merge(&s.dvr.run_counts);
+            }
+            out
+        })
+        .reduce(
+            || HomogeneityCount {
+                segments: 0,
+                runs: RunCounts::default(),
+            },
+            |mut x, y| {
+                x.segments += y.segments;
+                x.runs.merge(&y.runs);
+                x
+            },
+        )
 }
 
 pub fn run(a: BenchArgs) -> tetcast::Result<()> {
@@ -307,6 +378,31 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         }
         _ => String::new(),
     };
+    // Homogeneous runs of exact front-to-back DVR: a separate, untimed pass with the first
+    // frame's camera.
+    let homog = match (scene.compositing(), a.walk_only, &scene.shadows) {
+        (tetcast::integrate::Compositing::Dvr { .. }, false, None) => {
+            let range = mesh
+                .field(&scene.field)
+                .ok()
+                .and_then(|f| f.range(scene.component));
+            let fitted = scene.fitted(range)?;
+            let tr = tetcast::render::frame_tracer(&mesh, scalars, &scene.camera)?
+                .with_lanes(!a.scalar_walk);
+            Some(count_homogeneity(&tr, &scene, &fitted.transfer_function))
+        }
+        _ => None,
+    };
+    let share = |n: u64, of: u64| n as f64 / of.max(1) as f64;
+    let homog_json = homog.as_ref().map_or(String::new(), |h| {
+        format!(
+            ",\"homogeneous_share\":{:.6},\"merged_share\":{:.6},\"homogeneous_runs\":{},\"integrated_segments\":{}",
+            share(h.runs.homogeneous, h.segments),
+            share(h.runs.merged, h.segments),
+            h.runs.runs,
+            h.segments
+        )
+    });
     let preint_json = preint.map_or(String::new(), |(s, b)| {
         format!(",\"preint_build_s\":{s:.6},\"preint_bytes\":{b}")
     });
@@ -335,7 +431,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{homog_json}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -391,6 +487,15 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         );
         outln!("peak RSS        {:.1} MB", rss as f64 / 1e6);
         outln!("lost rays       {}", stats.lost_rays);
+        if let Some(h) = &homog {
+            outln!(
+                "homogeneous     {:.1} % of the {} segments integrated (first frame) have constant colour and extinction, {:.1} % merged into {} runs",
+                100.0 * share(h.runs.homogeneous, h.segments),
+                h.segments,
+                100.0 * share(h.runs.merged, h.segments),
+                h.runs.runs
+            );
+        }
         if let Some(e) = &err {
             outln!(
                 "vs full render  mean {:.2e}, 99.9th percentile {:.2e}, max {:.2e} (largest channel difference per pixel; full frame {:.4} s)",
