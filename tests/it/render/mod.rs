@@ -13,6 +13,7 @@ mod distributed;
 mod empty_space;
 mod far_limit;
 mod frame_cache;
+mod homogeneous;
 mod invariants;
 mod iso_color;
 mod lanes;
