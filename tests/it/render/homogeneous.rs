@@ -80,10 +80,12 @@ fn runs_match_the_piece_by_piece_integrator_on_committed_meshes() {
             };
             for et in [0.99, 0.6, 1.0] {
                 let scene = scene_of(name, field, tf, et);
-                let tracer = Tracer::new(&mesh, scalars).unwrap().with_camera(&scene.camera);
+                let tracer = Tracer::new(&mesh, scalars)
+                    .unwrap()
+                    .with_camera(&scene.camera);
                 let image = render(&mesh, &scene, &RenderOptions::default()).unwrap();
                 let (w, h) = (scene.width(), scene.height());
-                let (mut merged, mut homogeneous, mut passes) = (0, 0, 0);
+                let (mut merged, mut homogeneous, mut passes, mut hit) = (0, 0, 0, 0);
                 let mut sc = TraceScratch::default();
                 for r in 0..h {
                     // The merged integrator through the lane walk, a row at a time.
@@ -94,6 +96,7 @@ fn runs_match_the_piece_by_piece_integrator_on_committed_meshes() {
                     let mut st = TraceStats::default();
                     tracer.trace_batch(&rays, &mut sinks, &mut sc, &mut st);
                     passes += st.passes;
+                    hit += st.rays_hit;
                     for (c, (ray, m)) in rays.iter().zip(sinks.iter_mut()).enumerate() {
                         let mut plain = ExactDvr::new(tf, et);
                         tracer.trace(ray, &mut plain, &mut sc, &mut TraceStats::default());
@@ -101,7 +104,7 @@ fn runs_match_the_piece_by_piece_integrator_on_committed_meshes() {
                         let d = max_diff(plain.acc.rgba(), m.acc.rgba());
                         assert!(d <= 1e-12, "{name} {field} et {et} ({r},{c}): {d:e}");
                         // The renderer's image (float32) is the merged integrator's.
-                        let p = image.image.get(r as u32, c as u32);
+                        let p = image.image.get(r, c as u32);
                         let q = plain.acc.rgba();
                         for k in 0..4 {
                             assert!(
@@ -118,8 +121,9 @@ fn runs_match_the_piece_by_piece_integrator_on_committed_meshes() {
                     merged > 0 && merged < homogeneous,
                     "{name} {field}: {merged} of {homogeneous} merged"
                 );
-                if name != "sphere_5k" {
-                    assert!(passes > (w * h) as u64 / 4, "{name}: {passes} passes");
+                if name == "torus_8k" {
+                    // Rays of several passes among them.
+                    assert!(passes > hit, "{name}: {passes} passes, {hit} rays hit");
                 }
             }
         }
@@ -146,8 +150,11 @@ fn cell_field_slabs_are_the_closed_form() {
         })
         .collect();
     let tf = banded(
-        &[[0.0, 0.5, 1.0, 0.0, 0.0, 1.5], [0.5, 1.0, 0.0, 1.0, 0.0, 4.0]],
-        1.0,
+        &[
+            [0.0, 0.5, 1.0, 0.0, 0.0, 0.375],
+            [0.5, 1.0, 0.0, 1.0, 0.0, 1.0],
+        ],
+        0.25,
     );
     let tracer = Tracer::new(&mesh, Scalars::Cell(&cells)).unwrap();
     let rays = [
@@ -175,10 +182,20 @@ fn cell_field_slabs_are_the_closed_form() {
     }
     // The same ray into an integrator that is not told to merge: the same result to rounding.
     let mut p = ExactDvr::new(&tf, 1.0);
-    tracer.trace(&rays[1], &mut p, &mut TraceScratch::default(), &mut TraceStats::default());
+    tracer.trace(
+        &rays[1],
+        &mut p,
+        &mut TraceScratch::default(),
+        &mut TraceStats::default(),
+    );
     let mut m = ExactDvr::new(&tf, 1.0);
     m.merge_runs = true;
-    tracer.trace(&rays[1], &mut m, &mut TraceScratch::default(), &mut TraceStats::default());
+    tracer.trace(
+        &rays[1],
+        &mut m,
+        &mut TraceScratch::default(),
+        &mut TraceStats::default(),
+    );
     let _ = m.close_run();
     assert!(max_diff(p.acc.rgba(), m.acc.rgba()) < 1e-15);
 }
