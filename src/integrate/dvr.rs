@@ -1106,7 +1106,7 @@ mod tests {
         // Red, green, blue (same κ as green), red: four runs, never one across a change.
         let spec: Vec<_> = [0.2, 0.7, 0.9, 0.2]
             .iter()
-            .flat_map(|&s| std::iter::repeat((s, s, 0.02)).take(5))
+            .flat_map(|&s| std::iter::repeat_n((s, s, 0.02), 5))
             .collect();
         let segs = segments(&spec);
         let mut d = ExactDvr::new(&tf, 1.0);
