@@ -595,10 +595,20 @@ impl ExactDvr<'_> {
             // Fully transparent piece: nothing is emitted or absorbed.
             return Flow::Continue;
         }
-        if self.merge_runs && p.ka == p.kb && p.ca == p.cb {
+        if self.merge_runs && (self.run.length > 0.0 || (p.ka == p.kb && p.ca == p.cb)) {
+            return self.run_piece(p);
+        }
+        self.composite(p)
+    }
+
+    /// [`ExactDvr::piece`] when a run is open or the piece is homogeneous (out of line, so
+    /// that the common piece pays two comparisons for the runs).
+    #[inline(never)]
+    fn run_piece(&mut self, p: &Piece) -> Flow {
+        if p.ka == p.kb && p.ca == p.cb {
             return self.homogeneous(p);
         }
-        if self.run.length > 0.0 && self.close_run() == Flow::Stop {
+        if self.close_run() == Flow::Stop {
             return Flow::Stop;
         }
         self.composite(p)
