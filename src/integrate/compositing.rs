@@ -474,13 +474,13 @@ impl<'a> PixelSetup<'a> {
         self.depth_threshold.map(DepthProbe::new)
     }
 
-    /// The exact front-to-back integrator, merging homogeneous runs
-    /// ([`super::ExactDvr::merge_runs`]).
+    /// The exact front-to-back integrator. It does not merge homogeneous runs
+    /// ([`super::ExactDvr::merge_runs`]): on the measured scenes the merge saved at most 4 %
+    /// and cost the scenes without homogeneous pieces 5–8 % (docs/performance.md).
     pub fn dvr(&self, early_termination: f64) -> super::ExactDvr<'a> {
         let mut s = super::ExactDvr::new(self.tf, early_termination);
         s.depth = self.probe();
         s.transparent = self.transparent;
-        s.merge_runs = true;
         s
     }
 

@@ -352,8 +352,9 @@ pub struct ExactDvr<'a> {
     /// Cells whose segments are dropped unseen (transparent over their scalar range).
     pub transparent: Option<&'a TransparentCells>,
     /// Merge homogeneous runs (see the type's documentation). Off for [`ExactDvr::new`]
-    /// (`acc` is then up to date after every segment); on for the renderers' integrator
-    /// (`PixelSetup::dvr`).
+    /// (`acc` is then up to date after every segment) and for the renderers' integrator
+    /// (`PixelSetup::dvr`: it did not pay on the measured scenes); `tetcast bench` turns it
+    /// on in its counting pass.
     pub merge_runs: bool,
     /// What the run merging did on this ray.
     pub run_counts: RunCounts,
