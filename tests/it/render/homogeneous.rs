@@ -1,5 +1,5 @@
-//! Homogeneous runs of the exact integrator (`ExactDvr::merge_runs`, what the renderer
-//! uses): consecutive pieces of one constant colour and extinction composited as one
+//! Homogeneous runs of the exact integrator (`ExactDvr::merge_runs`, what `tetcast bench`
+//! counts): consecutive pieces of one constant colour and extinction composited as one
 //! closed-form term. Against the piece-by-piece integrator on committed meshes (cell fields
 //! and flat transfer-function bands, several passes and components, the lane walk, early
 //! termination), and against the closed form of two slabs on a Kuhn grid with a cell field.
@@ -103,7 +103,7 @@ fn runs_match_the_piece_by_piece_integrator_on_committed_meshes() {
                         let _ = m.close_run();
                         let d = max_diff(plain.acc.rgba(), m.acc.rgba());
                         assert!(d <= 1e-12, "{name} {field} et {et} ({r},{c}): {d:e}");
-                        // The renderer's image (float32) is the merged integrator's.
+                        // The renderer's image (float32) agrees with both.
                         let p = image.image.get(r, c as u32);
                         let q = plain.acc.rgba();
                         for k in 0..4 {
