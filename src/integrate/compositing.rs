@@ -475,8 +475,8 @@ impl<'a> PixelSetup<'a> {
     }
 
     /// The exact front-to-back integrator. It does not merge homogeneous runs
-    /// ([`super::ExactDvr::merge_runs`]): on the measured scenes the merge saved at most 4 %
-    /// and cost the scenes without homogeneous pieces 5–8 % (docs/performance.md).
+    /// ([`super::ExactDvr::merge_runs`]; measured in docs/performance.md, "homogeneity
+    /// acceleration": it did not pay).
     pub fn dvr(&self, early_termination: f64) -> super::ExactDvr<'a> {
         let mut s = super::ExactDvr::new(self.tf, early_termination);
         s.depth = self.probe();
