@@ -703,10 +703,17 @@ impl ExactDvr<'_> {
     /// the run limit keeps from happening). Nothing to do without [`ExactDvr::merge_runs`].
     #[inline]
     pub fn close_run(&mut self) -> Flow {
-        let r = self.run;
-        if r.length <= 0.0 {
+        if self.run.length <= 0.0 {
             return Flow::Continue;
         }
+        self.close_open_run()
+    }
+
+    /// [`ExactDvr::close_run`] with a run open (out of line: the walk's pass ends and the
+    /// pixel's finish inline only the test).
+    #[inline(never)]
+    fn close_open_run(&mut self) -> Flow {
+        let r = self.run;
         self.run.length = 0.0;
         self.run_counts.runs += 1;
         self.composite(&Piece {
