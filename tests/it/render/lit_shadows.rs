@@ -334,13 +334,7 @@ fn torus_shaded_dvr_and_isosurfaces_cast_shadows() {
             .all(|x| x.is_finite() && (0.0..=1.0 + 1e-6).contains(x))));
         images.push(out);
     }
-    let d = images[0]
-        .image
-        .pixels
-        .iter()
-        .zip(&images[1].image.pixels)
-        .flat_map(|(p, q)| (0..4).map(move |k| (p[k] as f64 - q[k] as f64).abs()))
-        .fold(0.0, f64::max);
+    let d = common::images::max_channel_diff_f64(&images[0].image, &images[1].image);
     eprintln!("torus shaded vertex vs exact: max channel difference {d}");
     assert!(d < 0.05, "vertex vs exact: {d}");
     let sum = |o: &RenderOutput| o.image.pixels.iter().map(|p| p[0] as f64).sum::<f64>();

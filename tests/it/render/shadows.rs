@@ -287,13 +287,7 @@ fn torus_vertex_and_exact_agree_without_lost_rays() {
         vt.values.iter().any(|&t| t < 0.9),
         "some vertices are in shadow"
     );
-    let d = images[0]
-        .image
-        .pixels
-        .iter()
-        .zip(&images[1].image.pixels)
-        .flat_map(|(p, q)| (0..4).map(move |k| (p[k] as f64 - q[k] as f64).abs()))
-        .fold(0.0, f64::max);
+    let d = common::images::max_channel_diff_f64(&images[0].image, &images[1].image);
     eprintln!("torus vertex vs exact: max channel difference {d}");
     assert!(d < 0.03, "vertex vs exact: {d}");
     let sum = |o: &RenderOutput| o.image.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
