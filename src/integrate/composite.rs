@@ -10,12 +10,12 @@
 //! Shadows ([`SurfaceShadowSetup`]): each light's transmittance `T` is linear along a
 //! sub-interval (exact at its ends), so the shaded emission
 //! `rgb·(k_a + k_d Σ d_l T_l) + k_s Σ s_l T_l` is a linear colour times a linear factor
-//! plus a linear term, integrated exactly per piece ([`integrate_piece_scaled`]); an
+//! plus a linear term, integrated exactly per piece ([`integrate_piece_lit`]); an
 //! isosurface hit scales each light's terms by that light's `T` at the hit.
 
 use glam::DVec3;
 
-use super::dvr::{for_each_piece, integrate_piece, integrate_piece_scaled, DepthProbe};
+use super::dvr::{for_each_piece, integrate_piece, integrate_piece_lit, DepthProbe};
 use super::iso::{crossing, IsoColors, IsoSurface, MAX_ISOSURFACES};
 use super::shading::{Shading, MAX_LIGHTS};
 use super::shadow::SurfaceShadowSetup;
@@ -212,13 +212,7 @@ impl<'a> Composite<'a> {
                 let (fa, sa) = at(x_of(p.t));
                 let (fb, sb) = at(x_of(p.t + p.h));
                 let (ka, kb) = (p.ka * m, p.kb * m);
-                let (mut c, t) = integrate_piece_scaled(p.h, ka, kb, p.ca, p.cb, fa, fb);
-                if sa != 0.0 || sb != 0.0 {
-                    let (s, _) = integrate_piece_scaled(p.h, ka, kb, [1.0; 3], [1.0; 3], sa, sb);
-                    for ch in &mut c {
-                        *ch += s[0];
-                    }
-                }
+                let (c, t) = integrate_piece_lit(p.h, ka, kb, p.ca, p.cb, fa, fb, sa, sb);
                 if let Some(d) = self.depth.as_mut() {
                     let mut q = p;
                     q.ka = ka;

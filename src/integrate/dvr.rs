@@ -223,6 +223,49 @@ pub fn integrate_piece_scaled(
     (c, t)
 }
 
+/// [`integrate_piece_scaled`] with a colour-independent emission added, linear along the
+/// piece, `s(x) = sa + (sb − sa) x` (the shadowed specular term of shaded DVR):
+/// `C = ∫₀¹ (c(x) f(x) + s(x)) κ(x) h e^{−E(x)} dx`, the added part `sa·M₀ + (sb − sa)·M₁`
+/// from the same moments. `sa = sb = 0` is [`integrate_piece_scaled`] exactly.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_piece_lit(
+    h: f64,
+    ka: f64,
+    kb: f64,
+    ca: [f64; 3],
+    cb: [f64; 3],
+    fa: f64,
+    fb: f64,
+    sa: f64,
+    sb: f64,
+) -> ([f64; 3], f64) {
+    if sa == 0.0 && sb == 0.0 {
+        return integrate_piece_scaled(h, ka, kb, ca, cb, fa, fb);
+    }
+    let a = ka * h;
+    let b = 0.5 * (kb - ka) * h;
+    let tau = a + b;
+    let em = expm1_neg(tau);
+    let (o, t) = (-em, 1.0 + em);
+    let m = ka.max(kb) * h;
+    let series = tau <= SERIES_TAU && m <= 2.0 * SERIES_TAU;
+    let (p, r) = if series {
+        (series_p::<6>(a, b), series_r(a, b))
+    } else {
+        quadrature_pr(a, b, m)
+    };
+    let q = (o - p).max(0.0);
+    let m2 = (o - 2.0 * r).max(0.0);
+    let (df, added) = (fb - fa, sa * o + (sb - sa) * q);
+    let mut c = [0.0; 3];
+    for k in 0..3 {
+        let dc = cb[k] - ca[k];
+        c[k] = ca[k] * fa * o + (ca[k] * df + dc * fa) * q + dc * df * m2 + added;
+    }
+    (c, t)
+}
+
 /// `R = ∫₀¹ x (1 − e^{−E(x)}) dx` for `E(x) = a x + b x²` from its moment series
 /// `R = Σ_{n≥1} (−1)^{n+1}/n! Σ_j C(n, j) a^{n−j} b^j / (n + j + 2)`, cut after `n = 6`
 /// (alternating with decreasing terms for `τ < 1`: truncation below `τ⁷/(2·7!)`, at most
@@ -722,6 +765,35 @@ mod tests {
         let (c2, t2) =
             integrate_piece_scaled(0.7, 0.3, 2.0, [1.0, 0.0, 0.5], [0.0, 1.0, 0.5], 1.0, 1.0);
         assert_eq!((c1, t1), (c2, t2));
+    }
+
+    /// The piece with an added linear emission against the midpoint rule: `c·f + s` is the
+    /// reference of colour `c·f` plus that of a grey `s` (both through `reference_scaled`),
+    /// on the series, quadrature and opaque branches; no added part is the scaled piece.
+    #[test]
+    fn lit_piece_matches_reference() {
+        for &(h, ka, kb, fa, fb, sa, sb) in &[
+            (0.05, 0.0, 3.0, 0.2, 1.0, 0.1, 0.4),
+            (1.0, 0.0, 3.0, 0.9, 0.1, 0.3, 0.0),
+            (5.0, 10.0, 0.1, 0.5, 0.6, 0.0, 0.2),
+            (2.0, 40.0, 40.0, 0.0, 1.0, 0.5, 0.5),
+        ] {
+            let (ca, cb) = ([1.0, 0.2, 0.0], [0.0, 0.7, 1.0]);
+            let (c, t) = integrate_piece_lit(h, ka, kb, ca, cb, fa, fb, sa, sb);
+            let rc = reference_scaled(h, ka, kb, ca, cb, fa, fb);
+            let rs = reference_scaled(h, ka, kb, [1.0; 3], [1.0; 3], sa, sb);
+            let (_, rt) = reference(h, ka, kb, ca, cb);
+            assert!((t - rt).abs() < 1e-9, "T {t} vs {rt}");
+            for k in 0..3 {
+                let want = rc[k] + rs[k];
+                assert!(
+                    (c[k] - want).abs() < 1e-8 * (1.0 + want),
+                    "C {c:?} vs {want} for {h} {ka} {kb}"
+                );
+            }
+            let plain = integrate_piece_lit(h, ka, kb, ca, cb, fa, fb, 0.0, 0.0);
+            assert_eq!(plain, integrate_piece_scaled(h, ka, kb, ca, cb, fa, fb));
+        }
     }
 
     #[test]

@@ -83,16 +83,38 @@ impl Shading {
             specular: [0.0; MAX_LIGHTS],
             count,
         };
+        self.for_each_light(g, d, |k, diffuse, specular| {
+            out.diffuse[k] = diffuse;
+            out.specular[k] = specular;
+        });
+        out
+    }
+
+    /// `(colour factor, added specular)` for gradient `g` seen along ray direction `d`:
+    /// `(k_a + k_d Σ diffuse, k_s Σ specular)` of [`Shading::terms`].
+    pub fn factors(&self, g: DVec3, d: DVec3) -> (f64, f64) {
+        let (mut diff, mut spec) = (0.0, 0.0);
+        self.for_each_light(g, d, |_, diffuse, specular| {
+            diff += diffuse;
+            spec += specular;
+        });
+        (self.ambient + self.diffuse * diff, self.specular * spec)
+    }
+
+    /// `f(k, I·max(n·L, 0), I·max(n·H, 0)^shininess)` for each of the first [`MAX_LIGHTS`]
+    /// lights, in order; nothing for a zero or non-finite gradient.
+    #[inline]
+    fn for_each_light(&self, g: DVec3, d: DVec3, mut f: impl FnMut(usize, f64, f64)) {
         let len = g.length();
         if len.is_nan() || len <= 0.0 || !len.is_finite() {
-            return out;
+            return;
         }
         let v = -d;
         let mut n = g / len;
         if n.dot(v) < 0.0 {
             n = -n;
         }
-        for (k, l) in self.lights.iter().take(count).enumerate() {
+        for (k, l) in self.lights.iter().take(MAX_LIGHTS).enumerate() {
             let (lv, i) = match *l {
                 Light::Headlight { intensity } => (v, intensity),
                 Light::Directional {
@@ -100,20 +122,15 @@ impl Shading {
                     intensity,
                 } => (-direction, intensity),
             };
-            out.diffuse[k] = i * n.dot(lv).max(0.0);
             let h = (lv + v).normalize_or_zero();
             let nh = n.dot(h).max(0.0);
-            if nh > 0.0 {
-                out.specular[k] = i * nh.powf(self.shininess);
-            }
+            let spec = if nh > 0.0 {
+                i * nh.powf(self.shininess)
+            } else {
+                0.0
+            };
+            f(k, i * n.dot(lv).max(0.0), spec);
         }
-        out
-    }
-
-    /// `(colour factor, added specular)` for gradient `g` seen along ray direction `d`:
-    /// `(k_a + k_d Σ diffuse, k_s Σ specular)` of [`Shading::terms`].
-    pub fn factors(&self, g: DVec3, d: DVec3) -> (f64, f64) {
-        self.lit_factors(&self.terms(g, d), |_| 1.0)
     }
 
     /// `(colour factor, added specular)` from `terms` with light `k`'s diffuse and specular

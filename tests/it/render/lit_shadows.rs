@@ -2,7 +2,7 @@
 //! and a headlight (closed form: a slab of known extinction above an emitting block),
 //! shaded and unshaded isosurfaces shadowed by a transparent isosurface (closed form),
 //! secondary rays to isosurface hits through vertices, edges and boundary faces, the
-//! torus with DVR and isosurfaces, the scene's errors.
+//! torus with DVR and isosurfaces.
 
 use crate::common;
 
@@ -339,44 +339,4 @@ fn torus_shaded_dvr_and_isosurfaces_cast_shadows() {
     assert!(d < 0.05, "vertex vs exact: {d}");
     let sum = |o: &RenderOutput| o.image.pixels.iter().map(|p| p[0] as f64).sum::<f64>();
     assert!(sum(&images[0]) < 0.99 * sum(&plain));
-}
-
-/// The errors of shadows with shading: one line each, naming the key.
-#[test]
-fn lit_shadow_scene_errors_are_one_line() {
-    let base = r#"{"image":{"width":8,"height":8},
-        "camera":{"eye":[3,0,0],"target":[0,0,0],"up":[0,0,1]},
-        "field":"s","transfer_function":{"points":[[0,1,1,1,0.5],[1,1,1,1,0.5]]}"#;
-    let cases = [
-        (
-            r#","shadows":{"direction":[0,0,-1]},"shading":{"lights":[{"direction":[0,0,-1]}]}"#,
-            "shadows.direction",
-        ),
-        (
-            r#","shadows":{"ambient":0.3},"shading":{"lights":[{"direction":[0,0,-1]}]}"#,
-            "shadows.ambient",
-        ),
-        (r#","shadows":{},"shading":{}"#, "headlight"),
-        (r#","shadows":{}"#, "shadows.direction"),
-        (
-            r#","shadows":{"direction":[0,0,-1]},"mode":"average""#,
-            "shadows",
-        ),
-    ];
-    for (extra, want) in cases {
-        let text = format!("{base}{extra}}}");
-        let e = Scene::from_json_str(&text).unwrap_err().to_string();
-        assert!(e.contains(want), "{extra}: {e}");
-        assert!(!e.contains('\n'), "{extra}: one line: {e}");
-    }
-    for ok in [
-        r#","shadows":{},"shading":{"lights":[{"direction":[0,0,-1]},{}]}"#,
-        r#","shadows":{"direction":[0,0,-1]},"mode":"iso","isovalue":0.5"#,
-        r#","shadows":{"direction":[0,0,-1]},"isosurfaces":[{"value":0.5,"color":[1,0,0],"opacity":0.5}]"#,
-    ] {
-        let text = format!("{base}{ok}}}");
-        if let Err(e) = Scene::from_json_str(&text) {
-            panic!("{ok}: {e}");
-        }
-    }
 }

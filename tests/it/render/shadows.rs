@@ -336,7 +336,8 @@ fn vertex_transmittance_is_cached_until_the_field_changes() {
     assert_ne!(first.image.pixels, swapped.image.pixels);
 }
 
-/// The scene's errors: one line each, naming the key.
+/// The scene's errors (with and without shading): one line each, naming the key; the
+/// combinations that are allowed.
 #[test]
 fn shadow_scene_errors_are_one_line() {
     let base = r#"{"image":{"width":8,"height":8},
@@ -370,12 +371,36 @@ fn shadow_scene_errors_are_one_line() {
             r#","shadows":{"direction":[0,0,-1]},"integrator":"riemann","step":0.1"#,
             "shadows",
         ),
+        (
+            r#","shadows":{"direction":[0,0,-1]},"shading":{"lights":[{"direction":[0,0,-1]}]}"#,
+            "shadows.direction",
+        ),
+        (
+            r#","shadows":{"ambient":0.3},"shading":{"lights":[{"direction":[0,0,-1]}]}"#,
+            "shadows.ambient",
+        ),
+        (r#","shadows":{},"shading":{}"#, "headlight"),
+        (r#","shadows":{}"#, "shadows.direction"),
+        (
+            r#","shadows":{"direction":[0,0,-1]},"mode":"average""#,
+            "shadows",
+        ),
     ];
     for (extra, want) in cases {
         let text = format!("{base}{extra}}}");
         let e = Scene::from_json_str(&text).unwrap_err().to_string();
         assert!(e.contains(want), "{extra}: {e}");
         assert!(!e.contains('\n'), "{extra}: one line: {e}");
+    }
+    for ok in [
+        r#","shadows":{},"shading":{"lights":[{"direction":[0,0,-1]},{}]}"#,
+        r#","shadows":{"direction":[0,0,-1]},"mode":"iso","isovalue":0.5"#,
+        r#","shadows":{"direction":[0,0,-1]},"isosurfaces":[{"value":0.5,"color":[1,0,0],"opacity":0.5}]"#,
+    ] {
+        let text = format!("{base}{ok}}}");
+        if let Err(e) = Scene::from_json_str(&text) {
+            panic!("{ok}: {e}");
+        }
     }
     let ok = Scene::from_json_str(&format!(
         r#"{base},"shadows":{{"direction":[0,0,-2],"method":"exact"}}}}"#
