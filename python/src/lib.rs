@@ -1093,6 +1093,12 @@ fn color_from_text(text: &str) -> PyResult<Option<[f64; 3]>> {
     }
 }
 
+/// Whether this module was built with the library's GPU backend (the `gpu` feature).
+#[pyfunction]
+fn has_gpu() -> bool {
+    cfg!(feature = "gpu")
+}
+
 /// The Rust side of `tetcast`.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1102,6 +1108,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(encode_png, m)?)?;
     m.add_function(wrap_pyfunction!(check_scene, m)?)?;
     m.add_function(wrap_pyfunction!(colormaps, m)?)?;
+    m.add_function(wrap_pyfunction!(has_gpu, m)?)?;
     m.add_function(wrap_pyfunction!(color_from_text, m)?)?;
     m.add_function(wrap_pyfunction!(render_distributed, m)?)?;
     m.add("MAX_IMAGE_SIDE", tetcast::camera::MAX_IMAGE_SIDE)?;

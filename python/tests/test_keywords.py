@@ -149,6 +149,7 @@ def test_bad_keywords_are_one_line_value_errors():
         (dict(isovalue=[]), "isovalue"),
         (dict(shading="yes"), "shading"),
         (dict(view="up"), "view"),
+        (dict(backend="tpu"), "backend"),
     ]
     for kw, part in cases:
         msg = err(ValueError, lambda: tetcast.render(m, **{"size": 8, **kw}))
@@ -178,3 +179,17 @@ def test_from_pyvista_takes_the_active_scalars():
     assert tetcast.from_pyvista(grid).default_scene()["field"] == "c"
     # A scene or keyword naming a field wins over the active scalars.
     same(tetcast.render(grid, scalars="a", size=16), m.render(m.default_scene(field="a", size=16)))
+
+
+def test_backend_keyword():
+    """backend= sets the scene's "backend": cpu and auto give the CPU's image bit for bit in
+    a module built without the GPU backend; gpu is a one-line error naming the key."""
+    m = two_field_mesh()
+    base = tetcast.render(m, size=16)
+    same(tetcast.render(m, size=16, backend="cpu"), base)
+    same(m.render(size=16, backend="CPU"), base)
+    assert m.scene(size=16, backend="auto")["backend"] == "auto"
+    if not tetcast.has_gpu():
+        same(tetcast.render(m, size=16, backend="auto"), base)
+        msg = err(ValueError, lambda: tetcast.render(m, size=16, backend="gpu"))
+        assert "backend" in msg and "--features gpu" in msg, msg

@@ -34,6 +34,7 @@ __all__ = [
     "encode_png",
     "show",
     "colormaps",
+    "has_gpu",
     "render_distributed",
     "MAX_IMAGE_SIDE",
     "CONSTANT_FIELD",
@@ -46,6 +47,7 @@ CONSTANT_FIELD: str = _native.CONSTANT_FIELD
 
 _OUTPUTS = ("rgba", "values", "depth")
 _MODES = ("dvr", "mip", "average", "xray", "iso")
+_BACKENDS = ("cpu", "gpu", "auto")
 _U32_MAX = 2**32 - 1
 
 
@@ -221,6 +223,7 @@ def _keyword_layers(
     isovalue: Any = None,
     shading: Any = None,
     unit_distance: Any = None,
+    backend: Any = None,
 ) -> Tuple[List[Tuple[str, str, str]], Optional[Tuple[int, int]]]:
     """The layers of the keywords (in the order of the command line's flags) and the image
     size for the automatic scene."""
@@ -282,6 +285,11 @@ def _keyword_layers(
             )
         key = "file" if cmap.lower().endswith(".json") else "preset"
         e.append(_set(f"transfer_function.{key}", cmap, "cmap"))
+    if backend is not None:
+        b = backend.strip().lower() if isinstance(backend, str) else None
+        if b not in _BACKENDS:
+            raise ValueError(f"backend: {_short(backend)}: expected one of {', '.join(_BACKENDS)}")
+        e.append(_set("backend", b, "backend"))
     if scalars is not None:
         if not isinstance(scalars, str):
             raise ValueError(f"scalars: expected a field name (str), got {_short(scalars)}")
@@ -468,13 +476,14 @@ class Mesh:
         shading: Any = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> Dict[str, Any]:
         """The complete scene :meth:`render` renders for these arguments, as a dict: the
         mesh's automatic scene (of ``size`` and ``view``), the partial scene ``scene`` over
         it, then each keyword's scene key (see :func:`render`). Validated as a render
         validates it (``ValueError``)."""
         edits, wh = _keyword_layers(
-            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance
+            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance, backend
         )
         return _json.loads(self._m.resolve_scene(_scene_json(scene), edits, wh, _view(view)))
 
@@ -497,6 +506,7 @@ class Mesh:
         shading: Any = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> Union[_np.ndarray, Dict[str, _np.ndarray]]:
         """Render the mesh.
 
@@ -533,7 +543,7 @@ class Mesh:
         """
         want = _outputs(outputs)
         edits, wh = _keyword_layers(
-            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance
+            scalars, cmap, clim, opacity, mode, camera, size, background, isovalue, shading, unit_distance, backend
         )
         view = _view(view)
         if progress is not None and not callable(progress):
@@ -672,6 +682,7 @@ def render(
     *,
     unit_distance: Optional[float] = None,
     view: Optional[str] = None,
+    backend: Optional[str] = None,
     outputs: Optional[Iterable[str]] = None,
     progress: Optional[Callable[[_np.ndarray, int, bool], Any]] = None,
     depth_in: Any = None,
@@ -707,7 +718,10 @@ def render(
       False (none) or a dict of shading keys;
     - ``unit_distance``: the distance over which an opacity holds, world units
       (``"transfer_function.unit_distance"``);
-    - ``view``: the automatic camera's direction (``"iso"``, ``"+x"``, ... ``"-z"``).
+    - ``view``: the automatic camera's direction (``"iso"``, ``"+x"``, ... ``"-z"``);
+    - ``backend``: ``"cpu"`` (default), ``"gpu"`` (the GPU backend, in a module built with
+      the ``gpu`` feature; an error naming what is missing when there is no adapter or the
+      scene uses what it does not draw yet) or ``"auto"`` (``"backend"``).
 
     A bad keyword value is a ``ValueError`` with one line naming the keyword; ``outputs``,
     ``progress`` and ``depth_in`` are :meth:`Mesh.render`'s."""
@@ -727,6 +741,7 @@ def render(
         isovalue=isovalue,
         shading=shading,
         unit_distance=unit_distance,
+        backend=backend,
         view=view,
     )
 
@@ -804,6 +819,12 @@ def show(rgba: Any, background: Sequence[float] = (0.32, 0.34, 0.43, 1.0)) -> No
     plt.imshow(mpimg.imread(io.BytesIO(data), format="png"))
     plt.axis("off")
     plt.show()
+
+
+def has_gpu() -> bool:
+    """Whether this module was built with the GPU backend (``maturin build --features gpu``),
+    which ``backend="gpu"`` needs; whether a GPU adapter is there shows at the first render."""
+    return bool(_native.has_gpu())
 
 
 def colormaps() -> List[str]:

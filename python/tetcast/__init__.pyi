@@ -75,6 +75,7 @@ class Mesh:
         shading: Union[None, bool, Mapping[str, Any]] = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> Dict[str, Any]:
         """The complete scene a render with these arguments renders (automatic < scene < keywords)."""
     @overload
@@ -94,6 +95,7 @@ class Mesh:
         shading: Union[None, bool, Mapping[str, Any]] = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> npt.NDArray[np.float32]: ...
     @overload
     def render(
@@ -111,6 +113,7 @@ class Mesh:
         shading: Union[None, bool, Mapping[str, Any]] = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     @overload
     def render(
@@ -127,6 +130,7 @@ class Mesh:
         shading: Union[None, bool, Mapping[str, Any]] = None,
         unit_distance: Optional[float] = None,
         view: Optional[str] = None,
+        backend: Optional[str] = None,
     ) -> Dict[str, npt.NDArray[np.float32]]: ...
     def png(self, scene: _Scene = None, **keywords: Any) -> bytes:
         """PNG bytes of a render (a complete or partial scene, the render keywords) over the scene's background."""
@@ -163,6 +167,7 @@ def render(
     *,
     unit_distance: Optional[float] = None,
     view: Optional[str] = None,
+    backend: Optional[str] = None,
     outputs: Optional[Iterable[str]] = None,
     progress: Optional[_Progress] = None,
     depth_in: Any = None,
@@ -200,6 +205,9 @@ def encode_png(rgba: npt.ArrayLike, background: Sequence[float] = (0.0, 0.0, 0.0
 
 def show(rgba: npt.ArrayLike, background: Sequence[float] = (0.32, 0.34, 0.43, 1.0)) -> None:
     """Show an image inline (IPython) or with matplotlib."""
+
+def has_gpu() -> bool:
+    """Whether this module was built with the GPU backend (backend="gpu")."""
 
 def colormaps() -> List[str]:
     """The colour-map preset names."""

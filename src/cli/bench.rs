@@ -57,6 +57,35 @@ pub struct BenchArgs {
     /// measure what each saves.
     #[arg(long, value_name = "LIST", default_value = "all", value_parser = parse_levers)]
     sampler_levers: tetcast::render::SamplerLevers,
+    /// Which processor renders (replaces the scene's "backend"): cpu, gpu (the GPU backend;
+    /// `ns_per_crossing` is then of the whole device, and the first, untimed frame uploads
+    /// the mesh), auto.
+    #[arg(long, value_enum)]
+    backend: Option<super::scene_flags::BackendFlag>,
+}
+
+/// The GPU adapter's name when the bench runs on the GPU (`None` on the CPU); the error of
+/// a build without the GPU backend or of a machine without an adapter.
+fn gpu_adapter(on_gpu: bool) -> tetcast::Result<Option<String>> {
+    if !on_gpu {
+        return Ok(None);
+    }
+    #[cfg(feature = "gpu")]
+    {
+        let d = tetcast::render::gpu::device()?;
+        let i = d.info();
+        Ok(Some(format!(
+            "{} ({}, {}, {})",
+            i.name, i.backend, i.device_type, i.driver
+        )))
+    }
+    #[cfg(not(feature = "gpu"))]
+    {
+        Err(tetcast::Error::scene(
+            "backend",
+            "this build of tetcast has no GPU backend: build it with `--features gpu`",
+        ))
+    }
 }
 
 /// `--sampler-levers`: `all`, `none`, or a comma-separated list of savings (`leaf`).
@@ -165,6 +194,11 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     let threads = rayon::current_num_threads();
     let mut scene = super::render::load_scene(&a.scene, a.size, None)?;
     super::render::sampling_override(&mut scene, a.adaptive, false);
+    if let Some(b) = a.backend {
+        scene.backend = b.backend();
+    }
+    let on_gpu = scene.backend == tetcast::scene::Backend::Gpu;
+    let adapter = gpu_adapter(on_gpu)?;
     let t0 = Instant::now();
     let raw = match a.mesh.strip_prefix("gen:") {
         Some(n) => {
@@ -272,7 +306,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         stats.rays as f64 / frames
     };
     let crossings = stats.crossings as f64 / frames;
-    let ns_per_crossing = frame_s * threads as f64 * 1e9 / crossings.max(1.0);
+    // Per CPU thread; on the GPU of the whole device.
+    let workers = if on_gpu { 1.0 } else { threads as f64 };
+    let ns_per_crossing = frame_s * workers * 1e9 / crossings.max(1.0);
     let n = mesh.num_tets() as f64;
     let walk_bytes = mesh.points().len() * 24 + mesh.num_tets() * 32 + values.len() * 8;
     let bvh_bytes = bvh.bytes();
@@ -362,7 +398,7 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
     };
     // Homogeneous pieces of exact front-to-back DVR: a separate, untimed pass with the first
     // frame's camera.
-    let homog = match (scene.compositing(), a.walk_only, &scene.shadows) {
+    let homog = match (scene.compositing(), a.walk_only || on_gpu, &scene.shadows) {
         (tetcast::integrate::Compositing::Dvr { .. }, false, None) => {
             let range = mesh
                 .field(&scene.field)
@@ -411,9 +447,12 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             mean(|x| x.insertions as f64),
         )
     };
+    let gpu_json = adapter.as_ref().map_or(String::new(), |n| {
+        format!(",\"backend\":\"gpu\",\"adapter\":{n:?}")
+    });
     if a.json {
         outln!(
-            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{homog_json}{preint_json}{shadow_json}{err_json}{sampler_json}}}",
+            "{{\"mesh\":{:?},\"tets\":{},\"points\":{},\"boundary_faces\":{},\"image\":[{},{}],\"pixels\":{},\"rays\":{},\"crossings\":{},\"read_s\":{:.6},\"setup_s\":{:.6},\"validate_s\":{:.6},\"adjacency_s\":{:.6},\"bvh_s\":{:.6},\"reorder_s\":{:.6},\"frame_s\":{:.6},\"prepare_s\":{:.6},\"frames\":{},\"mrays_s\":{:.4},\"ns_per_crossing\":{:.3},\"bytes_per_tet\":{:.2},\"total_bytes\":{},\"peak_rss_bytes\":{},\"threads\":{},\"lost_rays\":{},\"degenerate_resolved\":{},\"walk_only\":{},\"lanes\":{:?}{homog_json}{preint_json}{shadow_json}{err_json}{sampler_json}{gpu_json}}}",
             a.mesh, mesh.num_tets(), mesh.points().len(), mesh.adjacency().boundary.len(), scene.width(), scene.height(),
             pixels, rays as u64, crossings as u64, read_s, build_s, r.validate_s, r.adjacency_s, bvh_s, reorder_s, frame_s, prepare_s, a.frames,
             rays / frame_s / 1e6, ns_per_crossing, bytes_per_tet, walk_bytes + bvh_bytes, rss, threads, stats.lost_rays,
@@ -427,6 +466,9 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
             mesh.points().len(),
             mesh.adjacency().boundary.len()
         );
+        if let Some(n) = &adapter {
+            outln!("backend         gpu: {n}");
+        }
         outln!("read            {read_s:.3} s");
         outln!(
             "setup           {build_s:.3} s (validate {:.3} s, adjacency {:.3} s, boundary BVH {:.3} s, Morton reorder {reorder_s:.3} s)",

@@ -31,6 +31,32 @@ impl ModeFlag {
     }
 }
 
+/// The processors, as the scene's `backend` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BackendFlag {
+    Cpu,
+    Gpu,
+    Auto,
+}
+
+impl BackendFlag {
+    /// The library's value.
+    pub(crate) fn backend(self) -> tetcast::scene::Backend {
+        match self {
+            BackendFlag::Cpu => tetcast::scene::Backend::Cpu,
+            BackendFlag::Gpu => tetcast::scene::Backend::Gpu,
+            BackendFlag::Auto => tetcast::scene::Backend::Auto,
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            BackendFlag::Cpu => "cpu",
+            BackendFlag::Gpu => "gpu",
+            BackendFlag::Auto => "auto",
+        }
+    }
+}
+
 /// `--background`: RGB or RGBA, 0 to 1.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Color(pub Vec<f64>);
@@ -83,6 +109,12 @@ pub(crate) struct SceneFlags {
     /// (origin, then normal); repeatable ("slices", replacing the scene's list).
     #[arg(long, value_name = "OX,OY,OZ,NX,NY,NZ", value_parser = parse_slice, allow_hyphen_values = true)]
     pub(crate) slice: Vec<[f64; 6]>,
+    /// Which processor renders a tet mesh (the scene's "backend"): cpu (default; every
+    /// option), gpu (the GPU backend, built with `--features gpu`: an error when there is no
+    /// adapter or the scene uses what it does not draw yet), auto (the GPU when it can,
+    /// else the CPU).
+    #[arg(long, value_enum)]
+    pub(crate) backend: Option<BackendFlag>,
     /// Set any scene key: KEY=JSON, e.g. camera.fov_y_deg=40, mode=mip,
     /// isosurfaces[0].color=[1,0,0], legend='{"position": "bottom"}' (repeatable; after the
     /// other flags, in the order given; a value that is not JSON is a string).
@@ -153,6 +185,13 @@ impl SceneFlags {
                 .map(|s| json!({"origin": [s[0], s[1], s[2]], "normal": [s[3], s[4], s[5]]}))
                 .collect();
             e.push(set("slices", Value::Array(list), "--slice".into()));
+        }
+        if let Some(b) = self.backend {
+            e.push(set(
+                "backend",
+                json!(b.name()),
+                format!("--backend {}", b.name()),
+            ));
         }
         if let Some(f) = field {
             e.push(set("field", json!(f), format!("--field {}", short(f))));

@@ -363,6 +363,7 @@ pub struct Distributed<'a, C: ?Sized> {
 impl<C: Communicator + ?Sized> crate::render::Renderable for Distributed<'_, C> {
     type Output = DistributedOutput;
     fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<DistributedOutput> {
+        crate::render::require_cpu(scene, "a mesh spread over ranks")?;
         render_distributed(self.comm, self.local, scene, opts)
     }
 }

@@ -17,6 +17,8 @@ pub(crate) mod checks;
 pub(crate) mod context;
 pub(crate) mod diagnose;
 pub(crate) mod frame;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 mod gradients;
 pub mod iso_colors;
 pub mod occlusion;
@@ -46,7 +48,7 @@ use crate::integrate::composite::GradientField;
 use crate::integrate::compositing::{Compositing, PixelSetup};
 use crate::mesh::gradient::{Gradients, MeshGradients};
 use crate::mesh::{Association, Mesh};
-use crate::scene::{Integrator, Sampling, Scene};
+use crate::scene::{Backend, Integrator, Sampling, Scene};
 use crate::traverse::{RaySource, Scalars, TraceStats, Tracer};
 pub use crate::traverse::{WalkCacheUse, WalkCaching};
 
@@ -256,6 +258,9 @@ impl Renderable for Mesh {
 impl Renderable for Tracer<'_> {
     type Output = RenderOutput;
     fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+        if on_gpu(scene, opts, self.scalars())? {
+            return gpu_frame(self, scene, opts);
+        }
         let figure = FigureData::of_mesh(self.mesh(), scene);
         let over = FrameOverrides {
             figure: Some(&figure),
@@ -265,6 +270,80 @@ impl Renderable for Tracer<'_> {
             drive(frame, scene, opts, &figure)
         })
     }
+}
+
+/// Whether the scene's backend puts this frame of a tet mesh on the GPU: never for
+/// [`Backend::Cpu`]; for [`Backend::Gpu`] always, or the error saying why it cannot (no GPU
+/// backend in this build, no adapter, a scene key it does not draw yet); for
+/// [`Backend::Auto`] when it can.
+fn on_gpu(scene: &Scene, opts: &RenderOptions, scalars: Scalars) -> Result<bool> {
+    #[cfg(feature = "gpu")]
+    {
+        match scene.backend {
+            Backend::Cpu => Ok(false),
+            Backend::Gpu => match gpu::unsupported(scene, opts, Some(scalars)) {
+                Some(e) => Err(e),
+                None => gpu::device().map(|_| true),
+            },
+            Backend::Auto => {
+                Ok(gpu::unsupported(scene, opts, Some(scalars)).is_none() && gpu::device().is_ok())
+            }
+        }
+    }
+    #[cfg(not(feature = "gpu"))]
+    {
+        let _ = (opts, scalars);
+        match scene.backend {
+            Backend::Cpu | Backend::Auto => Ok(false),
+            Backend::Gpu => Err(no_gpu_build()),
+        }
+    }
+}
+
+/// The error of `"backend": "gpu"` in a build without the GPU backend.
+#[cfg(not(feature = "gpu"))]
+fn no_gpu_build() -> Error {
+    Error::scene(
+        "backend",
+        "this build of tetcast has no GPU backend: build it with `--features gpu` (or render with \"backend\": \"cpu\")",
+    )
+}
+
+/// The error of `"backend": "gpu"` for data other than a tet mesh (`what`); `auto` renders
+/// it on the CPU.
+pub(crate) fn require_cpu(scene: &Scene, what: &str) -> Result<()> {
+    match scene.backend {
+        Backend::Gpu => Err(Error::scene(
+            "backend",
+            format!("the GPU backend renders tetrahedral meshes on one machine, not {what}: use \"cpu\" or \"auto\""),
+        )),
+        Backend::Cpu | Backend::Auto => Ok(()),
+    }
+}
+
+/// `scene` with a transfer function still to be fitted fitted to the range of the tracer's
+/// mesh's field (borrowed unchanged when there is nothing to fit).
+fn fitted_to<'s>(tracer: &Tracer, scene: &'s Scene) -> Result<std::borrow::Cow<'s, Scene>> {
+    let range = scene.fit.as_ref().and_then(|_| {
+        tracer
+            .mesh()
+            .field(&scene.field)
+            .ok()
+            .and_then(|f| f.range(scene.component))
+    });
+    scene.fitted(range)
+}
+
+/// A frame on the GPU, with the scene's transfer function fitted as on the CPU.
+#[cfg(feature = "gpu")]
+fn gpu_frame(tracer: &Tracer, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+    let scene = &*fitted_to(tracer, scene)?;
+    gpu::render(tracer, scene, opts)
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_frame(_: &Tracer, _: &Scene, _: &RenderOptions) -> Result<RenderOutput> {
+    Err(no_gpu_build())
 }
 
 /// A tracer prepared for one frame of `camera`: the perspective eye located in its tet (rays
@@ -320,14 +399,7 @@ pub(crate) fn prepare_frame<R>(
     over: &FrameOverrides,
     f: impl FnOnce(&Frame<'_, Tracer<'_>>, &Scene) -> Result<R>,
 ) -> Result<R> {
-    let range = scene.fit.as_ref().and_then(|_| {
-        tracer
-            .mesh()
-            .field(&scene.field)
-            .ok()
-            .and_then(|f| f.range(scene.component))
-    });
-    let scene = &*scene.fitted(range)?;
+    let scene = &*fitted_to(tracer, scene)?;
     if let Integrator::Riemann { step } = scene.integrator {
         let (lo, hi) = tracer.mesh().bounds();
         check_riemann_step(step, lo, hi, &scene.camera)?;

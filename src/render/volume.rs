@@ -32,6 +32,7 @@ pub fn march_options(vol: &Volume, scene: &Scene, skipping: bool) -> MarchOption
 impl Renderable for Volume {
     type Output = RenderOutput;
     fn render_checked(&self, scene: &Scene, opts: &RenderOptions) -> Result<RenderOutput> {
+        super::require_cpu(scene, "a regular grid")?;
         let vol = self;
         let mut sc = scene.fitted(vol.range())?.into_owned();
         sc.integrator = Integrator::Exact;

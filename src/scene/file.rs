@@ -94,6 +94,8 @@ struct SceneFile {
     st_contours: Option<StContoursFile>,
     #[serde(default)]
     shadows: Option<ShadowsFile>,
+    #[serde(default)]
+    backend: Option<BackendName>,
 }
 
 /// `st_contours`: spatio-temporal contour lines of a series.
@@ -454,6 +456,14 @@ enum IntegratorName {
     Exact,
     Preintegrated,
     Riemann,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum BackendName {
+    Cpu,
+    Gpu,
+    Auto,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -1363,7 +1373,12 @@ impl SceneFile {
                 None | Some(InterpolationName::Trilinear) => Interpolation::Trilinear,
                 Some(InterpolationName::Nearest) => Interpolation::Nearest,
             })
-            .sampling(sampling(&self.sampling)?);
+            .sampling(sampling(&self.sampling)?)
+            .backend(match self.backend {
+                None | Some(BackendName::Cpu) => super::Backend::Cpu,
+                Some(BackendName::Gpu) => super::Backend::Gpu,
+                Some(BackendName::Auto) => super::Backend::Auto,
+            });
         if let Some(e) = self.early_termination {
             b = b.early_termination(e);
         }

@@ -63,6 +63,21 @@ pub enum Mode {
     Iso,
 }
 
+/// Which processor renders a tet mesh (scene key `backend`, CLI `--backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// The CPU walk and integrators (default): every mode and option.
+    #[default]
+    Cpu,
+    /// The GPU backend (`render::gpu`, built with the `gpu` feature): the same walk and
+    /// exact integrators in compute shaders, in f32. A scene it does not draw yet, or no GPU
+    /// adapter, is an error naming what is missing; it never falls back to the CPU.
+    Gpu,
+    /// The GPU when this build has it, an adapter is found and the scene is one it draws;
+    /// the CPU otherwise.
+    Auto,
+}
+
 /// Compositing order of DVR.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Order {
@@ -195,6 +210,8 @@ pub struct Scene {
     /// Self-shadowing of the volume by a directional light (`None` by default; see
     /// [`crate::integrate::shadow`]): unshaded exact front-to-back DVR of a tet mesh only.
     pub shadows: Option<crate::integrate::shadow::Shadows>,
+    /// Which processor renders a tet mesh (the CPU by default).
+    pub backend: Backend,
 }
 
 /// The settings of spatio-temporal contours (scene key `st_contours`).
@@ -317,6 +334,7 @@ impl Scene {
                 context: Context::default(),
                 st_contours: None,
                 shadows: None,
+                backend: Backend::Cpu,
             },
         }
     }
@@ -452,6 +470,11 @@ impl SceneBuilder {
     /// Isosurfaces (iso mode, or transparent surfaces with DVR).
     pub fn isosurfaces(mut self, s: Vec<IsoSurface>) -> Self {
         self.scene.isosurfaces = s;
+        self
+    }
+    /// Which processor renders a tet mesh (default [`Backend::Cpu`]).
+    pub fn backend(mut self, b: Backend) -> Self {
+        self.scene.backend = b;
         self
     }
     /// Self-shadowing (default none); the direction is normalised here (a zero or

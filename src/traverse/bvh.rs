@@ -27,6 +27,21 @@ struct Node {
     count: u32,
 }
 
+/// One node of a [`BoundaryBvh`] ([`BoundaryBvh::flat_nodes`]): its box (world units,
+/// inflated by the build's margin) and its link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlatNode {
+    /// The box's lower corner.
+    pub lo: [f64; 3],
+    /// The box's upper corner.
+    pub hi: [f64; 3],
+    /// Interior: the right child's index (the left child follows the node). Leaf: the
+    /// first face.
+    pub index: u32,
+    /// 0 for interior nodes, else the number of faces.
+    pub count: u32,
+}
+
 /// A BVH over boundary faces.
 #[derive(Debug, Clone, Default)]
 pub struct BoundaryBvh {
@@ -90,6 +105,23 @@ impl BoundaryBvh {
     /// Number of nodes.
     pub fn num_nodes(&self) -> usize {
         self.nodes.len()
+    }
+
+    /// The nodes in their stored order, as plain numbers (for uploading the hierarchy, the
+    /// GPU backend): node 0 is the root; an interior node's left child follows it and
+    /// `index` is its right child; a leaf's faces are `faces()[index..index + count]`.
+    pub fn flat_nodes(&self) -> impl ExactSizeIterator<Item = FlatNode> + '_ {
+        self.nodes.iter().map(|n| FlatNode {
+            lo: n.lo,
+            hi: n.hi,
+            index: n.index,
+            count: n.count,
+        })
+    }
+
+    /// The boundary faces in leaf order.
+    pub fn faces(&self) -> &[FaceRef] {
+        &self.faces
     }
 
     /// Append to `hits` every boundary face crossed by the (perturbed) line of `frame` whose

@@ -341,6 +341,14 @@ impl<'a> Tracer<'a> {
         self.origin_tet.map(|o| o.tet)
     }
 
+    /// The tet strictly containing `point` when it is the origin this tracer located
+    /// ([`Tracer::with_origin`], [`Tracer::for_camera`]'s perspective eye): the tet rays from
+    /// there start in. `None` for another point, or when the origin lies outside the mesh
+    /// or on a face, edge or vertex (then rays from it find their passes along their line).
+    pub fn origin_tet_at(&self, point: DVec3) -> Option<u32> {
+        self.origin_tet.filter(|o| o.point == point).map(|o| o.tet)
+    }
+
     /// Whether [`Tracer::for_camera`] found its camera's preparation in the mesh's cache.
     pub fn prepared_from_cache(&self) -> bool {
         self.from_cache

@@ -365,3 +365,37 @@ fn range_rescales_explicit_points() {
         expect_error(&out, &[key]);
     }
 }
+
+/// `--backend` / `"backend"`: `cpu` and `auto` give the CPU's bytes in a build without the
+/// GPU backend; `gpu` is one error line naming the key (in a build with it, `.ci/gpu.sh`
+/// runs `tests/gpu.rs`); a regular grid refuses `gpu` in every build.
+#[test]
+fn backend_flag() {
+    let s = Scratch::new("backend_flag");
+    let (cpu, cpu_raw) = render(&s, "cpu", &["--backend", "cpu"]);
+    let (plain, plain_raw) = render(&s, "plain", &[]);
+    assert_eq!((&cpu, &cpu_raw), (&plain, &plain_raw), "--backend cpu");
+    let (key, key_raw) = render(&s, "key", &["--set", "backend=\"cpu\""]);
+    assert_eq!((&key, &key_raw), (&plain, &plain_raw), "backend key");
+    if !cfg!(feature = "gpu") {
+        let (auto, auto_raw) = render(&s, "auto", &["--backend", "auto"]);
+        assert_eq!((&auto, &auto_raw), (&plain, &plain_raw), "--backend auto");
+        let png = s.arg("gpu.png");
+        let out = run(&["render", &repo(MESH), "-q", "-o", &png, "--backend", "gpu"]);
+        expect_error(&out, &["backend", "no GPU backend", "--features gpu"]);
+        assert!(!s.path("gpu.png").exists(), "no output on error");
+    }
+    let png = s.arg("grid.png");
+    let out = run(&[
+        "render",
+        &repo("tests/data/vtu/wavelet_lz4.vti"),
+        "-q",
+        "-o",
+        &png,
+        "--backend",
+        "gpu",
+    ]);
+    expect_error(&out, &["backend", "regular grid"]);
+    let out = run(&["render", &repo(MESH), "-q", "-o", &png, "--backend", "tpu"]);
+    expect_error(&out, &["tpu"]);
+}
