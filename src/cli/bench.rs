@@ -53,7 +53,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "TOL", num_args = 0..=1, default_missing_value = "0.01", value_parser = super::render::parse_tolerance)]
     adaptive: Option<f64>,
     /// The adaptive sampler's cost savings to use: `all` (default), `none`, or a
-    /// comma-separated list of them (`leaf`: the last level's samples not inserted), to
+    /// comma-separated list of them (`leaf`: the last level's samples not inserted; `lanes`:
+    /// each chunk of a round's rays traced together in SIMD lanes), to
     /// measure what each saves.
     #[arg(long, value_name = "LIST", default_value = "all", value_parser = parse_levers)]
     sampler_levers: tetcast::render::SamplerLevers,
@@ -88,7 +89,7 @@ fn gpu_adapter(on_gpu: bool) -> tetcast::Result<Option<String>> {
     }
 }
 
-/// `--sampler-levers`: `all`, `none`, or a comma-separated list of savings (`leaf`).
+/// `--sampler-levers`: `all`, `none`, or a comma-separated list of savings (`leaf`, `lanes`).
 fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, String> {
     use tetcast::render::SamplerLevers;
     match s {
@@ -100,9 +101,10 @@ fn parse_levers(s: &str) -> std::result::Result<tetcast::render::SamplerLevers, 
     for w in s.split(',') {
         match w.trim() {
             "leaf" => l.leaf_last_level = true,
+            "lanes" => l.lanes = true,
             other => {
                 return Err(format!(
-                    "unknown sampler lever '{}' (expected all, none or leaf)",
+                    "unknown sampler lever '{}' (expected all, none, leaf or lanes)",
                     tetcast::text::short(other)
                 ))
             }
@@ -438,13 +440,14 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
         let mean =
             |f: fn(&tetcast::render::SamplerTimes) -> f64| sampler.iter().map(f).sum::<f64>() / k;
         format!(
-            ",\"sampler_trace_s\":{:.6},\"sampler_triangulate_s\":{:.6},\"sampler_serial_s\":{:.6},\"sampler_fill_s\":{:.6},\"sampler_rounds\":{:.1},\"sampler_insertions\":{:.0}",
+            ",\"sampler_trace_s\":{:.6},\"sampler_triangulate_s\":{:.6},\"sampler_serial_s\":{:.6},\"sampler_fill_s\":{:.6},\"sampler_rounds\":{:.1},\"sampler_insertions\":{:.0},\"sampler_batched_rays\":{:.0}",
             mean(|x| x.trace_s),
             mean(|x| x.triangulate_s),
             mean(|x| x.serial_s),
             mean(|x| x.fill_s),
             mean(|x| x.rounds as f64),
             mean(|x| x.insertions as f64),
+            mean(|x| x.batched_rays as f64),
         )
     };
     let gpu_json = adapter.as_ref().map_or(String::new(), |n| {
@@ -532,13 +535,14 @@ pub fn run(a: BenchArgs) -> tetcast::Result<()> {
                 sampler.iter().map(f).sum::<f64>() / k
             };
             outln!(
-                "sampler         trace {:.4} s, triangulate {:.4} s, serial {:.4} s, fill {:.4} s (mean per frame; {:.1} rounds, {:.0} insertions)",
+                "sampler         trace {:.4} s, triangulate {:.4} s, serial {:.4} s, fill {:.4} s (mean per frame; {:.1} rounds, {:.0} insertions, {:.0} rays in batches)",
                 mean(|x| x.trace_s),
                 mean(|x| x.triangulate_s),
                 mean(|x| x.serial_s),
                 mean(|x| x.fill_s),
                 mean(|x| x.rounds as f64),
-                mean(|x| x.insertions as f64)
+                mean(|x| x.insertions as f64),
+                mean(|x| x.batched_rays as f64)
             );
         }
     }

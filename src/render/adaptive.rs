@@ -124,16 +124,22 @@ pub struct SamplerLevers {
     /// midpoints of its edges whose ends differ are traced and inserted, and the new
     /// triangles checked again).
     pub leaf_last_level: bool,
+    /// Each chunk of a round's rays (pixel centres with nothing but the volume drawn) is
+    /// traced together, in the tet walker's SIMD lanes, as the tile driver traces a tile
+    /// (off: one by one; the samples are the same bit for bit).
+    pub lanes: bool,
 }
 
 impl SamplerLevers {
     /// Every saving on (the default).
     pub const ALL: SamplerLevers = SamplerLevers {
         leaf_last_level: true,
+        lanes: true,
     };
     /// Every saving off: the sampler as first built.
     pub const NONE: SamplerLevers = SamplerLevers {
         leaf_last_level: false,
+        lanes: false,
     };
 }
 
@@ -179,6 +185,8 @@ pub struct SamplerTimes {
     /// Vertices inserted into the triangulations (a sample on a tile border counts once per
     /// tile).
     pub insertions: u64,
+    /// Rays traced together in batches ([`SamplerLevers::lanes`]; the others one by one).
+    pub batched_rays: u64,
 }
 
 impl SamplerTimes {
@@ -605,12 +613,16 @@ pub fn render_adaptive<Src: RaySource>(
     let spacing = params.initial_spacing.max(1);
     let traced = AtomicU64::new(0);
     let cancelled = AtomicBool::new(false);
+    let batched = AtomicU64::new(0);
+    let levers = LEVERS.with(|l| l.get());
     let mut tracing = Tracing {
         opts,
         probe: true,
         traced: &traced,
         cancelled: &cancelled,
         total: n as u64,
+        batch: levers.lanes && super::shade::batch_applies(frame.setup, frame.occluders),
+        batched: &batched,
     };
     if params.tolerance == 0.0 {
         tracing.probe = false;
@@ -624,7 +636,6 @@ pub fn render_adaptive<Src: RaySource>(
         list: Vec::new(),
         leaf: vec![false; n],
     };
-    let levers = LEVERS.with(|l| l.get());
     let side = TILE_SIDE.div_ceil(spacing) * spacing;
     let (tiles_x, tiles_y) = ((w - 1).div_ceil(side), (h - 1).div_ceil(side));
     let mut tiles = Vec::with_capacity((tiles_x * tiles_y) as usize);
@@ -813,7 +824,10 @@ pub fn render_adaptive<Src: RaySource>(
         depth: filled.depth,
         stats,
         seconds: start.elapsed().as_secs_f64(),
-        sampler: Some(times),
+        sampler: Some(SamplerTimes {
+            batched_rays: batched.load(Ordering::Relaxed),
+            ..times
+        }),
         walk_cache: Default::default(),
     })
 }
@@ -898,9 +912,15 @@ struct Tracing<'a> {
     traced: &'a AtomicU64,
     cancelled: &'a AtomicBool,
     total: u64,
+    /// Trace each chunk's rays as one batch ([`SamplerLevers::lanes`], where
+    /// [`super::shade::batch_applies`]).
+    batch: bool,
+    /// Rays traced in batches so far.
+    batched: &'a AtomicU64,
 }
 
-/// Trace `pixels` in parallel chunks; each chunk's samples and counters.
+/// Trace `pixels` in parallel chunks (each chunk's rays together when `tracing.batch`);
+/// each chunk's samples and counters.
 fn trace<Src: RaySource>(
     frame: &Frame<Src>,
     pixels: &[Pixel],
@@ -917,6 +937,17 @@ fn trace<Src: RaySource>(
                 .is_some_and(|c| c.load(Ordering::Relaxed))
             {
                 tracing.cancelled.store(true, Ordering::Relaxed);
+                return (v, stats);
+            }
+            if tracing.batch {
+                trace_batch(frame, chunk, tracing, scratch, &mut stats, &mut v);
+                let d = tracing
+                    .traced
+                    .fetch_add(chunk.len() as u64, Ordering::Relaxed)
+                    + chunk.len() as u64;
+                if let Some(cb) = tracing.opts.progress {
+                    cb(d.min(tracing.total), tracing.total);
+                }
                 return (v, stats);
             }
             for p in chunk {
@@ -961,6 +992,56 @@ fn trace<Src: RaySource>(
         return Err(Error::Cancelled);
     }
     Ok(out)
+}
+
+/// `chunk`'s pixel centres traced together into `out` ([`super::shade::shade_batch_probed`]):
+/// the samples [`trace`] makes one by one, bit for bit.
+fn trace_batch<Src: RaySource>(
+    frame: &Frame<Src>,
+    chunk: &[Pixel],
+    tracing: &Tracing,
+    scratch: &mut Src::Scratch,
+    stats: &mut TraceStats,
+    out: &mut Vec<Sample>,
+) {
+    let rays: Vec<_> = chunk
+        .iter()
+        .map(|p| frame.camera.ray_at(p.row, p.col, 0.5, 0.5))
+        .collect();
+    let (mut values, mut probes) = (Vec::with_capacity(chunk.len()), Vec::new());
+    super::shade::shade_batch_probed(
+        frame.src,
+        &rays,
+        frame.setup,
+        scratch,
+        stats,
+        &mut values,
+        &mut probes,
+    );
+    tracing
+        .batched
+        .fetch_add(chunk.len() as u64, Ordering::Relaxed);
+    for ((p, px), probe) in chunk.iter().zip(values).zip(probes) {
+        let probe = if tracing.probe {
+            probe
+        } else {
+            RayProbe::default()
+        };
+        let region = match frame.regions {
+            Some(r) if probe.first_cell != u32::MAX => r
+                .get(probe.first_cell as usize)
+                .copied()
+                .unwrap_or(u32::MAX),
+            _ => u32::MAX,
+        };
+        out.push(Sample {
+            row: p.row,
+            col: p.col,
+            out: PixelOut::from(px),
+            probe,
+            region,
+        });
+    }
 }
 
 /// The image filled from the samples and the tiles' triangulations.

@@ -63,6 +63,9 @@ impl<P: PixelIntegrator> SegmentSink for Probed<'_, P> {
     }
     #[inline]
     fn pass_end(&mut self) {
+        // One per pass: the count of a batch's rays ([`shade_batch_probed`]); a ray traced
+        // alone has it set from the source's counter afterwards.
+        self.probe.passes = self.probe.passes.saturating_add(1);
         self.inner.pass_end()
     }
 }
@@ -524,6 +527,98 @@ impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
             self.scratch,
             self.stats,
         );
+        self.out.extend(sinks.into_iter().map(|s| s.finish()));
+    }
+}
+
+/// [`shade_batch`] for rays anywhere in the image (an image sampler's scattered pixel
+/// centres; the caller checks [`batch_applies`]), each ray's [`RayProbe`] filled: `out` and
+/// `probes` (both cleared first) get, in the rays' order, the values and probes
+/// [`shade_pixel`] gives ray by ray, bit for bit.
+pub(crate) fn shade_batch_probed<Src: RaySource>(
+    src: &Src,
+    rays: &[Ray],
+    setup: &PixelSetup,
+    scratch: &mut Src::Scratch,
+    stats: &mut TraceStats,
+    out: &mut Vec<PixelValue>,
+    probes: &mut Vec<RayProbe>,
+) {
+    out.clear();
+    probes.clear();
+    let Some(first) = rays.first() else {
+        return;
+    };
+    probes.resize(rays.len(), RayProbe::default());
+    if let crate::integrate::Compositing::Surfaces {
+        volume,
+        volume_shading,
+        surface_shading,
+        isosurfaces,
+        early_termination,
+    } = setup.compositing
+    {
+        // One integrator built per ray, as `PixelSetup::with_integrator` builds it.
+        let mut sinks: Vec<_> = rays
+            .iter()
+            .zip(probes.iter_mut())
+            .map(|(r, probe)| Probed {
+                inner: setup.surfaces(
+                    *r,
+                    *volume,
+                    volume_shading,
+                    surface_shading,
+                    isosurfaces,
+                    *early_termination,
+                ),
+                probe,
+            })
+            .collect();
+        src.trace_batch(rays, &mut sinks, scratch, stats);
+        out.extend(sinks.into_iter().map(|s| s.finish()));
+        return;
+    }
+    setup.with_integrator(
+        first,
+        Termination::Scene,
+        ShadeBatchProbed {
+            src,
+            rays,
+            scratch,
+            stats,
+            out,
+            probes,
+        },
+    );
+}
+
+/// [`ShadeBatch`] with each ray's integrator wrapped in its [`Probed`].
+struct ShadeBatchProbed<'r, Src: RaySource> {
+    src: &'r Src,
+    rays: &'r [Ray],
+    scratch: &'r mut Src::Scratch,
+    stats: &'r mut TraceStats,
+    out: &'r mut Vec<PixelValue>,
+    probes: &'r mut [RayProbe],
+}
+
+impl<Src: RaySource> WithIntegrator for ShadeBatchProbed<'_, Src> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with<P: PixelIntegrator + PassState + Clone>(self, p: P) {
+        let mut sinks: Vec<Probed<P>> = self
+            .rays
+            .iter()
+            .zip(self.probes.iter_mut())
+            .map(|(r, probe)| {
+                let mut q = p.clone();
+                q.for_ray(r);
+                Probed { inner: q, probe }
+            })
+            .collect();
+        self.src
+            .trace_batch(self.rays, &mut sinks, self.scratch, self.stats);
         self.out.extend(sinks.into_iter().map(|s| s.finish()));
     }
 }

@@ -538,8 +538,24 @@ fn sampler_levers_keep_the_image() {
             let all = with(SamplerLevers::ALL);
             let leaf = with(SamplerLevers {
                 leaf_last_level: true,
+                lanes: false,
             });
-            assert_identical_adaptive(&leaf, &all, &format!("{name} τ {tol}: leaves"));
+            let lanes = with(SamplerLevers {
+                leaf_last_level: false,
+                lanes: true,
+            });
+            // Rays traced together in SIMD lanes give the samples the one-by-one walk gives.
+            assert_identical_adaptive(&leaf, &all, &format!("{name} τ {tol}: lanes, leaves"));
+            assert_identical_adaptive(&lanes, &none, &format!("{name} τ {tol}: lanes"));
+            let batched = |o: &RenderOutput| o.sampler.unwrap().batched_rays;
+            assert_eq!(batched(&none) + batched(&leaf), 0, "{name} τ {tol}");
+            // Every ray goes in a batch where the full render traces its tiles together.
+            let batches = full.walk_cache != tetcast::traverse::WalkCacheUse::NotApplicable;
+            eprintln!("{name} {scene_path}: batches {batches}");
+            for o in [&all, &lanes] {
+                let want = if batches { o.stats.rays } else { 0 };
+                assert_eq!(batched(o), want, "{name} {scene_path} τ {tol}: batched");
+            }
             let [m0, p0, x0] = error_stats(diffs(&full, &none));
             let [m1, p1, x1] = error_stats(diffs(&full, &all));
             let (i0, i1) = (
