@@ -376,23 +376,34 @@ fn what_the_gpu_does_not_draw_is_named() {
     use common::bin::*;
     let s = Scratch::new("gpu_budget");
     let png = s.arg("big.png");
-    let out = run(&[
+    let out = run_torus(
         "render",
-        &repo("meshes/torus_8k.vtu"),
-        "--scene",
-        &repo("meshes/torus_8k.scene.json"),
-        "--backend",
-        "gpu",
-        "--size",
-        "4000x4000",
-        "--max-memory",
-        "1G",
-        "-q",
-        "-o",
-        &png,
-    ]);
+        &[
+            "--backend",
+            "gpu",
+            "--size",
+            "4000x4000",
+            "--max-memory",
+            "1G",
+            "-q",
+            "-o",
+            &png,
+        ],
+    );
     let line = expect_error(&out, &["4000x4000", "GPU backend", "--max-memory"]);
     assert!(!s.path("big.png").exists(), "{line}");
+}
+
+/// The binary's `command` on the committed torus_8k and its scene, then `rest`.
+fn run_torus(command: &str, rest: &[&str]) -> std::process::Output {
+    use common::bin::*;
+    let (mesh, scene) = (
+        repo("meshes/torus_8k.vtu"),
+        repo("meshes/torus_8k.scene.json"),
+    );
+    let mut args = vec![command, mesh.as_str(), "--scene", scene.as_str()];
+    args.extend_from_slice(rest);
+    run(&args)
 }
 
 #[test]
@@ -403,19 +414,7 @@ fn the_binary_renders_on_the_gpu() {
     for b in ["cpu", "gpu"] {
         let png = s.arg(&format!("{b}.png"));
         let npy = s.arg(&format!("{b}.npy"));
-        let out = run(&[
-            "render",
-            &repo("meshes/torus_8k.vtu"),
-            "--scene",
-            &repo("meshes/torus_8k.scene.json"),
-            "--backend",
-            b,
-            "-q",
-            "-o",
-            &png,
-            "--raw",
-            &npy,
-        ]);
+        let out = run_torus("render", &["--backend", b, "-q", "-o", &png, "--raw", &npy]);
         expect_ok(&out);
         raw.push(common::images::npy_f32(
             &std::fs::read(s.path(&format!("{b}.npy"))).unwrap(),
@@ -430,17 +429,7 @@ fn the_binary_renders_on_the_gpu() {
     assert!(worst <= 1e-3, "--backend gpu against cpu: {worst:e}");
     assert!(raw[0].iter().any(|&v| v > 0.1), "the image shows the mesh");
     // The bench on the GPU names the adapter and loses no ray.
-    let out = run(&[
-        "bench",
-        &repo("meshes/torus_8k.vtu"),
-        "--scene",
-        &repo("meshes/torus_8k.scene.json"),
-        "--backend",
-        "gpu",
-        "--frames",
-        "1",
-        "--json",
-    ]);
+    let out = run_torus("bench", &["--backend", "gpu", "--frames", "1", "--json"]);
     expect_ok(&out);
     let text = stdout(&out);
     let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();

@@ -78,6 +78,32 @@ struct Sample {
     region: u32,
 }
 
+impl Sample {
+    /// Pixel `p`'s sample: its value and probe, and the region (of the frame's `regions`)
+    /// of the first cell the probe met.
+    fn new(
+        p: Pixel,
+        px: crate::integrate::compositing::PixelValue,
+        probe: RayProbe,
+        regions: Option<&[u32]>,
+    ) -> Sample {
+        let region = match regions {
+            Some(r) if probe.first_cell != u32::MAX => r
+                .get(probe.first_cell as usize)
+                .copied()
+                .unwrap_or(u32::MAX),
+            _ => u32::MAX,
+        };
+        Sample {
+            row: p.row,
+            col: p.col,
+            out: PixelOut::from(px),
+            probe,
+            region,
+        }
+    }
+}
+
 /// A triangulation vertex: a sample's pixel centre (x = column, y = row) and its index.
 #[derive(Debug, Clone, Copy)]
 struct Vertex {
@@ -941,42 +967,22 @@ fn trace<Src: RaySource>(
             }
             if tracing.batch {
                 trace_batch(frame, chunk, tracing, scratch, &mut stats, &mut v);
-                let d = tracing
-                    .traced
-                    .fetch_add(chunk.len() as u64, Ordering::Relaxed)
-                    + chunk.len() as u64;
-                if let Some(cb) = tracing.opts.progress {
-                    cb(d.min(tracing.total), tracing.total);
+            } else {
+                for p in chunk {
+                    let mut probe = RayProbe::default();
+                    let px = shade_pixel(
+                        frame.src,
+                        frame.camera,
+                        frame.setup,
+                        frame.occluders,
+                        p.row,
+                        p.col,
+                        scratch,
+                        &mut stats,
+                        tracing.probe.then_some(&mut probe),
+                    );
+                    v.push(Sample::new(*p, px, probe, frame.regions));
                 }
-                return (v, stats);
-            }
-            for p in chunk {
-                let mut probe = RayProbe::default();
-                let px = shade_pixel(
-                    frame.src,
-                    frame.camera,
-                    frame.setup,
-                    frame.occluders,
-                    p.row,
-                    p.col,
-                    scratch,
-                    &mut stats,
-                    tracing.probe.then_some(&mut probe),
-                );
-                let region = match frame.regions {
-                    Some(r) if probe.first_cell != u32::MAX => r
-                        .get(probe.first_cell as usize)
-                        .copied()
-                        .unwrap_or(u32::MAX),
-                    _ => u32::MAX,
-                };
-                v.push(Sample {
-                    row: p.row,
-                    col: p.col,
-                    out: PixelOut::from(px),
-                    probe,
-                    region,
-                });
             }
             let d = tracing
                 .traced
@@ -1027,20 +1033,7 @@ fn trace_batch<Src: RaySource>(
         } else {
             RayProbe::default()
         };
-        let region = match frame.regions {
-            Some(r) if probe.first_cell != u32::MAX => r
-                .get(probe.first_cell as usize)
-                .copied()
-                .unwrap_or(u32::MAX),
-            _ => u32::MAX,
-        };
-        out.push(Sample {
-            row: p.row,
-            col: p.col,
-            out: PixelOut::from(px),
-            probe,
-            region,
-        });
+        out.push(Sample::new(*p, px, probe, frame.regions));
     }
 }
 

@@ -450,29 +450,9 @@ pub(crate) fn shade_batch<Src: RaySource>(
     let Some(first) = rays.first() else {
         return;
     };
-    if let crate::integrate::Compositing::Surfaces {
-        volume,
-        volume_shading,
-        surface_shading,
-        isosurfaces,
-        early_termination,
-    } = setup.compositing
-    {
-        // The surfaces compositor depends on its ray: one built per ray, as
-        // `PixelSetup::with_integrator` builds it.
-        let mut sinks: Vec<_> = rays
-            .iter()
-            .map(|r| {
-                setup.surfaces(
-                    *r,
-                    *volume,
-                    volume_shading,
-                    surface_shading,
-                    isosurfaces,
-                    *early_termination,
-                )
-            })
-            .collect();
+    if is_surfaces(setup) {
+        // The surfaces compositor depends on its ray: one built per ray.
+        let mut sinks: Vec<_> = rays.iter().filter_map(|r| surfaces_for(setup, r)).collect();
         src.trace_tile(plan, tile, rays, &mut sinks, scratch, stats);
         out.extend(sinks.into_iter().map(|s| s.finish()));
         return;
@@ -531,6 +511,39 @@ impl<Src: RaySource> WithIntegrator for ShadeBatch<'_, Src> {
     }
 }
 
+/// Whether the scheme is the surfaces compositor, whose integrator depends on its ray.
+fn is_surfaces(setup: &PixelSetup) -> bool {
+    matches!(
+        setup.compositing,
+        crate::integrate::Compositing::Surfaces { .. }
+    )
+}
+
+/// The surfaces compositor's integrator for `ray`, as `PixelSetup::with_integrator` builds
+/// it (`None`: the scheme is another).
+fn surfaces_for<'a>(
+    setup: &PixelSetup<'a>,
+    ray: &Ray,
+) -> Option<crate::integrate::compositing::SurfacesPixel<'a>> {
+    match setup.compositing {
+        crate::integrate::Compositing::Surfaces {
+            volume,
+            volume_shading,
+            surface_shading,
+            isosurfaces,
+            early_termination,
+        } => Some(setup.surfaces(
+            *ray,
+            *volume,
+            volume_shading,
+            surface_shading,
+            isosurfaces,
+            *early_termination,
+        )),
+        _ => None,
+    }
+}
+
 /// [`shade_batch`] for rays anywhere in the image (an image sampler's scattered pixel
 /// centres; the caller checks [`batch_applies`]), each ray's [`RayProbe`] filled: `out` and
 /// `probes` (both cleared first) get, in the rays' order, the values and probes
@@ -550,28 +563,15 @@ pub(crate) fn shade_batch_probed<Src: RaySource>(
         return;
     };
     probes.resize(rays.len(), RayProbe::default());
-    if let crate::integrate::Compositing::Surfaces {
-        volume,
-        volume_shading,
-        surface_shading,
-        isosurfaces,
-        early_termination,
-    } = setup.compositing
-    {
-        // One integrator built per ray, as `PixelSetup::with_integrator` builds it.
+    if is_surfaces(setup) {
         let mut sinks: Vec<_> = rays
             .iter()
             .zip(probes.iter_mut())
-            .map(|(r, probe)| Probed {
-                inner: setup.surfaces(
-                    *r,
-                    *volume,
-                    volume_shading,
-                    surface_shading,
-                    isosurfaces,
-                    *early_termination,
-                ),
-                probe,
+            .filter_map(|(r, probe)| {
+                Some(Probed {
+                    inner: surfaces_for(setup, r)?,
+                    probe,
+                })
             })
             .collect();
         src.trace_batch(rays, &mut sinks, scratch, stats);
